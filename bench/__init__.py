@@ -1,0 +1,1 @@
+"""Benchmarks: ``python -m bench NAME [ARGS]`` runs ``bench/NAME.py``'s ``main(argv)``."""

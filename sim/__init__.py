@@ -1,0 +1,3 @@
+"""packexplore's simulation: the ground-truth world, pymunk robots, lidar, scenarios and the CLI."""
+
+__version__ = "0.1.0"
