@@ -111,7 +111,11 @@ class BeliefMap:
         if scan.hits.any():
             direction = delta[scan.hits] / safe[scan.hits, None]
             nudged = scan.endpoints[scan.hits] + HIT_NUDGE * direction
-            hit_rows, hit_cols = cells_of(nudged, shape)
+            # A hit on the map's boundary wall lands outside the grid: nothing to mark.
+            on_map = (
+                (nudged[:, 0] >= 0) & (nudged[:, 0] < shape[1]) & (nudged[:, 1] >= 0) & (nudged[:, 1] < shape[0])
+            )
+            hit_rows, hit_cols = cells_of(nudged[on_map], shape)
             self.cells[hit_rows, hit_cols] = OCCUPIED
         return before - int(np.count_nonzero(self.cells == UNKNOWN))
 
