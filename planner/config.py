@@ -1,0 +1,122 @@
+"""What the pack planner can be tuned with, and what it knows about the pack.
+
+``PlannerConfig`` is read field by field from a scenario's ``[planner]`` table, so
+every field is a plain ``int``/``float``/``bool``/``str`` (or ``None``-able).
+``PackSpec`` is what every planner, the paper's and the baselines, knows about the
+robots: their radio and sensor ranges and their size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def _require(condition: bool, name: str, value: object, accepted: str) -> None:
+    """Raise the project's one-line ``ValueError`` unless ``condition`` holds."""
+    if not condition:
+        raise ValueError(f"{name}={value!r}: {accepted}")
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Tuning of the pack planner (Algorithms 1-3 of the paper).
+
+    Attributes:
+        angles: how many candidate points are spread evenly on each candidate circle,
+            starting at 0 deg (the paper's 0, 30, ..., 330 deg is 12).
+        step_radius: radius of the start robot's candidate circle [map units];
+            None for R_c, as in the paper.
+        margin: safety margin as a fraction of R_c: planned links are at most
+            R_c * (1 - margin), so tracking errors do not break the radio link.
+        clearance: extra distance kept from known obstacles and between robots,
+            on top of the robot radius [map units].
+        gain_threshold: Algorithm 3 (frontier path planning) takes over when the best
+            visibility gain of all candidates is below this [fraction of the sensor
+            disc, 0..1].
+        stall_iterations: K; Algorithm 3 also takes over when coverage (known cells)
+            has not grown for this many planning iterations, and a frontier goal
+            toward which the leader has not progressed for this many iterations counts
+            as one failed attempt [iterations].
+        blacklist_after: a frontier goal that failed this many attempts is never
+            chosen again (as explore_lite does) [attempts].
+        min_frontier_cells: frontier clusters smaller than this are ignored [cells].
+        simplify_tolerance: how far the obstacle outlines may be simplified before
+            they are inflated; the outline is first grown by the same amount, so the
+            simplified obstacle still covers every known occupied cell [map units].
+    """
+
+    angles: int = 12
+    step_radius: float | None = None
+    margin: float = 0.1
+    clearance: float = 1.0
+    gain_threshold: float = 0.02
+    stall_iterations: int = 5
+    blacklist_after: int = 3
+    min_frontier_cells: int = 3
+    simplify_tolerance: float = 0.5
+
+    def __post_init__(self) -> None:
+        _require(
+            isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
+            "angles",
+            self.angles,
+            "an integer from 3 to 360",
+        )
+        _require(
+            self.step_radius is None or (_finite(self.step_radius) and self.step_radius > 0),
+            "step_radius",
+            self.step_radius,
+            "a number > 0, or omit it for R_c",
+        )
+        _require(_finite(self.margin) and 0 <= self.margin < 1, "margin", self.margin, "a number in [0, 1)")
+        _require(_finite(self.clearance) and self.clearance >= 0, "clearance", self.clearance, "a number >= 0")
+        _require(
+            _finite(self.gain_threshold) and 0 <= self.gain_threshold <= 1,
+            "gain_threshold",
+            self.gain_threshold,
+            "a number in [0, 1]",
+        )
+        for name in ("stall_iterations", "blacklist_after", "min_frontier_cells"):
+            value = getattr(self, name)
+            _require(
+                isinstance(value, int) and not isinstance(value, bool) and value >= 1, name, value, "an integer >= 1"
+            )
+        _require(
+            _finite(self.simplify_tolerance) and 0 <= self.simplify_tolerance <= 2,
+            "simplify_tolerance",
+            self.simplify_tolerance,
+            "a number in [0, 2]",
+        )
+
+
+@dataclass(frozen=True)
+class PackSpec:
+    """What every planner knows about the pack.
+
+    Attributes:
+        comm_range: R_c in the paper: two robots are connected within this distance [map units].
+        sensing_range: R_s in the paper: the lidar's range [map units].
+        robot_radius: radius of each (circular) robot [map units].
+    """
+
+    comm_range: float
+    sensing_range: float
+    robot_radius: float
+
+    def __post_init__(self) -> None:
+        _require(_finite(self.comm_range) and self.comm_range > 0, "comm_range", self.comm_range, "a number > 0")
+        _require(
+            _finite(self.sensing_range) and self.sensing_range > 0, "sensing_range", self.sensing_range, "a number > 0"
+        )
+        _require(
+            _finite(self.robot_radius) and self.robot_radius >= 0, "robot_radius", self.robot_radius, "a number >= 0"
+        )
+
+    def link_range(self, margin: float) -> float:
+        """R_c * (1 - margin): the longest link a plan may contain [map units]."""
+        return self.comm_range * (1.0 - margin)
