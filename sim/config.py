@@ -1,0 +1,188 @@
+"""Configuration of the simulation's subsystems: one frozen dataclass each.
+
+Every dataclass validates itself in ``__post_init__`` and raises
+``ValueError("<field>=<value>: <what is accepted>")``; :mod:`sim.scenario`, the one
+place that reads TOML, turns that into a one-line error naming the table and key.
+Derived values are properties, never defaults computed from other defaults.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+MAP_GENERATORS = ("sparse", "dense", "office", "maze", "empty")
+
+
+def require(condition: bool, name: str, value: object, accepted: str) -> None:
+    """Raise the project's one-line ``ValueError`` unless ``condition`` holds."""
+    if not condition:
+        raise ValueError(f"{name}={value!r}: {accepted}")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The ground-truth map.
+
+    Attributes:
+        width: map width m [map units = cells].
+        height: map height n [map units = cells].
+        generator: built-in map generator, one of ``MAP_GENERATORS``.
+        seed: seed of the map generator; the same seed gives the same map.
+        obstacles: how many obstacles (``sparse``/``dense``); None for the generator's default.
+        start: ``(x, y)`` centre of the start area the generator keeps free and where
+            the default formation stands; None for ``(40, 40)`` [map units].
+        polygons: extra obstacles, each a list of ``[x, y]`` vertices [map units].
+    """
+
+    width: int = 512
+    height: int = 512
+    generator: str = "sparse"
+    seed: int = 1
+    obstacles: int | None = None
+    start: tuple[float, float] | None = None
+    polygons: tuple[tuple[tuple[float, float], ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        require(self.width >= 16, "width", self.width, "an integer >= 16")
+        require(self.height >= 16, "height", self.height, "an integer >= 16")
+        require(self.width * self.height <= 8192**2, "width", self.width, "width*height at most 8192^2")
+        require(self.generator in MAP_GENERATORS, "generator", self.generator, f"one of {', '.join(MAP_GENERATORS)}")
+        require(self.obstacles is None or self.obstacles >= 0, "obstacles", self.obstacles, "an integer >= 0")
+        if self.start is not None:
+            x, y = self.start
+            require(0 < x < self.width and 0 < y < self.height, "start", list(self.start), "a point inside the map")
+
+    @property
+    def start_point(self) -> tuple[float, float]:
+        """Centre of the start area [map units]."""
+        return self.start if self.start is not None else (40.0, 40.0)
+
+
+@dataclass(frozen=True)
+class PackConfig:
+    """The robots.
+
+    Attributes:
+        count: number of robots N.
+        radius: robot radius [map units].
+        max_speed: speed cap [map units/s].
+        starts: explicit start positions, N pairs ``[x, y]`` [map units]; None for the
+            default formation, a compact grid around the map's start point.
+        spacing: distance between neighbours in the default formation [map units].
+    """
+
+    count: int = 5
+    radius: float = 2.0
+    max_speed: float = 10.0
+    starts: tuple[tuple[float, float], ...] | None = None
+    spacing: float = 10.0
+
+    def __post_init__(self) -> None:
+        require(self.count >= 1, "count", self.count, "an integer >= 1")
+        require(self.radius > 0, "radius", self.radius, "a number > 0")
+        require(self.max_speed > 0, "max_speed", self.max_speed, "a number > 0")
+        require(self.spacing > 2 * self.radius, "spacing", self.spacing, f"a number > 2*radius = {2 * self.radius}")
+        if self.starts is not None:
+            require(
+                len(self.starts) == self.count, "starts", f"{len(self.starts)} positions", f"exactly count={self.count}"
+            )
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """The 360-degree lidar.
+
+    Attributes:
+        range: sensing range R_s [map units].
+        rays: rays per scan; 0 picks ``ceil(2*pi*range)``, so neighbouring rays are
+            at most one cell apart at full range.
+        every: scan every this many physics steps while moving.
+    """
+
+    range: float = 20.0
+    rays: int = 0
+    every: int = 4
+
+    def __post_init__(self) -> None:
+        require(self.range > 0, "range", self.range, "a number > 0")
+        require(self.rays == 0 or self.rays >= self.min_rays, "rays", self.rays, f"0 (auto) or >= {self.min_rays}")
+        require(self.every >= 1, "every", self.every, "an integer >= 1")
+
+    @property
+    def min_rays(self) -> int:
+        """Fewest rays keeping neighbours one cell apart at full range: ``ceil(2*pi*R_s)``."""
+        return math.ceil(2 * math.pi * self.range)
+
+    @property
+    def ray_count(self) -> int:
+        """Rays per scan actually used."""
+        return self.rays or self.min_rays
+
+
+@dataclass(frozen=True)
+class CommConfig:
+    """Communication.
+
+    Attributes:
+        range: communication range R_c [map units]; two robots are linked when their
+            distance is at most this.
+    """
+
+    range: float = 35.0
+
+    def __post_init__(self) -> None:
+        require(self.range > 0, "range", self.range, "a number > 0")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One episode.
+
+    Attributes:
+        coverage_target: stop when coverage reaches this fraction.
+        max_iterations: stop after this many planning rounds.
+        planner: which planner drives the pack (``pack`` is the paper's method).
+        seed: seed of the run's random generator (planners that draw, e.g. population).
+        physics_dt: fixed physics step [s]; ``max_speed * physics_dt`` must stay below
+            the robot radius, so a robot cannot tunnel through a thin wall.
+        physics_substeps: pymunk steps per control step; a robot overlaps an obstacle
+            by at most ``max_speed * physics_dt / physics_substeps`` before contact resolves.
+        deviation_limit: a robot further than this from its trajectory halts the pack
+            (delta) [map units].
+    """
+
+    coverage_target: float = 0.99
+    max_iterations: int = 400
+    planner: str = "pack"
+    seed: int = 0
+    physics_dt: float = 0.05
+    physics_substeps: int = 4
+    deviation_limit: float = 1.5
+
+    def __post_init__(self) -> None:
+        require(0 < self.coverage_target <= 1, "coverage_target", self.coverage_target, "a fraction in (0, 1]")
+        require(self.max_iterations >= 1, "max_iterations", self.max_iterations, "an integer >= 1")
+        require(self.physics_dt > 0, "physics_dt", self.physics_dt, "a number > 0")
+        require(self.physics_substeps >= 1, "physics_substeps", self.physics_substeps, "an integer >= 1")
+        require(self.deviation_limit > 0, "deviation_limit", self.deviation_limit, "a number > 0")
+
+
+@dataclass(frozen=True)
+class ExpectConfig:
+    """What a scripted scenario promises; the scenario test suite checks it.
+
+    Attributes:
+        coverage: coverage to reach; None for no expectation.
+        by_iteration: ... no later than this iteration; None for any.
+        max_violations: connectivity violations allowed.
+    """
+
+    coverage: float | None = None
+    by_iteration: int | None = None
+    max_violations: int = 0
+
+    def __post_init__(self) -> None:
+        require(self.coverage is None or 0 < self.coverage <= 1, "coverage", self.coverage, "a fraction in (0, 1]")
+        require(self.by_iteration is None or self.by_iteration >= 1, "by_iteration", self.by_iteration, ">= 1")
+        require(self.max_violations >= 0, "max_violations", self.max_violations, "an integer >= 0")

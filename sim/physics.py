@@ -1,0 +1,122 @@
+"""pymunk physics: static polygon obstacles, boundary walls, velocity-driven robot discs.
+
+Robots are dynamic circle bodies with infinite moment and no friction. Each
+physics step they take the velocity commanded through :meth:`Physics.step`; the
+command is applied inside ``body.velocity_func``, i.e. during pymunk's velocity
+integration, so the contact solver that runs after it can still push a robot out
+of a wall. (Setting ``body.velocity`` before ``Space.step`` bypasses that and lets
+robots sink into walls and tunnel through thin ones.)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+
+from planner.types import Points2D
+from sim.world import World
+
+OBSTACLE_CATEGORY = 0b01
+ROBOT_CATEGORY = 0b10
+OBSTACLE_TYPE = 1
+ROBOT_TYPE = 2
+
+WALL_THICKNESS = 50.0
+"""Thickness of the four boundary boxes outside the map [map units]."""
+
+ROBOT_MASS = 1.0
+SOLVER_ITERATIONS = 20
+
+
+class Physics:
+    """A pymunk ``Space`` holding the world's obstacles and the pack.
+
+    Args:
+        world: the ground truth.
+        starts: ``(N, 2)`` initial robot centres [map units].
+        radius: robot radius [map units].
+        max_speed: speed cap [map units/s].
+        dt: fixed control step [s]; ``max_speed * dt`` must be below ``radius``.
+        substeps: pymunk steps per control step (see the module docstring).
+    """
+
+    def __init__(
+        self, world: World, starts: Points2D, radius: float, max_speed: float, dt: float, substeps: int = 4
+    ) -> None:
+        if max_speed * dt >= radius:
+            raise ValueError(f"physics_dt={dt!r}: max_speed*dt = {max_speed * dt:g} must be below radius {radius:g}")
+        self.radius = radius
+        self.max_speed = max_speed
+        self.dt = dt
+        self.substeps = substeps
+        self.space = pymunk.Space()
+        self.space.iterations = SOLVER_ITERATIONS
+        self.space.collision_slop = 0.05
+        self._add_obstacles(world)
+        self._commands = np.zeros((len(starts), 2))
+        self.bodies = [self._add_robot(index, start) for index, start in enumerate(np.asarray(starts, float))]
+        self.obstacle_contacts = 0
+        self.space.on_collision(ROBOT_TYPE, OBSTACLE_TYPE, begin=self._count_contact)
+        self.steps = 0
+
+    def _add_obstacles(self, world: World) -> None:
+        static = self.space.static_body
+        shape_filter = pymunk.ShapeFilter(categories=OBSTACLE_CATEGORY)
+        w, h, t = world.width, world.height, WALL_THICKNESS
+        walls = [
+            [(-t, -t), (w + t, -t), (w + t, 0), (-t, 0)],
+            [(-t, h), (w + t, h), (w + t, h + t), (-t, h + t)],
+            [(-t, 0), (0, 0), (0, h), (-t, h)],
+            [(w, 0), (w + t, 0), (w + t, h), (w, h)],
+        ]
+        outlines = walls + [list(piece.exterior.coords)[:-1] for piece in world.convex_pieces()]
+        for outline in outlines:
+            shape = pymunk.Poly(static, outline)
+            shape.friction = 0.0
+            shape.filter = shape_filter
+            shape.collision_type = OBSTACLE_TYPE
+            self.space.add(shape)
+
+    def _add_robot(self, index: int, start: np.ndarray) -> pymunk.Body:
+        body = pymunk.Body(ROBOT_MASS, math.inf)
+        body.position = float(start[0]), float(start[1])
+        commands = self._commands
+        cap = self.max_speed
+
+        def follow_command(body: pymunk.Body, gravity: object, damping: float, dt: float) -> None:
+            vx, vy = commands[index]
+            speed = math.hypot(vx, vy)
+            scale = cap / speed if speed > cap else 1.0
+            body.velocity = vx * scale, vy * scale
+
+        body.velocity_func = follow_command
+        shape = pymunk.Circle(body, self.radius)
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY)
+        shape.collision_type = ROBOT_TYPE
+        self.space.add(body, shape)
+        return body
+
+    def _count_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.obstacle_contacts += 1
+
+    @property
+    def penetration_bound(self) -> float:
+        """Deepest a robot can overlap an obstacle before the solver pushes it out [map units]."""
+        return self.max_speed * self.dt / self.substeps
+
+    @property
+    def positions(self) -> Points2D:
+        """``(N, 2)`` robot centres now [map units]."""
+        return np.array([tuple(body.position) for body in self.bodies], dtype=float)
+
+    def step(self, velocities: Points2D) -> Points2D:
+        """Advance one ``dt`` with the ``(N, 2)`` commanded velocities; return the new positions."""
+        self._commands[:] = velocities
+        for _ in range(self.substeps):
+            self.space.step(self.dt / self.substeps)
+        self.steps += 1
+        return self.positions

@@ -1,0 +1,221 @@
+"""Scenario files: the one place that reads TOML.
+
+A scenario has one table per subsystem; every key is optional and defaults to the
+built-in scenario, ``paper-sparse`` (512x512 sparse map, R_s 20, R_c 35, 5 robots)::
+
+    name = "paper-sparse"
+    [map]       # WorldConfig:   width, height, generator, seed, obstacles, start, polygons
+    [pack]      # PackConfig:    count, radius, max_speed, starts, spacing
+    [sensing]   # SensingConfig: range, rays, every
+    [comm]      # CommConfig:    range
+    [planner]   # PlannerConfig  (planner/config.py)
+    [trajopt]   # TrajOptConfig  (trajopt/)
+    [run]       # RunConfig:     coverage_target, max_iterations, planner, seed, physics_dt, deviation_limit
+    [expect]    # ExpectConfig:  coverage, by_iteration, max_violations
+
+Unknown keys are rejected with a "did you mean" hint, and every bad value gets a
+one-line :class:`ScenarioError` naming the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from planner.config import PlannerConfig
+from sim.config import CommConfig, ExpectConfig, PackConfig, RunConfig, SensingConfig, WorldConfig
+from trajopt import TrajOptConfig
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+"""Where named scenarios (``packexplore run paper-dense``) are looked up."""
+
+DEFAULT_NAME = "paper-sparse"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; ``str()`` is the one-line message."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole experiment: the world, the pack, its sensors and radio, the planner, the run."""
+
+    name: str = DEFAULT_NAME
+    world: WorldConfig = field(default_factory=WorldConfig)
+    pack: PackConfig = field(default_factory=PackConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    comm: CommConfig = field(default_factory=CommConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    trajopt: TrajOptConfig = field(default_factory=TrajOptConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+    expect: ExpectConfig = field(default_factory=ExpectConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario as plain TOML-ready data (None values left out)."""
+        data: dict[str, Any] = {"name": self.name}
+        for table, attribute in TABLES.items():
+            values = dataclasses.asdict(getattr(self, attribute))
+            data[table] = {key: _plain(value) for key, value in values.items() if value is not None}
+        return data
+
+    def to_toml(self) -> str:
+        """The resolved scenario as a TOML document that :func:`parse_scenario` reads back."""
+        return tomli_w.dumps(self.to_dict())
+
+    def replace(self, source: str = "command line", **changes: dict[str, Any]) -> Scenario:
+        """A copy with some keys changed, e.g. ``replace(pack={"count": 3})``, re-validated."""
+        data = self.to_dict()
+        for table, values in changes.items():
+            data.setdefault(table, {}).update(values)
+        return parse_scenario(data, source)
+
+
+TABLES: dict[str, str] = {
+    "map": "world",
+    "pack": "pack",
+    "sensing": "sensing",
+    "comm": "comm",
+    "planner": "planner",
+    "trajopt": "trajopt",
+    "run": "run",
+    "expect": "expect",
+}
+"""TOML table name -> Scenario attribute."""
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return [_plain(item) for item in value]
+    return value
+
+
+def _unknown_key(key: str, known: typing.Iterable[str], where: str) -> ScenarioError:
+    known = sorted(known)
+    close = difflib.get_close_matches(key, known, n=1)
+    hint = f"did you mean {close[0]!r}?" if close else f"known keys: {', '.join(known)}"
+    return ScenarioError(f"{where}: unknown key {key!r}; {hint}")
+
+
+def _type_name(kind: Any) -> str:
+    origin = typing.get_origin(kind)
+    if origin in (types.UnionType, typing.Union):
+        return " or ".join(_type_name(arg) for arg in typing.get_args(kind) if arg is not type(None))
+    if origin is tuple:
+        args = typing.get_args(kind)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of ({_type_name(args[0])})"
+        return f"a list of {len(args)} ({', '.join(_type_name(a) for a in args)})"
+    return {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(kind, str(kind))
+
+
+def _coerce(value: Any, kind: Any) -> Any:
+    """Check ``value`` against the annotation ``kind``; raise ``TypeError`` on a mismatch."""
+    origin = typing.get_origin(kind)
+    if origin in (types.UnionType, typing.Union):
+        for arg in typing.get_args(kind):
+            if arg is type(None):
+                continue
+            try:
+                return _coerce(value, arg)
+            except TypeError:
+                pass
+        raise TypeError
+    if origin is tuple:
+        args = typing.get_args(kind)
+        if not isinstance(value, list):
+            raise TypeError
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(item, args[0]) for item in value)
+        if len(value) != len(args):
+            raise TypeError
+        return tuple(_coerce(item, arg) for item, arg in zip(value, args, strict=True))
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise TypeError
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TypeError
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise TypeError
+        return float(value)
+    if kind is str:
+        if not isinstance(value, str):
+            raise TypeError
+        return value
+    raise TypeError
+
+
+def _build_table(cls: type, values: Any, where: str) -> Any:
+    if not isinstance(values, dict):
+        raise ScenarioError(f"{where}: expected a table, got {values!r}")
+    hints = typing.get_type_hints(cls)
+    known = {f.name for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in values.items():
+        if key not in known:
+            raise _unknown_key(key, known, where)
+        try:
+            kwargs[key] = _coerce(value, hints[key])
+        except TypeError:
+            raise ScenarioError(f"{where} {key} = {value!r}: expected {_type_name(hints[key])}") from None
+    try:
+        return cls(**kwargs)
+    except ValueError as error:
+        raise ScenarioError(f"{where} {error}") from None
+
+
+def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    """Build a :class:`Scenario` from parsed TOML ``data``; ``source`` names it in errors."""
+    known = {"name", *TABLES}
+    for key in data:
+        if key not in known:
+            raise _unknown_key(key, known, source)
+    name = data.get("name", Path(source).stem if source.endswith(".toml") else DEFAULT_NAME)
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f"{source}: name = {name!r}: expected a non-empty string")
+    sections = {
+        attribute: _build_table(
+            typing.get_type_hints(Scenario)[attribute], data.get(table, {}), f"{source}: [{table}]"
+        )
+        for table, attribute in TABLES.items()
+    }
+    return Scenario(name=name, **sections)
+
+
+def resolve_path(spec: str | Path) -> Path:
+    """A scenario file path: ``spec`` itself, or ``scenarios/<spec>.toml`` for a bare name."""
+    path = Path(spec)
+    if path.suffix != ".toml" and not path.exists():
+        named = SCENARIO_DIR / f"{spec}.toml"
+        if named.exists():
+            return named
+        available = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+        raise ScenarioError(f"scenario {str(spec)!r}: no such file or named scenario; named ones: {available}")
+    if not path.is_file():
+        raise ScenarioError(f"scenario {str(spec)!r}: no such file")
+    return path
+
+
+def load_scenario(spec: str | Path | None = None) -> Scenario:
+    """Read a scenario file (or a named one from ``scenarios/``); None gives the built-in default."""
+    if spec is None:
+        return Scenario()
+    path = resolve_path(spec)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML ({error})") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: cannot be read ({error})") from None
+    return parse_scenario(data, str(path))
