@@ -1,0 +1,129 @@
+"""Visibility gain V and metric gain M = V / d (paper section II-B).
+
+V(p) is read here as the share of the sensor disc (radius R_s around ``p``) that is
+UNKNOWN now and that a 360 deg scan from ``p`` would see: seen unknown cells divided
+by the number of cells in the disc. The issue's wording ("fraction of UNKNOWN cells
+inside the disc that a scan would see") would divide by the unknown cells instead; that
+gives a disc with a single visible unknown cell the same gain as an all-unknown disc,
+and the pack would chase single cells. With the disc as denominator an all-unknown,
+obstacle-free disc still gives V ~ 1 and a fully known disc V = 0.
+
+Rays are traced on the belief map: known OCCUPIED cells and the map's outside block
+them, UNKNOWN and FREE cells are transparent (optimistic, like the paths).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.belief import OCCUPIED, UNKNOWN, BeliefMap
+from planner.types import Points2D
+
+RAY_STEP = 0.5
+"""Spacing of the samples along a gain ray [cells]; half a cell, as the belief's rasteriser."""
+
+RAY_ARC_SPACING = 0.5
+"""Spacing of neighbouring rays at the rim of the disc [cells], so every rim cell is sampled."""
+
+MIN_TRAVEL = 1.0
+"""Shortest distance the metric gain divides by [map units]. A candidate closer than one
+cell is priced as one cell away: V / 0 would make staying put infinitely attractive."""
+
+_TRANSPARENT, _UNKNOWN, _BLOCKED = np.uint8(0), np.uint8(1), np.uint8(2)
+
+
+class VisibilityGain:
+    """Evaluates V(p) for batches of points on one belief map.
+
+    Build it once per belief (it pads a copy of the grid) and call it for every batch
+    of candidates. The rays are traced from the centre of the cell holding ``p``, so
+    each ray's sequence of cells is the same for every point and is precomputed once;
+    a call is then one gather, one running OR along the rays and one scatter.
+
+    Args:
+        belief: the pack's map; it is copied, later changes are not seen.
+        sensing_range: R_s in the paper [map units].
+    """
+
+    def __init__(self, belief: BeliefMap, sensing_range: float) -> None:
+        self.sensing_range = float(sensing_range)
+        reach = int(math.ceil(self.sensing_range)) + 1
+        self._pad = reach + 1
+        codes = np.where(belief.cells == UNKNOWN, _UNKNOWN, _TRANSPARENT).astype(np.uint8)
+        codes[belief.cells == OCCUPIED] = _BLOCKED
+        self._codes = np.pad(codes, self._pad, constant_values=_BLOCKED).ravel()
+        self._shape = belief.cells.shape
+        self._padded_width = belief.cells.shape[1] + 2 * self._pad
+        side = 2 * reach + 1
+        ray_cells = _ray_cells(self.sensing_range)  # (rays, S, 2) cell offsets (dx, dy)
+        self._flat_offsets = ray_cells[..., 1] * self._padded_width + ray_cells[..., 0]
+        self._window_index = (ray_cells[..., 1] + reach) * side + (ray_cells[..., 0] + reach)
+        self._window_cells = side * side
+        self._disc_cells = float(len(np.unique(self._window_index)))
+
+    def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
+        """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
+
+        Points outside the map get 0.
+        """
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        gains = np.zeros(len(points))
+        height, width = self._shape
+        inside = (points[:, 0] >= 0) & (points[:, 0] < width) & (points[:, 1] >= 0) & (points[:, 1] < height)
+        if not inside.any():
+            return gains
+        cells = np.floor(points[inside]).astype(np.intp)
+        origin = (cells[:, 1] + self._pad) * self._padded_width + (cells[:, 0] + self._pad)
+        codes = self._codes[origin[:, None, None] + self._flat_offsets[None]]  # (M, rays, S)
+        # A ray sees everything before its first blocking cell.
+        clear = ~np.logical_or.accumulate(codes == _BLOCKED, axis=2)
+        seen = clear & (codes == _UNKNOWN)
+        # Many rays cross the same cell near the origin: count each cell once.
+        which, ray, step = np.nonzero(seen)
+        marks = np.zeros((len(cells), self._window_cells), dtype=bool)
+        marks[which, self._window_index[ray, step]] = True
+        gains[inside] = marks.sum(axis=1) / self._disc_cells
+        return gains
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_cells(sensing_range: float) -> npt.NDArray[np.intp]:
+    """``(rays, S, 2)`` cell offsets ``(dx, dy)`` each ray from a cell centre crosses.
+
+    Only cells whose centre lies within ``sensing_range`` are kept; a shorter ray is
+    padded with its last cell, which changes nothing in the running OR or the count.
+    """
+    rays = max(8, int(math.ceil(2 * math.pi * sensing_range / RAY_ARC_SPACING)))
+    angles = np.arange(rays) * (2 * math.pi / rays)
+    distance = np.arange(int(math.ceil(sensing_range / RAY_STEP)) + 1) * RAY_STEP
+    direction = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    offsets = np.floor(0.5 + direction[:, None, :] * distance[None, :, None]).astype(np.intp)
+    sequences = []
+    for ray in offsets:  # once per construction, not on the hot path
+        inside = (ray**2).sum(axis=1) <= sensing_range**2
+        ray = ray[inside]
+        keep = np.ones(len(ray), dtype=bool)
+        keep[1:] = np.any(ray[1:] != ray[:-1], axis=1)
+        sequences.append(ray[keep])
+    length = max(len(s) for s in sequences)
+    padded = np.stack([np.concatenate([s, np.repeat(s[-1:], length - len(s), axis=0)]) for s in sequences])
+    cells = np.unique(padded, axis=0)
+    cells.flags.writeable = False  # shared by every VisibilityGain through the cache
+    return cells
+
+
+def metric_gain(visibility: npt.NDArray[np.float64], distance: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """M = V / d (paper section II-B), elementwise.
+
+    ``d`` is the shortest-path length to the point; ``d = 0`` (staying put) is priced as
+    ``MIN_TRAVEL``, and an unreachable point (``d = inf``) has M = 0.
+    """
+    visibility = np.asarray(visibility, dtype=np.float64)
+    distance = np.asarray(distance, dtype=np.float64)
+    reachable = np.isfinite(distance)
+    safe = np.where(reachable, np.maximum(distance, MIN_TRAVEL), 1.0)
+    return np.where(reachable, visibility / safe, 0.0)
