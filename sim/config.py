@@ -17,7 +17,8 @@ MAP_GENERATORS = ("sparse", "dense", "office", "maze", "empty")
 def require(condition: bool, name: str, value: object, accepted: str) -> None:
     """Raise the project's one-line ``ValueError`` unless ``condition`` holds."""
     if not condition:
-        raise ValueError(f"{name}={value!r}: {accepted}")
+        shown = int(value) if isinstance(value, float) and value.is_integer() else value
+        raise ValueError(f"{name}={shown!r}: {accepted}")
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ import tomli_w
 
 from planner.config import PlannerConfig
 from sim.config import CommConfig, ExpectConfig, PackConfig, RunConfig, SensingConfig, WorldConfig
-from trajopt import TrajOptConfig
+from trajopt.types import TrajOptConfig
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 """Where named scenarios (``packexplore run paper-dense``) are looked up."""
