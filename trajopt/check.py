@@ -1,0 +1,108 @@
+"""Independent check of a trajectory: sampled, shares no code with the NLPs.
+
+Samples are every knot time plus a uniform grid of ``step``. The knots make the
+largest edge distance exact for piecewise-linear motion (the distance is convex
+between knots). Between two samples, two robots at most max_speed each change
+their distance by at most ``2 * max_speed * step / 2``, so the smallest separation
+is at most ``max_speed * step`` below the sampled one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from trajopt.types import Edges, Trajectory, TrajectoryCheck
+
+DEFAULT_SAMPLES = 500
+"""Uniform samples over the duration when no step is given."""
+
+
+def check_trajectory(
+    trajectory: Trajectory,
+    tree_edges: Edges,
+    *,
+    link_range: float,
+    min_separation: float,
+    step: float | None = None,
+    max_speed: float | None = None,
+    tolerance: float = 1e-6,
+) -> TrajectoryCheck:
+    """Sample ``trajectory`` finely and report its worst link, separation and speed.
+
+    Args:
+        trajectory: the motion to check.
+        tree_edges: ``(E, 2)`` robot pairs that must stay within link_range.
+        link_range: largest allowed edge distance [map units].
+        min_separation: smallest allowed distance of any two robots [map units].
+        step: sample spacing [s]; None means duration / 500.
+        max_speed: when given, ok also needs every robot speed <= max_speed [map units/s].
+        tolerance: slack on distances [map units] and speeds [map units/s].
+
+    Returns:
+        The worst values seen and where they happened.
+    """
+    duration = trajectory.duration
+    spacing = step if step is not None else duration / DEFAULT_SAMPLES
+    uniform = np.arange(0.0, duration, spacing) if duration > 0.0 and spacing > 0.0 else np.zeros(0)
+    times = np.unique(np.concatenate([trajectory.times, uniform, [duration]]))
+    positions = trajectory.positions_at(times)  # (S, N, 2)
+    edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
+
+    # ---- tree links ----
+    if len(edges):
+        edge_distance = np.linalg.norm(positions[:, edges[:, 0]] - positions[:, edges[:, 1]], axis=-1)
+        sample, edge = np.unravel_index(np.argmax(edge_distance), edge_distance.shape)
+        max_edge, worst_edge = float(edge_distance[sample, edge]), (int(edges[edge, 0]), int(edges[edge, 1]))
+        worst_edge_time = float(times[sample])
+    else:
+        max_edge, worst_edge, worst_edge_time = 0.0, None, 0.0
+
+    # ---- separation of every pair ----
+    first, second = np.triu_indices(trajectory.robots, k=1)
+    if len(first):
+        pair_distance = np.linalg.norm(positions[:, first] - positions[:, second], axis=-1)
+        sample, pair = np.unravel_index(np.argmin(pair_distance), pair_distance.shape)
+        closest, closest_pair = float(pair_distance[sample, pair]), (int(first[pair]), int(second[pair]))
+        closest_time = float(times[sample])
+    else:
+        closest, closest_pair, closest_time = float("inf"), None, 0.0
+
+    # ---- speed, exact for piecewise-linear motion ----
+    span = np.diff(trajectory.times)
+    moved = np.linalg.norm(np.diff(trajectory.positions, axis=0), axis=-1)
+    moving = span > 0.0
+    speed = float(np.max(moved[moving] / span[moving, None])) if np.any(moving) else 0.0
+    jumps = bool(np.any(moved[~moving] > tolerance))  # a zero-time interval must not move
+
+    ok = max_edge <= link_range + tolerance and closest >= min_separation - tolerance and not jumps
+    if max_speed is not None:
+        ok = ok and speed <= max_speed * (1.0 + tolerance) + tolerance
+    return TrajectoryCheck(
+        max_edge=max_edge,
+        min_separation=closest,
+        max_speed=float("inf") if jumps else speed,
+        ok=bool(ok),
+        worst_edge=worst_edge,
+        worst_edge_time=worst_edge_time,
+        closest_pair=closest_pair,
+        closest_time=closest_time,
+    )
+
+
+def path_deviation(trajectory: Trajectory, paths: list[np.ndarray], step: float | None = None) -> float:
+    """Largest distance of any robot from its own polyline over the trajectory [map units]."""
+    duration = trajectory.duration
+    spacing = step if step is not None else max(duration, 1e-9) / DEFAULT_SAMPLES
+    times = np.unique(np.concatenate([trajectory.times, np.arange(0.0, duration, spacing), [duration]]))
+    positions = trajectory.positions_at(times)
+    worst = 0.0
+    for robot, raw in enumerate(paths):  # per robot: N is small
+        path = np.asarray(raw, dtype=float).reshape(-1, 2)
+        start, end = (path[:-1], path[1:]) if len(path) > 1 else (path, path)
+        point = positions[:, robot, None, :]
+        along = end - start
+        squared = np.sum(along * along, axis=-1)
+        fraction = np.clip(np.sum((point - start) * along, axis=-1) / np.where(squared > 0, squared, 1.0), 0, 1)
+        distance = np.linalg.norm(point - start - fraction[..., None] * along, axis=-1).min(axis=1)
+        worst = max(worst, float(distance.max()))
+    return worst

@@ -1,0 +1,80 @@
+"""Fallbacks that are connected by construction, for when the NLP gives no plan.
+
+``connected_prefix``: the synchronous schedule (every robot at constant speed
+along its own path, all arriving at once), cut at the first instant a tree link
+would leave range or two robots would come too close. Between the schedule's
+knots every robot moves linearly, so each edge distance and each pair distance is
+a quadratic in time there; the cut is the exact first root, found in closed form,
+not by sampling. The pack stops part way, connected, and the caller replans.
+
+``halt``: every robot stays at its start; connected whenever the starts are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from trajopt.paths import synchronous_trajectory
+from trajopt.types import Edges, Points2D, Trajectory
+
+_CUT_BACKOFF = 1e-9
+"""Fraction of an interval the cut keeps clear of the exact first violation."""
+
+
+def halt(starts: Points2D) -> Trajectory:
+    """Every robot stays where it is (duration 0)."""
+    return Trajectory(np.zeros(1), np.asarray(starts, dtype=float)[None].copy())
+
+
+def _first_exit(start: npt.NDArray[np.float64], end: npt.NDArray[np.float64], limit: float) -> npt.NDArray[np.float64]:
+    """Per row, first fraction in [0, 1] where ``|start + f (end - start)| > limit``, else inf."""
+    along = end - start
+    a = np.sum(along * along, axis=-1)
+    b = 2.0 * np.sum(start * along, axis=-1)
+    c = np.sum(start * start, axis=-1) - limit**2
+    discriminant = np.maximum(b * b - 4.0 * a * c, 0.0)
+    root = (-b + np.sqrt(discriminant)) / np.where(a > 0.0, 2.0 * a, 1.0)  # larger root: leaving the disc
+    leaves = (a > 0.0) & (np.sum(end * end, axis=-1) > limit**2)
+    return np.where(leaves, np.clip(root, 0.0, 1.0), np.inf)
+
+
+def _first_entry(start: npt.NDArray[np.float64], end: npt.NDArray[np.float64], limit: float) -> npt.NDArray[np.float64]:
+    """Per row, first fraction in [0, 1] where ``|start + f (end - start)| < limit``, else inf."""
+    along = end - start
+    a = np.sum(along * along, axis=-1)
+    b = 2.0 * np.sum(start * along, axis=-1)
+    c = np.sum(start * start, axis=-1) - limit**2
+    discriminant = b * b - 4.0 * a * c
+    root = (-b - np.sqrt(np.maximum(discriminant, 0.0))) / np.where(a > 0.0, 2.0 * a, 1.0)  # smaller root: entering
+    enters = (a > 0.0) & (discriminant > 0.0) & (root < 1.0) & (-b / np.where(a > 0.0, 2.0 * a, 1.0) > 0.0)
+    return np.where(enters, np.clip(root, 0.0, 1.0), np.inf)
+
+
+def connected_prefix(
+    paths: list[Points2D], tree_edges: Edges, *, link_range: float, max_speed: float, min_separation: float
+) -> Trajectory:
+    """The longest prefix of the synchronous schedule that stays connected and separated.
+
+    Assumes the starts are connected and separated; returns a duration-0 trajectory
+    when the very first motion would break that.
+    """
+    schedule = synchronous_trajectory(paths, max_speed)
+    edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
+    first, second = np.triu_indices(schedule.robots, k=1)
+    for interval in range(len(schedule.times) - 1):  # a few knots per robot corner
+        here, there = schedule.positions[interval], schedule.positions[interval + 1]
+        cut = min(
+            np.min(_first_exit(here[edges[:, 0]] - here[edges[:, 1]], there[edges[:, 0]] - there[edges[:, 1]],
+                               link_range), initial=np.inf),
+            np.min(_first_entry(here[first] - here[second], there[first] - there[second], min_separation),
+                   initial=np.inf),
+        )
+        if np.isfinite(cut):
+            fraction = max(0.0, cut - _CUT_BACKOFF)
+            start_time, span = schedule.times[interval], schedule.times[interval + 1] - schedule.times[interval]
+            stop = here + fraction * (there - here)
+            times = np.concatenate([schedule.times[: interval + 1], [start_time + fraction * span]])
+            positions = np.concatenate([schedule.positions[: interval + 1], stop[None]])
+            return Trajectory(times, positions)
+    return schedule

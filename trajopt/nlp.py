@@ -1,0 +1,203 @@
+"""The joint multi-segment timing NLP: all robots, all tree links, one solve.
+
+M common knot intervals with free durations h_k; robot i's arc-length progress
+s_ik at knot k lies on the path segment assigned to it for that interval
+(``paths.knot_grid``), so its straight motion between knots stays on its polyline.
+
+    min  T = sum_k h_k
+    s.t. 0 <= s_i,k+1 - s_ik <= max_speed * h_k           forward, within speed
+         |p_i(t_k) - p_j(t_k)|^2 <= link_range^2          every tree edge, inner knots
+         n_qk . d_q(t_k) >= r,  n_qk . d_q(t_k+1) >= r,  |n_qk| <= 1
+                                                          separation of close pairs
+Between knots both robots of an edge move linearly, so their distance is convex
+and the knot constraints hold exactly on all of [0, T]. The separation uses a
+separating direction n per pair and interval: the relative motion d_q stays in the
+half plane ``n . d >= r``, which excludes the disc of radius r, so it is exact too.
+Only pairs whose paths come within r (``paths.close_pairs``) get a slot; the slot
+count is rounded up to a power of two to keep the number of NLP shapes small.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import numpy.typing as npt
+
+from trajopt.ipopt import Problem, solve
+from trajopt.paths import KnotGrid, close_pairs, knot_grid, segment_count
+from trajopt.straight import incidence
+from trajopt.types import Edges, Points2D, SolveFailure, SolverState, Trajectory
+
+NLP_SLACK = 1e-7
+"""The NLPs aim this far inside link_range and min_separation [map units], so that
+ipopt's constraint tolerance never shows as a violation in the check."""
+
+
+def slot_count(pairs: int) -> int:
+    """Separation slots for ``pairs`` close pairs: 0 or the next power of two."""
+    return 0 if pairs == 0 else 1 << (pairs - 1).bit_length()
+
+
+def interval_count(paths: list[Points2D], intervals_per_segment: int) -> int:
+    """M = intervals_per_segment * (segments of the longest path), at least 1."""
+    return intervals_per_segment * max(1, max(segment_count(path) for path in paths))
+
+
+def separation_rows(
+    robots: int, pairs: list[tuple[int, int]], slots: int, min_separation: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``(K, N)`` selection matrix (+1, -1 per close pair) and ``(K,)`` radii.
+
+    An unused slot selects nothing and gets radius -1, so its rows hold trivially.
+    """
+    selection, radius = np.zeros((slots, robots)), np.full(slots, -1.0)
+    for slot, (first, second) in enumerate(pairs):
+        selection[slot, first], selection[slot, second] = 1.0, -1.0
+        radius[slot] = min_separation
+    return selection, radius
+
+
+def separating_guess(difference_x: np.ndarray, difference_y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit directions ``(K, M)`` along the mean relative position of each interval."""
+    mid_x = 0.5 * (difference_x[:, :-1] + difference_x[:, 1:])
+    mid_y = 0.5 * (difference_y[:, :-1] + difference_y[:, 1:])
+    norm = np.hypot(mid_x, mid_y)
+    safe = np.where(norm > 0.0, norm, 1.0)
+    return np.where(norm > 0.0, mid_x / safe, 1.0), np.where(norm > 0.0, mid_y / safe, 0.0)
+
+
+def speed_bound_durations(progress: np.ndarray, max_speed: float) -> np.ndarray:
+    """``(M,)`` shortest interval durations that keep ``(N, M + 1)`` progress within max_speed."""
+    return np.max(np.diff(progress, axis=1), axis=0, initial=0.0) / max_speed
+
+
+def _joint_problem(shape: tuple[int, ...]) -> Problem:
+    """The joint NLP for N robots, M intervals, E tree edges and K separation slots."""
+    robots, intervals, edges, slots = shape
+    knots = intervals + 1
+    # ---- parameters ----
+    offset_x, offset_y = ca.SX.sym("offset_x", robots, knots), ca.SX.sym("offset_y", robots, knots)
+    direction_x, direction_y = ca.SX.sym("direction_x", robots, knots), ca.SX.sym("direction_y", robots, knots)
+    edge_matrix = ca.SX.sym("incidence", edges, robots)
+    selection = ca.SX.sym("selection", slots, robots)
+    radius = ca.SX.sym("radius", slots)
+    link_range, max_speed = ca.SX.sym("link_range"), ca.SX.sym("max_speed")
+    # ---- decision variables ----
+    progress = ca.SX.sym("s", robots, knots)  # arc length along each path [map units]
+    duration = ca.SX.sym("h", intervals)  # length of each knot interval [s]
+    normal_x, normal_y = ca.SX.sym("n_x", slots, intervals), ca.SX.sym("n_y", slots, intervals)
+
+    position_x = offset_x + progress * direction_x
+    position_y = offset_y + progress * direction_y
+    step = progress[:, 1:] - progress[:, :-1]
+    constraints = []
+    # ---- constraints (all of the form g >= 0) ----
+    # every robot moves forward along its path within its speed limit
+    constraints += [ca.vec(step), ca.vec(max_speed * ca.repmat(duration.T, robots, 1) - step)]
+    # every tree link stays within range (knots 0 and M are data, checked before)
+    edge_x = ca.mtimes(edge_matrix, position_x)[:, 1:-1]
+    edge_y = ca.mtimes(edge_matrix, position_y)[:, 1:-1]
+    constraints += [ca.vec(link_range**2 - edge_x**2 - edge_y**2)]
+    # close pairs stay apart: both ends of each interval beyond a separating line
+    gap_x, gap_y = ca.mtimes(selection, position_x), ca.mtimes(selection, position_y)
+    radii = ca.repmat(radius, 1, intervals)
+    constraints += [
+        ca.vec(normal_x * gap_x[:, :-1] + normal_y * gap_y[:, :-1] - radii),
+        ca.vec(normal_x * gap_x[:, 1:] + normal_y * gap_y[:, 1:] - radii),
+        ca.vec(1.0 - normal_x**2 - normal_y**2),
+    ]
+    g = ca.vertcat(*constraints)
+    return Problem(
+        x=ca.vertcat(ca.vec(progress), duration, ca.vec(normal_x), ca.vec(normal_y)),
+        p=ca.vertcat(
+            ca.vec(offset_x), ca.vec(offset_y), ca.vec(direction_x), ca.vec(direction_y),
+            ca.vec(edge_matrix), ca.vec(selection), radius, link_range, max_speed,
+        ),
+        f=ca.sum1(duration),
+        g=g,
+        lower_g=np.zeros(g.shape[0]),
+        upper_g=np.full(g.shape[0], np.inf),
+    )
+
+
+def grid_trajectory(grid: KnotGrid, progress: np.ndarray, durations: np.ndarray, paths: list[Points2D]) -> Trajectory:
+    """Knot positions of a solved grid, with the exact starts and targets at the ends."""
+    positions = grid.points(progress)
+    positions[0] = [np.asarray(path, dtype=float).reshape(-1, 2)[0] for path in paths]
+    positions[-1] = [np.asarray(path, dtype=float).reshape(-1, 2)[-1] for path in paths]
+    return Trajectory(np.concatenate([[0.0], np.cumsum(np.maximum(durations, 0.0))]), positions)
+
+
+def solve_joint_state(
+    paths: list[Points2D],
+    tree_edges: Edges,
+    *,
+    link_range: float,
+    max_speed: float,
+    min_separation: float,
+    intervals: int,
+    max_iterations: int = 200,
+    warm_start: SolverState | None = None,
+) -> tuple[Trajectory, SolverState] | SolveFailure:
+    """Solve the joint NLP; the trajectory with its solver state, or why it failed."""
+    robots = len(paths)
+    edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
+    grid = knot_grid(paths, intervals)
+    pairs = close_pairs(paths, min_separation)
+    slots = slot_count(len(pairs))
+    selection, radius = separation_rows(robots, pairs, slots, min_separation)
+
+    # ---- cold start: the grid's own progress, as fast as the slowest robot allows ----
+    guess_points = grid.points(grid.guess)  # (M + 1, N, 2)
+    normal_x, normal_y = separating_guess(selection @ guess_points[..., 0].T, selection @ guess_points[..., 1].T)
+    x0 = np.concatenate([
+        grid.guess.ravel(order="F"), speed_bound_durations(grid.guess, max_speed),
+        normal_x.ravel(order="F"), normal_y.ravel(order="F"),
+    ])
+    free = np.full(2 * slots * intervals, np.inf)
+    lower_x = np.concatenate([grid.lower.ravel(order="F"), np.zeros(intervals), -free])
+    upper_x = np.concatenate([grid.upper.ravel(order="F"), np.full(intervals, np.inf), free])
+    parameters = np.concatenate([
+        grid.offset[..., 0].ravel(order="F"), grid.offset[..., 1].ravel(order="F"),
+        grid.direction[..., 0].ravel(order="F"), grid.direction[..., 1].ravel(order="F"),
+        incidence(edges, robots).ravel(order="F"), selection.ravel(order="F"), radius,
+        [link_range - NLP_SLACK, max_speed],
+    ])
+    solution = solve(
+        _joint_problem, (robots, intervals, len(edges), slots), x0=x0, parameters=parameters,
+        lower_x=lower_x, upper_x=upper_x, max_iterations=max_iterations, warm_start=warm_start,
+    )
+    if isinstance(solution, str):
+        return SolveFailure(reason=solution, stage="joint")
+    knots = robots * (intervals + 1)
+    progress = solution.x[:knots].reshape((robots, intervals + 1), order="F")
+    durations = solution.x[knots : knots + intervals]
+    return grid_trajectory(grid, progress, durations, paths), solution.state
+
+
+def solve_joint(
+    paths: list[Points2D],
+    tree_edges: Edges,
+    *,
+    link_range: float,
+    max_speed: float,
+    min_separation: float,
+    intervals: int,
+    max_iterations: int = 200,
+) -> Trajectory | SolveFailure:
+    """Solve the joint NLP for the whole tree; the trajectory, or why it failed.
+
+    Args:
+        paths: N polylines ``(K_i, 2)``, each from its robot's start to its target.
+        tree_edges: ``(E, 2)`` parent -> child robot indices of the spanning tree.
+        link_range: largest allowed tree-edge distance [map units].
+        max_speed: speed limit of every robot [map units/s].
+        min_separation: smallest allowed distance of two robots [map units].
+        intervals: M, the number of common knot intervals (>= segments of any path).
+        max_iterations: ipopt iteration limit.
+    """
+    result = solve_joint_state(
+        paths, tree_edges, link_range=link_range, max_speed=max_speed,
+        min_separation=min_separation, intervals=intervals, max_iterations=max_iterations,
+    )
+    return result if isinstance(result, SolveFailure) else result[0]

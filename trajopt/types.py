@@ -1,0 +1,197 @@
+"""Shape aliases and value types of the trajectory optimiser.
+
+Shapes: ``(2,)`` is a point, ``(N, 2)`` the positions of N robots or one polyline,
+``(S, N, 2)`` the positions of N robots at S knot times. Units: map units for
+lengths, seconds for times, map units/s for speeds.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from typing import Annotated, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+Point2D = Annotated[npt.NDArray[np.float64], Literal[2]]
+"""One point ``(x, y)`` [map units]."""
+
+Points2D = Annotated[npt.NDArray[np.float64], Literal["N", 2]]
+"""``(N, 2)`` robot positions, or one ``(K, 2)`` polyline [map units]."""
+
+KnotPositions = Annotated[npt.NDArray[np.float64], Literal["S", "N", 2]]
+"""``(S, N, 2)`` positions of N robots at S knot times [map units]."""
+
+Edges = Annotated[npt.NDArray[np.int64], Literal["E", 2]]
+"""``(E, 2)`` robot index pairs; in a tree, ``(parent, child)``."""
+
+METHODS = ("joint", "decomposed")
+
+
+@dataclass(frozen=True)
+class TrajOptConfig:
+    """Solver settings of ``plan_motion``.
+
+    Attributes:
+        method: ``"joint"`` solves one NLP for the whole tree; ``"decomposed"`` solves
+            the paper's pair-then-neighbours sequence (section II-D). Joint is the
+            default: it finds a shorter or equal T, fails less often and is faster
+            for N >= 5 (see ``python -m bench trajopt``).
+        intervals_per_segment: knot intervals per path segment of the longest path.
+            The NLP has ``M = intervals_per_segment * max segments`` common knot
+            intervals; more intervals give the timing more freedom and cost time.
+        use_straight: when every path is one straight segment, first try the paper's
+            synchronous straight-line solve (eqs. 1-4).
+        max_iterations: ipopt iteration limit per NLP solve.
+        warm_start: reuse the primal and dual solution passed to ``plan_motion`` as
+            ``warm_start`` when its problem shape matches.
+        check_step: time step of the independent check [s]; None picks
+            duration / 500. Knot times are always checked too.
+        tolerance: slack of the independent check on distances [map units]
+            and on speeds [map units/s].
+    """
+
+    method: str = "joint"
+    intervals_per_segment: int = 2
+    use_straight: bool = True
+    max_iterations: int = 200
+    warm_start: bool = True
+    check_step: float | None = None
+    tolerance: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            hint = difflib.get_close_matches(self.method, METHODS, n=1)
+            did_you_mean = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise ValueError(f"TrajOptConfig.method: {self.method!r} is not one of {METHODS}{did_you_mean}")
+        if self.intervals_per_segment < 1:
+            raise ValueError(f"TrajOptConfig.intervals_per_segment: {self.intervals_per_segment} must be >= 1")
+        if self.max_iterations < 1:
+            raise ValueError(f"TrajOptConfig.max_iterations: {self.max_iterations} must be >= 1")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Piecewise-linear motion of N robots through common knot times.
+
+    Attributes:
+        times: ``(S,)`` knot times [s], ``times[0] == 0``, non-decreasing.
+        positions: ``(S, N, 2)`` knot positions [map units]; between knots every
+            robot moves in a straight line at constant speed.
+
+    >>> t = Trajectory(np.array([0.0, 2.0]), np.array([[[0.0, 0.0]], [[2.0, 0.0]]]))
+    >>> t.duration, t.position(1.0).tolist(), t.velocity(5.0).tolist()
+    (2.0, [[1.0, 0.0]], [[0.0, 0.0]])
+    """
+
+    times: npt.NDArray[np.float64]
+    positions: KnotPositions
+
+    @property
+    def duration(self) -> float:
+        """T, the arrival time of the pack [s]."""
+        return float(self.times[-1])
+
+    @property
+    def robots(self) -> int:
+        """N, the number of robots."""
+        return int(self.positions.shape[1])
+
+    def positions_at(self, times: npt.NDArray[np.float64]) -> KnotPositions:
+        """``(S, N, 2)`` positions at the ``(S,)`` times, each clamped to [0, duration]."""
+        query = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
+        if len(self.times) == 1:
+            return np.repeat(self.positions[:1], len(query), axis=0)
+        interval = np.clip(np.searchsorted(self.times, query, side="right") - 1, 0, len(self.times) - 2)
+        span = self.times[interval + 1] - self.times[interval]
+        # A zero-length interval is a jump of zero length: both knots coincide.
+        fraction = np.where(span > 0.0, (query - self.times[interval]) / np.where(span > 0.0, span, 1.0), 1.0)
+        start = self.positions[interval]
+        return start + fraction[:, None, None] * (self.positions[interval + 1] - start)
+
+    def position(self, t: float) -> Points2D:
+        """``(N, 2)`` positions at time ``t`` [map units], t clamped to [0, duration]."""
+        return self.positions_at(np.array([t]))[0]
+
+    def velocity(self, t: float) -> Points2D:
+        """``(N, 2)`` feed-forward velocity at time ``t`` [map units/s]; zero after the end."""
+        if t < 0.0 or t >= self.duration:
+            return np.zeros((self.robots, 2))
+        interval = int(np.searchsorted(self.times, t, side="right") - 1)
+        span = self.times[interval + 1] - self.times[interval]
+        return (self.positions[interval + 1] - self.positions[interval]) / span
+
+
+@dataclass(frozen=True)
+class SolveFailure:
+    """Why a solve produced no trajectory.
+
+    Attributes:
+        reason: ipopt's return status, or a plain reason such as "targets not connected".
+        stage: which solve failed, e.g. "input", "straight", "joint", "decomposed: robot 3".
+    """
+
+    reason: str
+    stage: str
+
+
+@dataclass(frozen=True)
+class SolverState:
+    """Primal and dual solution of one NLP, for a warm start of the same shape.
+
+    Attributes:
+        shape: the cache key of the NLP (kind, robots, intervals, slots).
+        x: primal solution. lam_x, lam_g: bound and constraint multipliers.
+    """
+
+    shape: tuple[object, ...]
+    x: npt.NDArray[np.float64]
+    lam_x: npt.NDArray[np.float64]
+    lam_g: npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MotionPlan:
+    """What ``plan_motion`` returns.
+
+    Attributes:
+        trajectory: the timed motion; always passed the independent check, unless
+            the starts themselves violate it (then it is a halt).
+        method: "straight", "joint", "decomposed", or "fallback:<name>".
+        solve_ms: wall time of the whole call [ms].
+        failure: set when the NLP failed and a fallback was used.
+        solver_state: the NLP solution, to pass back as ``warm_start`` next time.
+    """
+
+    trajectory: Trajectory
+    method: str
+    solve_ms: float
+    failure: SolveFailure | None = None
+    solver_state: SolverState | None = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class TrajectoryCheck:
+    """Result of the independent sampled check of a trajectory.
+
+    Attributes:
+        max_edge: largest tree-edge distance seen [map units].
+        min_separation: smallest distance between any two robots [map units].
+        max_speed: largest robot speed [map units/s].
+        ok: every edge within link_range, every pair at least min_separation apart
+            (both up to the tolerance), and max_speed respected when given.
+        worst_edge: ``(parent, child)`` of max_edge, or None without edges.
+        worst_edge_time: when max_edge happened [s].
+        closest_pair: the robots of min_separation, or None for one robot.
+        closest_time: when min_separation happened [s].
+    """
+
+    max_edge: float
+    min_separation: float
+    max_speed: float
+    ok: bool
+    worst_edge: tuple[int, int] | None
+    worst_edge_time: float
+    closest_pair: tuple[int, int] | None
+    closest_time: float
