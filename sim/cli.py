@@ -34,7 +34,39 @@ def _build_parser() -> argparse.ArgumentParser:
     draw = commands.add_parser("map", help="render the ground-truth map with the start positions")
     draw.add_argument("scenario", help="scenario file, or the name of one in scenarios/")
     draw.add_argument("--out", type=Path, default=Path("map.png"), help="PNG to write (default map.png)")
+    run = commands.add_parser("run", help="run an exploration episode and record it")
+    run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: paper-sparse)")
+    run.add_argument("--robots", type=_positive_int("--robots"), help="N, overriding [pack] count")
+    run.add_argument("--rc", type=_positive_float("--rc"), help="R_c, overriding [comm] range")
+    run.add_argument("--rs", type=_positive_float("--rs"), help="R_s, overriding [sensing] range")
+    run.add_argument("--seed", type=int, help="run seed, overriding [run] seed")
+    run.add_argument("--planner", help="planner name, overriding [run] planner (default pack)")
+    run.add_argument("--out", type=Path, help="recording path (default logs/<scenario>-seed<S>.rrd)")
+    run.add_argument("--summary", type=Path, help="also write the summary JSON here")
+    run.add_argument("--no-record", action="store_true", help="do not write a recording")
+    run.add_argument("--quiet", action="store_true", help="no progress bar and no summary table")
     return parser
+
+
+def _positive(kind: type, flag: str, accepted: str):  # type: ignore[no-untyped-def]
+    def parse(text: str) -> object:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected {accepted}") from None
+        if value <= 0:
+            raise argparse.ArgumentTypeError(f"{flag} {text}: expected {accepted}")
+        return value
+
+    return parse
+
+
+def _positive_int(flag: str):  # type: ignore[no-untyped-def]
+    return _positive(int, flag, "an integer >= 1")
+
+
+def _positive_float(flag: str):  # type: ignore[no-untyped-def]
+    return _positive(float, flag, "a number > 0")
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -58,7 +90,13 @@ def _map(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"check": _check, "map": _map}
+def _run(args: argparse.Namespace) -> int:
+    from sim.run import run_command
+
+    return run_command(args)
+
+
+COMMANDS = {"check": _check, "map": _map, "run": _run}
 
 
 def main(argv: list[str] | None = None) -> int:

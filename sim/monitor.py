@@ -1,0 +1,34 @@
+"""The connectivity monitor: checks the real physics positions at every physics step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from planner.types import Points2D
+from sim.connectivity import bottleneck_edge
+
+
+@dataclass
+class ConnectivityMonitor:
+    """Counts the physics steps at which the pack is not connected under ``comm_range``.
+
+    Attributes:
+        comm_range: R_c [map units].
+        violations: steps whose minimum-spanning-tree bottleneck exceeded R_c.
+        min_margin: smallest ``R_c - bottleneck`` seen [map units]; negative after a violation.
+        steps: how many steps were observed.
+    """
+
+    comm_range: float
+    violations: int = 0
+    min_margin: float = field(default=float("inf"))
+    steps: int = 0
+
+    def observe(self, positions: Points2D) -> float:
+        """Check one step's ``(N, 2)`` positions; return this step's margin ``R_c - bottleneck``."""
+        margin = self.comm_range - bottleneck_edge(positions)
+        self.steps += 1
+        self.min_margin = min(self.min_margin, margin)
+        if margin < 0:
+            self.violations += 1
+        return margin

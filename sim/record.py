@@ -1,0 +1,157 @@
+"""The rerun recording: the only module that imports rerun.
+
+The ``.rrd`` file is written while the run goes (a file sink, flushed every
+iteration), so a run stopped with Ctrl-C or killed leaves a readable file holding
+every step up to that point. Layout (tests read it back; keep it stable):
+
+=========================== ================================ ==================================================
+entity                      when                             what
+=========================== ================================ ==================================================
+``config``                  static                           ``TextDocument``: the resolved scenario as TOML
+``world/obstacles``         static                           ``LineStrips2D``: closed ground-truth outlines
+``world/robots``            every physics step (``sim_time`` ``Points2D``: positions, radii, labels ``r0``, ``r1``…
+                            duration, ``physics_step`` seq.) in a fixed robot order
+``world/links``             every physics step               ``LineStrips2D``: the pairs within R_c
+``belief/map``              every iteration (``iteration``)  ``SegmentationImage``: 0 unknown, 1 free,
+                                                             2 occupied, 3 frontier (``AnnotationContext``)
+``plan/candidates``         every iteration                  ``Points2D`` labelled ``V=…, M=…``
+``plan/targets``            every iteration                  ``Points2D``
+``plan/paths``              every iteration                  ``LineStrips2D``: one per robot
+``plan/trajectories``       every iteration                  ``LineStrips2D``: one per robot, the timed knots
+``plan/start_robot``        every iteration                  ``Points2D``: the start robot (Algorithm 1)
+``plan/tree``               every iteration                  ``LineStrips2D``: the DFS tree at the targets
+``metrics/coverage``        every iteration                  ``Scalars``
+``metrics/min_link_margin`` every physics step               ``Scalars``: R_c - largest MST edge
+``metrics/nlp_ms``          every solve                      ``Scalars``
+``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks, end
+=========================== ================================ ==================================================
+
+The recording id is derived from the scenario name and seed, so two runs of the
+same scenario and seed give recordings that ``rerun rrd compare`` finds equal.
+"""
+
+from __future__ import annotations
+
+import uuid
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from planner.belief import BeliefMap
+from planner.types import Edges, Points2D
+from sim.world import World
+
+APPLICATION_ID = "packexplore"
+FRONTIER_CLASS = 3
+ANNOTATIONS = rr.AnnotationContext(
+    [
+        (0, "unknown", (40, 40, 48)),
+        (1, "free", (200, 200, 190)),
+        (2, "occupied", (30, 30, 30)),
+        (FRONTIER_CLASS, "frontier", (240, 120, 30)),
+    ]
+)
+
+
+def blueprint() -> rrb.Blueprint:
+    """The default layout: the 2D world beside the time series and the event log."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin="/", contents=["world/**", "belief/**", "plan/**"], name="pack"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="metrics", name="metrics"),
+                rrb.TextLogView(origin="events", name="events"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+class Recorder:
+    """Streams one run to ``path``.
+
+    Args:
+        path: the ``.rrd`` file to write; its folder is created.
+        run_key: a string naming the run (scenario and seed); it fixes the recording id.
+        radius: robot radius, logged with every position [map units].
+    """
+
+    def __init__(self, path: Path, run_key: str, radius: float) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self.radius = radius
+        recording_id = uuid.uuid5(uuid.NAMESPACE_URL, f"packexplore:{run_key}")
+        self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+        self.stream.save(path, default_blueprint=blueprint())
+        self.labels: list[str] = []
+
+    # ---- static ----
+    def start(self, config_toml: str, world: World, robots: int) -> None:
+        """Log the scenario, the ground-truth outlines and the annotation context."""
+        self.labels = [f"r{index}" for index in range(robots)]
+        self.stream.log("config", rr.TextDocument(config_toml, media_type="text/plain"), static=True)
+        outlines = [np.asarray(polygon.exterior.coords) for polygon in world.obstacles]
+        self.stream.log("world/obstacles", rr.LineStrips2D(outlines, colors=(90, 90, 90)), static=True)
+        self.stream.log("belief", ANNOTATIONS, static=True)
+
+    # ---- every physics step ----
+    def physics_step(self, step: int, sim_time: float, positions: Points2D, links: Edges, margin: float) -> None:
+        """Log the robots, their links and the link margin at one physics step."""
+        stream = self.stream
+        stream.set_time("physics_step", sequence=step)
+        stream.set_time("sim_time", duration=sim_time)
+        stream.log("world/robots", rr.Points2D(positions, radii=self.radius, labels=self.labels))
+        stream.log("world/links", rr.LineStrips2D(positions[links] if len(links) else []))
+        stream.log("metrics/min_link_margin", rr.Scalars(margin))
+
+    # ---- every iteration ----
+    def iteration(self, iteration: int, belief: BeliefMap, coverage: float) -> None:
+        """Log the belief map with its frontier, and the coverage."""
+        self.stream.set_time("iteration", sequence=iteration)
+        image = belief.cells.copy()
+        image[belief.frontier_mask()] = FRONTIER_CLASS
+        self.stream.log("belief/map", rr.SegmentationImage(image, draw_order=-10.0))
+        self.stream.log("metrics/coverage", rr.Scalars(coverage))
+
+    def plan(self, plan: object, trajectory_knots: np.ndarray | None) -> None:
+        """Log why the planner chose what it chose: candidates, targets, paths, tree, timing."""
+        stream = self.stream
+        candidates = getattr(plan, "candidates", np.zeros((0, 2)))
+        visibility = getattr(plan, "candidate_visibility", np.zeros(0))
+        metric = getattr(plan, "candidate_metric", np.zeros(0))
+        labels = [f"V={v:.2f}, M={m:.3g}" for v, m in zip(visibility, metric, strict=False)]
+        stream.log("plan/candidates", rr.Points2D(candidates, radii=0.8, labels=labels, colors=(120, 160, 255)))
+        targets = plan.targets  # type: ignore[attr-defined]
+        stream.log("plan/targets", rr.Points2D(targets, radii=1.2, labels=self.labels, colors=(60, 200, 90)))
+        stream.log("plan/paths", rr.LineStrips2D(list(plan.paths), colors=(60, 200, 90)))  # type: ignore[attr-defined]
+        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)  # type: ignore[attr-defined]
+        stream.log("plan/tree", rr.LineStrips2D(targets[edges] if len(edges) else [], colors=(255, 200, 60)))
+        start_robot = getattr(plan, "start_robot", None)
+        if start_robot is not None:
+            stream.log("plan/start_robot", rr.Points2D(targets[[start_robot]], radii=3.0, colors=(255, 60, 60)))
+        else:
+            stream.log("plan/start_robot", rr.Clear(recursive=False))
+        if trajectory_knots is not None:
+            strips = [trajectory_knots[:, robot, :] for robot in range(trajectory_knots.shape[1])]
+            stream.log("plan/trajectories", rr.LineStrips2D(strips, colors=(200, 120, 255)))
+
+    def nlp_ms(self, milliseconds: float) -> None:
+        """Log one trajectory solve time."""
+        self.stream.log("metrics/nlp_ms", rr.Scalars(milliseconds))
+
+    def event(self, text: str, level: str = "INFO") -> None:
+        """Log a mode switch, halt, fallback or the end of the run."""
+        self.stream.log("events", rr.TextLog(text, level=level))
+
+    # ---- lifetime ----
+    def flush(self) -> None:
+        """Push buffered data to the file, so a killed run keeps it."""
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Flush and close the file sink."""
+        self.stream.flush()
+        self.stream.disconnect()

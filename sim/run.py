@@ -1,0 +1,97 @@
+"""``packexplore run``: one recorded episode with a progress bar and a summary."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from sim.loop import Episode, Progress
+from sim.record import Recorder
+from sim.scenario import Scenario, load_scenario
+from sim.setup import prepare
+from sim.summary import Summary
+
+LOG_DIR = Path("logs")
+
+
+def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with the command-line flags applied (and re-validated)."""
+    changes: dict[str, dict[str, object]] = {}
+    if args.robots is not None:
+        changes.setdefault("pack", {})["count"] = args.robots
+    if args.rc is not None:
+        changes.setdefault("comm", {})["range"] = args.rc
+    if args.rs is not None:
+        changes.setdefault("sensing", {})["range"] = args.rs
+    if args.seed is not None:
+        changes.setdefault("run", {})["seed"] = args.seed
+    if args.planner is not None:
+        changes.setdefault("run", {})["planner"] = args.planner
+    return scenario.replace(**changes) if changes else scenario  # type: ignore[arg-type]
+
+
+def default_recording_path(scenario: Scenario) -> Path:
+    """``logs/<scenario>-seed<S>.rrd``."""
+    return LOG_DIR / f"{scenario.name}-seed{scenario.run.seed}.rrd"
+
+
+def print_summary(summary: Summary, recording: Path | None) -> None:
+    """The one-screen report at the end of a run."""
+    levels = ", ".join(f"{level}: {it if it is not None else '-'}" for level, it in summary.iterations_to_coverage.items())
+    nlp = summary.nlp
+    median = f"{nlp.median_ms:.1f} ms" if nlp.median_ms is not None else "-"
+    rows = [
+        ("scenario", f"{summary.scenario}  (planner {summary.planner}, N={summary.robots}, "
+                     f"R_c={summary.rc:g}, R_s={summary.rs:g}, seed {summary.seed})"),
+        ("termination", f"{summary.termination} after {summary.iterations} iterations"),
+        ("coverage", f"{summary.coverage_final:.3f}   iterations to coverage  {levels}"),
+        ("connectivity", f"{summary.connectivity_violations} violations, min link margin {summary.min_link_margin:.2f}"),
+        ("motion", f"sim time {summary.sim_time:.1f} s, path length {summary.path_length_total:.0f}, "
+                   f"{summary.halts} halts, {summary.collisions} obstacle contacts"),
+        ("trajectories", f"{nlp.solves} solves, {nlp.failures} failures, {nlp.fallbacks} fallbacks, median {median}"),
+        ("wall time", f"{summary.wall_s:.1f} s"),
+    ]  # fmt: skip
+    for name, text in rows:
+        print(f"{name:>13}  {text}")
+    if recording is not None:
+        print(f"\nview the run:  rerun {recording}")
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run one episode as the CLI asked; return the exit status."""
+    source = args.scenario or "paper-sparse (built in)"
+    scenario = apply_overrides(load_scenario(args.scenario), args)
+    setup = prepare(scenario, source)
+    recording = None if args.no_record else (args.out or default_recording_path(scenario))
+    recorder = Recorder(recording, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius) if recording else None
+    bar = tqdm(total=1.0, disable=args.quiet, unit="cov", bar_format="{l_bar}{bar}| {postfix}", file=sys.stderr)
+
+    def show(progress: Progress) -> None:
+        bar.n = min(progress.coverage, 1.0)
+        bar.set_description(f"iteration {progress.iteration}")
+        bar.set_postfix_str(f"coverage {progress.coverage:.3f}")
+
+    episode = Episode(setup, recorder, on_progress=show)
+    try:
+        summary = episode.run()
+    except KeyboardInterrupt:
+        bar.close()
+        summary = episode.summary
+        if recorder is not None:
+            recorder.close()
+        if args.summary:
+            summary.write(args.summary)
+        where = f"; {recording} holds every step up to here" if recording else ""
+        print(f"packexplore: interrupted at iteration {summary.iterations}{where}", file=sys.stderr)
+        return 130
+    bar.close()
+    if recorder is not None:
+        recorder.close()
+    if args.summary:
+        summary.write(args.summary)
+    if not args.quiet:
+        print_summary(summary, recording)
+    return 0

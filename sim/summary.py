@@ -1,0 +1,90 @@
+"""The run summary: a stable, documented JSON record of one episode.
+
+Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
+
+=============================== ==============================================================
+``scenario``, ``planner``       scenario name, planner name
+``robots``, ``rc``, ``rs``      N, R_c, R_s [map units]
+``robot_radius``, ``seed``      [map units]; the run seed
+``iterations``                  planning rounds executed
+``iterations_to_coverage``      ``{"0.5", "0.8", "0.9", "0.99"}`` -> first iteration at which
+                                coverage reached that level, or null
+``coverage_final``              coverage at the end (definition in ``sim/coverage.py``)
+``sim_time``                    simulated seconds [s]
+``path_length_total``           summed robot travel [map units]; ``path_length_per_robot`` a list
+``connectivity_violations``     physics steps at which the real positions were not connected
+``min_link_margin``             smallest ``R_c -`` largest MST edge over all steps [map units]
+``collisions``                  robot-obstacle contacts begun (pymunk collision ``begin``)
+``halts``                       times the execution guard stopped the pack
+``nlp``                         ``solves``, ``failures``, ``fallbacks``, ``median_ms``
+``wall_s``                      wall-clock seconds of the episode
+``termination``                 ``coverage target reached`` | ``no reachable frontier`` |
+                                ``max iterations`` | ``interrupted``
+=============================== ==============================================================
+
+``wall_s`` and ``nlp.median_ms`` are measurements of this machine; everything else is
+a deterministic function of the scenario and seed.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+COVERAGE_LEVELS = ("0.5", "0.8", "0.9", "0.99")
+TIMING_FIELDS = ("wall_s",)
+
+
+@dataclass
+class NlpStats:
+    """Trajectory-solve counters."""
+
+    solves: int = 0
+    failures: int = 0
+    fallbacks: int = 0
+    median_ms: float | None = None
+
+
+@dataclass
+class Summary:
+    """One episode's outcome; see the module docstring for the meaning of each field."""
+
+    scenario: str
+    planner: str
+    robots: int
+    rc: float
+    rs: float
+    robot_radius: float
+    seed: int
+    iterations: int = 0
+    iterations_to_coverage: dict[str, int | None] = field(default_factory=lambda: dict.fromkeys(COVERAGE_LEVELS))
+    coverage_final: float = 0.0
+    sim_time: float = 0.0
+    path_length_total: float = 0.0
+    path_length_per_robot: list[float] = field(default_factory=list)
+    connectivity_violations: int = 0
+    min_link_margin: float | None = None
+    collisions: int = 0
+    halts: int = 0
+    nlp: NlpStats = field(default_factory=NlpStats)
+    wall_s: float = 0.0
+    termination: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready data."""
+        return asdict(self)
+
+    def deterministic(self) -> dict[str, Any]:
+        """The fields that depend only on the scenario and seed (no wall-clock timings)."""
+        data = self.to_dict()
+        for key in TIMING_FIELDS:
+            data.pop(key)
+        data["nlp"].pop("median_ms")
+        return data
+
+    def write(self, path: Path) -> None:
+        """Write the summary as indented JSON."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
