@@ -120,6 +120,7 @@ def solve_decomposed(
     max_speed: float,
     min_separation: float,
     intervals: int,
+    assignment: str = "index",
     max_iterations: int = 200,
 ) -> Trajectory | SolveFailure:
     """Solve the hub pair, then each further robot given the solved ones (paper II-D).
@@ -127,7 +128,7 @@ def solve_decomposed(
     Arguments as ``nlp.solve_joint``. Costs N - 1 small NLP solves.
     """
     robots = len(paths)
-    grid = knot_grid(paths, intervals)
+    grid = knot_grid(paths, intervals, assignment)
     order = solve_order(robots, tree_edges)
     near = path_distances(paths) < min_separation * (1.0 + 1e-9)
     progress = grid.guess.copy()
@@ -147,7 +148,7 @@ def solve_decomposed(
             result = solve_joint_state(
                 [paths[parent], paths[robot]], np.array([[0, 1]]), link_range=link_range,
                 max_speed=max_speed, min_separation=min_separation, intervals=intervals,
-                max_iterations=max_iterations,
+                assignment=assignment, max_iterations=max_iterations,
             )
             if isinstance(result, SolveFailure):
                 return SolveFailure(reason=result.reason, stage=f"decomposed: pair {parent}-{robot}")

@@ -128,6 +128,26 @@ def grid_trajectory(grid: KnotGrid, progress: np.ndarray, durations: np.ndarray,
     return Trajectory(np.concatenate([[0.0], np.cumsum(np.maximum(durations, 0.0))]), positions)
 
 
+SEPARATION_ROUNDS = 4
+"""Solves of the joint NLP at most, each adding the pairs that came too close."""
+
+
+def pair_closest_approach(trajectory: Trajectory) -> npt.NDArray[np.float64]:
+    """``(N, N)`` exact smallest distance of every two robots over a piecewise-linear trajectory."""
+    first, second = np.triu_indices(trajectory.robots, k=1)
+    gap = trajectory.positions[:, first] - trajectory.positions[:, second]  # (S, P, 2)
+    result = np.full((trajectory.robots, trajectory.robots), np.inf)
+    if len(gap) == 1:
+        result[first, second] = np.linalg.norm(gap[0], axis=-1)
+        return result
+    here, along = gap[:-1], np.diff(gap, axis=0)
+    squared = np.sum(along * along, axis=-1)
+    fraction = np.clip(-np.sum(here * along, axis=-1) / np.where(squared > 0, squared, 1.0), 0.0, 1.0)
+    closest = np.linalg.norm(here + fraction[..., None] * along, axis=-1).min(axis=0)
+    result[first, second] = closest
+    return result
+
+
 def solve_joint_state(
     paths: list[Points2D],
     tree_edges: Edges,
@@ -136,22 +156,66 @@ def solve_joint_state(
     max_speed: float,
     min_separation: float,
     intervals: int,
+    assignment: str = "index",
     max_iterations: int = 200,
     warm_start: SolverState | None = None,
 ) -> tuple[Trajectory, SolverState] | SolveFailure:
-    """Solve the joint NLP; the trajectory with its solver state, or why it failed."""
+    """Solve the joint NLP; the trajectory with its solver state, or why it failed.
+
+    Without separation slots the NLP is convex (linear objective and speeds,
+    convex quadratic links), so ipopt's answer is global for the knot grid. Pairs
+    that then come too close get slots and the NLP is solved again, up to
+    SEPARATION_ROUNDS times, starting from the previous solution.
+    """
     robots = len(paths)
+    grid = knot_grid(paths, intervals, assignment)
+    candidates = set(close_pairs(paths, min_separation))
+    same_grid = warm_start is not None and warm_start.assignment == assignment
+    active = sorted(candidates & set(warm_start.pairs)) if same_grid and warm_start is not None else []
+    progress, durations = grid.guess, speed_bound_durations(grid.guess, max_speed)
+    for round_index in range(SEPARATION_ROUNDS):
+        result = _solve_once(
+            grid, paths, tree_edges, active, progress, durations, link_range=link_range, max_speed=max_speed,
+            min_separation=min_separation, max_iterations=max_iterations, assignment=assignment,
+            warm_start=warm_start if same_grid and round_index == 0 else None,
+        )
+        if isinstance(result, SolveFailure):
+            return result
+        trajectory, state, progress, durations = result
+        closest = pair_closest_approach(trajectory)
+        new = sorted(pair for pair in candidates - set(active) if closest[pair] < min_separation)
+        if not new:
+            return trajectory, state
+        active = sorted(set(active) | set(new))
+    return SolveFailure(reason=f"separation unresolved after {SEPARATION_ROUNDS} rounds", stage="joint")
+
+
+def _solve_once(
+    grid: KnotGrid,
+    paths: list[Points2D],
+    tree_edges: Edges,
+    pairs: list[tuple[int, int]],
+    progress: npt.NDArray[np.float64],
+    durations: npt.NDArray[np.float64],
+    *,
+    link_range: float,
+    max_speed: float,
+    min_separation: float,
+    max_iterations: int,
+    assignment: str,
+    warm_start: SolverState | None,
+) -> tuple[Trajectory, SolverState, npt.NDArray[np.float64], npt.NDArray[np.float64]] | SolveFailure:
+    """One joint solve with separation slots for ``pairs``, started at (progress, durations)."""
+    robots, intervals = len(paths), grid.intervals
     edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
-    grid = knot_grid(paths, intervals)
-    pairs = close_pairs(paths, min_separation)
     slots = slot_count(len(pairs))
     selection, radius = separation_rows(robots, pairs, slots, min_separation)
 
-    # ---- cold start: the grid's own progress, as fast as the slowest robot allows ----
-    guess_points = grid.points(grid.guess)  # (M + 1, N, 2)
+    # ---- start point: given progress, as fast as the slowest robot allows ----
+    guess_points = grid.points(progress)  # (M + 1, N, 2)
     normal_x, normal_y = separating_guess(selection @ guess_points[..., 0].T, selection @ guess_points[..., 1].T)
     x0 = np.concatenate([
-        grid.guess.ravel(order="F"), speed_bound_durations(grid.guess, max_speed),
+        progress.ravel(order="F"), np.maximum(durations, speed_bound_durations(progress, max_speed)),
         normal_x.ravel(order="F"), normal_y.ravel(order="F"),
     ])
     free = np.full(2 * slots * intervals, np.inf)
@@ -172,7 +236,9 @@ def solve_joint_state(
     knots = robots * (intervals + 1)
     progress = solution.x[:knots].reshape((robots, intervals + 1), order="F")
     durations = solution.x[knots : knots + intervals]
-    return grid_trajectory(grid, progress, durations, paths), solution.state
+    state = SolverState(solution.state.shape, solution.state.x, solution.state.lam_x, solution.state.lam_g,
+                        pairs=tuple(pairs), assignment=assignment)
+    return grid_trajectory(grid, progress, durations, paths), state, progress, durations
 
 
 def solve_joint(
@@ -183,6 +249,7 @@ def solve_joint(
     max_speed: float,
     min_separation: float,
     intervals: int,
+    assignment: str = "index",
     max_iterations: int = 200,
 ) -> Trajectory | SolveFailure:
     """Solve the joint NLP for the whole tree; the trajectory, or why it failed.
@@ -194,10 +261,11 @@ def solve_joint(
         max_speed: speed limit of every robot [map units/s].
         min_separation: smallest allowed distance of two robots [map units].
         intervals: M, the number of common knot intervals (>= segments of any path).
+        assignment: corner-to-knot rule of the grid, "index" or "arc" (paths.ASSIGNMENTS).
         max_iterations: ipopt iteration limit.
     """
     result = solve_joint_state(
-        paths, tree_edges, link_range=link_range, max_speed=max_speed,
-        min_separation=min_separation, intervals=intervals, max_iterations=max_iterations,
+        paths, tree_edges, link_range=link_range, max_speed=max_speed, min_separation=min_separation,
+        intervals=intervals, assignment=assignment, max_iterations=max_iterations,
     )
     return result if isinstance(result, SolveFailure) else result[0]

@@ -66,15 +66,24 @@ class KnotGrid:
         return np.swapaxes(self.offset + progress[..., None] * self.direction, 0, 1)
 
 
-def corner_knots(lengths: npt.NDArray[np.float64], intervals: int) -> npt.NDArray[np.int64]:
+ASSIGNMENTS = ("index", "arc")
+"""How corners go to knots: "index" puts every robot's j-th corner at the same knot
+(a pack that detours together turns together); "arc" orders corners as the
+synchronous schedule meets them (by arc-length fraction)."""
+
+
+def corner_knots(lengths: npt.NDArray[np.float64], intervals: int, assignment: str = "index") -> npt.NDArray[np.int64]:
     """Knot index of every vertex of one path, ``(n + 1,)`` for n segments.
 
-    Vertices go to the knot nearest their arc-length fraction (the synchronous
-    schedule's order of corners), kept strictly increasing so that every segment
-    gets at least one interval. Needs ``intervals >= n``.
+    Vertices go to the knot nearest their fraction (j / n for "index", arc length
+    for "arc"), kept strictly increasing so that every segment gets at least one
+    interval. Needs ``intervals >= n``.
     """
     count = len(lengths)
-    fraction = np.cumsum(lengths)[:-1] / np.sum(lengths)
+    if assignment == "arc":
+        fraction = np.cumsum(lengths)[:-1] / np.sum(lengths)
+    else:
+        fraction = np.arange(1, count) / count
     knots = np.rint(fraction * intervals).astype(np.int64)
     for j in range(count - 1):  # at most a few corners per path
         knots[j] = max(knots[j], knots[j - 1] + 1 if j > 0 else 1)
@@ -83,8 +92,8 @@ def corner_knots(lengths: npt.NDArray[np.float64], intervals: int) -> npt.NDArra
     return np.concatenate([[0], knots, [intervals]])
 
 
-def knot_grid(paths: list[Points2D], intervals: int) -> KnotGrid:
-    """Assign every robot's segments to ``intervals`` common knot intervals."""
+def knot_grid(paths: list[Points2D], intervals: int, assignment: str = "index") -> KnotGrid:
+    """Assign every robot's segments to ``intervals`` common knot intervals (see ASSIGNMENTS)."""
     robots = len(paths)
     shape = (robots, intervals + 1)
     offset, direction = np.zeros(shape + (2,)), np.zeros(shape + (2,))
@@ -97,7 +106,7 @@ def knot_grid(paths: list[Points2D], intervals: int) -> KnotGrid:
             continue
         lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
         cumulative = arc_lengths(path)
-        vertex_knot = corner_knots(lengths, intervals)
+        vertex_knot = corner_knots(lengths, intervals, assignment)
         segment = np.clip(np.searchsorted(vertex_knot, knot, side="right") - 1, 0, len(lengths) - 1)
         unit = (path[1:] - path[:-1]) / lengths[:, None]
         direction[robot] = unit[segment]

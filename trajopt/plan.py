@@ -11,7 +11,7 @@ from trajopt.check import check_trajectory
 from trajopt.decompose import solve_decomposed
 from trajopt.fallback import connected_prefix, halt
 from trajopt.nlp import interval_count, solve_joint_state
-from trajopt.paths import segment_count
+from trajopt.paths import ASSIGNMENTS, segment_count
 from trajopt.straight import solve_straight
 from trajopt.types import Edges, MotionPlan, Points2D, SolveFailure, SolverState, TrajOptConfig, Trajectory
 
@@ -110,14 +110,25 @@ def _solve(
     paths: list[Points2D], edges: Edges, link_range: float, max_speed: float, min_separation: float,
     config: TrajOptConfig, state: SolverState | None,
 ) -> tuple[Trajectory, SolverState | None] | SolveFailure:
-    """The configured multi-segment NLP."""
+    """The configured multi-segment NLP, on each corner assignment of the knot grid in turn."""
     intervals = interval_count(paths, config.intervals_per_segment)
-    arguments = dict(link_range=link_range, max_speed=max_speed, min_separation=min_separation,
-                     intervals=intervals, max_iterations=config.max_iterations)
-    if config.method == "decomposed":
-        result = solve_decomposed(paths, edges, **arguments)  # type: ignore[arg-type]
-        return result if isinstance(result, SolveFailure) else (result, None)
-    return solve_joint_state(paths, edges, warm_start=state, **arguments)  # type: ignore[arg-type]
+    single_segment = all(segment_count(path) <= 1 for path in paths)
+    assignments = ASSIGNMENTS[:1] if single_segment else ASSIGNMENTS  # one segment: no corners to assign
+    if state is not None and state.assignment in assignments:  # the assignment that worked last time first
+        assignments = (state.assignment, *(a for a in assignments if a != state.assignment))
+    reasons = []
+    for assignment in assignments:
+        arguments = dict(link_range=link_range, max_speed=max_speed, min_separation=min_separation,
+                         intervals=intervals, assignment=assignment, max_iterations=config.max_iterations)
+        if config.method == "decomposed":
+            result = solve_decomposed(paths, edges, **arguments)  # type: ignore[arg-type]
+            solved = result if isinstance(result, SolveFailure) else (result, None)
+        else:
+            solved = solve_joint_state(paths, edges, warm_start=state, **arguments)  # type: ignore[arg-type]
+        if not isinstance(solved, SolveFailure):
+            return solved
+        reasons.append(f"{assignment}: {solved.reason} ({solved.stage})")
+    return SolveFailure(reason="; ".join(reasons), stage=config.method)
 
 
 def _configuration_failure(

@@ -143,12 +143,16 @@ class SolverState:
     Attributes:
         shape: the cache key of the NLP (kind, robots, intervals, slots).
         x: primal solution. lam_x, lam_g: bound and constraint multipliers.
+        pairs: robot pairs that had separation constraints (joint NLP).
+        assignment: the knot grid's corner assignment (joint NLP).
     """
 
     shape: tuple[object, ...]
     x: npt.NDArray[np.float64]
     lam_x: npt.NDArray[np.float64]
     lam_g: npt.NDArray[np.float64]
+    pairs: tuple[tuple[int, int], ...] = ()
+    assignment: str = ""
 
 
 @dataclass(frozen=True)
