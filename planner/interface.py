@@ -1,0 +1,114 @@
+"""The planner seam: what every planner (the paper's pack planner, later baselines)
+takes and returns, and the registry the run loop picks them from.
+
+The run loop calls ``plan`` once per iteration with the current belief and robot
+positions, hands ``paths`` and ``tree_edges`` to the trajectory stage (which times the
+paths so that every tree link stays within ``link_range``), tracks them, senses, and
+repeats. The debug fields say why each choice was made; only the recorder logs them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.belief import BeliefMap
+from planner.config import PackSpec, PlannerConfig
+from planner.types import Edges, Point2D, Points2D
+
+MODES = ("dfs", "frontier", "done")
+NO_REACHABLE_FRONTIER = "no reachable frontier"
+
+
+@dataclass(frozen=True)
+class PackPlan:
+    """One planning iteration's answer.
+
+    Attributes:
+        targets: ``(N, 2)`` where each robot goes [map units].
+        paths: one ``(K_i, 2)`` polyline per robot from its current position to its
+            target, clear of the inflated known obstacles; a robot that stays has a
+            one-row path [map units].
+        tree_edges: ``(E, 2)`` parent -> child robot indices; a spanning tree of the pack.
+        mode: ``"dfs"`` (Algorithms 1-2), ``"frontier"`` (Algorithm 3) or ``"done"``.
+        termination: why the planner has nothing left to do (``"no reachable frontier"``),
+            else None.
+        link_range: every tree link is at most this long, at the current positions and
+            at the targets [map units]; R_c * (1 - margin) unless the pack had already
+            drifted further apart and the planner held it in place.
+        start_robot: the DFS root: Algorithm 1's start robot, or Algorithm 3's leader.
+        candidates: ``(M, 2)`` every candidate point evaluated [map units].
+        candidate_visibility: ``(M,)`` visibility gain V of each candidate.
+        candidate_metric: ``(M,)`` metric gain M = V / d of each (V for the start robot's).
+        candidate_robot: ``(M,)`` the robot each candidate was evaluated for.
+        frontier_goal: ``(2,)`` Algorithm 3's goal, or None [map units].
+        leader_path: ``(K, 2)`` the leader's whole shortest path to the frontier goal,
+            or None [map units].
+    """
+
+    targets: Points2D
+    paths: list[Points2D]
+    tree_edges: Edges
+    mode: str
+    termination: str | None
+    link_range: float
+    start_robot: int | None = None
+    candidates: Points2D = field(default_factory=lambda: np.empty((0, 2)))
+    candidate_visibility: npt.NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
+    candidate_metric: npt.NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
+    candidate_robot: npt.NDArray[np.int64] = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    frontier_goal: Point2D | None = None
+    leader_path: Points2D | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode={self.mode!r}: one of {', '.join(MODES)}")
+
+
+class Planner(Protocol):
+    """Anything that turns a belief and the robots' positions into a ``PackPlan``.
+
+    Planners may keep state between calls (a blacklist, a stall counter, a mode).
+    """
+
+    name: str
+
+    def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
+        """Plan one iteration from ``(N, 2)`` current positions."""
+        ...
+
+
+PlannerFactory = Callable[[PlannerConfig, PackSpec, np.random.Generator], Planner]
+_REGISTRY: dict[str, PlannerFactory] = {}
+
+
+def register_planner(name: str, factory: PlannerFactory) -> None:
+    """Make ``make_planner(name, ...)`` build planners with ``factory(config, spec, rng)``."""
+    if name in _REGISTRY:
+        raise ValueError(f"planner={name!r}: already registered")
+    _REGISTRY[name] = factory
+
+
+def known_planners() -> list[str]:
+    """Names ``make_planner`` accepts."""
+    return sorted(_REGISTRY)
+
+
+def make_planner(name: str, config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) -> Planner:
+    """Build the planner registered as ``name``; ValueError lists the known names."""
+    if name not in _REGISTRY:
+        raise ValueError(f"planner={name!r}: one of {', '.join(known_planners())}")
+    return _REGISTRY[name](config, spec, rng)
+
+
+def _make_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) -> Planner:
+    from planner.pack import PackPlanner  # planner.pack imports this module
+
+    return PackPlanner(config, spec)
+
+
+register_planner("pack", _make_pack)

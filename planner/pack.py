@@ -1,0 +1,403 @@
+"""The paper's pack planner: Algorithms 1-3 (section II-C and II-E).
+
+Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
+
+* **DFS mode** (Algorithms 1 and 2). The start robot A is the one with the largest
+  visibility gain where it stands; it moves to the best-V point of ``angles``
+  candidates on a circle of ``step_radius`` around it. A depth-first walk of the
+  connection graph of the *current* positions then places every other robot B on
+  the circle of radius R_c * (1 - margin) around its parent's *new* position, at the
+  candidate with the largest metric gain M = V / d, d the shortest-path length from
+  B's current position. The walk's tree is a spanning tree of the current graph and
+  every link has the same ends at the targets, so straight synchronous motion keeps
+  each link in range by convexity.
+* **Frontier mode** (Algorithm 3) takes over when the best V of all candidates is
+  below ``gain_threshold`` or coverage has not grown for ``stall_iterations``
+  iterations. Decision: the goal and its robot are the (robot, frontier goal) pair
+  with the largest metric gain over all robots, not a fixed "robot 1". Decision:
+  the pack does not jump to the goal in one plan. Each iteration the leader steps
+  ``step_radius`` along its shortest path to the goal and the same DFS, rooted at
+  the leader, chains the others behind it within R_c * (1 - margin); with V ~ 0
+  everywhere the metric gain ties and the tie-break (shortest d) makes each robot
+  trail its parent. So a long journey is a sequence of connected configurations of
+  about one hop each, and ``leader_path`` carries the whole route for the recorder.
+* **Done**: frontier mode found no reachable, non-blacklisted frontier goal; the
+  plan holds every robot and says ``termination = "no reachable frontier"``.
+
+A frontier goal is dropped when its neighbourhood stops being frontier (explored on
+the way), and counted as a failed attempt when the leader reaches it and the
+frontier is still there, when it becomes unreachable, or when the leader's remaining
+distance has not shrunk for ``stall_iterations`` iterations. ``blacklist_after``
+failures blacklist it. Each of those paths ends in another goal or in "done", so a
+pack that stops making progress changes mode instead of looping.
+
+A robot with no admissible candidate (inside the map, clear of the inflated known
+obstacles, ``2 * radius + clearance`` from the targets already assigned, reachable)
+first stays put if its parent's new position is within range, then tries circles of
+2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
+the whole pack holds still this iteration, which keeps every link as it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.belief import OCCUPIED, BeliefMap
+from planner.config import PackSpec, PlannerConfig
+from planner.frontier import Blacklist, frontier_goals
+from planner.gain import VisibilityGain, metric_gain
+from planner.graph import edge_lengths, spanning_tree, tree_edges
+from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
+from planner.paths import Roadmap, SourceDistances, build_roadmap, point_along
+from planner.types import Point2D, Points2D
+
+FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
+"""Radii of the inner candidate circles tried when the outer one has nothing admissible
+[fraction of the link range]."""
+
+PATH_SAMPLE_STEP = 0.5
+"""Spacing of the points on the parent's path tried as a last resort [map units]."""
+
+GOAL_REACHED = 1.0
+"""The leader has reached its frontier goal within this distance [map units]."""
+
+GOAL_FRONTIER_RADIUS = 2
+"""A goal still counts as frontier while a frontier cell lies this close [cells]."""
+
+PROGRESS = 0.5
+"""The leader progresses when its remaining distance shrinks by this much [map units]."""
+
+LINK_TOLERANCE = 1e-6
+"""Float slack of the tree-link assertion [map units]."""
+
+
+class _Stuck(Exception):
+    """A robot has no position that keeps the tree connected; the pack holds."""
+
+
+@dataclass
+class _Round:
+    """What one ``plan`` call shares: the inputs, their derived maps, and the growing answer."""
+
+    belief: BeliefMap
+    positions: Points2D
+    roadmap: Roadmap
+    gain: VisibilityGain
+    distances: SourceDistances
+    targets: Points2D = field(init=False)
+    paths: list[Points2D] = field(init=False)
+    assigned: npt.NDArray[np.bool_] = field(init=False)
+    candidates: list[Points2D] = field(default_factory=list)
+    visibility: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    metric: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    robot: list[npt.NDArray[np.int64]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every assignment and candidate (before another attempt)."""
+        self.targets = self.positions.copy()
+        self.paths = [position[None].copy() for position in self.positions]
+        self.assigned = np.zeros(len(self.positions), dtype=bool)
+        self.candidates, self.visibility, self.metric, self.robot = [], [], [], []
+
+    def record(self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray) -> None:
+        self.candidates.append(points)
+        self.visibility.append(visibility)
+        self.metric.append(metric)
+        self.robot.append(np.full(len(points), robot, dtype=np.int64))
+
+    def assign(self, robot: int, target: Point2D, path: Points2D) -> None:
+        self.targets[robot] = target
+        self.paths[robot] = path
+        self.assigned[robot] = True
+
+
+class PackPlanner:
+    """The paper's planner; keeps its mode, stall counter and blacklist between calls.
+
+    Args:
+        config: tuning.
+        spec: the pack's ranges and robot radius.
+    """
+
+    name = "pack"
+
+    def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
+        self.config = config
+        self.spec = spec
+        self.blacklist = Blacklist(radius=spec.sensing_range / 4, limit=config.blacklist_after)
+        self._stall = 0
+        self._last_known: int | None = None
+        self._goal: Point2D | None = None
+        self._leader = 0
+        self._goal_best = np.inf
+        self._goal_stall = 0
+        self._roadmap_key: tuple[int, bytes] | None = None
+        self._roadmap: Roadmap | None = None
+
+    @property
+    def link_range(self) -> float:
+        """R_c * (1 - margin): the longest link a plan contains [map units]."""
+        return self.spec.link_range(self.config.margin)
+
+    @property
+    def step_radius(self) -> float:
+        """Radius of the start robot's candidate circle and the leader's hop [map units]."""
+        return self.config.step_radius if self.config.step_radius is not None else self.spec.comm_range
+
+    @property
+    def spacing(self) -> float:
+        """Least distance between two targets: 2 * radius + clearance [map units]."""
+        return 2 * self.spec.robot_radius + self.config.clearance
+
+    # ---- one iteration ----
+
+    def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
+        """Plan one iteration from ``(N, 2)`` current positions."""
+        positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
+        self._count_stall(belief)
+        roadmap = self.roadmap(belief)
+        round_ = _Round(
+            belief,
+            positions,
+            roadmap,
+            VisibilityGain(belief, self.spec.sensing_range),
+            roadmap.distances_from(positions),
+        )
+        if self._goal is not None:
+            self._review_goal(round_)
+        if self._goal is None:
+            plan, best_visibility = self._dfs_plan(round_)
+            if best_visibility >= self.config.gain_threshold and self._stall < self.config.stall_iterations:
+                return plan
+            self._stall = 0
+            round_.reset()
+            if not self._choose_goal(round_):
+                return self._hold(round_, 0, "done", NO_REACHABLE_FRONTIER)
+        return self._frontier_plan(round_)
+
+    def roadmap(self, belief: BeliefMap) -> Roadmap:
+        """The roadmap of ``belief``'s known obstacles, reused while they do not change."""
+        occupied = belief.cells == OCCUPIED
+        key = (hash(np.packbits(occupied).tobytes()), bytes(str(occupied.shape), "ascii"))
+        if self._roadmap is None or key != self._roadmap_key:
+            self._roadmap = build_roadmap(
+                belief,
+                inflation=self.spec.robot_radius + self.config.clearance,
+                border=self.spec.robot_radius,
+                simplify_tolerance=self.config.simplify_tolerance,
+            )
+            self._roadmap_key = key
+        return self._roadmap
+
+    def _count_stall(self, belief: BeliefMap) -> None:
+        known = int(np.count_nonzero(belief.known))
+        grew = self._last_known is None or known > self._last_known
+        self._stall = 0 if grew else self._stall + 1
+        self._last_known = known
+
+    # ---- Algorithms 1 and 2 ----
+
+    def _dfs_plan(self, round_: _Round) -> tuple[PackPlan, float]:
+        """Algorithm 1 (start robot) then Algorithm 2 (DFS); also the best V seen."""
+        # Algorithm 1: the start robot has the largest visibility gain where it stands.
+        start = int(np.argmax(round_.gain(round_.positions)))
+        candidates = _circle(round_.positions[start], self.step_radius, self.config.angles)
+        visibility = round_.gain(candidates)
+        distance, via = round_.distances.to(start, candidates)
+        round_.record(start, candidates, visibility, visibility)
+        admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance)
+        if admissible.any():
+            best = _best(visibility, distance, admissible)
+            round_.assign(start, candidates[best], round_.distances.path(start, candidates[best], via[best]))
+        else:
+            round_.assign(start, round_.positions[start], round_.paths[start])
+        plan = self._tree_plan(round_, start, "dfs")
+        best_visibility = float(np.concatenate(round_.visibility).max(initial=0.0))
+        return plan, best_visibility
+
+    def _tree_plan(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan:
+        """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan."""
+        order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
+        try:
+            for child in order[1:]:
+                self._place(round_, int(child), int(parent[child]))
+        except _Stuck:
+            return self._hold(round_, root, mode, None, order, parent)
+        return self._package(round_, root, mode, None, tree_edges(order, parent), self.link_range, **debug)
+
+    def _place(self, round_: _Round, robot: int, parent: int) -> None:
+        """Algorithm 2's step for one robot: best metric gain around the parent's new position."""
+        centre = round_.targets[parent]
+        candidates = _circle(centre, self.link_range, self.config.angles)
+        if self._place_among(round_, robot, candidates, record=True):
+            return
+        # No admissible candidate: keep the tree connected another way.
+        here = round_.positions[robot]
+        if np.linalg.norm(here - centre) <= self.link_range and self._spaced(round_, here[None])[0]:
+            round_.assign(robot, here, here[None].copy())
+            return
+        rings = np.concatenate([_circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
+        if self._place_among(round_, robot, rings, record=False):
+            return
+        along = _samples_near_end(round_.paths[parent], self.link_range)
+        if self._place_among(round_, robot, along, record=False):
+            return
+        raise _Stuck
+
+    def _place_among(self, round_: _Round, robot: int, candidates: Points2D, record: bool) -> bool:
+        """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
+        visibility = round_.gain(candidates)
+        distance, via = round_.distances.to(robot, candidates)
+        metric = metric_gain(visibility, distance)
+        if record:
+            round_.record(robot, candidates, visibility, metric)
+        admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
+        if not admissible.any():
+            return False
+        best = _best(metric, distance, admissible)
+        round_.assign(robot, candidates[best], round_.distances.path(robot, candidates[best], via[best]))
+        return True
+
+    def _spaced(self, round_: _Round, points: Points2D) -> npt.NDArray[np.bool_]:
+        """``(M,)`` True where a point keeps ``spacing`` from every target assigned so far."""
+        taken = round_.targets[round_.assigned]
+        if len(taken) == 0:
+            return np.ones(len(points), dtype=bool)
+        gaps = np.linalg.norm(points[:, None, :] - taken[None], axis=2)
+        return np.all(gaps >= self.spacing, axis=1)
+
+    # ---- Algorithm 3 ----
+
+    def _choose_goal(self, round_: _Round) -> bool:
+        """Pick the (robot, frontier goal) pair with the largest metric gain; False if none is reachable."""
+        goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
+        points = goals.points[self.blacklist.allowed(goals.points)]
+        if len(points) == 0:
+            return False
+        visibility = round_.gain(points)
+        distance, _ = round_.distances.to_all(points)  # (N, G)
+        metric = metric_gain(visibility[None, :], distance)
+        reachable = np.isfinite(distance)
+        if not reachable.any():
+            return False
+        flat = _best(metric.ravel(), distance.ravel(), reachable.ravel())
+        leader, goal = np.unravel_index(flat, distance.shape)
+        self._leader, self._goal = int(leader), points[goal].copy()
+        self._goal_best, self._goal_stall = float(distance[leader, goal]), 0
+        round_.record(self._leader, points, visibility, metric[leader])
+        return True
+
+    def _review_goal(self, round_: _Round) -> None:
+        """Drop the frontier goal when it is explored, reached, unreachable or stalled."""
+        assert self._goal is not None
+        remaining = float(round_.distances.to(self._leader, self._goal)[0][0])
+        rows, cols = np.floor(self._goal[::-1]).astype(int)
+        near = round_.belief.frontier_mask()[
+            max(rows - GOAL_FRONTIER_RADIUS, 0) : rows + GOAL_FRONTIER_RADIUS + 1,
+            max(cols - GOAL_FRONTIER_RADIUS, 0) : cols + GOAL_FRONTIER_RADIUS + 1,
+        ]
+        if not near.any():
+            self._goal = None  # explored on the way: a success
+            return
+        if remaining < self._goal_best - PROGRESS:
+            self._goal_best, self._goal_stall = remaining, 0
+        else:
+            self._goal_stall += 1
+        failed = (
+            remaining <= GOAL_REACHED
+            or not np.isfinite(remaining)
+            or self._goal_stall >= self.config.stall_iterations
+        )
+        if failed:
+            self.blacklist.fail(self._goal)
+            self._goal = None
+
+    def _frontier_plan(self, round_: _Round) -> PackPlan:
+        """The leader hops along its shortest path to the goal; the DFS chains the rest behind it."""
+        assert self._goal is not None
+        leader = self._leader
+        distance, via = round_.distances.to(leader, self._goal)
+        route = round_.distances.path(leader, self._goal, int(via[0]))
+        hop, hop_path = point_along(route, self.step_radius)
+        round_.assign(leader, hop, hop_path)
+        return self._tree_plan(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+
+    # ---- packaging ----
+
+    def _hold(
+        self,
+        round_: _Round,
+        root: int,
+        mode: str,
+        termination: str | None,
+        order: npt.NDArray[np.intp] | None = None,
+        parent: npt.NDArray[np.intp] | None = None,
+    ) -> PackPlan:
+        """Every robot stays where it is; the tree's links stay as long as they are."""
+        if order is None or parent is None:
+            order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
+        edges = tree_edges(order, parent)
+        round_.targets = round_.positions.copy()
+        round_.paths = [position[None].copy() for position in round_.positions]
+        longest = float(edge_lengths(round_.positions, edges).max(initial=0.0))
+        return self._package(round_, root, mode, termination, edges, max(self.link_range, longest))
+
+    def _package(
+        self,
+        round_: _Round,
+        root: int,
+        mode: str,
+        termination: str | None,
+        edges: np.ndarray,
+        link_range: float,
+        frontier_goal: Point2D | None = None,
+        leader_path: Points2D | None = None,
+    ) -> PackPlan:
+        lengths = edge_lengths(round_.targets, edges)
+        if np.any(lengths > link_range + LINK_TOLERANCE):
+            raise AssertionError(f"tree link of {lengths.max():.6g} exceeds the link range {link_range:.6g}")
+        has_candidates = bool(round_.candidates)
+        return PackPlan(
+            targets=round_.targets.copy(),
+            paths=list(round_.paths),
+            tree_edges=np.asarray(edges, dtype=np.int64).reshape(-1, 2),
+            mode=mode,
+            termination=termination,
+            link_range=float(link_range),
+            start_robot=root,
+            candidates=np.concatenate(round_.candidates) if has_candidates else np.empty((0, 2)),
+            candidate_visibility=np.concatenate(round_.visibility) if has_candidates else np.empty(0),
+            candidate_metric=np.concatenate(round_.metric) if has_candidates else np.empty(0),
+            candidate_robot=np.concatenate(round_.robot) if has_candidates else np.empty(0, dtype=np.int64),
+            frontier_goal=frontier_goal,
+            leader_path=leader_path,
+        )
+
+
+def _circle(centre: Point2D, radius: float, angles: int) -> Points2D:
+    """``(angles, 2)`` points on a circle, the first at 0 deg (the paper's 0, 30, ..., 330 deg)."""
+    theta = np.arange(angles) * (2 * np.pi / angles)
+    return np.asarray(centre, dtype=np.float64) + radius * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+
+
+def _best(score: np.ndarray, distance: np.ndarray, admissible: np.ndarray) -> int:
+    """Index of the admissible entry with the largest score; ties go to the shortest distance."""
+    chosen = np.flatnonzero(admissible)
+    order = np.lexsort((distance[chosen], -score[chosen]))
+    return int(chosen[order[0]])
+
+
+def _samples_near_end(path: Points2D, reach: float) -> Points2D:
+    """Points along ``path``, every ``PATH_SAMPLE_STEP``, within ``reach`` of its end, nearest the end last."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    reversed_path = path[::-1]
+    total = float(np.linalg.norm(np.diff(reversed_path, axis=0), axis=1).sum())
+    arcs = np.arange(PATH_SAMPLE_STEP, min(total, reach) + 1e-9, PATH_SAMPLE_STEP)
+    points = np.array([point_along(reversed_path, arc)[0] for arc in arcs]).reshape(-1, 2)
+    return points[np.linalg.norm(points - path[-1], axis=1) <= reach]

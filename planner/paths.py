@@ -1,0 +1,392 @@
+"""Shortest obstacle-avoiding paths on the known map (paper section III: Dijkstra
+over a visibility graph).
+
+Only known OCCUPIED cells are obstacles; unknown space is optimistic (free). The
+roadmap is rebuilt from the belief every planning iteration:
+
+1. the occupied cells are dilated by one cell on the grid, which joins a lidar's
+   thin, scattered hits into solid walls;
+2. the cells become polygons (one box per horizontal run, unioned), simplified by
+   ``simplify_tolerance`` and then inflated with mitre joins. Simplifying may cut
+   into a polygon by at most the tolerance, so the buffer distance is grown by it:
+   the result still covers every point closer than ``inflation`` to an occupied
+   cell. Mitre joins keep a wall a handful of vertices, unlike round ones;
+3. the visibility graph's vertices are the convex corners of the inflated
+   obstacles (a shortest path only bends there), pushed out by ``VERTEX_PUSH`` so
+   that a path touching a corner does not count as entering it. Only bitangent
+   edges are kept (the line is tangent to the obstacle at both ends); edges are
+   tested in one batch against the obstacles' prepared geometry.
+
+Dijkstra runs in ``scipy.sparse.csgraph``. A source standing inside an inflated
+obstacle (a robot pushed close to a wall) may leave that obstacle: its own first
+edges ignore the obstacle piece it stands in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import scipy.ndimage as ndimage
+import shapely
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from planner.belief import OCCUPIED, BeliefMap
+from planner.types import Point2D, Points2D
+
+VERTEX_PUSH = 0.02
+"""How far graph vertices sit outside the inflated outline [map units]."""
+
+_NO_PART = -1
+
+
+@dataclass(frozen=True)
+class Roadmap:
+    """Inflated known obstacles and their reduced visibility graph.
+
+    Attributes:
+        width: map width W [map units].
+        height: map height H [map units].
+        border: robot centres stay this far inside the map's edge [map units].
+        obstacles: the inflated obstacles as one (Multi)Polygon, possibly empty.
+        vertices: ``(V, 2)`` graph vertices [map units].
+        graph: ``(V, V)`` sparse edge lengths, symmetric [map units].
+    """
+
+    width: float
+    height: float
+    border: float
+    obstacles: shapely.Geometry
+    vertices: Points2D
+    graph: csr_matrix
+    _parts: npt.NDArray[np.object_]
+    _part_tree: shapely.STRtree
+    _neighbours: npt.NDArray[np.float64]  # (V, 2, 2) ring neighbours of each vertex
+
+    # ---- point and segment tests ----
+
+    def in_map(self, points: Points2D) -> npt.NDArray[np.bool_]:
+        """``(M,)`` True where a robot centred there stays ``border`` inside the map."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        return (
+            (points[:, 0] >= self.border)
+            & (points[:, 0] <= self.width - self.border)
+            & (points[:, 1] >= self.border)
+            & (points[:, 1] <= self.height - self.border)
+        )
+
+    def part_containing(self, points: Points2D) -> npt.NDArray[np.intp]:
+        """``(M,)`` index of the inflated obstacle piece holding each point, or -1."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        result = np.full(len(points), _NO_PART, dtype=np.intp)
+        if len(points) == 0 or len(self._parts) == 0:
+            return result
+        which, part = self._part_tree.query(shapely.points(points), predicate="intersects")
+        result[which] = part
+        return result
+
+    def is_clear(self, points: Points2D) -> npt.NDArray[np.bool_]:
+        """``(M,)`` True where a point is inside the map and outside every inflated obstacle."""
+        return self.in_map(points) & (self.part_containing(points) == _NO_PART)
+
+    def segments_clear(
+        self, starts: Points2D, ends: Points2D, ignore_part: npt.NDArray[np.intp] | None = None
+    ) -> npt.NDArray[np.bool_]:
+        """``(E,)`` True where the segment ``starts[i] -> ends[i]`` misses every obstacle.
+
+        Args:
+            starts: ``(E, 2)`` segment starts [map units].
+            ends: ``(E, 2)`` segment ends [map units].
+            ignore_part: ``(E,)`` obstacle piece each segment may cross (the one its
+                start stands in), or -1.
+        """
+        starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+        ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
+        clear = np.ones(len(starts), dtype=bool)
+        if len(starts) == 0 or len(self._parts) == 0:
+            return clear
+        lines = shapely.linestrings(np.stack([starts, ends], axis=1))
+        ignore = np.full(len(lines), _NO_PART) if ignore_part is None else np.asarray(ignore_part)
+        for part in np.unique(ignore):  # one batch per obstacle piece a start stands in; usually none
+            chosen = ignore == part
+            clear[chosen] = ~shapely.intersects(self._obstacles_without(int(part)), lines[chosen])
+        return clear
+
+    def _obstacles_without(self, part: int) -> shapely.Geometry:
+        """The prepared obstacles, less piece ``part`` (all of them for -1)."""
+        if part == _NO_PART:
+            return self.obstacles
+        others = shapely.multipolygons(np.delete(self._parts, part))
+        shapely.prepare(others)
+        return others
+
+    # ---- shortest paths ----
+
+    def distances_from(self, sources: Points2D) -> SourceDistances:
+        """Dijkstra from every source at once; query it with ``SourceDistances.to``."""
+        return SourceDistances(self, np.asarray(sources, dtype=np.float64).reshape(-1, 2))
+
+    def _visible_vertices(self, points: Points2D, ignore_part: npt.NDArray[np.intp] | None) -> npt.NDArray[np.bool_]:
+        """``(P, V)`` True where the segment point -> vertex is clear and tangent at the vertex."""
+        count, vertex_count = len(points), len(self.vertices)
+        if vertex_count == 0 or count == 0:
+            return np.zeros((count, vertex_count), dtype=bool)
+        tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])
+        rows, cols = np.nonzero(tangent)
+        ignore = None if ignore_part is None else ignore_part[rows]
+        clear = self.segments_clear(points[rows], self.vertices[cols], ignore)
+        visible = np.zeros((count, vertex_count), dtype=bool)
+        visible[rows[clear], cols[clear]] = True
+        return visible
+
+
+class SourceDistances:
+    """Shortest-path distances from a few sources to the graph, for many targets."""
+
+    def __init__(self, roadmap: Roadmap, sources: Points2D) -> None:
+        self.roadmap = roadmap
+        self.sources = sources
+        self._source_part = roadmap.part_containing(sources)
+        vertex_count = len(roadmap.vertices)
+        visible = roadmap._visible_vertices(sources, self._source_part)
+        rows, cols = np.nonzero(visible)
+        lengths = np.linalg.norm(sources[rows] - roadmap.vertices[cols], axis=1)
+        graph = roadmap.graph.tocoo()
+        # Source nodes only have outgoing edges, so no path passes through a source
+        # (a source inside an obstacle would otherwise be a shortcut through it).
+        size = vertex_count + len(sources)
+        full = csr_matrix(
+            (
+                np.concatenate([graph.data, lengths]),
+                (np.concatenate([graph.row, vertex_count + rows]), np.concatenate([graph.col, cols])),
+            ),
+            shape=(size, size),
+        )
+        self._distance, self._predecessor = dijkstra(
+            full, directed=True, indices=np.arange(vertex_count, size), return_predecessors=True
+        )
+        self._vertex_count = vertex_count
+
+    def to(self, source: int, targets: Points2D) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
+        """Shortest distance from ``sources[source]`` to each target.
+
+        Returns:
+            ``(M,)`` distances (inf if unreachable) [map units] and ``(M,)`` the last
+            graph vertex before each target (-1 for the straight segment), for ``path``.
+        """
+        distance, via = self.to_all(np.asarray(targets, dtype=np.float64).reshape(-1, 2), [source])
+        return distance[0], via[0]
+
+    def to_all(
+        self, targets: Points2D, sources: list[int] | None = None
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
+        """``(S, M)`` distances and last vertices from the chosen sources (all by default)."""
+        roadmap = self.roadmap
+        chosen = np.arange(len(self.sources)) if sources is None else np.asarray(sources, dtype=np.intp)
+        targets = np.asarray(targets, dtype=np.float64).reshape(-1, 2)
+        count = len(targets)
+        pair_source = np.repeat(chosen, count)
+        pair_target = np.tile(np.arange(count), len(chosen))
+        starts = self.sources[pair_source]
+        direct = roadmap.segments_clear(starts, targets[pair_target], self._source_part[pair_source])
+        distance = np.where(direct, np.linalg.norm(targets[pair_target] - starts, axis=1), np.inf)
+        distance = distance.reshape(len(chosen), count)
+        via = np.full((len(chosen), count), -1, dtype=np.intp)
+        blocked = ~direct.reshape(len(chosen), count)
+        need = np.nonzero(blocked.any(axis=0))[0]
+        if len(need) and self._vertex_count:
+            visible = roadmap._visible_vertices(targets[need], None)  # (Q, V)
+            leg = np.linalg.norm(targets[need][:, None, :] - roadmap.vertices[None], axis=2)
+            leg = np.where(visible, leg, np.inf)
+            to_vertex = self._distance[chosen][:, : self._vertex_count]  # (S, V)
+            total = to_vertex[:, :, None] + leg.T[None, :, :]  # (S, V, Q)
+            best = np.argmin(total, axis=1)  # (S, Q)
+            best_total = np.take_along_axis(total, best[:, None, :], axis=1)[:, 0, :]
+            sub_blocked = blocked[:, need]
+            distance[:, need] = np.where(sub_blocked, best_total, distance[:, need])
+            via[:, need] = np.where(sub_blocked & np.isfinite(best_total), best, -1)
+        return distance, via
+
+    def path(self, source: int, target: Point2D, via: int) -> Points2D:
+        """``(K, 2)`` polyline from ``sources[source]`` to ``target`` ending through ``via``."""
+        start = self.sources[source]
+        target = np.asarray(target, dtype=np.float64)
+        if via < 0:
+            return np.array([start, target]) if np.any(start != target) else start[None].copy()
+        chain = []
+        node = int(via)
+        predecessor = self._predecessor[source]
+        while node < self._vertex_count:
+            chain.append(self.roadmap.vertices[node])
+            node = int(predecessor[node])
+        return np.array([start, *chain[::-1], target])
+
+
+def _tangent_at(
+    vertex: npt.NDArray[np.float64], other: npt.NDArray[np.float64], neighbours: npt.NDArray[np.float64]
+) -> npt.NDArray[np.bool_]:
+    """True where the line vertex -> other leaves both ring neighbours on one side.
+
+    Broadcasts; ``neighbours`` has shape ``(..., 2, 2)`` (previous, next).
+    """
+    direction = other - vertex
+    to_neighbour = neighbours - vertex[..., None, :]
+    side = direction[..., None, 0] * to_neighbour[..., 1] - direction[..., None, 1] * to_neighbour[..., 0]
+    return side[..., 0] * side[..., 1] >= -1e-9
+
+
+def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 0.5) -> Roadmap:
+    """Inflate the belief's known obstacles and build their visibility graph.
+
+    Args:
+        belief: the pack's map.
+        inflation: robot radius + clearance: how far robot centres keep from any
+            occupied cell [map units].
+        border: how far robot centres keep from the map's edge [map units].
+        simplify_tolerance: outline simplification before inflation [map units].
+    """
+    height, width = belief.cells.shape
+    occupied = belief.cells == OCCUPIED
+    obstacles = _inflated_obstacles(occupied, inflation, simplify_tolerance)
+    parts = np.asarray(shapely.get_parts(obstacles))
+    parts = shapely.orient_polygons(parts, exterior_cw=False) if len(parts) else parts
+    shapely.prepare(obstacles)
+    vertices, neighbours = _convex_corners(parts)
+    roadmap = Roadmap(
+        width=float(width),
+        height=float(height),
+        border=float(border),
+        obstacles=obstacles,
+        vertices=np.empty((0, 2)),
+        graph=csr_matrix((0, 0)),
+        _parts=parts,
+        _part_tree=shapely.STRtree(parts),
+        _neighbours=np.empty((0, 2, 2)),
+    )
+    keep = roadmap.in_map(vertices) & (roadmap.part_containing(vertices) == _NO_PART)
+    vertices, neighbours = vertices[keep], neighbours[keep]
+    first, second = np.triu_indices(len(vertices), k=1)
+    tangent = _tangent_at(vertices[first], vertices[second], neighbours[first]) & _tangent_at(
+        vertices[second], vertices[first], neighbours[second]
+    )
+    first, second = first[tangent], second[tangent]
+    clear = roadmap.segments_clear(vertices[first], vertices[second])
+    first, second = first[clear], second[clear]
+    lengths = np.linalg.norm(vertices[first] - vertices[second], axis=1)
+    size = len(vertices)
+    graph = csr_matrix(
+        (np.concatenate([lengths, lengths]), (np.concatenate([first, second]), np.concatenate([second, first]))),
+        shape=(size, size),
+    )
+    return Roadmap(
+        width=roadmap.width,
+        height=roadmap.height,
+        border=roadmap.border,
+        obstacles=obstacles,
+        vertices=vertices,
+        graph=graph,
+        _parts=parts,
+        _part_tree=roadmap._part_tree,
+        _neighbours=neighbours,
+    )
+
+
+def _inflated_obstacles(occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float) -> shapely.Geometry:
+    """The occupied cells grown by ``inflation`` (mitre joins), as one geometry."""
+    if not occupied.any():
+        return shapely.Polygon()
+    # One cell of grid dilation joins scattered hits; it counts toward the inflation.
+    grow = 1.0 if inflation >= 1.0 else 0.0
+    if grow:
+        occupied = ndimage.binary_dilation(occupied, structure=np.ones((3, 3), dtype=bool))
+    cells = shapely.union_all(_run_boxes(occupied))
+    if tolerance > 0:
+        cells = shapely.simplify(cells, tolerance)
+    distance = inflation - grow + tolerance
+    if distance <= 0:
+        return cells
+    return shapely.buffer(cells, distance, join_style="mitre", mitre_limit=2.0)
+
+
+def _run_boxes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.object_]:
+    """Boxes covering ``mask``: horizontal runs, stacked where rows repeat the same run.
+
+    A wall seen by a lidar is a band of identical runs; stacking them first makes
+    the union that follows an order of magnitude cheaper.
+    """
+    padded = np.pad(mask, ((0, 0), (1, 1))).astype(np.int8)
+    change = np.diff(padded, axis=1)
+    rows, starts = np.nonzero(change == 1)
+    _, ends = np.nonzero(change == -1)  # row-major order pairs each end with its start
+    order = np.lexsort((rows, ends, starts))
+    rows, starts, ends = rows[order], starts[order], ends[order]
+    new_box = np.ones(len(rows), dtype=bool)
+    new_box[1:] = (starts[1:] != starts[:-1]) | (ends[1:] != ends[:-1]) | (rows[1:] != rows[:-1] + 1)
+    first = np.flatnonzero(new_box)
+    last = np.append(first[1:], len(rows)) - 1
+    return shapely.box(starts[first], rows[first], ends[first], rows[last] + 1)
+
+
+def _convex_corners(parts: npt.NDArray[np.object_]) -> tuple[Points2D, npt.NDArray[np.float64]]:
+    """Convex corners of the obstacle pieces, pushed outward, with their ring neighbours.
+
+    Each ring of an oriented polygon has the obstacle on its left, so a left turn is a
+    convex corner of the obstacle (a reflex one of free space).
+    """
+    if len(parts) == 0:
+        return np.empty((0, 2)), np.empty((0, 2, 2))
+    rings = np.concatenate([shapely.get_exterior_ring(parts), *(_interiors(parts))])
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    corners, neighbour_list = [], []
+    starts = np.searchsorted(ring_of, np.arange(len(rings)))
+    ends = np.append(starts[1:], len(coords))
+    for start, end in zip(starts, ends, strict=True):  # one iteration per ring, vectorised inside
+        ring = coords[start : end - 1]  # drop the closing repeat
+        if len(ring) < 3:
+            continue
+        previous, following = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+        incoming, outgoing = ring - previous, following - ring
+        turn = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
+        convex = turn > 1e-9
+        unit_in = incoming / np.linalg.norm(incoming, axis=1, keepdims=True)
+        unit_out = outgoing / np.linalg.norm(outgoing, axis=1, keepdims=True)
+        # Outward normals are the right-hand normals of edges that have the obstacle on the left.
+        outward = np.stack([unit_in[:, 1] + unit_out[:, 1], -(unit_in[:, 0] + unit_out[:, 0])], axis=1)
+        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+        corners.append(ring[convex] + VERTEX_PUSH * outward[convex])
+        neighbour_list.append(np.stack([previous[convex], following[convex]], axis=1))
+    if not corners:
+        return np.empty((0, 2)), np.empty((0, 2, 2))
+    return np.concatenate(corners), np.concatenate(neighbour_list)
+
+
+def _interiors(parts: npt.NDArray[np.object_]) -> list[npt.NDArray[np.object_]]:
+    counts = shapely.get_num_interior_rings(parts)
+    return [shapely.get_interior_ring(parts[counts > k], k) for k in range(int(counts.max(initial=0)))]
+
+
+def point_along(path: Points2D, arc_length: float) -> tuple[Point2D, Points2D]:
+    """The point ``arc_length`` along a polyline, and the polyline up to it.
+
+    Returns the end point and the whole path when the path is shorter.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(path) == 1:
+        return path[0].copy(), path.copy()
+    lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    if arc_length >= cumulative[-1]:
+        return path[-1].copy(), path.copy()
+    arc_length = max(arc_length, 0.0)
+    segment = int(np.searchsorted(cumulative, arc_length, side="right")) - 1
+    fraction = (arc_length - cumulative[segment]) / max(lengths[segment], 1e-12)
+    point = path[segment] + fraction * (path[segment + 1] - path[segment])
+    return point, np.vstack([path[: segment + 1], point])
+
+
+def path_length(path: Points2D) -> float:
+    """Length of a ``(K, 2)`` polyline [map units]."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
