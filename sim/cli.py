@@ -36,6 +36,8 @@ def _build_parser() -> argparse.ArgumentParser:
     draw.add_argument("--out", type=Path, default=Path("map.png"), help="PNG to write (default map.png)")
     run = commands.add_parser("run", help="run an exploration episode and record it")
     run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: paper-sparse)")
+    run.add_argument("--map", dest="map_path", help="map file (ROS map_server YAML, PGM/PNG, HouseExpo JSON), "
+                     "overriding [map] path")
     run.add_argument("--robots", type=_positive_int("--robots"), help="N, overriding [pack] count")
     run.add_argument("--rc", type=_positive_float("--rc"), help="R_c, overriding [comm] range")
     run.add_argument("--rs", type=_positive_float("--rs"), help="R_s, overriding [sensing] range")

@@ -167,7 +167,7 @@ class Episode:
     def _move(self, plan: object) -> None:
         positions = self.physics.positions
         motion = plan_motion(
-            positions, list(plan.paths), plan.tree_edges, link_range=self.link_range,  # type: ignore[attr-defined]
+            positions, list(plan.paths), plan.tree_edges, link_range=plan.link_range,  # type: ignore[attr-defined]
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=self.min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
@@ -184,7 +184,7 @@ class Episode:
             nlp.fallbacks += 1
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
-        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=self.link_range,  # type: ignore[attr-defined]
+        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=plan.link_range,  # type: ignore[attr-defined]
                                    min_separation=self.min_separation - 1e-6)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1

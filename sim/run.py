@@ -20,6 +20,8 @@ LOG_DIR = Path("logs")
 def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
     """The scenario with the command-line flags applied (and re-validated)."""
     changes: dict[str, dict[str, object]] = {}
+    if getattr(args, "map_path", None) is not None:
+        changes.setdefault("map", {})["path"] = args.map_path
     if args.robots is not None:
         changes.setdefault("pack", {})["count"] = args.robots
     if args.rc is not None:

@@ -1,0 +1,86 @@
+"""``packexplore run``: bad input, the summary file, and Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from .rrd import robot_positions, rrd
+
+
+def _cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("run", "no/such/file.toml"), "no such file"),
+        (("run", "--robots", "0"), "--robots 0: expected an integer >= 1"),
+        (("run", "--rc", "-1"), "--rc -1: expected a number > 0"),
+        (("run", "--rs", "abc"), "--rs 'abc': expected a number > 0"),
+        (("run", "--planner", "teleport"), "[run] planner = 'teleport'"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(args, message):
+    result = _cli(*args, "--no-record", "--quiet")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    assert message in result.stderr
+
+
+def test_summary_json_has_the_documented_fields(tmp_path):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text('name = "tiny"\n[run]\nmax_iterations = 3\n')
+    out = tmp_path / "s.json"
+    result = _cli("run", str(scenario), "--no-record", "--quiet", "--summary", str(out))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(out.read_text())
+    expected = {
+        "scenario", "planner", "robots", "rc", "rs", "robot_radius", "seed", "iterations",
+        "iterations_to_coverage", "coverage_final", "sim_time", "path_length_total", "path_length_per_robot",
+        "connectivity_violations", "min_link_margin", "collisions", "halts", "nlp", "wall_s", "termination",
+    }  # fmt: skip
+    assert set(summary) == expected
+    assert set(summary["iterations_to_coverage"]) == {"0.5", "0.8", "0.9", "0.99"}
+    assert set(summary["nlp"]) == {"solves", "failures", "fallbacks", "median_ms"}
+    assert summary["scenario"] == "tiny" and summary["iterations"] == 3
+    assert summary["termination"] == "max iterations"
+
+
+def test_run_prints_the_view_command(tmp_path):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text('name = "tiny"\n[run]\nmax_iterations = 2\n')
+    out = tmp_path / "tiny.rrd"
+    result = _cli("run", str(scenario), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert f"rerun {out}" in result.stdout
+    assert rrd("verify", str(out)).returncode == 0
+
+
+@pytest.mark.slow
+def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
+    out = tmp_path / "interrupted.rrd"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sim.cli", "run", "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 200_000):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert "interrupted at iteration" in stderr and "Traceback" not in stderr
+    assert stderr.strip().count("\n") == 0
+    assert rrd("verify", str(out)).returncode == 0
+    positions = robot_positions(out)
+    assert len(positions) > 10
+    assert sorted(positions) == list(range(len(positions)))  # every step up to the interrupt

@@ -1,0 +1,94 @@
+"""The rerun recording: its layout, read back, and equal across identical runs."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from sim.connectivity import bottleneck_edge
+from sim.loop import Episode
+from sim.record import Recorder
+from sim.scenario import load_scenario, parse_scenario
+from sim.setup import prepare
+
+from .rrd import entity_rows, robot_positions, rrd
+
+
+def _record(path, iterations: int = 10):
+    scenario = load_scenario("paper-sparse").replace(run={"max_iterations": iterations})
+    setup = prepare(scenario)
+    recorder = Recorder(path, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius)
+    episode = Episode(setup, recorder)
+    summary = episode.run()
+    recorder.close()
+    return scenario, episode, summary
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "run.rrd"
+    scenario, episode, summary = _record(path)
+    return path, scenario, episode, summary
+
+
+def test_every_physics_step_is_logged_and_connected_under_rc(recorded):
+    path, scenario, episode, _ = recorded
+    positions = robot_positions(path)
+    assert sorted(positions) == list(range(episode.physics.steps + 1))
+    for step, at in positions.items():
+        assert at.shape == (scenario.pack.count, 2)
+        assert bottleneck_edge(at) <= scenario.comm.range + 1e-3, step  # float32 in the file
+
+
+def test_robot_labels_and_order_are_fixed(recorded):
+    path, scenario, _, _ = recorded
+    labels = {tuple(row["Points2D:labels"]) for row in entity_rows(path, "/world/robots")}
+    assert labels == {tuple(f"r{i}" for i in range(scenario.pack.count))}
+
+
+def test_config_is_the_resolved_scenario(recorded):
+    path, scenario, _, _ = recorded
+    (row,) = entity_rows(path, "/config")
+    (text,) = row["TextDocument:text"]
+    assert parse_scenario(tomllib.loads(text)) == scenario
+
+
+def test_static_world_and_per_iteration_entities_are_present(recorded):
+    path, _, _, summary = recorded
+    assert len(entity_rows(path, "/world/obstacles")) == 1
+    belief = entity_rows(path, "/belief/map")
+    assert len(belief) == summary.iterations + 1
+    for entity in ("/plan/candidates", "/plan/targets", "/plan/paths", "/plan/trajectories", "/plan/tree"):
+        assert len(entity_rows(path, entity)) == summary.nlp.solves, entity
+    assert len(entity_rows(path, "/metrics/coverage")) == summary.iterations + 1
+    assert entity_rows(path, "/events")
+
+
+def test_file_verifies(recorded):
+    result = rrd("verify", str(recorded[0]))
+    assert result.returncode == 0, result.stderr
+
+
+def test_same_seed_gives_recordings_rerun_finds_equal(tmp_path, recorded):
+    first = recorded[0]
+    second = tmp_path / "again.rrd"
+    _, _, summary = _record(second)
+    assert summary.deterministic() == recorded[3].deterministic()
+    # nlp_ms is a wall-clock measurement; it is the only entity that may differ.
+    filtered = []
+    for source in (first, second):
+        out = tmp_path / f"{source.stem}-filtered.rrd"
+        assert rrd("filter", "--drop-entity", "/metrics/nlp_ms", "-o", str(out), str(source)).returncode == 0
+        filtered.append(out)
+    result = rrd("compare", "--unordered", str(filtered[0]), str(filtered[1]))
+    assert result.returncode == 0, result.stdout + result.stderr
+    # ...and the comparison is not blind: a different seed differs.
+    other = tmp_path / "other.rrd"
+    scenario = load_scenario("paper-sparse").replace(run={"max_iterations": 3})
+    recorder = Recorder(other, "different", scenario.pack.radius)
+    Episode(prepare(scenario), recorder).run()
+    recorder.close()
+    assert rrd("compare", "--unordered", str(first), str(other)).returncode != 0
+    assert np.isfinite(summary.min_link_margin)
