@@ -107,6 +107,9 @@ class Roadmap:
         clear = np.ones(len(starts), dtype=bool)
         if len(starts) == 0 or len(self._parts) == 0:
             return clear
+        # GEOS refuses a zero-length line; a segment to itself becomes a tiny one.
+        same = np.all(starts == ends, axis=1)
+        ends = np.where(same[:, None], starts + np.array([1e-9, 0.0]), ends)
         lines = shapely.linestrings(np.stack([starts, ends], axis=1))
         ignore = np.full(len(lines), _NO_PART) if ignore_part is None else np.asarray(ignore_part)
         for part in np.unique(ignore):  # one batch per obstacle piece a start stands in; usually none

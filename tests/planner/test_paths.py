@@ -1,0 +1,139 @@
+"""Inflated obstacles, the visibility graph and shortest paths on the known map."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from planner.belief import OCCUPIED, BeliefMap
+from planner.paths import Roadmap, build_roadmap, path_length, point_along
+from tests.planner.worlds import boxes_world, known_belief
+
+INFLATION = 3.0
+SIZE = 64
+
+
+def distance_to_cells(points: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    """Brute force: distance from each point to the nearest occupied cell square."""
+    rows, cols = np.nonzero(occupied)
+    dx = np.maximum(np.maximum(cols[None] - points[:, 0, None], points[:, 0, None] - cols[None] - 1), 0)
+    dy = np.maximum(np.maximum(rows[None] - points[:, 1, None], points[:, 1, None] - rows[None] - 1), 0)
+    return np.sqrt(dx**2 + dy**2).min(axis=1, initial=np.inf)
+
+
+def brute_force_distance(roadmap: Roadmap, start: np.ndarray, goal: np.ndarray) -> float:
+    """Dijkstra over every ring vertex of the (slightly grown) obstacles, every edge tested alone."""
+    grown = roadmap.obstacles.buffer(0.05, join_style="mitre")
+    nodes = [start, goal]
+    if not grown.is_empty:
+        nodes += [c for c in shapely.get_coordinates(grown) if roadmap.in_map(c[None])[0]]
+    nodes = np.array(nodes)
+    count = len(nodes)
+    weights = np.zeros((count, count))
+    for i in range(count):
+        for j in range(i + 1, count):
+            segment = shapely.LineString([nodes[i], nodes[j]])
+            if not segment.intersects(roadmap.obstacles):
+                weights[i, j] = weights[j, i] = max(np.linalg.norm(nodes[i] - nodes[j]), 1e-9)
+    return float(dijkstra(csr_matrix(weights), indices=0)[1])
+
+
+boxes = st.lists(
+    st.tuples(st.integers(4, SIZE - 12), st.integers(4, SIZE - 12), st.integers(1, 10), st.integers(1, 10)),
+    min_size=1,
+    max_size=4,
+)
+
+
+def world_from(spec: list[tuple[int, int, int, int]]) -> np.ndarray:
+    return boxes_world(SIZE, SIZE, [(x, y, x + w, y + h) for x, y, w, h in spec])
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes, st.lists(st.tuples(st.floats(0, SIZE), st.floats(0, SIZE)), min_size=1, max_size=20))
+def test_inflated_obstacles_cover_every_close_point(spec, points) -> None:
+    occupied = world_from(spec)
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    points = np.array(points)
+    close = distance_to_cells(points, occupied) < INFLATION
+    assert not np.any(roadmap.is_clear(points) & close)
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(
+        st.tuples(st.integers(16, 40), st.integers(0, SIZE - 8), st.integers(1, 6), st.integers(4, 40)),
+        min_size=1,
+        max_size=4,
+    ),
+    st.tuples(st.floats(3, 14), st.floats(3, SIZE - 3)),
+    st.tuples(st.floats(50, SIZE - 3), st.floats(3, SIZE - 3)),
+)
+def test_paths_avoid_obstacles_and_are_shortest(spec, start, goal) -> None:
+    occupied = world_from(spec)
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    start, goal = np.array(start), np.array(goal)
+    if not roadmap.is_clear(np.array([start, goal])).all():
+        return
+    distances = roadmap.distances_from(start[None])
+    distance, via = distances.to(0, goal[None])
+    expected = brute_force_distance(roadmap, start, goal)
+    if not np.isfinite(expected):
+        assert not np.isfinite(distance[0])
+        return
+    assert abs(distance[0] - expected) <= 0.2
+    path = distances.path(0, goal, int(via[0]))
+    assert np.allclose(path[0], start) and np.allclose(path[-1], goal)
+    assert abs(path_length(path) - distance[0]) < 1e-9
+    if len(path) > 1:
+        assert not shapely.LineString(path).intersects(roadmap.obstacles)
+    samples = np.concatenate([point_along(path, s)[0][None] for s in np.arange(0, path_length(path) + 0.25, 0.25)])
+    assert distance_to_cells(samples, occupied).min() >= INFLATION
+
+
+def test_wall_forces_a_detour() -> None:
+    occupied = boxes_world(SIZE, SIZE, [(30, 0, 33, 50)])
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    distances = roadmap.distances_from(np.array([[10.0, 10.0]]))
+    distance, via = distances.to(0, np.array([[50.0, 10.0], [10.0, 30.0]]))
+    assert distance[1] == 20.0 and via[1] == -1  # in plain sight: a straight segment
+    assert distance[0] > 2 * 40 and via[0] >= 0  # round the wall's end at y = 50 + inflation
+
+
+def test_sealed_room_is_unreachable() -> None:
+    occupied = boxes_world(SIZE, SIZE, [(20, 20, 44, 22), (20, 42, 44, 44), (20, 20, 22, 44), (42, 20, 44, 44)])
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    distance, _ = roadmap.distances_from(np.array([[32.0, 32.0]])).to(0, np.array([[5.0, 5.0], [35.0, 30.0]]))
+    assert np.isinf(distance[0]) and np.isfinite(distance[1])
+
+
+def test_start_inside_inflation_can_leave() -> None:
+    occupied = boxes_world(SIZE, SIZE, [(30, 10, 33, 50)])
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    start = np.array([[34.5, 30.0]])  # 1.5 from the wall: inside the inflated obstacle
+    assert not roadmap.is_clear(start)[0]
+    distance, _ = roadmap.distances_from(start).to(0, np.array([[50.0, 30.0], [10.0, 30.0]]))
+    assert np.isfinite(distance).all()
+    assert distance[0] == 15.5
+
+
+def test_unknown_space_is_free_and_scattered_hits_join() -> None:
+    belief = BeliefMap.empty(SIZE, SIZE)
+    belief.cells[10:50:2, 30] = OCCUPIED  # a lidar's dotted wall, every other cell
+    roadmap = build_roadmap(belief, INFLATION, border=2.0)
+    assert len(shapely.get_parts(roadmap.obstacles)) == 1
+    distance, _ = roadmap.distances_from(np.array([[20.0, 30.0]])).to(0, np.array([[40.0, 30.0]]))
+    assert distance[0] > 20.0 + 1.0
+
+
+def test_point_along() -> None:
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    point, head = point_along(path, 15.0)
+    assert np.allclose(point, [10.0, 5.0])
+    assert np.allclose(head, [[0, 0], [10, 0], [10, 5]])
+    point, head = point_along(path, 100.0)
+    assert np.allclose(point, [10.0, 10.0]) and len(head) == 3
