@@ -45,6 +45,8 @@ class PackPlan:
         candidate_visibility: ``(M,)`` visibility gain V of each candidate.
         candidate_metric: ``(M,)`` metric gain M = V / d of each (V for the start robot's).
         candidate_robot: ``(M,)`` the robot each candidate was evaluated for.
+        candidate_admissible: ``(M,)`` True where the candidate could be chosen (in the
+            map, clear of inflated obstacles and of other targets, reachable).
         frontier_goal: ``(2,)`` Algorithm 3's goal, or None [map units].
         leader_path: ``(K, 2)`` the leader's whole shortest path to the frontier goal,
             or None [map units].
@@ -61,6 +63,7 @@ class PackPlan:
     candidate_visibility: npt.NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
     candidate_metric: npt.NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
     candidate_robot: npt.NDArray[np.int64] = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    candidate_admissible: npt.NDArray[np.bool_] = field(default_factory=lambda: np.empty(0, dtype=bool))
     frontier_goal: Point2D | None = None
     leader_path: Points2D | None = None
 

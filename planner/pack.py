@@ -94,6 +94,7 @@ class _Round:
     visibility: list[npt.NDArray[np.float64]] = field(default_factory=list)
     metric: list[npt.NDArray[np.float64]] = field(default_factory=list)
     robot: list[npt.NDArray[np.int64]] = field(default_factory=list)
+    admissible: list[npt.NDArray[np.bool_]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.reset()
@@ -103,13 +104,23 @@ class _Round:
         self.targets = self.positions.copy()
         self.paths = [position[None].copy() for position in self.positions]
         self.assigned = np.zeros(len(self.positions), dtype=bool)
-        self.candidates, self.visibility, self.metric, self.robot = [], [], [], []
+        self.candidates, self.visibility, self.metric, self.robot, self.admissible = [], [], [], [], []
 
-    def record(self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray) -> None:
+    def record(
+        self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray, admissible: np.ndarray
+    ) -> None:
         self.candidates.append(points)
         self.visibility.append(visibility)
         self.metric.append(metric)
         self.robot.append(np.full(len(points), robot, dtype=np.int64))
+        self.admissible.append(admissible)
+
+    def best_visibility(self) -> float:
+        """The largest V among the admissible candidates recorded so far (0 if none)."""
+        if not self.candidates:
+            return 0.0
+        visibility = np.concatenate(self.visibility)
+        return float(visibility[np.concatenate(self.admissible)].max(initial=0.0))
 
     def assign(self, robot: int, target: Point2D, path: Points2D) -> None:
         self.targets[robot] = target
@@ -210,16 +221,15 @@ class PackPlanner:
         candidates = _circle(round_.positions[start], self.step_radius, self.config.angles)
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(start, candidates)
-        round_.record(start, candidates, visibility, visibility)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance)
+        round_.record(start, candidates, visibility, visibility, admissible)
         if admissible.any():
             best = _best(visibility, distance, admissible)
             round_.assign(start, candidates[best], round_.distances.path(start, candidates[best], via[best]))
         else:
             round_.assign(start, round_.positions[start], round_.paths[start])
         plan = self._tree_plan(round_, start, "dfs")
-        best_visibility = float(np.concatenate(round_.visibility).max(initial=0.0))
-        return plan, best_visibility
+        return plan, round_.best_visibility()
 
     def _tree_plan(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan:
         """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan."""
@@ -255,9 +265,9 @@ class PackPlanner:
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
         metric = metric_gain(visibility, distance)
-        if record:
-            round_.record(robot, candidates, visibility, metric)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
+        if record:
+            round_.record(robot, candidates, visibility, metric, admissible)
         if not admissible.any():
             return False
         best = _best(metric, distance, admissible)
@@ -290,7 +300,7 @@ class PackPlanner:
         leader, goal = np.unravel_index(flat, distance.shape)
         self._leader, self._goal = int(leader), points[goal].copy()
         self._goal_best, self._goal_stall = float(distance[leader, goal]), 0
-        round_.record(self._leader, points, visibility, metric[leader])
+        round_.record(self._leader, points, visibility, metric[leader], reachable[leader])
         return True
 
     def _review_goal(self, round_: _Round) -> None:
@@ -375,6 +385,7 @@ class PackPlanner:
             candidate_visibility=np.concatenate(round_.visibility) if has_candidates else np.empty(0),
             candidate_metric=np.concatenate(round_.metric) if has_candidates else np.empty(0),
             candidate_robot=np.concatenate(round_.robot) if has_candidates else np.empty(0, dtype=np.int64),
+            candidate_admissible=np.concatenate(round_.admissible) if has_candidates else np.empty(0, dtype=bool),
             frontier_goal=frontier_goal,
             leader_path=leader_path,
         )

@@ -1,0 +1,234 @@
+"""Algorithms 1-3: invariants of every plan, mode switches, and termination."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from planner.belief import FREE, OCCUPIED, BeliefMap
+from planner.config import PackSpec, PlannerConfig
+from planner.interface import NO_REACHABLE_FRONTIER, PackPlan, Planner, known_planners, make_planner
+from planner.pack import PackPlanner
+from planner.paths import path_length
+from tests.planner.test_paths import distance_to_cells
+from tests.planner.worlds import boxes_world, grid_scan, known_belief, random_boxes
+
+SPEC = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0)
+CONFIG = PlannerConfig()
+INFLATION = SPEC.robot_radius + CONFIG.clearance
+SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
+
+
+def check_plan(plan: PackPlan, positions: np.ndarray, belief: BeliefMap) -> None:
+    """Everything a plan promises, whatever the mode; obstacles are the belief's known ones."""
+    occupied = belief.cells == OCCUPIED
+    count = len(positions)
+    edges = plan.tree_edges
+    assert edges.shape == (count - 1, 2)
+    graph = csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count))
+    assert connected_components(graph, directed=False)[0] == 1  # spans every robot
+    for points in (plan.targets, positions):
+        lengths = np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
+        assert np.all(lengths <= max(plan.link_range, SPEC.comm_range) + 1e-6)
+    target_lengths = np.linalg.norm(plan.targets[edges[:, 0]] - plan.targets[edges[:, 1]], axis=1)
+    assert np.all(target_lengths <= plan.link_range + 1e-6)
+    moved = np.any(plan.targets != positions, axis=1)
+    if moved.any() and occupied.any():
+        assert distance_to_cells(plan.targets[moved], occupied).min() >= INFLATION - 1e-6
+    gaps = np.linalg.norm(plan.targets[:, None] - plan.targets[None], axis=2) + np.eye(count) * 1e9
+    assert gaps.min() >= SPACING - 1e-6
+    assert len(plan.paths) == count
+    for path, start, target in zip(plan.paths, positions, plan.targets, strict=True):
+        assert np.allclose(path[0], start) and np.allclose(path[-1], target)
+    m = len(plan.candidates)
+    assert plan.candidate_visibility.shape == plan.candidate_metric.shape == plan.candidate_robot.shape == (m,)
+    assert plan.candidate_admissible.shape == (m,)
+
+
+def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, link: float) -> np.ndarray | None:
+    """A connected, spaced pack clear of the inflated obstacles, grown robot by robot."""
+    size = occupied.shape[0]
+    positions = [rng.uniform(20, size - 20, 2)]
+    for _ in range(2000):
+        if len(positions) == count:
+            break
+        anchor = positions[rng.integers(len(positions))]
+        angle, radius = rng.uniform(0, 2 * np.pi), rng.uniform(SPACING, link)
+        point = anchor + radius * np.array([np.cos(angle), np.sin(angle)])
+        if not (5 <= point[0] <= size - 5 and 5 <= point[1] <= size - 5):
+            continue
+        if min(np.linalg.norm(point - p) for p in positions) < SPACING + 0.1:
+            continue
+        positions.append(point)
+    positions = np.array(positions)
+    if len(positions) < count or distance_to_cells(positions, occupied).min() < INFLATION + 0.5:
+        return None
+    return positions
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
+def test_random_configurations_keep_every_promise(seed, count, known_share, tight) -> None:
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, 160, 160, 6, size=30)
+    link = SPEC.link_range(CONFIG.margin) if tight else SPEC.comm_range
+    positions = pack_positions(rng, occupied, count, link)
+    if positions is None:
+        return
+    belief = known_belief(occupied, rng.random(occupied.shape) < known_share)
+    planner = PackPlanner(CONFIG, SPEC)
+    plan = planner.plan(belief, positions)
+    check_plan(plan, positions, belief)
+
+
+def test_explores_a_small_world_with_teleports() -> None:
+    rng = np.random.default_rng(3)
+    occupied = random_boxes(rng, 160, 160, 6, size=30)
+    occupied[:50, :50] = False
+    belief = BeliefMap.empty(160, 160)
+    positions = np.array([[20.0, 20.0], [40.0, 20.0], [20.0, 40.0], [40.0, 40.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    free = ~occupied
+    for _ in range(60):
+        belief.apply_scan(grid_scan(occupied, positions, SPEC.sensing_range))
+        if np.count_nonzero(belief.known & free) / np.count_nonzero(free) >= 0.9:
+            break
+        plan = planner.plan(belief, positions)
+        check_plan(plan, positions, belief)
+        positions = plan.targets
+    else:
+        pytest.fail("did not reach 90% coverage in 60 iterations")
+
+
+def test_start_robot_has_the_largest_visibility_gain() -> None:
+    belief = BeliefMap.empty(200, 200)
+    belief.cells[:, :100] = FREE  # the left half is known: nothing to see there
+    positions = np.array([[70.0, 100.0], [100.0, 100.0], [130.0, 100.0]])
+    plan = PackPlanner(CONFIG, SPEC).plan(belief, positions)
+    assert plan.mode == "dfs" and plan.start_robot == 2
+    mine = plan.candidate_robot == 2
+    chosen = np.flatnonzero(np.all(plan.candidates[mine] == plan.targets[2], axis=1))
+    assert len(chosen) == 1
+    assert plan.candidate_visibility[mine][chosen[0]] == plan.candidate_visibility[mine].max()
+    assert plan.targets[2][0] > 130.0  # toward the unknown
+
+
+def test_frontier_mode_when_gains_vanish_and_its_chain_is_connected() -> None:
+    occupied = boxes_world(300, 120, [(100, 0, 104, 90)])
+    known = np.zeros(occupied.shape, dtype=bool)
+    known[:, :260] = True  # the unknown is a strip at the far right, behind a wall
+    belief = known_belief(occupied, known)
+    positions = np.array([[20.0, 20.0], [45.0, 20.0], [20.0, 45.0], [45.0, 45.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    plan = planner.plan(belief, positions)
+    assert plan.mode == "frontier"
+    assert plan.frontier_goal is not None and plan.frontier_goal[0] > 250
+    assert plan.leader_path is not None and np.allclose(plan.leader_path[-1], plan.frontier_goal)
+    leader = plan.start_robot
+    assert path_length(plan.paths[leader]) == pytest.approx(min(planner.step_radius, path_length(plan.leader_path)))
+    for _ in range(40):  # follow the plans (teleporting): every one connected
+        check_plan(plan, positions, belief)
+        positions = plan.targets
+        if np.linalg.norm(positions[leader] - plan.frontier_goal) < 1.0:
+            break
+        plan = planner.plan(belief, positions)
+        assert plan.mode == "frontier"
+    else:
+        pytest.fail("the leader never reached the frontier goal")
+
+
+def test_frontier_mode_when_coverage_stalls() -> None:
+    belief = BeliefMap.empty(200, 200)
+    positions = np.array([[100.0, 100.0], [120.0, 100.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    modes = [planner.plan(belief, positions).mode for _ in range(CONFIG.stall_iterations + 1)]
+    assert modes[:-1] == ["dfs"] * CONFIG.stall_iterations  # V is high everywhere...
+    assert modes[-1] in ("frontier", "done")  # ...but nothing new was learnt for K iterations
+
+
+def boxed_in_belief(outside_patch: bool) -> BeliefMap:
+    occupied = boxes_world(200, 200, [(60, 60, 140, 63), (60, 137, 140, 140), (60, 60, 63, 140), (137, 60, 140, 140)])
+    known = np.zeros(occupied.shape, dtype=bool)
+    known[60:140, 60:140] = True
+    if outside_patch:
+        known[10:30, 10:30] = True  # known free land outside the box, touching the unknown
+    return known_belief(occupied, known)
+
+
+@pytest.mark.parametrize("outside_patch", [False, True])
+def test_boxed_in_pack_terminates_without_spinning(outside_patch) -> None:
+    belief = boxed_in_belief(outside_patch)
+    positions = np.array([[90.0, 90.0], [110.0, 90.0], [100.0, 110.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    for calls in range(1, 4):
+        plan = planner.plan(belief, positions)
+        positions = plan.targets
+        if plan.termination is not None:
+            break
+    assert plan.mode == "done" and plan.termination == NO_REACHABLE_FRONTIER
+    assert calls <= 2
+    assert all(len(path) == 1 for path in plan.paths)
+
+
+def test_unreachable_frontier_gets_blacklisted_and_the_run_ends() -> None:
+    # The belief never changes (no sensing): every goal the pack reaches stays a
+    # frontier, so each must fail, be blacklisted, and the planner must end.
+    occupied = np.zeros((120, 120), dtype=bool)
+    known = np.zeros(occupied.shape, dtype=bool)
+    known[:, :60] = True
+    belief = known_belief(occupied, known)
+    positions = np.array([[20.0, 60.0], [45.0, 60.0]])
+    planner = PackPlanner(PlannerConfig(blacklist_after=2, stall_iterations=2), SPEC)
+    for _ in range(300):
+        plan = planner.plan(belief, positions)
+        check_plan(plan, positions, belief)
+        positions = plan.targets
+        if plan.termination is not None:
+            break
+    assert plan.termination == NO_REACHABLE_FRONTIER
+    assert planner.blacklist.banned
+
+
+def test_robot_without_candidates_stays_connected() -> None:
+    # A corridor 10 wide: the circle around the parent crosses it at two short arcs
+    # only, where the 12 candidates miss; the child must still stay in range.
+    occupied = np.ones((100, 300), dtype=bool)
+    occupied[45:55, :] = False
+    belief = known_belief(occupied)
+    belief.cells[45:55, 250:] = 0  # unknown far end
+    positions = np.array([[60.0, 50.0], [80.0, 50.0], [100.0, 50.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    for _ in range(10):
+        plan = planner.plan(belief, positions)
+        check_plan(plan, positions, belief)
+        positions = plan.targets
+    assert positions[:, 0].max() > 120.0  # the pack made its way down the corridor
+
+
+def test_registry() -> None:
+    assert "pack" in known_planners()
+    planner: Planner = make_planner("pack", CONFIG, SPEC, np.random.default_rng(0))
+    assert planner.name == "pack"
+    with pytest.raises(ValueError, match="pack"):
+        make_planner("nope", CONFIG, SPEC, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0)],
+)
+def test_config_rejects_bad_values(field, value) -> None:
+    with pytest.raises(ValueError, match=f"^{field}="):
+        PlannerConfig(**{field: value})
+
+
+def test_occupied_cells_are_obstacles_in_a_plan() -> None:
+    belief = BeliefMap.empty(200, 200)
+    belief.cells[:, 120:124] = OCCUPIED
+    positions = np.array([[100.0, 100.0]])
+    plan = PackPlanner(CONFIG, SPEC).plan(belief, positions)
+    assert plan.targets[0][0] <= 120 - INFLATION or plan.targets[0][0] >= 124 + INFLATION
