@@ -58,7 +58,7 @@ class PlannerConfig:
     stall_iterations: int = 5
     blacklist_after: int = 3
     min_frontier_cells: int = 3
-    simplify_tolerance: float = 0.5
+    simplify_tolerance: float = 1.0
 
     def __post_init__(self) -> None:
         _require(

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+from scipy.sparse import csr_matrix
 
 from planner.belief import OCCUPIED, UNKNOWN, BeliefMap
 from planner.types import Points2D
@@ -61,9 +62,14 @@ class VisibilityGain:
         side = 2 * reach + 1
         ray_cells = _ray_cells(self.sensing_range)  # (rays, S, 2) cell offsets (dx, dy)
         self._flat_offsets = ray_cells[..., 1] * self._padded_width + ray_cells[..., 0]
-        self._window_index = (ray_cells[..., 1] + reach) * side + (ray_cells[..., 0] + reach)
-        self._window_cells = side * side
-        self._disc_cells = float(len(np.unique(self._window_index)))
+        window_index = (ray_cells[..., 1] + reach) * side + (ray_cells[..., 0] + reach)
+        # (rays * S, cells) one-hot: which window cell each ray sample lies in.
+        samples = window_index.size
+        self._sample_cell = csr_matrix(
+            (np.ones(samples, dtype=np.float32), (np.arange(samples), window_index.ravel())),
+            shape=(samples, side * side),
+        )
+        self._disc_cells = float(len(np.unique(window_index)))
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
         """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
@@ -83,10 +89,8 @@ class VisibilityGain:
         clear = ~np.logical_or.accumulate(codes == _BLOCKED, axis=2)
         seen = clear & (codes == _UNKNOWN)
         # Many rays cross the same cell near the origin: count each cell once.
-        which, ray, step = np.nonzero(seen)
-        marks = np.zeros((len(cells), self._window_cells), dtype=bool)
-        marks[which, self._window_index[ray, step]] = True
-        gains[inside] = marks.sum(axis=1) / self._disc_cells
+        per_cell = self._sample_cell.T @ seen.reshape(len(cells), -1).T.astype(np.float32)  # (cells, M)
+        gains[inside] = np.count_nonzero(per_cell, axis=0) / self._disc_cells
         return gains
 
 

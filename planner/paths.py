@@ -24,7 +24,7 @@ edges ignore the obstacle piece it stands in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -64,6 +64,7 @@ class Roadmap:
     _parts: npt.NDArray[np.object_]
     _part_tree: shapely.STRtree
     _neighbours: npt.NDArray[np.float64]  # (V, 2, 2) ring neighbours of each vertex
+    _without: dict[int, shapely.Geometry] = field(default_factory=dict, compare=False, repr=False)
 
     # ---- point and segment tests ----
 
@@ -121,9 +122,11 @@ class Roadmap:
         """The prepared obstacles, less piece ``part`` (all of them for -1)."""
         if part == _NO_PART:
             return self.obstacles
-        others = shapely.multipolygons(np.delete(self._parts, part))
-        shapely.prepare(others)
-        return others
+        if part not in self._without:
+            others = shapely.multipolygons(np.delete(self._parts, part))
+            shapely.prepare(others)
+            self._without[part] = others
+        return self._without[part]
 
     # ---- shortest paths ----
 
