@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 MAP_GENERATORS = ("sparse", "dense", "office", "maze", "empty")
+
+MAP_FILE_SUFFIXES = (".yaml", ".yml", ".pgm", ".png", ".json")
+"""Map files ``[map] path`` can name: ROS map_server YAML, a bare PGM/PNG image, HouseExpo JSON."""
 
 
 def require(condition: bool, name: str, value: object, accepted: str) -> None:
@@ -23,7 +27,10 @@ def require(condition: bool, name: str, value: object, accepted: str) -> None:
 
 @dataclass(frozen=True)
 class WorldConfig:
-    """The ground-truth map.
+    """The ground-truth map: a built-in generator, or a map file (``path``).
+
+    When ``path`` is set, the map comes from the file (see ``sim/maps``) and
+    ``width``, ``height``, ``generator``, ``seed`` and ``obstacles`` are ignored.
 
     Attributes:
         width: map width m [map units = cells].
@@ -32,8 +39,16 @@ class WorldConfig:
         seed: seed of the map generator; the same seed gives the same map.
         obstacles: how many obstacles (``sparse``/``dense``); None for the generator's default.
         start: ``(x, y)`` centre of the start area the generator keeps free and where
-            the default formation stands; None for ``(40, 40)`` [map units].
+            the default formation stands; None for ``(40, 40)``, or for a map file the
+            free cell of greatest clearance in its largest free region [map units].
         polygons: extra obstacles, each a list of ``[x, y]`` vertices [map units].
+        path: map file, one of ``MAP_FILE_SUFFIXES``; relative to the scenario file's
+            folder (or to the working directory for ``--map``); None for the generator.
+        scale: map units per pixel (raster cell) of a map file, e.g. 2 explores a
+            250x250 map drawn at 0.1 m as a 500x500 world at the paper's R_s/R_c.
+        threshold: a bare PGM/PNG pixel is an obstacle when its darkness
+            ``(255 - value) / 255`` exceeds this, free otherwise.
+        pixels_per_metre: raster resolution a HouseExpo JSON plan is drawn at [1/m].
     """
 
     width: int = 512
@@ -43,6 +58,10 @@ class WorldConfig:
     obstacles: int | None = None
     start: tuple[float, float] | None = None
     polygons: tuple[tuple[tuple[float, float], ...], ...] = ()
+    path: str | None = None
+    scale: float = 1.0
+    threshold: float = 0.5
+    pixels_per_metre: float = 20.0
 
     def __post_init__(self) -> None:
         require(self.width >= 16, "width", self.width, "an integer >= 16")
@@ -50,7 +69,13 @@ class WorldConfig:
         require(self.width * self.height <= 8192**2, "width", self.width, "width*height at most 8192^2")
         require(self.generator in MAP_GENERATORS, "generator", self.generator, f"one of {', '.join(MAP_GENERATORS)}")
         require(self.obstacles is None or self.obstacles >= 0, "obstacles", self.obstacles, "an integer >= 0")
-        if self.start is not None:
+        if self.path is not None:
+            accepted = f"a map file ending in {', '.join(MAP_FILE_SUFFIXES)}"
+            require(Path(self.path).suffix.lower() in MAP_FILE_SUFFIXES, "path", self.path, accepted)
+        require(0 < self.scale <= 64, "scale", self.scale, "map units per pixel, a number in (0, 64]")
+        require(0 <= self.threshold <= 1, "threshold", self.threshold, "a fraction in [0, 1]")
+        require(0 < self.pixels_per_metre <= 1000, "pixels_per_metre", self.pixels_per_metre, "a number in (0, 1000]")
+        if self.start is not None and self.path is None:  # a map file's size is known only once it is loaded
             x, y = self.start
             require(0 < x < self.width and 0 < y < self.height, "start", list(self.start), "a point inside the map")
 
@@ -159,7 +184,7 @@ class RunConfig:
     seed: int = 0
     physics_dt: float = 0.05
     physics_substeps: int = 4
-    deviation_limit: float = 1.0
+    deviation_limit: float = 0.75
 
     def __post_init__(self) -> None:
         require(0 < self.coverage_target <= 1, "coverage_target", self.coverage_target, "a fraction in (0, 1]")

@@ -13,12 +13,17 @@ One *iteration* is one planning round (the paper's "time step"):
 6. at every physics step the connectivity monitor checks the *real* positions.
 
 **Execution guard.** When a robot ends a step more than ``deviation_limit`` (delta)
-from where its trajectory says it should be (an obstacle just seen, a push), all
-robots are commanded to stop on the same step and the planner replans from where
-they stand. Trajectories keep tree links within ``R_c (1 - margin)``; a halted
-robot is at most ``delta + max_speed * dt`` off its trajectory, so the scenario
-must satisfy ``2 (delta + max_speed * dt) <= margin * R_c`` and a halt can never
-break a link (checked when the episode is built).
+from where its trajectory says it should be (an obstacle just seen, a push), or a
+scan on the way shows a path running into an obstacle, all robots are commanded to
+stop on the same step and the planner replans from where they stand.
+
+**Link budget.** The planner places targets with every tree link within
+``R_c (1 - margin)``. During transit the trajectory may stretch a link up to the
+*transit range* ``R_c - 2 (delta + max_speed * dt)``: a robot is at most
+``delta + max_speed * dt`` off its trajectory when the guard stops it, so even
+then no link exceeds R_c. The slack between the two ranges is what lets the
+trajectory optimiser time detours. The scenario must leave the transit range at
+least the planned range (checked when the episode is built).
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
 has speed in hand to correct small errors without hitting the physics speed cap.
@@ -32,8 +37,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.distance import pdist
 
-from planner.belief import BeliefMap
+from planner.belief import OCCUPIED, BeliefMap, cells_of
 from planner.config import PackSpec
 from planner.interface import make_planner
 from planner.types import Points2D
@@ -49,6 +55,17 @@ from sim.summary import COVERAGE_LEVELS, Summary
 from trajopt import check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
+
+FOOTPRINT_SLACK = 0.5
+"""How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
+
+
+def _disc_offsets(radius: float) -> Points2D:
+    """``(F, 2)`` offsets sampling a disc of ``radius`` at half-cell spacing."""
+    axis = np.arange(-radius, radius + 1e-9, 0.5)
+    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    return grid[np.linalg.norm(grid, axis=1) <= radius]
+
 
 Disturbance = Callable[[int, Physics], None]
 """Called before every physics step with the step number; tests use it to push robots."""
@@ -86,12 +103,13 @@ class Episode:
         self.on_progress = on_progress
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
-        slack = scenario.planner.margin * scenario.comm.range
-        needed = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
-        if needed > slack + 1e-9:
+        self.transit_range = scenario.comm.range - 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
+        planned = scenario.comm.range * (1 - scenario.planner.margin)
+        if self.transit_range < planned - 1e-9:
             raise ScenarioError(
                 f"[run] deviation_limit = {run.deviation_limit:g}: a halt could break a link; need "
-                f"2*(deviation_limit + max_speed*physics_dt) = {needed:g} <= planner margin * R_c = {slack:g}"
+                f"R_c - 2*(deviation_limit + max_speed*physics_dt) = {self.transit_range:g} >= "
+                f"R_c*(1 - [planner] margin) = {planned:g}"
             )
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
@@ -104,8 +122,8 @@ class Episode:
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
         self.monitor = ConnectivityMonitor(scenario.comm.range)
-        self.link_range = spec.link_range(scenario.planner.margin)
         self.min_separation = 2 * pack.radius + scenario.planner.clearance
+        self._footprint = _disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self.summary = Summary(
             scenario=scenario.name, planner=run.planner, robots=pack.count, rc=scenario.comm.range,
             rs=scenario.sensing.range, robot_radius=pack.radius, seed=run.seed,
@@ -147,29 +165,75 @@ class Episode:
         return coverage
 
     # ---- execution ----
+    def _halt(self, positions: Points2D, reason: str) -> None:
+        """Stop every robot on the same physics step."""
+        self._physics_step(np.zeros_like(positions), positions)
+        self.summary.halts += 1
+        self._event(f"halt: {reason}; replanning", "WARN")
+
+    def _blocked_robot(self, ahead: np.ndarray) -> int | None:
+        """The first robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle."""
+        if len(ahead) == 0:
+            return None
+        points = ahead[:, :, None, :] + self._footprint[None, None, :, :]  # (K, N, F, 2)
+        rows, cols = cells_of(points, self.belief.cells.shape)
+        hit = (self.belief.cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
+        return int(np.argmax(hit)) if hit.any() else None
+
     def _execute(self, trajectory: object) -> bool:
-        """Track ``trajectory`` in physics; return False if the guard halted the pack."""
+        """Track ``trajectory`` in physics; return False if the guard halted the pack.
+
+        Two guards stop the whole pack on one step: a robot more than
+        ``deviation_limit`` off its trajectory, and a path that a scan on the way
+        shows running into an obstacle (the plan treated unknown space as free).
+        """
         dt = self.physics.dt
         positions = self.physics.positions
         steps = int(np.ceil(trajectory.duration / dt - 1e-9))  # type: ignore[attr-defined]
+        plan_ahead = trajectory.positions_at(np.minimum((np.arange(steps) + 1) * dt, trajectory.duration))  # type: ignore[attr-defined]
+        every = self.scenario.sensing.every
         for k in range(steps):
-            desired = trajectory.position((k + 1) * dt)  # type: ignore[attr-defined]
+            desired = plan_ahead[k]
             positions = self._physics_step((desired - positions) / dt, positions)
             deviation = np.linalg.norm(positions - desired, axis=1)
             if deviation.max() > self.scenario.run.deviation_limit:
                 robot = int(np.argmax(deviation))
-                self._physics_step(np.zeros_like(positions), positions)  # everyone stops on the same step
-                self.summary.halts += 1
-                self._event(f"halt: r{robot} is {deviation[robot]:.2f} off its trajectory; replanning", "WARN")
+                self._halt(positions, f"r{robot} is {deviation[robot]:.2f} off its trajectory")
                 return False
+            if self.physics.steps % every == 0:
+                blocked = self._blocked_robot(plan_ahead[k + 1 :])
+                if blocked is not None:
+                    self._halt(positions, f"r{blocked}'s path runs into an obstacle just seen")
+                    return False
         return True
+
+    def _link_range(self, plan: object, positions: Points2D) -> float:
+        """The range trajopt must hold every tree link within during this move.
+
+        The transit range (see the module docstring), or the longest tree link at
+        the start if the pack already stands further apart (then motion toward the
+        targets may not stretch it further).
+        """
+        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)  # type: ignore[attr-defined]
+        at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
+        return max(self.transit_range, float(plan.link_range), float(at_start) + 1e-6)  # type: ignore[attr-defined]
+
+    def _min_separation(self, positions: Points2D) -> float:
+        """The separation trajopt must keep: ``2 * radius + clearance``, or less if the
+        robots already stand closer (tracking error); a motion cannot undo that instantly."""
+        if len(positions) < 2:
+            return self.min_separation
+        closest = float(pdist(positions).min())
+        return min(self.min_separation, closest - 1e-6)
 
     def _move(self, plan: object) -> None:
         positions = self.physics.positions
+        link_range = self._link_range(plan, positions)
+        min_separation = self._min_separation(positions)
         motion = plan_motion(
-            positions, list(plan.paths), plan.tree_edges, link_range=plan.link_range,  # type: ignore[attr-defined]
+            positions, list(plan.paths), plan.tree_edges, link_range=link_range,  # type: ignore[attr-defined]
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
-            min_separation=self.min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
+            min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
         self._previous_motion = motion
         nlp = self.summary.nlp
@@ -184,8 +248,8 @@ class Episode:
             nlp.fallbacks += 1
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
-        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=plan.link_range,  # type: ignore[attr-defined]
-                                   min_separation=self.min_separation - 1e-6)  # fmt: skip
+        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=link_range,  # type: ignore[attr-defined]
+                                   min_separation=min_separation - 1e-6)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1
             self._event(f"trajectory rejected by the checker (max edge {verdict.max_edge:.2f}); halting", "ERROR")

@@ -26,8 +26,10 @@ entity                      when                             what
 ``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks, end
 =========================== ================================ ==================================================
 
-The recording id is derived from the scenario name and seed, so two runs of the
-same scenario and seed give recordings that ``rerun rrd compare`` finds equal.
+The recording id is derived from the scenario name and seed, and chunks are cut by
+row count rather than by wall-clock time, so two runs of the same scenario and seed
+give recordings that ``rerun rrd compare`` finds equal once the one wall-clock entity,
+``metrics/nlp_ms``, is dropped (``rerun rrd filter --drop-entity /metrics/nlp_ms``).
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ from planner.types import Edges, Points2D
 from sim.world import World
 
 APPLICATION_ID = "packexplore"
+DETERMINISTIC_BATCHING = rr.ChunkBatcherConfig(flush_tick=86400.0, flush_num_bytes=2**40, flush_num_rows=256)
+"""Chunks are cut by row count and by the explicit flush after every iteration, never by
+wall-clock ticks, so the same run always produces the same chunks."""
 FRONTIER_CLASS = 3
 ANNOTATIONS = rr.AnnotationContext(
     [
@@ -84,7 +89,9 @@ class Recorder:
         self.path = path
         self.radius = radius
         recording_id = uuid.uuid5(uuid.NAMESPACE_URL, f"packexplore:{run_key}")
-        self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+        self.stream = rr.RecordingStream(
+            APPLICATION_ID, recording_id=recording_id, send_properties=False, batcher_config=DETERMINISTIC_BATCHING
+        )
         self.stream.save(path, default_blueprint=blueprint())
         self.labels: list[str] = []
 
@@ -92,6 +99,8 @@ class Recorder:
     def start(self, config_toml: str, world: World, robots: int) -> None:
         """Log the scenario, the ground-truth outlines and the annotation context."""
         self.labels = [f"r{index}" for index in range(robots)]
+        # Every row then carries the same three timelines, so chunks split the same way each run.
+        self.stream.set_time("iteration", sequence=0)
         self.stream.log("config", rr.TextDocument(config_toml, media_type="text/plain"), static=True)
         outlines = [np.asarray(polygon.exterior.coords) for polygon in world.obstacles]
         self.stream.log("world/obstacles", rr.LineStrips2D(outlines, colors=(90, 90, 90)), static=True)

@@ -69,12 +69,13 @@ def run_command(args: argparse.Namespace) -> int:
     setup = prepare(scenario, source)
     recording = None if args.no_record else (args.out or default_recording_path(scenario))
     recorder = Recorder(recording, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius) if recording else None
-    bar = tqdm(total=1.0, disable=args.quiet, unit="cov", bar_format="{l_bar}{bar}| {postfix}", file=sys.stderr)
+    target = scenario.run.coverage_target
+    bar = tqdm(total=round(100 * target), disable=args.quiet, unit="%", file=sys.stderr, mininterval=0.5,
+               bar_format="{desc} {bar} {n}/{total}% coverage [{elapsed}]")  # fmt: skip
 
     def show(progress: Progress) -> None:
-        bar.n = min(progress.coverage, 1.0)
-        bar.set_description(f"iteration {progress.iteration}")
-        bar.set_postfix_str(f"coverage {progress.coverage:.3f}")
+        bar.set_description(f"iteration {progress.iteration:>4}", refresh=False)
+        bar.update(min(round(100 * progress.coverage), bar.total) - bar.n)
 
     episode = Episode(setup, recorder, on_progress=show)
     try:

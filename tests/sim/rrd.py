@@ -22,7 +22,10 @@ def entity_rows(path: Path, entity: str) -> list[dict]:
         reader = rc.RrdReader(path)
         for chunk in reader.stream():
             if chunk.entity_path == entity:
-                rows.extend(chunk.to_record_batch().to_pylist())
+                batch = chunk.to_record_batch()
+                # log_time is a wall clock in nanoseconds; pyarrow cannot make it a datetime.
+                keep = [name for name in batch.schema.names if name != "log_time"]
+                rows.extend(batch.select(keep).to_pylist())
     return rows
 
 
