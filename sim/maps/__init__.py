@@ -1,0 +1,53 @@
+"""Maps from files: ROS ``map_server`` YAML, bare PGM/PNG images, HouseExpo JSON.
+
+Each format has a loader (a :class:`MapLoader`) that reads its file into an
+:class:`~sim.maps.raster.OccupancyRaster`; :func:`sim.maps.raster.world_from_raster`
+turns any raster into a :class:`~sim.world.World`. :func:`load_map` does both,
+choosing the loader by the file's suffix. Every failure is a one-line
+:class:`~sim.maps.raster.MapError` (a :class:`~sim.scenario.ScenarioError`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol
+
+from sim.config import WorldConfig
+from sim.maps.houseexpo import load_houseexpo
+from sim.maps.image import load_image
+from sim.maps.raster import FREE, OCCUPIED, UNKNOWN, FileMap, MapError, MapFrame, OccupancyRaster, world_from_raster
+from sim.maps.ros import load_ros, write_map_saver
+
+__all__ = [
+    "FREE", "LOADERS", "OCCUPIED", "UNKNOWN", "FileMap", "MapError", "MapFrame", "MapLoader", "OccupancyRaster",
+    "load_map", "load_raster", "write_map_saver",
+]  # fmt: skip
+
+
+class MapLoader(Protocol):
+    """Reads one map file format into a raster (row = y) in the file's own frame."""
+
+    def __call__(self, path: Path, config: WorldConfig, source: str | None = None) -> OccupancyRaster: ...
+
+
+LOADERS: dict[str, MapLoader] = {
+    ".yaml": load_ros,
+    ".yml": load_ros,
+    ".pgm": load_image,
+    ".png": load_image,
+    ".json": load_houseexpo,
+}
+"""File suffix -> loader."""
+
+
+def load_raster(path: Path, config: WorldConfig, source: str | None = None) -> OccupancyRaster:
+    """The raster of the map file at ``path``, read by the loader for its suffix."""
+    loader = LOADERS.get(path.suffix.lower())
+    if loader is None:
+        raise MapError(f"{source or path}: unknown map format {path.suffix!r}; expected one of {', '.join(LOADERS)}")
+    return loader(path, config, source)
+
+
+def load_map(path: Path, config: WorldConfig, source: str | None = None) -> FileMap:
+    """Load the map file at ``path`` and build its world at ``config.scale`` map units per pixel."""
+    return world_from_raster(load_raster(path, config, source), config.scale)

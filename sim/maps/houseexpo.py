@@ -1,0 +1,92 @@
+"""HouseExpo floor plans: a JSON file whose ``verts`` outline the free space in metres.
+
+Only two keys are read (the others, e.g. ``id``, ``room_num``, ``room_category``,
+are the data set's metadata and ignored)::
+
+    {"verts": [[x, y], ...], "bbox": {"min": [x, y], "max": [x, y]}}
+
+The plan is drawn at ``[map] pixels_per_metre``: a pixel whose centre lies inside
+the ``verts`` polygon is free, every other pixel occupied, with a border of
+``BORDER`` occupied pixels so the outer wall is a real obstacle. The file's
+``(x, y)`` keep their orientation (y up); HouseExpo's own renderer draws y
+downwards, so its pictures are this map mirrored top to bottom.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from sim.config import WorldConfig
+from sim.maps.raster import FREE, OCCUPIED, MapError, MapFrame, OccupancyRaster, check_size
+
+BORDER = 1
+"""Occupied pixels added around the plan's bounding box."""
+
+MAX_JSON_BYTES = 16 << 20
+"""Largest HouseExpo file read; the data set's files are a few kilobytes."""
+
+
+def _pair(value: Any, what: str, source: str) -> tuple[float, float]:
+    ok = isinstance(value, list) and len(value) == 2
+    ok = ok and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    if not ok:
+        raise MapError(f"{source}: {what} = {value!r}: expected [x, y] in metres")
+    return float(value[0]), float(value[1])
+
+
+def read_plan(path: Path, source: str) -> tuple[Polygon, tuple[float, float], tuple[float, float]]:
+    """The free-space outline and the ``bbox`` corners ``(min, max)`` of a HouseExpo file [m]."""
+    if not path.is_file():
+        raise MapError(f"{source}: no such file")
+    if path.stat().st_size > MAX_JSON_BYTES:
+        raise MapError(f"{source}: {path.stat().st_size} bytes; at most {MAX_JSON_BYTES} are read")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as error:
+        raise MapError(f"{source}: not valid JSON (line {error.lineno}: {error.msg})") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise MapError(f"{source}: cannot be read ({error})") from None
+    if not isinstance(data, dict) or "verts" not in data:
+        raise MapError(f"{source}: expected a HouseExpo object with 'verts' and 'bbox'")
+    verts = data["verts"]
+    if not isinstance(verts, list) or len(verts) < 3:
+        raise MapError(f"{source}: verts: expected at least 3 [x, y] vertices in metres")
+    outline = Polygon([_pair(v, f"verts[{i}]", source) for i, v in enumerate(verts)])
+    if not outline.is_valid:
+        outline = shapely.make_valid(outline)  # the data set's outlines are traced, and a few touch themselves
+    if outline.area <= 0:
+        raise MapError(f"{source}: verts: the outline has no area")
+    bbox = data.get("bbox")
+    if bbox is None:
+        x0, y0, x1, y1 = outline.bounds
+        return outline, (x0, y0), (x1, y1)
+    if not isinstance(bbox, dict) or "min" not in bbox or "max" not in bbox:
+        raise MapError(f"{source}: bbox = {bbox!r}: expected {{'min': [x, y], 'max': [x, y]}}")
+    low, high = _pair(bbox["min"], "bbox.min", source), _pair(bbox["max"], "bbox.max", source)
+    if not (low[0] < high[0] and low[1] < high[1]):
+        raise MapError(f"{source}: bbox: min {list(low)} must lie below and left of max {list(high)}")
+    return outline, low, high
+
+
+def load_houseexpo(path: Path, config: WorldConfig, source: str | None = None) -> OccupancyRaster:
+    """Draw a HouseExpo plan at ``config.pixels_per_metre`` into a raster (row = y) in metres."""
+    source = source or str(path)
+    outline, low, high = read_plan(path, source)
+    resolution = 1.0 / config.pixels_per_metre
+    cols = math.ceil((high[0] - low[0]) / resolution - 1e-9) + 2 * BORDER
+    rows = math.ceil((high[1] - low[1]) / resolution - 1e-9) + 2 * BORDER
+    check_size(cols, rows, f"{source} at pixels_per_metre = {config.pixels_per_metre:g}")
+    origin = (low[0] - BORDER * resolution, low[1] - BORDER * resolution, 0.0)
+    xs = origin[0] + (np.arange(cols) + 0.5) * resolution
+    ys = origin[1] + (np.arange(rows) + 0.5) * resolution
+    shapely.prepare(outline)
+    inside = shapely.contains_xy(outline, xs[np.newaxis, :], ys[:, np.newaxis])  # (rows, cols) by broadcasting
+    cells = np.where(inside, FREE, OCCUPIED).astype(np.uint8)
+    return OccupancyRaster(cells, MapFrame(resolution, origin), source)

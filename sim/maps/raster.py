@@ -1,0 +1,226 @@
+"""From an occupancy raster to a world: cell states -> simplified, valid, hole-free polygons.
+
+A raster is an ``(H, W)`` grid of ``UNKNOWN`` / ``FREE`` / ``OCCUPIED`` cells with
+row = y (row 0 at the bottom, as everywhere in this project; loaders flip image
+rows). Unknown cells lie outside the explorable world: they become obstacles just
+like occupied ones, so the robots cannot cross them, the lidar stops on them, and
+coverage (free cells 4-connected to the start) never counts them.
+
+Polygons are traced exactly (the union of the obstacle cells' squares), simplified
+with Douglas-Peucker at ``SIMPLIFY_TOLERANCE`` cells (so every vertex of the result
+is within one cell of the traced outline and back), cut into pieces without holes,
+and left to :func:`sim.world.convex_pieces` to split into convex parts for pymunk.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.affinity import scale as scale_geometry
+from shapely.geometry import LineString, MultiPolygon, Polygon, box
+from shapely.ops import split
+
+from planner.types import Grid, Mask, Points2D
+from sim.scenario import ScenarioError
+from sim.world import World
+
+UNKNOWN = np.uint8(0)
+FREE = np.uint8(1)
+OCCUPIED = np.uint8(2)
+"""Cell states of a raster (the same values the belief map uses)."""
+
+MAX_PIXELS = 8192**2
+"""Largest raster (and largest world, after ``scale``) a map file may give [cells]."""
+
+SIMPLIFY_TOLERANCE = 0.75
+"""Douglas-Peucker tolerance [raster cells]: a 45-degree staircase (inner corners 0.71 off
+the diagonal) becomes a straight wall, and no outline moves by a whole cell."""
+
+SLIVER_AREA = 0.05
+"""Pieces smaller than this after simplification are dropped [raster cells^2]."""
+
+
+class MapError(ScenarioError):
+    """A map file that cannot be used; ``str()`` is one line naming the file."""
+
+
+def check_size(width: int, height: int, source: str) -> None:
+    """Refuse a raster of more than ``MAX_PIXELS`` cells before anything is decoded."""
+    if width < 1 or height < 1 or width * height > MAX_PIXELS:
+        raise MapError(f"{source}: size {width}x{height}: at most 8192x8192 = {MAX_PIXELS} pixels are accepted")
+
+
+@dataclass(frozen=True)
+class MapFrame:
+    """Where a file's coordinates (metres for ROS and HouseExpo, pixels for images) sit in the world.
+
+    ``world = (R(-yaw) (p - origin) / resolution - offset) * scale``: the lower-left
+    corner of the raster's pixel ``(row, col) = offset`` (in row = y order) is the
+    world's ``(0, 0)``.
+
+    Attributes:
+        resolution: file units per pixel (ROS ``resolution`` [m]).
+        origin: ``(x, y, yaw)`` of the raster's lower-left corner in file units (ROS ``origin``).
+        scale: map units per pixel.
+        offset: ``(col, row)`` of the raster cell at the world's lower-left corner (after cropping).
+    """
+
+    resolution: float = 1.0
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float = 1.0
+    offset: tuple[int, int] = (0, 0)
+
+    def _rotation(self) -> np.ndarray:
+        cos, sin = np.cos(self.origin[2]), np.sin(self.origin[2])
+        return np.array([[cos, -sin], [sin, cos]])
+
+    def to_world(self, points: Points2D) -> Points2D:
+        """``(N, 2)`` file coordinates -> world coordinates [map units]."""
+        local = (np.asarray(points, float) - self.origin[:2]) @ self._rotation()  # R(-yaw) p, row-vector form
+        return (local / self.resolution - self.offset) * self.scale
+
+    def to_file(self, points: Points2D) -> Points2D:
+        """``(N, 2)`` world coordinates [map units] -> file coordinates."""
+        local = (np.asarray(points, float) / self.scale + self.offset) * self.resolution
+        return local @ self._rotation().T + self.origin[:2]
+
+
+@dataclass(frozen=True)
+class OccupancyRaster:
+    """What a loader reads: cell states and where they sit.
+
+    Attributes:
+        cells: ``(H, W)`` states ``UNKNOWN``/``FREE``/``OCCUPIED``, row = y (row 0 at the bottom).
+        frame: the file's coordinates (``scale`` 1, ``offset`` 0 until :func:`world_from_raster`).
+        source: the file, for messages.
+    """
+
+    cells: Grid
+    frame: MapFrame
+    source: str
+
+
+@dataclass(frozen=True)
+class FileMap:
+    """A map file made into a world.
+
+    Attributes:
+        world: the ground truth [map units].
+        frame: file coordinates <-> world coordinates.
+        raster: the cropped raster the world was traced from, row = y; raster cell
+            ``(r, c)`` covers world ``[c, c+1) x [r, r+1)`` times ``frame.scale``.
+    """
+
+    world: World
+    frame: MapFrame
+    raster: OccupancyRaster
+
+
+def _row_runs(mask: Mask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Maximal horizontal runs of True: ``(rows, first_cols, end_cols)``, end exclusive."""
+    padded = np.zeros((mask.shape[0], mask.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = mask
+    steps = np.diff(padded, axis=1)
+    rows, starts = np.nonzero(steps == 1)
+    _rows, ends = np.nonzero(steps == -1)  # row-major order pairs each start with its end
+    return rows, starts, ends
+
+
+def trace_cells(mask: Mask) -> list[Polygon]:
+    """The union of the True cells' unit squares, exactly, as valid polygons [cells]."""
+    rows, starts, ends = _row_runs(mask)
+    if len(rows) == 0:
+        return []
+    union = shapely.union_all(shapely.box(starts, rows, ends, rows + 1))
+    return _polygons(union)
+
+
+def _polygons(geometry: shapely.Geometry) -> list[Polygon]:
+    if isinstance(geometry, Polygon):
+        return [geometry] if not geometry.is_empty else []
+    if isinstance(geometry, MultiPolygon) or hasattr(geometry, "geoms"):
+        return [part for item in geometry.geoms for part in _polygons(item)]
+    return []
+
+
+def without_holes(polygon: Polygon) -> list[Polygon]:
+    """Cut ``polygon`` along vertical lines through its holes until no piece has one.
+
+    A polygon with holes is fine for shapely and for the constrained Delaunay
+    split, but anything drawing ``exterior`` alone would fill the free space inside.
+    """
+    done, todo = [], [polygon]
+    while todo:
+        piece = todo.pop()
+        if not piece.interiors:
+            done.append(piece)
+            continue
+        x = _hole_x(piece)
+        _, y_min, _, y_max = piece.bounds
+        cut = split(piece, LineString([(x, y_min - 1), (x, y_max + 1)]))
+        todo.extend(part for part in _polygons(cut) if part.area > 0)
+    return done
+
+
+def _hole_x(piece: Polygon) -> float:
+    """An x strictly inside the first hole's x-range, away from its vertices."""
+    xs = np.unique(np.asarray(piece.interiors[0].coords)[:, 0])
+    if len(xs) == 1:
+        return float(xs[0])
+    gaps = np.diff(xs)
+    widest = int(np.argmax(gaps))
+    return float(xs[widest] + gaps[widest] / 2)
+
+
+def obstacle_polygons(mask: Mask, tolerance: float = SIMPLIFY_TOLERANCE) -> list[Polygon]:
+    """Simplified, valid, hole-free polygons covering the True cells, within ``tolerance`` [cells]."""
+    height, width = mask.shape
+    bounds = box(0, 0, width, height)
+    pieces: list[Polygon] = []
+    for traced in trace_cells(mask):
+        simple = shapely.simplify(traced, tolerance, preserve_topology=True)
+        if not simple.is_valid:  # preserve_topology keeps rings apart; this is a safety net
+            simple = shapely.make_valid(simple)
+        for part in _polygons(simple.intersection(bounds)):
+            if part.area > SLIVER_AREA:
+                pieces.extend(p for p in without_holes(part) if p.area > SLIVER_AREA)
+    return [shapely.normalize(piece) for piece in pieces]
+
+
+def crop_to_known(raster: OccupancyRaster) -> tuple[Grid, tuple[int, int]]:
+    """The raster cut to the bounding box of its free and occupied cells, and ``(col, row)`` of its corner."""
+    known = raster.cells != UNKNOWN
+    rows = np.flatnonzero(known.any(axis=1))
+    cols = np.flatnonzero(known.any(axis=0))
+    if len(rows) == 0:
+        return raster.cells, (0, 0)
+    return raster.cells[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1], (int(cols[0]), int(rows[0]))
+
+
+def world_from_raster(raster: OccupancyRaster, scale: float = 1.0) -> FileMap:
+    """Crop ``raster`` to its known cells, trace the obstacles and scale them to map units.
+
+    Raises:
+        MapError: no free cell, or a world larger than ``MAX_PIXELS`` after scaling.
+    """
+    if not np.any(raster.cells == FREE):
+        raise MapError(f"{raster.source}: no free cell; the map needs somewhere to explore")
+    cells, offset = crop_to_known(raster)
+    rows, cols = cells.shape
+    width, height = max(1, round(cols * scale)), max(1, round(rows * scale))
+    if width * height > MAX_PIXELS:
+        raise MapError(
+            f"{raster.source}: scale = {scale:g} makes a {width}x{height} world; at most {MAX_PIXELS} cells are accepted"
+        )
+    polygons = [scale_geometry(p, scale, scale, origin=(0, 0)) for p in obstacle_polygons(cells != FREE)]
+    world_box = box(0, 0, width, height)
+    polygons = [part for p in polygons for part in _polygons(p.intersection(world_box)) if part.area > SLIVER_AREA]
+    # rounding the size may leave a strip beyond the raster: it is outside the map, so wall it off
+    for strip in (box(cols * scale, 0, width, height), box(0, rows * scale, width, height)):
+        if strip.area > SLIVER_AREA:
+            polygons.append(strip)
+    frame = MapFrame(raster.frame.resolution, raster.frame.origin, scale, offset)
+    cropped = OccupancyRaster(cells, frame, raster.source)
+    return FileMap(World(width, height, tuple(polygons)), frame, cropped)
