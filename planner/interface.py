@@ -37,9 +37,12 @@ class PackPlan:
         mode: ``"dfs"`` (Algorithms 1-2), ``"frontier"`` (Algorithm 3) or ``"done"``.
         termination: why the planner has nothing left to do (``"no reachable frontier"``),
             else None.
-        link_range: every tree link is at most this long, at the current positions and
-            at the targets [map units]; R_c * (1 - margin) unless the pack had already
-            drifted further apart and the planner held it in place.
+        link_range: every tree link is at most this long at the targets [map units]:
+            R_c * (1 - margin), unless the pack had drifted further apart and the planner
+            held it in place. At the current positions the tree's links are within this
+            too when the robots stand where the previous plan put them, and within R_c
+            whenever the pack is connected, so straight synchronous moves keep every link
+            within max(link at start, link_range) by convexity.
         start_robot: the DFS root: Algorithm 1's start robot, or Algorithm 3's leader.
         candidates: ``(M, 2)`` every candidate point evaluated [map units].
         candidate_visibility: ``(M,)`` visibility gain V of each candidate.

@@ -31,8 +31,15 @@ distance has not shrunk for ``stall_iterations`` iterations. ``blacklist_after``
 failures blacklist it. Each of those paths ends in another goal or in "done", so a
 pack that stops making progress changes mode instead of looping.
 
-A robot with no admissible candidate (inside the map, clear of the inflated known
-obstacles, ``2 * radius + clearance`` from the targets already assigned, reachable)
+Admissible candidates are inside the map, clear of the inflated known obstacles,
+``2 * radius + clearance`` from the targets already assigned, and reachable. Decision:
+they must also be in plain sight of their circle's centre (the parent's new position,
+or the start robot's current one) on the known map. Unknown space is optimistic, and
+the unknown inside an obstacle whose near face the pack has seen looks like a perfect
+all-unknown disc; without this rule the pack keeps aiming into obstacle interiors
+round the back. It also keeps each planned radio link out of known obstacles.
+
+A robot with no admissible candidate
 first stays put if its parent's new position is within range, then tries circles of
 2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
 the whole pack holds still this iteration, which keeps every link as it is.
@@ -221,7 +228,11 @@ class PackPlanner:
         candidates = _circle(round_.positions[start], self.step_radius, self.config.angles)
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(start, candidates)
-        admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance)
+        admissible = (
+            round_.roadmap.is_clear(candidates)
+            & np.isfinite(distance)
+            & self._in_sight(round_, round_.positions[start], candidates)
+        )
         round_.record(start, candidates, visibility, visibility, admissible)
         if admissible.any():
             best = _best(visibility, distance, admissible)
@@ -245,7 +256,7 @@ class PackPlanner:
         """Algorithm 2's step for one robot: best metric gain around the parent's new position."""
         centre = round_.targets[parent]
         candidates = _circle(centre, self.link_range, self.config.angles)
-        if self._place_among(round_, robot, candidates, record=True):
+        if self._place_among(round_, robot, candidates, centre, record=True):
             return
         # No admissible candidate: keep the tree connected another way.
         here = round_.positions[robot]
@@ -253,19 +264,23 @@ class PackPlanner:
             round_.assign(robot, here, here[None].copy())
             return
         rings = np.concatenate([_circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
-        if self._place_among(round_, robot, rings, record=False):
+        if self._place_among(round_, robot, rings, centre, record=False):
             return
         along = _samples_near_end(round_.paths[parent], self.link_range)
-        if self._place_among(round_, robot, along, record=False):
+        if self._place_among(round_, robot, along, None, record=False):
             return
         raise _Stuck
 
-    def _place_among(self, round_: _Round, robot: int, candidates: Points2D, record: bool) -> bool:
+    def _place_among(
+        self, round_: _Round, robot: int, candidates: Points2D, anchor: Point2D | None, record: bool
+    ) -> bool:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
         metric = metric_gain(visibility, distance)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
+        if anchor is not None:
+            admissible &= self._in_sight(round_, anchor, candidates)
         if record:
             round_.record(robot, candidates, visibility, metric, admissible)
         if not admissible.any():
@@ -273,6 +288,11 @@ class PackPlanner:
         best = _best(metric, distance, admissible)
         round_.assign(robot, candidates[best], round_.distances.path(robot, candidates[best], via[best]))
         return True
+
+    def _in_sight(self, round_: _Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
+        """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
+        start = round_.roadmap.escape(np.asarray(anchor, dtype=np.float64)[None])
+        return round_.roadmap.segments_clear(np.repeat(start, len(points), axis=0), points)
 
     def _spaced(self, round_: _Round, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where a point keeps ``spacing`` from every target assigned so far."""

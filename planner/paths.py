@@ -18,13 +18,14 @@ roadmap is rebuilt from the belief every planning iteration:
    tested in one batch against the obstacles' prepared geometry.
 
 Dijkstra runs in ``scipy.sparse.csgraph``. A source standing inside an inflated
-obstacle (a robot pushed close to a wall) may leave that obstacle: its own first
-edges ignore the obstacle piece it stands in.
+obstacle (a robot pushed close to a wall, or a wall seen only once the robot stood
+next to it) first leaves it by the shortest way out, then plans from there; it may
+not cut through the obstacle it stands in.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -38,6 +39,9 @@ from planner.types import Point2D, Points2D
 
 VERTEX_PUSH = 0.02
 """How far graph vertices sit outside the inflated outline [map units]."""
+
+ESCAPE_PUSH = 0.05
+"""How far past the inflated outline a source inside it starts planning [map units]."""
 
 _NO_PART = -1
 
@@ -64,7 +68,6 @@ class Roadmap:
     _parts: npt.NDArray[np.object_]
     _part_tree: shapely.STRtree
     _neighbours: npt.NDArray[np.float64]  # (V, 2, 2) ring neighbours of each vertex
-    _without: dict[int, shapely.Geometry] = field(default_factory=dict, compare=False, repr=False)
 
     # ---- point and segment tests ----
 
@@ -92,16 +95,26 @@ class Roadmap:
         """``(M,)`` True where a point is inside the map and outside every inflated obstacle."""
         return self.in_map(points) & (self.part_containing(points) == _NO_PART)
 
-    def segments_clear(
-        self, starts: Points2D, ends: Points2D, ignore_part: npt.NDArray[np.intp] | None = None
-    ) -> npt.NDArray[np.bool_]:
-        """``(E,)`` True where the segment ``starts[i] -> ends[i]`` misses every obstacle.
+    def escape(self, points: Points2D) -> Points2D:
+        """``(M, 2)``: each point, or for one inside an inflated obstacle the nearest point just outside it."""
+        points = np.array(points, dtype=np.float64).reshape(-1, 2)
+        part = self.part_containing(points)
+        inside = np.flatnonzero(part != _NO_PART)
+        if len(inside) == 0:
+            return points
+        lines = shapely.shortest_line(shapely.boundary(self._parts[part[inside]]), shapely.points(points[inside]))
+        nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
+        outward = nearest - points[inside]
+        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+        points[inside] = nearest + ESCAPE_PUSH * outward
+        return points
+
+    def segments_clear(self, starts: Points2D, ends: Points2D) -> npt.NDArray[np.bool_]:
+        """``(E,)`` True where the segment ``starts[i] -> ends[i]`` misses every inflated obstacle.
 
         Args:
             starts: ``(E, 2)`` segment starts [map units].
             ends: ``(E, 2)`` segment ends [map units].
-            ignore_part: ``(E,)`` obstacle piece each segment may cross (the one its
-                start stands in), or -1.
         """
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
         ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
@@ -112,21 +125,7 @@ class Roadmap:
         same = np.all(starts == ends, axis=1)
         ends = np.where(same[:, None], starts + np.array([1e-9, 0.0]), ends)
         lines = shapely.linestrings(np.stack([starts, ends], axis=1))
-        ignore = np.full(len(lines), _NO_PART) if ignore_part is None else np.asarray(ignore_part)
-        for part in np.unique(ignore):  # one batch per obstacle piece a start stands in; usually none
-            chosen = ignore == part
-            clear[chosen] = ~shapely.intersects(self._obstacles_without(int(part)), lines[chosen])
-        return clear
-
-    def _obstacles_without(self, part: int) -> shapely.Geometry:
-        """The prepared obstacles, less piece ``part`` (all of them for -1)."""
-        if part == _NO_PART:
-            return self.obstacles
-        if part not in self._without:
-            others = shapely.multipolygons(np.delete(self._parts, part))
-            shapely.prepare(others)
-            self._without[part] = others
-        return self._without[part]
+        return ~shapely.intersects(self.obstacles, lines)
 
     # ---- shortest paths ----
 
@@ -134,15 +133,14 @@ class Roadmap:
         """Dijkstra from every source at once; query it with ``SourceDistances.to``."""
         return SourceDistances(self, np.asarray(sources, dtype=np.float64).reshape(-1, 2))
 
-    def _visible_vertices(self, points: Points2D, ignore_part: npt.NDArray[np.intp] | None) -> npt.NDArray[np.bool_]:
+    def _visible_vertices(self, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(P, V)`` True where the segment point -> vertex is clear and tangent at the vertex."""
         count, vertex_count = len(points), len(self.vertices)
         if vertex_count == 0 or count == 0:
             return np.zeros((count, vertex_count), dtype=bool)
         tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])
         rows, cols = np.nonzero(tangent)
-        ignore = None if ignore_part is None else ignore_part[rows]
-        clear = self.segments_clear(points[rows], self.vertices[cols], ignore)
+        clear = self.segments_clear(points[rows], self.vertices[cols])
         visible = np.zeros((count, vertex_count), dtype=bool)
         visible[rows[clear], cols[clear]] = True
         return visible
@@ -154,11 +152,12 @@ class SourceDistances:
     def __init__(self, roadmap: Roadmap, sources: Points2D) -> None:
         self.roadmap = roadmap
         self.sources = sources
-        self._source_part = roadmap.part_containing(sources)
+        self._launch = roadmap.escape(sources)  # where each source's planning starts
+        self._escape_length = np.linalg.norm(self._launch - sources, axis=1)
         vertex_count = len(roadmap.vertices)
-        visible = roadmap._visible_vertices(sources, self._source_part)
+        visible = roadmap._visible_vertices(self._launch)
         rows, cols = np.nonzero(visible)
-        lengths = np.linalg.norm(sources[rows] - roadmap.vertices[cols], axis=1)
+        lengths = self._escape_length[rows] + np.linalg.norm(self._launch[rows] - roadmap.vertices[cols], axis=1)
         graph = roadmap.graph.tocoo()
         # Source nodes only have outgoing edges, so no path passes through a source
         # (a source inside an obstacle would otherwise be a shortcut through it).
@@ -195,15 +194,16 @@ class SourceDistances:
         count = len(targets)
         pair_source = np.repeat(chosen, count)
         pair_target = np.tile(np.arange(count), len(chosen))
-        starts = self.sources[pair_source]
-        direct = roadmap.segments_clear(starts, targets[pair_target], self._source_part[pair_source])
-        distance = np.where(direct, np.linalg.norm(targets[pair_target] - starts, axis=1), np.inf)
+        starts = self._launch[pair_source]
+        direct = roadmap.segments_clear(starts, targets[pair_target])
+        straight = self._escape_length[pair_source] + np.linalg.norm(targets[pair_target] - starts, axis=1)
+        distance = np.where(direct, straight, np.inf)
         distance = distance.reshape(len(chosen), count)
         via = np.full((len(chosen), count), -1, dtype=np.intp)
         blocked = ~direct.reshape(len(chosen), count)
         need = np.nonzero(blocked.any(axis=0))[0]
         if len(need) and self._vertex_count:
-            visible = roadmap._visible_vertices(targets[need], None)  # (Q, V)
+            visible = roadmap._visible_vertices(targets[need])  # (Q, V)
             leg = np.linalg.norm(targets[need][:, None, :] - roadmap.vertices[None], axis=2)
             leg = np.where(visible, leg, np.inf)
             to_vertex = self._distance[chosen][:, : self._vertex_count]  # (S, V)
@@ -219,15 +219,17 @@ class SourceDistances:
         """``(K, 2)`` polyline from ``sources[source]`` to ``target`` ending through ``via``."""
         start = self.sources[source]
         target = np.asarray(target, dtype=np.float64)
-        if via < 0:
-            return np.array([start, target]) if np.any(start != target) else start[None].copy()
+        head = [start] if self._escape_length[source] == 0 else [start, self._launch[source]]
         chain = []
         node = int(via)
         predecessor = self._predecessor[source]
-        while node < self._vertex_count:
+        while 0 <= node < self._vertex_count:
             chain.append(self.roadmap.vertices[node])
             node = int(predecessor[node])
-        return np.array([start, *chain[::-1], target])
+        points = np.array([*head, *chain[::-1], target])
+        keep = np.ones(len(points), dtype=bool)
+        keep[1:] = np.any(points[1:] != points[:-1], axis=1)  # a robot that stays has a one-row path
+        return points[keep]
 
 
 def _tangent_at(

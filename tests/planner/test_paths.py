@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -118,7 +119,7 @@ def test_start_inside_inflation_can_leave() -> None:
     assert not roadmap.is_clear(start)[0]
     distance, _ = roadmap.distances_from(start).to(0, np.array([[50.0, 30.0], [10.0, 30.0]]))
     assert np.isfinite(distance).all()
-    assert distance[0] == 15.5
+    assert distance[0] == pytest.approx(15.5, abs=0.1)
 
 
 def test_unknown_space_is_free_and_scattered_hits_join() -> None:
