@@ -120,6 +120,7 @@ def test_start_inside_inflation_can_leave() -> None:
     distance, _ = roadmap.distances_from(start).to(0, np.array([[50.0, 30.0], [10.0, 30.0]]))
     assert np.isfinite(distance).all()
     assert distance[0] == pytest.approx(15.5, abs=0.1)
+    assert distance[1] > 2 * 20.0  # it leaves the way it came: round the wall, not through it
 
 
 def test_unknown_space_is_free_and_scattered_hits_join() -> None:
