@@ -19,8 +19,9 @@ the method's fixed penalties keep their meaning whatever the map size: a blocked
 step (-3) is worse than any legal one, and a disconnected or colliding member
 (-3 N) is worse than "everyone stays" (at least -N), so it is never executed.
 
-"Connected" uses the plan's link range R_c (1 - margin), like the pack planner, and
-a link already longer than that (tracking drift) may only shrink. "The same place"
+"Connected" uses the plan's link range R_c (1 - margin), like the pack planner; a
+link already longer than that but within R_c (tracking drift) may be kept if it
+does not grow. "The same place"
 means closer than ``2 radius + clearance + SEPARATION_CUSHION``: the trajectory stage
 refuses robots closer than ``2 radius + clearance``, and tracking puts a robot up to
 the loop's deviation limit off its plan.
@@ -159,8 +160,9 @@ class PopulationPlanner:
     # ---- validity and the tree ----
 
     def _admissible_links(self, now: npt.NDArray[np.float64], new: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """Links a move may keep: within the link range at the end, or not longer than now."""
-        return (new <= self.link_range) | (new <= now)
+        """Links a move may keep: within the link range at the end, or a drifted link (still
+        within R_c) that does not grow."""
+        return (new <= self.link_range) | ((new <= now) & (now <= self.spec.comm_range))
 
     def _valid(self, positions: Points2D, targets: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """``(k,)`` True where a member keeps the pack connected and its robots apart."""
