@@ -245,7 +245,7 @@ def _tangent_at(
     return side[..., 0] * side[..., 1] >= -1e-9
 
 
-def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 0.5) -> Roadmap:
+def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0) -> Roadmap:
     """Inflate the belief's known obstacles and build their visibility graph.
 
     Args:
