@@ -12,6 +12,7 @@ A bare image has no unknown pixels: a pixel is an obstacle when its darkness
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -21,6 +22,8 @@ from PIL import Image, UnidentifiedImageError
 from planner.types import Grid
 from sim.config import WorldConfig
 from sim.maps.raster import FREE, MAX_PIXELS, OCCUPIED, MapError, MapFrame, OccupancyRaster, check_size
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 FORMATS = ("PNG", "PPM")
 """Pillow format names accepted (Pillow's PPM plugin reads PGM too)."""
@@ -46,10 +49,17 @@ def read_pixels(path: Path, source: str) -> tuple[np.ndarray, np.ndarray | None]
     except MapError:
         raise
     except UnidentifiedImageError:
-        head = path.read_bytes()[:8]
-        raise MapError(f"{source}: not a PGM or PNG image (starts with {head!r}); expected magic P2/P5 or \\x89PNG")
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
-        raise MapError(f"{source}: image too large; at most {MAX_PIXELS} pixels are accepted") from None
+        with path.open("rb") as file:
+            head = file.read(8)
+        if head.startswith(PNG_MAGIC) or (len(head) > 1 and head[:1] == b"P" and head[1:2] in b"123456"):
+            raise MapError(f"{source}: corrupt or unreadable image (its {head[:2]!r}... header cannot be parsed)") from None
+        raise MapError(
+            f"{source}: not a PGM or PNG image (starts with {head!r}); expected magic P2/P5 or \\x89PNG"
+        ) from None
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as error:
+        count = re.search(r"\((\d+) pixels\)", str(error))
+        size = f"{count.group(1)} pixels" if count else "too large"
+        raise MapError(f"{source}: image of {size}: at most 8192x8192 = {MAX_PIXELS} pixels are accepted") from None
     except (OSError, SyntaxError, ValueError, EOFError, MemoryError) as error:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise MapError(f"{source}: corrupt or unreadable image ({reason})") from None
