@@ -52,7 +52,8 @@ def read_pixels(path: Path, source: str) -> tuple[np.ndarray, np.ndarray | None]
         with path.open("rb") as file:
             head = file.read(8)
         if head.startswith(PNG_MAGIC) or (len(head) > 1 and head[:1] == b"P" and head[1:2] in b"123456"):
-            raise MapError(f"{source}: corrupt or unreadable image (its {head[:2]!r}... header cannot be parsed)") from None
+            reason = f"its {head[:2]!r}... header cannot be parsed"
+            raise MapError(f"{source}: corrupt or unreadable image ({reason})") from None
         raise MapError(
             f"{source}: not a PGM or PNG image (starts with {head!r}); expected magic P2/P5 or \\x89PNG"
         ) from None

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely.affinity import scale as scale_geometry
-from shapely.geometry import LineString, MultiPolygon, Polygon, box
+from shapely.geometry import LineString, Polygon, box
 from shapely.ops import split
 
 from planner.types import Grid, Mask, Points2D
@@ -138,9 +138,10 @@ def trace_cells(mask: Mask) -> list[Polygon]:
 
 
 def _polygons(geometry: shapely.Geometry) -> list[Polygon]:
+    """The non-empty polygons in ``geometry``, however nested (lines and points dropped)."""
     if isinstance(geometry, Polygon):
         return [geometry] if not geometry.is_empty else []
-    if isinstance(geometry, MultiPolygon) or hasattr(geometry, "geoms"):
+    if hasattr(geometry, "geoms"):
         return [part for item in geometry.geoms for part in _polygons(item)]
     return []
 
@@ -212,7 +213,8 @@ def world_from_raster(raster: OccupancyRaster, scale: float = 1.0) -> FileMap:
     width, height = max(1, round(cols * scale)), max(1, round(rows * scale))
     if width * height > MAX_PIXELS:
         raise MapError(
-            f"{raster.source}: scale = {scale:g} makes a {width}x{height} world; at most {MAX_PIXELS} cells are accepted"
+            f"{raster.source}: scale = {scale:g} makes a {width}x{height} world; "
+            f"at most {MAX_PIXELS} cells are accepted"
         )
     polygons = [scale_geometry(p, scale, scale, origin=(0, 0)) for p in obstacle_polygons(cells != FREE)]
     world_box = box(0, 0, width, height)

@@ -151,7 +151,9 @@ def states_from_occupancy(values: np.ndarray) -> Grid:
     return states
 
 
-def write_map_saver(cells: Grid, path: Path, resolution: float = 0.05, origin: tuple[float, float] = (0.0, 0.0)) -> Path:
+def write_map_saver(
+    cells: Grid, path: Path, resolution: float = 0.05, origin: tuple[float, float] = (0.0, 0.0)
+) -> Path:
     """Save ``(H, W)`` states (row = y) as ``map_saver`` does: ``path`` (YAML) and a P5 PGM beside it.
 
     Returns:

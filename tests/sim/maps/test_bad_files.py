@@ -51,7 +51,9 @@ BAD_FILES = {
         lambda d: _file(d, "map.pgm", b"P5\n400 300\n255\n" + bytes(100)),
         r"map\.pgm: corrupt or unreadable image \(image file is truncated",
     ),
-    "corrupt pgm header": (lambda d: _file(d, "map.pgm", b"P5\nabc 3\n255\n"), r"map\.pgm: corrupt or unreadable image"),
+    "corrupt pgm header": (
+        lambda d: _file(d, "map.pgm", b"P5\nabc 3\n255\n"), r"map\.pgm: corrupt or unreadable image"
+    ),
     "corrupt png": (lambda d: _file(d, "map.png", _png(64, 64)[:40]), r"map\.png: corrupt or unreadable image"),
     "absurd pgm": (
         lambda d: _file(d, "map.pgm", b"P5\n9000 9000\n255\n" + bytes(10)),
@@ -62,15 +64,21 @@ BAD_FILES = {
         r"map\.png: image of 10000000000 pixels: at most 8192x8192",
     ),
     "16-bit pgm": (lambda d: _file(d, "map.pgm", b"P5\n2 2\n65535\n" + bytes(8)), r"pixel mode I: expected 8-bit"),
-    "occupied_thresh > 1": (lambda d: _map_yaml(d, occupied_thresh=1.5), r"occupied_thresh = 1\.5: expected a fraction in \[0, 1\]"),
-    "free_thresh < 0": (lambda d: _map_yaml(d, free_thresh=-0.1), r"free_thresh = -0\.1: expected a fraction in \[0, 1\]"),
+    "occupied_thresh > 1": (
+        lambda d: _map_yaml(d, occupied_thresh=1.5), r"occupied_thresh = 1\.5: expected a fraction in \[0, 1\]"
+    ),
+    "free_thresh < 0": (
+        lambda d: _map_yaml(d, free_thresh=-0.1), r"free_thresh = -0\.1: expected a fraction in \[0, 1\]"
+    ),
     "free >= occupied": (
         lambda d: _map_yaml(d, free_thresh=0.7),
         r"map\.yaml: free_thresh = 0\.7: must be below occupied_thresh = 0\.65",
     ),
     "bad mode": (lambda d: _map_yaml(d, mode="fuzzy"), r"mode = 'fuzzy': expected one of trinary, scale, raw"),
     "bad resolution": (lambda d: _map_yaml(d, resolution=0), r"resolution = 0: expected metres per pixel > 0"),
-    "misspelt key": (lambda d: _map_yaml(d, occupied_thres=0.6), r"unknown key 'occupied_thres'; did you mean 'occupied_thresh'\?"),
+    "misspelt key": (
+        lambda d: _map_yaml(d, occupied_thres=0.6), r"unknown key 'occupied_thres'; did you mean 'occupied_thresh'\?"
+    ),
     "bad negate": (lambda d: _map_yaml(d, negate=2), r"negate = 2: expected 0 or 1"),
     "bad origin": (lambda d: _map_yaml(d, origin="here"), r"origin = 'here': expected \[x, y, yaw\]"),
     "not yaml": (lambda d: _file(d, "map.yaml", b"image: [unclosed\n"), r"map\.yaml: not valid YAML at line"),
@@ -110,7 +118,8 @@ def test_an_unknown_suffix_is_refused_when_the_scenario_is_read(tmp_path):
 def test_start_positions_in_occupied_cells_are_refused(tmp_path):
     path = write_map_saver(asymmetric_cells(), tmp_path / "asym.yaml").with_suffix(".yaml")
     scenario = Scenario().replace(map={"path": str(path)}, pack={"count": 2, "starts": [[6.5, 25.5], [15, 15]]})
-    with pytest.raises(ScenarioError, match=r"\[pack\] starts\[0\] = \[6\.5, 25\.5\]: robot overlaps an obstacle \(occupied"):
+    message = r"\[pack\] starts\[0\] = \[6\.5, 25\.5\]: robot overlaps an obstacle \(occupied cell\)"
+    with pytest.raises(ScenarioError, match=message):
         prepare(scenario)
     scenario = Scenario().replace(map={"path": str(path), "start": [7, 25]})
     with pytest.raises(ScenarioError, match=r"\[map\] start = \[7, 25\]: an occupied cell; give a free point"):
