@@ -1,0 +1,120 @@
+"""Where a sweep's runs execute: in this process, a local process pool, or a Ray cluster.
+
+Every executor maps the same top-level function over the same tasks and yields the
+results as they finish, so the sweep has one code path whatever runs it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any, Protocol
+
+from sim.scenario import ScenarioError
+
+EXECUTORS = ("local", "ray", "serial")
+
+SINGLE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""Each worker is one run on one core: no BLAS/OpenMP threads of its own."""
+
+
+class Executor(Protocol):
+    """Runs ``function(task)`` for every task, yielding results in completion order."""
+
+    def map_unordered(self, function: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        """Yield ``function(task)`` for each task as it finishes."""
+        ...
+
+
+class SerialExecutor:
+    """In this process, one run after another (debugging, tests)."""
+
+    def map_unordered(self, function: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        for task in tasks:
+            yield function(task)
+
+
+def _single_thread() -> None:
+    os.environ.update(SINGLE_THREAD)
+
+
+class LocalExecutor:
+    """A ``ProcessPoolExecutor``, one process per core by default.
+
+    Args:
+        workers: processes; None for ``os.cpu_count()``.
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or os.cpu_count() or 1
+
+    def map_unordered(self, function: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        pending = list(tasks)
+        saved = {key: os.environ.get(key) for key in SINGLE_THREAD}
+        os.environ.update(SINGLE_THREAD)  # inherited by the workers before they import numpy
+        try:
+            with ProcessPoolExecutor(max_workers=self.workers, initializer=_single_thread) as pool:
+                running = {pool.submit(function, task) for task in pending[: 2 * self.workers]}
+                queued = iter(pending[2 * self.workers :])
+                while running:
+                    done, running = wait(running, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        yield future.result()
+                        following = next(queued, None)
+                        if following is not None:
+                            running.add(pool.submit(function, following))
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+
+
+class RayExecutor:
+    """Tasks on a Ray cluster (``ray.remote(num_cpus=1)`` around the same function).
+
+    Args:
+        address: the cluster (``ray://host:10001`` or ``host:6379``); None starts or joins
+            a local instance. Every node needs packexplore installed (``pip install
+            'packexplore[ray]'``).
+        workers: CPUs of a local instance; None for all.
+    """
+
+    def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise ScenarioError("--executor ray: Ray is not installed; pip install 'packexplore[ray]'") from None
+        self.ray = ray
+        self.address = address
+        self.workers = workers
+
+    def _start(self) -> None:
+        if self.ray.is_initialized():
+            return
+        options: dict[str, Any] = {"runtime_env": {"env_vars": dict(SINGLE_THREAD)}, "log_to_driver": False}
+        if self.address is None:
+            options.update(include_dashboard=False, num_cpus=self.workers)
+        self.ray.init(address=self.address, **options)
+
+    def map_unordered(self, function: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        self._start()
+        remote = self.ray.remote(num_cpus=1, max_retries=0)(function)
+        running = [remote.remote(task) for task in tasks]
+        while running:
+            done, running = self.ray.wait(running, num_returns=1)
+            for reference in done:
+                yield self.ray.get(reference)
+
+
+def make_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
+    """The executor called ``name`` (one of ``EXECUTORS``)."""
+    if name == "serial":
+        return SerialExecutor()
+    if name == "local":
+        return LocalExecutor(workers)
+    if name == "ray":
+        return RayExecutor(address, workers)
+    raise ScenarioError(f"--executor {name!r}: one of {', '.join(EXECUTORS)}")

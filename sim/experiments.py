@@ -1,0 +1,204 @@
+"""Experiment grids: planners x maps x N x R_c x seeds, from the command line, a TOML, or a preset.
+
+A grid TOML (every key optional; defaults are the ``Grid`` fields)::
+
+    planners = ["pack", "population"]
+    maps = ["paper-sparse", "paper-dense"]   # scenario names or files
+    robots = [2, 3, 5]
+    rc = [30.0, 35.0, 40.0]
+    seeds = [0, 1, 2]
+    coverage_target = 0.9
+    wall_limit = 600.0                        # seconds per run; 0 for none
+    [max_iterations]                          # per planner; others keep the scenario's
+    population = 2000
+
+A run's seed sets both ``[run] seed`` (the population draws) and ``[map] seed`` (the
+generated map): the pack planner is deterministic, so the spread over seeds is the
+spread over maps of the same kind.
+"""
+
+from __future__ import annotations
+
+import itertools
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from sim.scenario import ScenarioError, _unknown_key
+
+
+@dataclass(frozen=True, order=True)
+class RunKey:
+    """One run of a sweep; ``str(key)`` is the row's ``key`` column."""
+
+    planner: str
+    scenario: str
+    robots: int
+    rc: float
+    seed: int
+
+    def __str__(self) -> str:
+        return f"{self.planner}|{self.scenario}|N{self.robots}|rc{self.rc:g}|s{self.seed}"
+
+
+@dataclass(frozen=True)
+class Grid:
+    """What a sweep runs.
+
+    Attributes:
+        planners: registered planner names.
+        maps: scenario names (``scenarios/``) or files.
+        robots: N values.
+        rc: R_c values [map units].
+        seeds: run seeds (also the map seeds).
+        coverage_target: every run stops at this coverage.
+        max_iterations: per-planner iteration limit; a planner not listed keeps the scenario's.
+        wall_limit: a run is cut after this many wall seconds (its row says ``wall limit``);
+            0 for none [s].
+    """
+
+    planners: tuple[str, ...] = ("pack",)
+    maps: tuple[str, ...] = ("paper-sparse",)
+    robots: tuple[int, ...] = (5,)
+    rc: tuple[float, ...] = (35.0,)
+    seeds: tuple[int, ...] = (0,)
+    coverage_target: float = 0.9
+    max_iterations: dict[str, int] = field(default_factory=dict)
+    wall_limit: float = 0.0
+
+    def keys(self) -> list[RunKey]:
+        """Every run, in a stable order."""
+        return [
+            RunKey(planner, scenario, int(robots), float(rc), int(seed))
+            for planner, scenario, robots, rc, seed in itertools.product(
+                self.planners, self.maps, self.robots, self.rc, self.seeds
+            )
+        ]
+
+
+def load_grid(path: Path) -> Grid:
+    """Read a grid TOML; one-line :class:`ScenarioError` for a bad file or key."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: cannot be read ({error})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML ({error})") from None
+    return grid_from_dict(data, str(path))
+
+
+def grid_from_dict(data: dict[str, Any], source: str = "<grid>") -> Grid:
+    """A :class:`Grid` from plain data, checked key by key."""
+    known = {f.name for f in fields(Grid)}
+    values: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in known:
+            raise _unknown_key(key, known, source)
+        values[key] = _checked(key, value, source)
+    return Grid(**values)
+
+
+def _checked(key: str, value: Any, source: str) -> Any:
+    def bad(accepted: str) -> ScenarioError:
+        return ScenarioError(f"{source}: {key} = {value!r}: expected {accepted}")
+
+    if key in ("planners", "maps"):
+        if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+            raise bad("a non-empty list of strings")
+        return tuple(value)
+    if key in ("robots", "seeds"):
+        if not isinstance(value, list) or not value or not all(type(v) is int for v in value):
+            raise bad("a non-empty list of integers")
+        if key == "robots" and min(value) < 1:
+            raise bad("robot counts >= 1")
+        return tuple(value)
+    if key == "rc":
+        if not isinstance(value, list) or not value or not all(_number(v) and v > 0 for v in value):
+            raise bad("a non-empty list of numbers > 0")
+        return tuple(float(v) for v in value)
+    if key == "coverage_target":
+        if not (_number(value) and 0 < value <= 1):
+            raise bad("a fraction in (0, 1]")
+        return float(value)
+    if key == "wall_limit":
+        if not (_number(value) and value >= 0):
+            raise bad("a number of seconds >= 0")
+        return float(value)
+    if key == "max_iterations":
+        if not isinstance(value, dict) or not all(type(v) is int and v >= 1 for v in value.values()):
+            raise bad("a table of planner = integer >= 1")
+        return dict(value)
+    raise AssertionError(key)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def parse_list(text: str, kind: type, flag: str) -> tuple[Any, ...]:
+    """``"2,5,7"`` or a range ``"0-4"`` (integers) into a tuple; one-line error otherwise."""
+    items: list[Any] = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if kind is int and "-" in part[1:]:
+                low, high = part.split("-", 1) if not part.startswith("-") else (part, part)
+                items.extend(range(int(low), int(high) + 1))
+            elif part:
+                items.append(kind(part))
+    except ValueError:
+        raise ScenarioError(f"{flag} {text!r}: expected a comma-separated list of {kind.__name__}s") from None
+    if not items:
+        raise ScenarioError(f"{flag} {text!r}: expected at least one value")
+    return tuple(items)
+
+
+PAPER_N = (2, 3, 5, 7, 10, 14)
+"""The pack sizes of the paper's figures (Fig. 6 draws 2, 5, 7, 10, 14; the text quotes 3)."""
+
+PRESETS: dict[str, dict[str, Grid]] = {
+    # About 10 minutes on 2 cores: one map, one seed, the pack over N and R_c, the
+    # population method at the sizes of Fig. 9 (and 3, the paper's quoted number).
+    "paper-quick": {
+        "pack": Grid(
+            planners=("pack",), maps=("paper-sparse",), robots=(2, 3, 5, 7, 10, 14), rc=(30.0, 35.0, 40.0),
+            seeds=(0,), coverage_target=0.9, max_iterations={"pack": 200}, wall_limit=120.0,
+        ),
+        "baselines": Grid(
+            planners=("population", "frontier", "fixed-base"), maps=("paper-sparse",), robots=(3, 5),
+            rc=(35.0,), seeds=(0,), coverage_target=0.9,
+            max_iterations={"population": 1500, "frontier": 200, "fixed-base": 200}, wall_limit=120.0,
+        ),
+    },
+    # The full grid: 2-14 robots, R_c 30/35/40, both paper maps, 5 seeds.
+    "paper": {
+        "pack": Grid(
+            planners=("pack",), maps=("paper-sparse", "paper-dense"), robots=PAPER_N, rc=(30.0, 35.0, 40.0),
+            seeds=(0, 1, 2, 3, 4), coverage_target=0.9, max_iterations={"pack": 400}, wall_limit=600.0,
+        ),
+        "baselines": Grid(
+            planners=("population",), maps=("paper-sparse", "paper-dense"), robots=(3, 5, 7),
+            rc=(30.0, 35.0, 40.0), seeds=(0, 1, 2, 3, 4), coverage_target=0.8,
+            max_iterations={"population": 3000}, wall_limit=600.0,
+        ),
+        "unconstrained": Grid(
+            planners=("frontier", "fixed-base"), maps=("paper-sparse", "paper-dense"), robots=(3, 5),
+            rc=(35.0,), seeds=(0, 1, 2, 3, 4), coverage_target=0.9,
+            max_iterations={"frontier": 400, "fixed-base": 400}, wall_limit=600.0,
+        ),
+    },
+}
+"""Named sweeps (``packexplore sweep --preset NAME``): several grids written to one table."""
+
+
+def preset_grids(name: str) -> list[Grid]:
+    """The grids of preset ``name``; one-line error for an unknown one."""
+    if name not in PRESETS:
+        raise ScenarioError(f"--preset {name!r}: one of {', '.join(sorted(PRESETS))}")
+    return list(PRESETS[name].values())
+
+
+def with_overrides(grid: Grid, **changes: Any) -> Grid:
+    """``grid`` with the non-None ``changes`` applied."""
+    return replace(grid, **{key: value for key, value in changes.items() if value is not None})

@@ -1,0 +1,134 @@
+"""The ``sweep`` and ``figures`` subcommands; ``sim/cli.py`` calls :func:`add_commands`.
+
+::
+
+    packexplore sweep [GRID.toml] --out results.csv [--planners pack,population] [--maps paper-sparse]
+                      [--robots 2,5,7] [--rc 30,35,40] [--seeds 0-4] [--max-iterations N]
+                      [--coverage-target F] [--wall-limit S] [--executor local|ray|serial]
+                      [--address ADDR] [--workers K] [--retry-errors] [--quiet]
+    packexplore sweep --preset paper-quick [--out results/paper-quick/results.csv]   # sweep, then figures
+    packexplore figures RESULTS --out DIR
+
+Until ``sim/cli.py`` registers them, ``python -m sim.experiments_cli sweep ...`` runs them
+with the same parser class and error handling.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from sim.executors import EXECUTORS, make_executor
+from sim.experiments import PRESETS, Grid, load_grid, parse_list, preset_grids, with_overrides
+from sim.scenario import ScenarioError
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``sweep`` and ``figures`` on the ``packexplore`` subparsers (``parser_class`` is kept)."""
+    run = subparsers.add_parser("sweep", help="run planners x maps x N x R_c x seeds, one row per run")
+    run.add_argument("grid", nargs="?", type=Path, help="grid TOML (see sim/experiments.py)")
+    run.add_argument("--preset", choices=sorted(PRESETS), help="a named sweep; draws the figures when done")
+    run.add_argument("--out", type=Path, help="results table, .csv or .parquet (default results/<preset>/results.csv)")
+    run.add_argument("--planners", help="comma-separated planner names")
+    run.add_argument("--maps", help="comma-separated scenario names or files")
+    run.add_argument("--robots", help="N values, e.g. 2,5,7 or 2-14")
+    run.add_argument("--rc", help="R_c values, e.g. 30,35,40")
+    run.add_argument("--seeds", help="seeds, e.g. 0-4")
+    run.add_argument("--max-iterations", type=int, help="iteration limit of every planner")
+    run.add_argument("--coverage-target", type=float, help="stop each run at this coverage")
+    run.add_argument("--wall-limit", type=float, help="cut each run after this many seconds (0: none)")
+    run.add_argument("--executor", choices=EXECUTORS, default="local", help="local process pool (default), ray, serial")
+    run.add_argument("--address", help="Ray cluster address (default: a local instance)")
+    run.add_argument("--workers", type=int, help="processes (local) or CPUs of a local Ray instance; default all cores")
+    run.add_argument("--retry-errors", action="store_true", help="run again the rows that failed")
+    run.add_argument("--figures", type=Path, help="with --preset: where to draw (default: beside the results)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=sweep_command)
+
+    draw = subparsers.add_parser("figures", help="draw the paper's figures and a table from sweep results")
+    draw.add_argument("results", type=Path, help="results table written by packexplore sweep")
+    draw.add_argument("--out", type=Path, required=True, help="directory for fig5/6/8/9.png and table.md")
+    draw.set_defaults(handler=figures_command)
+
+
+def _grids(args: argparse.Namespace) -> list[Grid]:
+    if args.preset and args.grid:
+        raise ScenarioError("sweep: give a grid file or --preset, not both")
+    grids = preset_grids(args.preset) if args.preset else [load_grid(args.grid) if args.grid else Grid()]
+    changes = {
+        "planners": parse_list(args.planners, str, "--planners") if args.planners else None,
+        "maps": parse_list(args.maps, str, "--maps") if args.maps else None,
+        "robots": parse_list(args.robots, int, "--robots") if args.robots else None,
+        "rc": parse_list(args.rc, float, "--rc") if args.rc else None,
+        "seeds": parse_list(args.seeds, int, "--seeds") if args.seeds else None,
+        "coverage_target": args.coverage_target,
+        "wall_limit": args.wall_limit,
+    }
+    if args.max_iterations is not None:
+        if args.max_iterations < 1:
+            raise ScenarioError(f"--max-iterations {args.max_iterations}: expected an integer >= 1")
+        planners = changes["planners"] or tuple(p for grid in grids for p in grid.planners)
+        changes["max_iterations"] = dict.fromkeys(planners, args.max_iterations)
+    if args.coverage_target is not None and not 0 < args.coverage_target <= 1:
+        raise ScenarioError(f"--coverage-target {args.coverage_target}: expected a fraction in (0, 1]")
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers {args.workers}: expected an integer >= 1")
+    return [with_overrides(grid, **changes) for grid in grids]
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """Run the sweep (and, for a preset, draw its figures); return the exit status."""
+    from sim.sweep import read_results, sweep
+
+    grids = _grids(args)
+    if args.out is None and not args.preset:
+        raise ScenarioError("sweep: --out RESULTS.csv is required (or use --preset)")
+    out = args.out or Path("results") / args.preset / "results.csv"
+    executor = make_executor(args.executor, args.workers, args.address)
+    began = time.perf_counter()
+    try:
+        report = sweep(grids, out, executor, retry_errors=args.retry_errors, quiet=args.quiet)
+    except KeyboardInterrupt:
+        print(f"packexplore: interrupted; {out} holds every finished run, rerun to resume", file=sys.stderr)
+        return 130
+    print(f"{out}: {report.ran} runs in {time.perf_counter() - began:.0f} s ({report.failed} failed), "
+          f"{report.skipped} already done, {report.total} in the sweep")  # fmt: skip
+    if args.preset:
+        from sim.figures import draw_figures
+
+        for path in draw_figures(read_results(out), args.figures or out.parent):
+            print(f"wrote {path}")
+    return 0
+
+
+def figures_command(args: argparse.Namespace) -> int:
+    """Draw the figures and the table; return the exit status."""
+    from sim.figures import draw_figures
+    from sim.sweep import read_results
+
+    for path in draw_figures(read_results(args.results), args.out):
+        print(f"wrote {path}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sim.experiments_cli``: these two commands alone, handled like ``packexplore``."""
+    from sim.cli import UsageError, _Parser
+
+    parser = _Parser(prog="packexplore", description="Experiments: sweeps and the paper's figures.")
+    add_commands(parser.add_subparsers(dest="command", required=True, parser_class=_Parser))
+    try:
+        args = parser.parse_args(argv)
+        return int(args.handler(args))
+    except (UsageError, ScenarioError) as error:
+        print(f"packexplore: error: {error}" if not str(error).startswith("packexplore") else error, file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("packexplore: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
