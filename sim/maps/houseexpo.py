@@ -44,7 +44,7 @@ def _pair(value: Any, what: str, source: str) -> tuple[float, float]:
 def read_plan(path: Path, source: str) -> tuple[Polygon, tuple[float, float], tuple[float, float]]:
     """The free-space outline and the ``bbox`` corners ``(min, max)`` of a HouseExpo file [m]."""
     if not path.is_file():
-        raise MapError(f"{source}: no such file")
+        raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
     if path.stat().st_size > MAX_JSON_BYTES:
         raise MapError(f"{source}: {path.stat().st_size} bytes; at most {MAX_JSON_BYTES} are read")
     try:

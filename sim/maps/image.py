@@ -38,7 +38,7 @@ def read_pixels(path: Path, source: str) -> tuple[np.ndarray, np.ndarray | None]
         MapError: a missing, unreadable, corrupt, unsupported or oversized image.
     """
     if not path.is_file():
-        raise MapError(f"{source}: no such file")
+        raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", Image.DecompressionBombWarning)

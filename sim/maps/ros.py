@@ -59,7 +59,7 @@ def _number(data: dict[str, Any], key: str, default: float | None, source: str) 
 def read_yaml(path: Path, source: str) -> dict[str, Any]:
     """The YAML mapping at ``path``, with unknown keys refused."""
     if not path.is_file():
-        raise MapError(f"{source}: no such file")
+        raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
     if path.stat().st_size > MAX_YAML_BYTES:
         raise MapError(f"{source}: {path.stat().st_size} bytes; a map_server YAML is at most {MAX_YAML_BYTES}")
     try:

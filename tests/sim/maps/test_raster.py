@@ -75,3 +75,16 @@ def test_a_map_without_free_cells_is_refused():
         assert str(error) == "walls.pgm: no free cell; the map needs somewhere to explore"
     else:
         raise AssertionError("no error")
+
+
+coordinates = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.tuples(coordinates, coordinates), st.tuples(coordinates, coordinates, st.floats(-np.pi, np.pi)),
+    st.floats(0.01, 2.0), st.floats(0.1, 8.0), st.tuples(st.integers(0, 500), st.integers(0, 500)),
+)  # fmt: skip
+def test_file_and_world_coordinates_round_trip(point, origin, resolution, scale, offset):
+    frame = MapFrame(resolution, origin, scale, offset)
+    np.testing.assert_allclose(frame.to_file(frame.to_world([point])), [point], atol=1e-6)
