@@ -33,6 +33,10 @@ class PlannerConfig:
             None for R_c, as in the paper.
         margin: safety margin as a fraction of R_c: planned links are at most
             R_c * (1 - margin), so tracking errors do not break the radio link.
+        transit_margin: while the pack moves, a link may stretch to
+            R_c * (1 - transit_margin) (at most ``margin``); the slack between the
+            two lets a detour be timed, and what is left below R_c covers a robot
+            that the execution guard stops off its trajectory.
         clearance: extra distance kept from known obstacles and between robots,
             on top of the robot radius [map units].
         gain_threshold: Algorithm 3 (frontier path planning) takes over when the best
@@ -53,6 +57,7 @@ class PlannerConfig:
     angles: int = 12
     step_radius: float | None = None
     margin: float = 0.1
+    transit_margin: float = 0.06
     clearance: float = 1.0
     gain_threshold: float = 0.02
     stall_iterations: int = 5
@@ -86,6 +91,12 @@ class PlannerConfig:
             _require(
                 isinstance(value, int) and not isinstance(value, bool) and value >= 1, name, value, "an integer >= 1"
             )
+        _require(
+            _finite(self.transit_margin) and 0 <= self.transit_margin <= self.margin,
+            "transit_margin",
+            self.transit_margin,
+            f"a number in [0, margin = {self.margin}]",
+        )
         _require(
             _finite(self.simplify_tolerance) and 0 <= self.simplify_tolerance <= 2,
             "simplify_tolerance",

@@ -39,6 +39,12 @@ the unknown inside an obstacle whose near face the pack has seen looks like a pe
 all-unknown disc; without this rule the pack keeps aiming into obstacle interiors
 round the back. It also keeps each planned radio link out of known obstacles.
 
+A candidate must also be *trackable* (``planner/motion.py``): under the synchronous
+schedule along its path (the trajectory stage's fallback) the robot stays within the
+transit range R_c * (1 - transit_margin) of its parent's motion and keeps the spacing
+from every robot already placed. With straight paths that is the paper's convexity argument plus no crossing;
+with detours it is what keeps a detour from pulling a link apart.
+
 A robot with no admissible candidate
 first stays put if its parent's new position is within range, then tries circles of
 2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
@@ -58,12 +64,17 @@ from planner.frontier import Blacklist, frontier_goals
 from planner.gain import VisibilityGain, metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
+from planner.motion import motion_admissible, synchronous_samples
 from planner.paths import Roadmap, SourceDistances, build_roadmap, point_along
 from planner.types import Point2D, Points2D
 
 FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
 """Radii of the inner candidate circles tried when the outer one has nothing admissible
 [fraction of the link range]."""
+
+HOP_FRACTIONS = (1.0, 0.5, 0.25)
+"""Lengths tried for the root's move, as fractions of ``step_radius``, before the pack
+holds: a shorter hop leaves the others less to follow."""
 
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""
@@ -102,6 +113,8 @@ class _Round:
     metric: list[npt.NDArray[np.float64]] = field(default_factory=list)
     robot: list[npt.NDArray[np.int64]] = field(default_factory=list)
     admissible: list[npt.NDArray[np.bool_]] = field(default_factory=list)
+    parent: dict[int, int] = field(default_factory=dict)
+    motions: dict[int, Points2D] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.reset()
@@ -112,6 +125,7 @@ class _Round:
         self.paths = [position[None].copy() for position in self.positions]
         self.assigned = np.zeros(len(self.positions), dtype=bool)
         self.candidates, self.visibility, self.metric, self.robot, self.admissible = [], [], [], [], []
+        self.parent, self.motions = {}, {}
 
     def record(
         self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray, admissible: np.ndarray
@@ -133,6 +147,7 @@ class _Round:
         self.targets[robot] = target
         self.paths[robot] = path
         self.assigned[robot] = True
+        self.motions[robot] = synchronous_samples(path)
 
 
 class PackPlanner:
@@ -162,6 +177,11 @@ class PackPlanner:
     def link_range(self) -> float:
         """R_c * (1 - margin): the longest link a plan contains [map units]."""
         return self.spec.link_range(self.config.margin)
+
+    @property
+    def transit_range(self) -> float:
+        """R_c * (1 - transit_margin): the longest a link may get while the pack moves [map units]."""
+        return self.spec.comm_range * (1.0 - self.config.transit_margin)
 
     @property
     def step_radius(self) -> float:
@@ -222,34 +242,48 @@ class PackPlanner:
     # ---- Algorithms 1 and 2 ----
 
     def _dfs_plan(self, round_: _Round) -> tuple[PackPlan, float]:
-        """Algorithm 1 (start robot) then Algorithm 2 (DFS); also the best V seen."""
+        """Algorithm 1 (start robot) then Algorithm 2 (DFS); also the best V seen.
+
+        If the DFS cannot place every robot, the start robot's circle shrinks
+        (``HOP_FRACTIONS``) before the pack holds still.
+        """
         # Algorithm 1: the start robot has the largest visibility gain where it stands.
         start = int(np.argmax(round_.gain(round_.positions)))
-        candidates = _circle(round_.positions[start], self.step_radius, self.config.angles)
-        visibility = round_.gain(candidates)
-        distance, via = round_.distances.to(start, candidates)
-        admissible = (
-            round_.roadmap.is_clear(candidates)
-            & np.isfinite(distance)
-            & self._in_sight(round_, round_.positions[start], candidates)
-        )
-        round_.record(start, candidates, visibility, visibility, admissible)
-        if admissible.any():
-            best = _best(visibility, distance, admissible)
-            round_.assign(start, candidates[best], round_.distances.path(start, candidates[best], via[best]))
-        else:
-            round_.assign(start, round_.positions[start], round_.paths[start])
-        plan = self._tree_plan(round_, start, "dfs")
-        return plan, round_.best_visibility()
+        best_visibility = 0.0
+        for fraction in HOP_FRACTIONS:
+            round_.reset()
+            candidates = _circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
+            visibility = round_.gain(candidates)
+            distance, via = round_.distances.to(start, candidates)
+            admissible = (
+                round_.roadmap.is_clear(candidates)
+                & np.isfinite(distance)
+                & self._in_sight(round_, round_.positions[start], candidates)
+            )
+            round_.record(start, candidates, visibility, visibility, admissible)
+            if admissible.any():
+                best = _best(visibility, distance, admissible)
+                round_.assign(start, candidates[best], round_.distances.path(start, candidates[best], via[best]))
+            else:
+                round_.assign(start, round_.positions[start], round_.paths[start])
+            plan = self._tree_plan(round_, start, "dfs")
+            best_visibility = max(best_visibility, round_.best_visibility())
+            if plan is not None:
+                return plan, best_visibility
+        return self._hold(round_, start, "dfs", None), best_visibility
 
-    def _tree_plan(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan:
-        """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan."""
+    def _tree_plan(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan | None:
+        """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan.
+
+        Returns None when some robot has no position that keeps the tree connected.
+        """
         order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
         try:
             for child in order[1:]:
+                round_.parent[int(child)] = int(parent[child])
                 self._place(round_, int(child), int(parent[child]))
         except _Stuck:
-            return self._hold(round_, root, mode, None, order, parent)
+            return None
         return self._package(round_, root, mode, None, tree_edges(order, parent), self.link_range, **debug)
 
     def _place(self, round_: _Round, robot: int, parent: int) -> None:
@@ -260,7 +294,11 @@ class PackPlanner:
             return
         # No admissible candidate: keep the tree connected another way.
         here = round_.positions[robot]
-        if np.linalg.norm(here - centre) <= self.link_range and self._spaced(round_, here[None])[0]:
+        if (
+            np.linalg.norm(here - centre) <= self.link_range
+            and self._spaced(round_, here[None])[0]
+            and self._trackable(round_, robot, here[None])
+        ):
             round_.assign(robot, here, here[None].copy())
             return
         rings = np.concatenate([_circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
@@ -281,13 +319,29 @@ class PackPlanner:
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
+        paths: dict[int, Points2D] = {}
+        for index in np.flatnonzero(admissible):
+            paths[int(index)] = round_.distances.path(robot, candidates[index], via[index])
+            admissible[index] = self._trackable(round_, robot, paths[int(index)])
         if record:
             round_.record(robot, candidates, visibility, metric, admissible)
         if not admissible.any():
             return False
         best = _best(metric, distance, admissible)
-        round_.assign(robot, candidates[best], round_.distances.path(robot, candidates[best], via[best]))
+        round_.assign(robot, candidates[best], paths[best])
         return True
+
+    def _trackable(self, round_: _Round, robot: int, path: Points2D) -> bool:
+        """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link and spacing."""
+        parent = round_.parent.get(robot)
+        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned) if j != robot]
+        return motion_admissible(
+            synchronous_samples(path),
+            round_.motions[parent] if parent is not None else None,
+            placed,
+            self.transit_range,
+            self.spacing,
+        )
 
     def _in_sight(self, round_: _Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
@@ -349,14 +403,22 @@ class PackPlanner:
             self._goal = None
 
     def _frontier_plan(self, round_: _Round) -> PackPlan:
-        """The leader hops along its shortest path to the goal; the DFS chains the rest behind it."""
+        """The leader hops along its shortest path to the goal; the DFS chains the rest behind it.
+
+        A hop the others cannot follow is shortened (``HOP_FRACTIONS``) before the pack holds.
+        """
         assert self._goal is not None
         leader = self._leader
         distance, via = round_.distances.to(leader, self._goal)
         route = round_.distances.path(leader, self._goal, int(via[0]))
-        hop, hop_path = point_along(route, self.step_radius)
-        round_.assign(leader, hop, hop_path)
-        return self._tree_plan(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+        for fraction in HOP_FRACTIONS:
+            round_.reset()
+            hop, hop_path = point_along(route, self.step_radius * fraction)
+            round_.assign(leader, hop, hop_path)
+            plan = self._tree_plan(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+            if plan is not None:
+                return plan
+        return self._hold(round_, leader, "frontier", None)
 
     # ---- packaging ----
 

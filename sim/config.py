@@ -184,7 +184,7 @@ class RunConfig:
     seed: int = 0
     physics_dt: float = 0.05
     physics_substeps: int = 4
-    deviation_limit: float = 0.75
+    deviation_limit: float = 0.35
 
     def __post_init__(self) -> None:
         require(0 < self.coverage_target <= 1, "coverage_target", self.coverage_target, "a fraction in (0, 1]")

@@ -18,12 +18,12 @@ scan on the way shows a path running into an obstacle, all robots are commanded 
 stop on the same step and the planner replans from where they stand.
 
 **Link budget.** The planner places targets with every tree link within
-``R_c (1 - margin)``. During transit the trajectory may stretch a link up to the
-*transit range* ``R_c - 2 (delta + max_speed * dt)``: a robot is at most
-``delta + max_speed * dt`` off its trajectory when the guard stops it, so even
-then no link exceeds R_c. The slack between the two ranges is what lets the
-trajectory optimiser time detours. The scenario must leave the transit range at
-least the planned range (checked when the episode is built).
+``R_c (1 - margin)``, and admits only moves whose synchronous schedule keeps each
+link within the *transit range* ``R_c (1 - transit_margin)``; the trajectory
+optimiser holds links within the transit range throughout. A robot is at most
+``delta + max_speed * dt`` off its trajectory when the guard stops it, so the
+scenario must satisfy ``2 (delta + max_speed * dt) <= transit_margin * R_c`` and no
+link ever exceeds R_c (checked when the episode is built).
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
 has speed in hand to correct small errors without hitting the physics speed cap.
@@ -55,6 +55,11 @@ from sim.summary import COVERAGE_LEVELS, Summary
 from trajopt import check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
+
+LOOKAHEAD_STEPS = 12
+"""How many physics steps of the upcoming trajectory the obstacle guard checks (0.6 s,
+about 6 map units at full speed): far enough to stop before contact, near enough that
+a robot keeps going toward an obstacle it will only reach later in the move."""
 
 FOOTPRINT_SLACK = 0.5
 """How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
@@ -103,13 +108,14 @@ class Episode:
         self.on_progress = on_progress
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
-        self.transit_range = scenario.comm.range - 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
-        planned = scenario.comm.range * (1 - scenario.planner.margin)
-        if self.transit_range < planned - 1e-9:
+        self.transit_range = scenario.comm.range * (1 - scenario.planner.transit_margin)
+        needed = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
+        budget = scenario.comm.range * scenario.planner.transit_margin
+        if needed > budget + 1e-9:
             raise ScenarioError(
                 f"[run] deviation_limit = {run.deviation_limit:g}: a halt could break a link; need "
-                f"R_c - 2*(deviation_limit + max_speed*physics_dt) = {self.transit_range:g} >= "
-                f"R_c*(1 - [planner] margin) = {planned:g}"
+                f"2*(deviation_limit + max_speed*physics_dt) = {needed:g} <= R_c * [planner] transit_margin "
+                f"= {budget:g}"
             )
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
@@ -201,7 +207,7 @@ class Episode:
                 self._halt(positions, f"r{robot} is {deviation[robot]:.2f} off its trajectory")
                 return False
             if self.physics.steps % every == 0:
-                blocked = self._blocked_robot(plan_ahead[k + 1 :])
+                blocked = self._blocked_robot(plan_ahead[k + 1 : k + 1 + LOOKAHEAD_STEPS])
                 if blocked is not None:
                     self._halt(positions, f"r{blocked}'s path runs into an obstacle just seen")
                     return False

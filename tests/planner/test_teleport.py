@@ -2,10 +2,11 @@
 
 Robots jump along their planned paths and scan with the real lidar at the end. The
 planner treats unknown space as free, so a path may run into an obstacle nobody has
-seen yet; the jump then stops the robot just before it, as the physics would, and
-the next plan starts from there. The test checks the issue's "done when": 90%
+seen yet; the jump then stops the whole pack just before it, as the run loop's guard
+does, and the next plan starts from there. The test checks the issue's "done when": 90%
 coverage, with every tree link in range at every plan's targets, and at its start
-whenever the robots stand where the previous plan put them.
+whenever the robots stand where the previous plan put them (after a stop, within
+the transit range).
 """
 
 from __future__ import annotations
@@ -29,14 +30,18 @@ MAX_ITERATIONS = 200
 
 
 def jump(world: World, paths: list[Points2D], radius: float) -> Points2D:
-    """Each path's end, or its last point (every half unit) before a true obstacle."""
-    ends = []
-    for path in paths:
-        arcs = np.arange(0.0, path_length(path), 0.5)
-        samples = np.array([point_along(path, arc)[0] for arc in arcs] + [path[-1]])
+    """Every robot moves along its path on the synchronous schedule (the same fraction of
+    its path at every moment); if one would run into a true obstacle, all stop at the
+    last half-unit sample before it, as the run loop's guard stops them all at once."""
+    lengths = np.array([path_length(path) for path in paths])
+    fractions = np.linspace(0.0, 1.0, int(np.ceil(lengths.max(initial=0.0) / 0.5)) + 2)
+    stop = 1.0
+    for path, length in zip(paths, lengths, strict=True):
+        samples = np.array([point_along(path, f * length)[0] for f in fractions])
         blocked = np.flatnonzero(world.clearance(samples) < radius + 0.25)
-        ends.append(samples[-1] if len(blocked) == 0 else samples[max(blocked[0] - 1, 0)])
-    return np.array(ends)
+        if len(blocked):
+            stop = min(stop, fractions[max(blocked[0] - 1, 0)])
+    return np.array([point_along(path, stop * length)[0] for path, length in zip(paths, lengths, strict=True)])
 
 
 def test_paper_sparse_reaches_ninety_percent_with_every_link_in_range() -> None:
@@ -58,7 +63,9 @@ def test_paper_sparse_reaches_ninety_percent_with_every_link_in_range() -> None:
         plan = planner.plan(belief, positions)
         modes.add(plan.mode)
         assert plan.termination is None, f"stopped at {coverage.of(belief):.1%}: {plan.termination}"
-        assert plan.link_range <= scenario.comm.range * (1 - scenario.planner.margin) + 1e-9
+        # After a stop short of the targets a link may be as long as the transit range.
+        limit = scenario.planner.margin if on_plan else scenario.planner.transit_margin
+        assert plan.link_range <= scenario.comm.range * (1 - limit) + 1e-6
         edges = plan.tree_edges
         at_targets = np.linalg.norm(plan.targets[edges[:, 0]] - plan.targets[edges[:, 1]], axis=1)
         assert at_targets.max(initial=0.0) <= plan.link_range + 1e-6

@@ -49,7 +49,7 @@ def test_a_pushed_robot_halts_the_pack_without_breaking_a_link():
 
 def test_a_deviation_limit_the_margin_cannot_cover_is_refused():
     scenario = load_scenario("paper-sparse").replace(run={"deviation_limit": 5.0})
-    with pytest.raises(ScenarioError, match=r"\[run\] deviation_limit = 5: a halt could break a link; need R_c - 2"):
+    with pytest.raises(ScenarioError, match=r"\[run\] deviation_limit = 5: a halt could break a link; need 2\*\(deviation_limit"):
         Episode(prepare(scenario))
 
 

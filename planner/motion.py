@@ -1,0 +1,74 @@
+"""Will the pack's synchronous motion keep its links and its spacing?
+
+The trajectory stage always has one schedule to fall back on: every robot moves
+along its path at a constant speed so that all arrive together ("synchronous";
+at normalised time tau each robot has covered the fraction tau of its path). For
+straight paths the paper's convexity argument makes that schedule keep every tree
+link. Detours around obstacles break the argument, and crossing paths can bring
+two robots together. The DFS therefore admits a candidate only if, under this
+schedule, the robot stays within the link range of its parent and keeps the
+spacing from every robot already placed; the trajectory optimiser can then only
+do better.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.types import Points2D
+
+TAU_SAMPLES = 64
+"""Normalised times at which synchronous motions are compared. Between samples a robot
+covers 1/63 of its path (about 0.6 map units on a 35-unit move), which bounds how much
+a closer approach between samples can be missed by."""
+
+TAUS = np.linspace(0.0, 1.0, TAU_SAMPLES)
+
+
+def synchronous_samples(path: Points2D) -> Points2D:
+    """``(TAU_SAMPLES, 2)`` positions along ``path`` at evenly spaced arc-length fractions."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(path) == 1:
+        return np.repeat(path, TAU_SAMPLES, axis=0)
+    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    if cumulative[-1] <= 0.0:
+        return np.repeat(path[:1], TAU_SAMPLES, axis=0)
+    arc = TAUS * cumulative[-1]
+    return np.column_stack([np.interp(arc, cumulative, path[:, 0]), np.interp(arc, cumulative, path[:, 1])])
+
+
+def motion_admissible(
+    motion: Points2D, parent: Points2D | None, others: list[Points2D], link_range: float, spacing: float
+) -> bool:
+    """True if ``motion`` (samples of one robot) keeps its link to ``parent`` and its spacing.
+
+    Args:
+        motion: ``(S, 2)`` the robot's synchronous samples.
+        parent: ``(S, 2)`` its tree parent's, or None for the root.
+        others: ``(S, 2)`` samples of every robot already placed (the parent included).
+        link_range: the longest the parent link may get, or its length at the start
+            if that is longer [map units].
+        spacing: the least distance to any placed robot, or their distance at the
+            start if that is smaller [map units].
+    """
+    if parent is not None:
+        link = np.linalg.norm(motion - parent, axis=1)
+        # A link that already starts longer (tracking error) may not grow, but may stay.
+        if link.max() > max(link_range, link[0]) + 1e-9:
+            return False
+    if others:
+        gaps = np.linalg.norm(np.stack(others) - motion[None], axis=2)  # (J, S)
+        # Likewise two robots that already stand closer than the spacing may not close in.
+        if np.any(gaps.min(axis=1) < np.minimum(spacing, gaps[:, 0]) - 1e-9):
+            return False
+    return True
+
+
+def admissible_motions(
+    paths: list[Points2D], parent: Points2D | None, others: list[Points2D], link_range: float, spacing: float
+) -> npt.NDArray[np.bool_]:
+    """``(M,)`` :func:`motion_admissible` for each candidate path."""
+    return np.array(
+        [motion_admissible(synchronous_samples(p), parent, others, link_range, spacing) for p in paths], dtype=bool
+    )
