@@ -27,7 +27,8 @@ def render_map(setup: Setup, out: Path, dpi: int = 120) -> None:
     for x, y in starts:
         axes.add_patch(Circle((x, y), comm_range, fill=False, lw=0.4, color="tab:blue", alpha=0.5))
     axes.plot(starts[:, 0], starts[:, 1], "o", ms=3, color="tab:red")
-    axes.set_title(f"{setup.scenario.name}: {setup.scenario.world.generator} map, {len(starts)} robots")
+    source = setup.scenario.world.path or f"{setup.scenario.world.generator} map"
+    axes.set_title(f"{setup.scenario.name}: {source}, {len(starts)} robots")
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=dpi)

@@ -21,7 +21,8 @@ def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
     """The scenario with the command-line flags applied (and re-validated)."""
     changes: dict[str, dict[str, object]] = {}
     if getattr(args, "map_path", None) is not None:
-        changes.setdefault("map", {})["path"] = args.map_path
+        # --map is relative to the working directory, not to the scenario file
+        changes.setdefault("map", {})["path"] = str(Path(args.map_path).resolve())
     if args.robots is not None:
         changes.setdefault("pack", {})["count"] = args.robots
     if args.rc is not None:
