@@ -1,0 +1,110 @@
+"""The baselines behind the planner seam: end to end, and the promises each one makes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planner.baselines  # noqa: F401  (registers the baselines)
+from planner.baselines.population import PopulationPlanner
+from planner.belief import BeliefMap
+from planner.config import PackSpec, PlannerConfig
+from planner.graph import edge_lengths, is_connected
+from planner.interface import known_planners
+from sim.loop import Episode
+from sim.scenario import load_scenario
+from sim.setup import prepare
+
+BASELINES = ("population", "frontier", "fixed-base")
+
+
+def _small(planner: str, **changes: dict) -> object:
+    tables = {"map": {"width": 96, "height": 96, "generator": "sparse", "seed": 2}, "pack": {"count": 3},
+              "run": {"planner": planner, "max_iterations": 25, "coverage_target": 0.95}}  # fmt: skip
+    for table, values in changes.items():
+        tables.setdefault(table, {}).update(values)
+    return load_scenario("paper-sparse").replace(**tables)
+
+
+def _watch(episode: Episode) -> list[tuple[np.ndarray, object]]:
+    """Record (positions, plan) of every planning call."""
+    seen: list[tuple[np.ndarray, object]] = []
+    plan = episode.planner.plan
+
+    def watched(belief: BeliefMap, positions: np.ndarray) -> object:
+        result = plan(belief, positions)
+        seen.append((np.array(positions), result))
+        return result
+
+    episode.planner.plan = watched  # type: ignore[method-assign]
+    return seen
+
+
+def test_the_baselines_are_registered():
+    assert set(BASELINES) <= set(known_planners())
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_each_baseline_explores_a_small_map_end_to_end(name):
+    episode = Episode(prepare(_small(name)))
+    plans = _watch(episode)
+    summary = episode.run()
+    assert summary.planner == name
+    assert summary.iterations >= 1 and len(plans) >= 1
+    assert summary.coverage_final > 0.3
+    assert summary.path_length_total > 0
+    assert summary.collisions == 0
+    for positions, plan in plans:
+        assert plan.targets.shape == positions.shape
+        for path, start in zip(plan.paths, positions, strict=True):
+            np.testing.assert_allclose(path[0], start)
+
+
+def test_population_never_executes_a_disconnected_member():
+    episode = Episode(prepare(_small("population", run={"max_iterations": 60})))
+    plans = _watch(episode)
+    summary = episode.run()
+    assert summary.connectivity_violations == 0
+    assert episode.planner.invalid_members > 0  # the population did contain broken members
+    for positions, plan in plans:
+        assert is_connected(plan.targets, plan.link_range)
+        assert len(plan.tree_edges) == len(positions) - 1
+        assert np.all(edge_lengths(plan.targets, plan.tree_edges) <= plan.link_range + 1e-9)
+        assert np.all(edge_lengths(positions, plan.tree_edges) <= plan.link_range + 1e-9)
+        steps = np.linalg.norm(plan.targets - positions, axis=1)
+        assert np.all((steps < 1e-9) | (np.abs(steps - 4.0) < 1e-9))  # one compass step or none
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_population_picks_a_connected_member_even_when_most_are_not(seed):
+    spec = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0)
+    planner = PopulationPlanner(PlannerConfig(), spec, np.random.default_rng(seed), members=200)
+    belief = BeliefMap.empty(128, 128)
+    belief.cells[40:90, 40:90] = 1  # a known free square, unknown around it
+    # A straight chain with every link at the link range: any step apart breaks it.
+    positions = np.array([[50.0, 64.0], [50.0 + planner.link_range, 64.0], [50.0 + 2 * planner.link_range, 64.0]])
+    plan = planner.plan(belief, positions)
+    assert planner.invalid_members > 0
+    assert is_connected(plan.targets, planner.link_range + 1e-9)
+
+
+def test_frontier_disconnects_on_a_map_built_to_make_it():
+    # A long empty corridor, the pack in its middle: greedy assignment sends robots both ways.
+    scenario = _small("frontier", map={"width": 320, "height": 40, "generator": "empty", "start": [160, 20]},
+                      pack={"count": 2}, run={"max_iterations": 30})  # fmt: skip
+    summary = Episode(prepare(scenario)).run()
+    assert summary.connectivity_violations > 0
+    assert summary.coverage_final > 0.5
+
+
+def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
+    episode = Episode(prepare(_small("fixed-base", map={"generator": "empty", "width": 200, "height": 200},
+                                     run={"max_iterations": 40})))  # fmt: skip
+    plans = _watch(episode)
+    summary = episode.run()
+    base = episode.planner.base
+    np.testing.assert_allclose(base, episode.setup.starts.mean(axis=0))
+    reach = summary.robots * episode.planner.link_range + 1e-6
+    for _, plan in plans:
+        assert np.all(np.linalg.norm(plan.targets - base, axis=1) <= reach)
+    assert summary.coverage_final < 0.9  # the 200x200 map reaches past what a tethered pack can see

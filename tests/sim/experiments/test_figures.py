@@ -1,0 +1,57 @@
+"""``packexplore figures``: the files, from a tiny results table made by hand."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from sim.experiments_cli import main
+from sim.figures import FIGURES, iterations_to
+from sim.sweep import ResultsTable
+
+
+def _row(planner: str, robots: int, rc: float, seed: int, reached: int | None) -> dict:
+    iterations = reached if reached is not None else 3000
+    trace = [min(1.0, i / iterations) for i in range(iterations + 1)]
+    return {
+        "key": f"{planner}|paper-sparse|N{robots}|rc{rc:g}|s{seed}", "planner": planner, "scenario": "paper-sparse",
+        "robots": robots, "rc": rc, "seed": seed, "status": "ok", "iterations": iterations, "it_0.5": iterations // 2,
+        "it_0.8": reached, "it_0.9": reached, "coverage_final": 0.95, "connectivity_violations": 3 * (planner == "frontier"),
+        "wall_s": 1.0, "stalls": 7 if planner == "population" else None, "coverage_trace": json.dumps(trace),
+    }  # fmt: skip
+
+
+def test_the_figure_command_draws_every_figure_and_the_table(tmp_path: Path):
+    results = tmp_path / "results.csv"
+    table = ResultsTable(results)
+    for seed in (0, 1):
+        for robots in (2, 5, 7, 10, 14):
+            for rc in (30.0, 35.0, 40.0):
+                table.append(_row("pack", robots, rc, seed, 200 - 10 * robots + seed))
+        for rc in (30.0, 35.0, 40.0):
+            table.append(_row("population", 5, rc, seed, None if seed else 2000))
+        table.append(_row("frontier", 5, 35.0, seed, 50))
+    table.append({"key": "broken", "planner": "pack", "status": "error", "error": "ValueError: boom"})
+    out = tmp_path / "figures"
+    assert main(["figures", str(results), "--out", str(out)]) == 0
+    for name in FIGURES:
+        path = out / name
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert path.stat().st_size < 300_000
+    text = (out / "table.md").read_text(encoding="utf-8")
+    assert "## Fig. 5" in text and "## Fig. 8" in text
+    assert "≥ 2500 ± 500 (1/2 cut)" in text  # a censored population run is a lower bound
+    assert "| frontier | paper-sparse | 5 | 35 | 2 |" in text
+    assert "1 failed" in text
+
+
+def test_censored_runs_count_as_lower_bounds():
+    rows = [{"it_0.8": 10, "iterations": 50}, {"it_0.8": None, "iterations": 30}]
+    stat = iterations_to(rows, "0.8")
+    assert (stat.mean, stat.censored, stat.runs) == (20.0, 1, 2)
+    assert stat.text().startswith("≥ 20")
+
+
+def test_a_missing_results_file_is_one_line_and_status_2(tmp_path: Path, capsys):
+    assert main(["figures", str(tmp_path / "none.csv"), "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().count("\n") == 0

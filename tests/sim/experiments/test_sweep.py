@@ -1,0 +1,155 @@
+"""Sweeps: rows, resuming after a kill, failed runs, Parquet, and Ray against the pool."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sim.executors import make_executor
+from sim.experiments import Grid, grid_from_dict, parse_list
+from sim.scenario import ScenarioError
+from sim.sweep import COLUMNS, DETERMINISTIC_COLUMNS, ResultsTable, read_results, sweep
+
+ROOT = Path(__file__).resolve().parents[3]
+
+TINY = """
+name = "tiny"
+[map]
+generator = "sparse"
+width = 80
+height = 80
+obstacles = 3
+[run]
+max_iterations = 6
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY, encoding="utf-8")
+    return path
+
+
+def _grid(tiny: Path, **changes: object) -> Grid:
+    values = {"planners": ["pack", "population"], "maps": [str(tiny)], "robots": [2, 3], "rc": [35.0],
+              "seeds": [0], "max_iterations": {"population": 8}}  # fmt: skip
+    values.update(changes)
+    return grid_from_dict(values)
+
+
+def _by_key(rows: list[dict]) -> dict[str, dict]:
+    return {row["key"]: {column: row[column] for column in DETERMINISTIC_COLUMNS} for row in rows}
+
+
+def test_a_sweep_writes_one_row_per_run_and_a_rerun_runs_nothing(tiny, tmp_path):
+    grid = _grid(tiny)
+    out = tmp_path / "results.csv"
+    report = sweep([grid], out, make_executor("serial"), quiet=True)
+    assert (report.total, report.ran, report.failed) == (4, 4, 0)
+    rows = read_results(out)
+    assert sorted(row["key"] for row in rows) == sorted(str(key) for key in grid.keys())
+    assert all(row["status"] == "ok" for row in rows)
+    population = [row for row in rows if row["planner"] == "population"]
+    assert all(row["stalls"] is not None and row["max_iterations"] == 8 for row in population)
+    assert all(row["coverage_trace"].startswith("[") for row in rows)
+    again = sweep([grid], out, make_executor("serial"), quiet=True)
+    assert (again.skipped, again.ran) == (4, 0)
+    assert len(read_results(out)) == 4
+
+
+def test_a_failing_run_is_a_failed_row_and_the_sweep_goes_on(tiny, tmp_path):
+    grid = _grid(tiny, planners=["pack"], robots=[2, 200])  # 200 robots do not fit on an 80x80 map
+    out = tmp_path / "results.csv"
+    report = sweep([grid], out, make_executor("serial"), quiet=True)
+    assert (report.ran, report.failed) == (2, 1)
+    rows = {row["robots"]: row for row in read_results(out)}
+    assert rows[2]["status"] == "ok" and rows[2]["error"] is None
+    assert rows[200]["status"] == "error"
+    assert rows[200]["error"].startswith("ScenarioError:") and "leaves the" in rows[200]["error"]
+    assert rows[200]["iterations"] is None
+    retried = sweep([grid], out, make_executor("serial"), retry_errors=True, quiet=True)
+    assert (retried.ran, retried.failed) == (1, 1)
+    assert len(read_results(out)) == 2
+
+
+def test_parquet_holds_the_same_rows_as_csv(tiny, tmp_path):
+    pytest.importorskip("pyarrow")
+    grid = _grid(tiny, planners=["population"], robots=[2])
+    sweep([grid], tmp_path / "r.csv", make_executor("serial"), quiet=True)
+    sweep([grid], tmp_path / "r.parquet", make_executor("serial"), quiet=True)
+    assert _by_key(read_results(tmp_path / "r.csv")) == _by_key(read_results(tmp_path / "r.parquet"))
+
+
+def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_path):
+    out = tmp_path / "results.csv"
+    command = [sys.executable, "-m", "sim.experiments_cli", "sweep", "--maps", str(tiny), "--planners", "pack",
+               "--robots", "2,3", "--seeds", "0-3", "--executor", "local", "--workers", "1", "--quiet",
+               "--out", str(out)]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    process = subprocess.Popen(command, cwd=ROOT, env=env, start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if out.exists() and out.read_text(encoding="utf-8").count("\n") >= 3:  # header + 2 rows
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, process.stderr.read().decode() if process.stderr else ""
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    partial = read_results(out)
+    assert 2 <= len(partial) < 8
+    finished = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert finished.returncode == 0, finished.stderr
+    assert "already done" in finished.stdout
+    keys = [row["key"] for row in read_results(out)]
+    assert len(keys) == len(set(keys)) == 8
+    assert {row["key"] for row in partial} <= set(keys)
+
+
+@pytest.mark.slow
+def test_a_ray_sweep_gives_the_same_rows_as_the_local_pool(tiny, tmp_path):
+    ray = pytest.importorskip("ray")
+    grid = _grid(tiny, planners=["pack", "population", "frontier"], robots=[2])
+    sweep([grid], tmp_path / "pool.csv", make_executor("local", workers=2), quiet=True)
+    try:
+        sweep([grid], tmp_path / "ray.csv", make_executor("ray", workers=2), quiet=True)
+    finally:
+        ray.shutdown()
+    pool, on_ray = _by_key(read_results(tmp_path / "pool.csv")), _by_key(read_results(tmp_path / "ray.csv"))
+    assert len(pool) == 3 and all(row["status"] == "ok" for row in pool.values())
+    assert on_ray == pool
+
+
+def test_a_table_of_another_layout_is_refused(tmp_path):
+    path = tmp_path / "other.csv"
+    path.write_text("a,b\n1,2\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match="not a sweep table"):
+        ResultsTable(path)
+
+
+def test_a_partial_last_line_is_dropped_on_restart(tmp_path):
+    path = tmp_path / "r.csv"
+    table = ResultsTable(path)
+    table.append({"key": "a", "planner": "pack", "status": "ok"})
+    with path.open("a", encoding="utf-8") as file:
+        file.write("b,pack,sc")  # killed mid-row
+    assert ResultsTable(path).done_keys() == {"a"}
+    assert path.read_text(encoding="utf-8").count("\n") == 2
+    assert len(COLUMNS) == len(set(COLUMNS))
+
+
+def test_grid_files_and_lists_are_checked():
+    with pytest.raises(ScenarioError, match="unknown key 'robot'; did you mean 'robots'"):
+        grid_from_dict({"robot": [2]}, "g.toml")
+    with pytest.raises(ScenarioError, match=r"g.toml: rc = \[0\]: expected a non-empty list of numbers > 0"):
+        grid_from_dict({"rc": [0]}, "g.toml")
+    assert parse_list("0-3,7", int, "--seeds") == (0, 1, 2, 3, 7)
+    with pytest.raises(ScenarioError, match="--robots 'two'"):
+        parse_list("two", int, "--robots")
