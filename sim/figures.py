@@ -114,7 +114,7 @@ def _iterations_vs_robots(rows: list[dict[str, Any]], planner: str, level: str, 
             std = np.array([stats[n].std for n in robots])
             line = axes.errorbar(robots, mean, yerr=std, marker="o", capsize=3, label=f"R_c = {rc:g}")
             cut = np.array([stats[n].censored > 0 for n in robots])
-            axes.plot(robots[cut], mean[cut], "o", mfc="white", color=line[0].get_color())
+            axes.plot(robots[cut], mean[cut], "o", mfc="white", color=line[0].get_color(), zorder=5)
         axes.set_title(map_label(scenario), fontsize=9)
         axes.set_xlabel("robots N")
         axes.set_ylabel(f"iterations to {float(level):.0%} coverage")
