@@ -128,7 +128,7 @@ class SensingConfig:
 
     range: float = 20.0
     rays: int = 0
-    every: int = 4
+    every: int = 10
 
     def __post_init__(self) -> None:
         require(self.range > 0, "range", self.range, "a number > 0")

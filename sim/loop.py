@@ -150,11 +150,12 @@ class Episode:
         positions = self.physics.step(velocities)
         travelled = np.linalg.norm(positions - previous, axis=1)
         self.summary.path_length_per_robot = (np.asarray(self.summary.path_length_per_robot) + travelled).tolist()
-        margin = self.monitor.observe(positions)
+        distances = pdist(positions)
+        margin = self.monitor.observe(positions, distances)
         if self.recorder is not None:
             sim_time = self.physics.steps * self.physics.dt
             self.recorder.physics_step(self.physics.steps, sim_time, positions,
-                                       links(positions, self.scenario.comm.range), margin)  # fmt: skip
+                                       links(positions, self.scenario.comm.range, distances), margin)  # fmt: skip
         if self.physics.steps % self.scenario.sensing.every == 0:
             self._sense(positions)
         return positions

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from planner.types import Points2D
 from sim.connectivity import bottleneck_edge
 
@@ -24,9 +26,10 @@ class ConnectivityMonitor:
     min_margin: float = field(default=float("inf"))
     steps: int = 0
 
-    def observe(self, positions: Points2D) -> float:
-        """Check one step's ``(N, 2)`` positions; return this step's margin ``R_c - bottleneck``."""
-        margin = self.comm_range - bottleneck_edge(positions)
+    def observe(self, positions: Points2D, distances: np.ndarray | None = None) -> float:
+        """Check one step's ``(N, 2)`` positions (and their condensed pairwise
+        ``distances``, if known); return this step's margin ``R_c - bottleneck``."""
+        margin = self.comm_range - bottleneck_edge(positions, distances)
         self.steps += 1
         self.min_margin = min(self.min_margin, margin)
         if margin < 0:

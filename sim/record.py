@@ -1,8 +1,9 @@
 """The rerun recording: the only module that imports rerun.
 
-The ``.rrd`` file is written while the run goes (a file sink, flushed every
-iteration), so a run stopped with Ctrl-C or killed leaves a readable file holding
-every step up to that point. Layout (tests read it back; keep it stable):
+The ``.rrd`` file is written while the run goes: a file sink, flushed every
+iteration (the physics steps of an iteration are sent together, as columns). A run
+stopped with Ctrl-C flushes and leaves a readable file holding every step up to the
+interrupt; a killed run leaves one holding every iteration before the current one. Layout (tests read it back; keep it stable):
 
 =========================== ================================ ==================================================
 entity                      when                             what
@@ -94,6 +95,9 @@ class Recorder:
         )
         self.stream.save(path, default_blueprint=blueprint())
         self.labels: list[str] = []
+        self._steps: list[tuple[int, float, np.ndarray, np.ndarray, float]] = []
+        self._iteration = 0
+        self._now: tuple[int, float] = (0, 0.0)
 
     # ---- static ----
     def start(self, config_toml: str, world: World, robots: int) -> None:
@@ -101,6 +105,7 @@ class Recorder:
         self.labels = [f"r{index}" for index in range(robots)]
         # Every row then carries the same three timelines, so chunks split the same way each run.
         self.stream.set_time("iteration", sequence=0)
+        self._stamp()
         self.stream.log("config", rr.TextDocument(config_toml, media_type="text/plain"), static=True)
         outlines = [np.asarray(polygon.exterior.coords) for polygon in world.obstacles]
         self.stream.log("world/obstacles", rr.LineStrips2D(outlines, colors=(90, 90, 90)), static=True)
@@ -108,18 +113,58 @@ class Recorder:
 
     # ---- every physics step ----
     def physics_step(self, step: int, sim_time: float, positions: Points2D, links: Edges, margin: float) -> None:
-        """Log the robots, their links and the link margin at one physics step."""
-        stream = self.stream
-        stream.set_time("physics_step", sequence=step)
-        stream.set_time("sim_time", duration=sim_time)
-        stream.log("world/robots", rr.Points2D(positions, radii=self.radius, labels=self.labels))
-        stream.log("world/links", rr.LineStrips2D(positions[links] if len(links) else []))
-        stream.log("metrics/min_link_margin", rr.Scalars(margin))
+        """Queue the robots, their links and the link margin at one physics step.
+
+        Steps are sent in columns (``send_columns``) at every :meth:`flush`, i.e. once
+        per iteration: one call per entity instead of one per step and entity.
+        """
+        self._steps.append((step, sim_time, np.array(positions, dtype=np.float64), positions[links], margin))
+        self._now = (step, sim_time)
+
+    def _stamp(self) -> None:
+        """Put the next per-iteration or event row at the latest physics step."""
+        step, sim_time = self._now
+        self.stream.set_time("physics_step", sequence=step)
+        self.stream.set_time("sim_time", duration=sim_time)
+
+    def _send_steps(self) -> None:
+        if not self._steps:
+            return
+        steps, times, positions, strips, margins = zip(*self._steps, strict=True)
+        self._steps = []
+        count = len(steps)
+        indexes = [
+            rr.TimeColumn("physics_step", sequence=np.asarray(steps)),
+            rr.TimeColumn("sim_time", duration=np.asarray(times)),
+            rr.TimeColumn("iteration", sequence=np.full(count, self._iteration)),
+        ]
+        robots = len(self.labels)
+        self.stream.send_columns(
+            "world/robots",
+            indexes=indexes,
+            columns=rr.Points2D.columns(
+                positions=np.concatenate(positions), radii=np.full(count * robots, self.radius),
+                labels=self.labels * count,
+            ).partition([robots] * count),
+        )  # fmt: skip
+        self.stream.send_columns(
+            "world/links",
+            indexes=indexes,
+            columns=rr.LineStrips2D.columns(strips=[strip for step in strips for strip in step]).partition(
+                [len(step) for step in strips]
+            ),
+        )
+        self.stream.send_columns(
+            "metrics/min_link_margin", indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(margins))
+        )
 
     # ---- every iteration ----
     def iteration(self, iteration: int, belief: BeliefMap, coverage: float) -> None:
         """Log the belief map with its frontier, and the coverage."""
+        self._send_steps()
+        self._iteration = iteration
         self.stream.set_time("iteration", sequence=iteration)
+        self._stamp()
         image = belief.cells.copy()
         image[belief.frontier_mask()] = FRONTIER_CLASS
         self.stream.log("belief/map", rr.SegmentationImage(image, draw_order=-10.0))
@@ -127,6 +172,7 @@ class Recorder:
 
     def plan(self, plan: object, trajectory_knots: np.ndarray | None) -> None:
         """Log why the planner chose what it chose: candidates, targets, paths, tree, timing."""
+        self._stamp()
         stream = self.stream
         candidates = getattr(plan, "candidates", np.zeros((0, 2)))
         visibility = getattr(plan, "candidate_visibility", np.zeros(0))
@@ -149,18 +195,21 @@ class Recorder:
 
     def nlp_ms(self, milliseconds: float) -> None:
         """Log one trajectory solve time."""
+        self._stamp()
         self.stream.log("metrics/nlp_ms", rr.Scalars(milliseconds))
 
     def event(self, text: str, level: str = "INFO") -> None:
         """Log a mode switch, halt, fallback or the end of the run."""
+        self._stamp()
         self.stream.log("events", rr.TextLog(text, level=level))
 
     # ---- lifetime ----
     def flush(self) -> None:
-        """Push buffered data to the file, so a killed run keeps it."""
+        """Push queued steps and buffered data to the file, so a killed run keeps it."""
+        self._send_steps()
         self.stream.flush()
 
     def close(self) -> None:
         """Flush and close the file sink."""
-        self.stream.flush()
+        self.flush()
         self.stream.disconnect()
