@@ -10,9 +10,10 @@ The pack planner cannot pin a robot, so a small subclass does, in its two DFS ho
   leader), its assignment is reset to "stay" before the others are placed around it;
 * when the DFS reaches the base as a child, it stays if its parent's new position is
   within the link range, else the DFS is stuck (the pack planner's own path);
-* decision: a DFS that ends with the whole pack holding is walked again from the
-  base, with the base pinned as its root (the tree propagation from the base of
-  refs [1], [2]); only if that holds too does the pack hold.
+* decision: a DFS that gets stuck or leaves the whole pack holding is walked again
+  from the base, with the base pinned as its root (the tree propagation from the
+  base of refs [1], [2]); only if that is stuck too does the pack planner go on to
+  its own fallbacks (shorter hops, then holding).
 
 The base is never chosen as Algorithm 3's leader: its distances to frontier goals are
 hidden from the goal choice.
@@ -63,9 +64,9 @@ class _PinnedPackPlanner(pack.PackPlanner):
     def _tree_plan(self, round_, root, mode, **debug):  # type: ignore[no-untyped-def, override]
         if root != self.pinned:
             plan = super()._tree_plan(round_, root, mode, **debug)
-            if np.any(plan.targets != round_.positions):
+            if plan is not None and np.any(plan.targets != round_.positions):
                 return plan
-            # The pack held (usually: the base's parent moved out of its reach): walk from the base.
+            # Stuck or holding (usually: the base's parent moved out of its reach): walk from the base.
             round_.reset()
         here = round_.positions[self.pinned]
         round_.assign(self.pinned, here, here[None].copy())
