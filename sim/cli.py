@@ -34,6 +34,10 @@ def _build_parser() -> argparse.ArgumentParser:
     draw = commands.add_parser("map", help="render the ground-truth map with the start positions")
     draw.add_argument("scenario", help="scenario file, or the name of one in scenarios/")
     draw.add_argument("--out", type=Path, default=Path("map.png"), help="PNG to write (default map.png)")
+    picture = commands.add_parser("picture", help="render a recorded run (.rrd) to a PNG")
+    picture.add_argument("recording", type=Path, help="a recording written by packexplore run")
+    picture.add_argument("--out", type=Path, default=Path("run.png"), help="PNG to write (default run.png)")
+
     run = commands.add_parser("run", help="run an exploration episode and record it")
     run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: paper-sparse)")
     run.add_argument("--map", dest="map_path", help="map file (ROS map_server YAML, PGM/PNG, HouseExpo JSON), "
@@ -92,13 +96,31 @@ def _map(args: argparse.Namespace) -> int:
     return 0
 
 
+def _picture(args: argparse.Namespace) -> int:
+    import tomllib
+
+    from sim.record import read_recording
+    from sim.render import render_run
+
+    if not args.recording.is_file():
+        raise UsageError(f"packexplore: recording {str(args.recording)!r}: no such file")
+    try:
+        run = read_recording(args.recording)
+    except (OSError, ValueError, IndexError, KeyError) as error:
+        raise UsageError(f"packexplore: recording {str(args.recording)!r}: not a packexplore recording ({error})") from None
+    comm_range = tomllib.loads(run.config_toml).get("comm", {}).get("range") if run.config_toml else None
+    render_run(run, args.out, comm_range)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
     from sim.run import run_command
 
     return run_command(args)
 
 
-COMMANDS = {"check": _check, "map": _map, "run": _run}
+COMMANDS = {"check": _check, "map": _map, "picture": _picture, "run": _run}
 
 
 def main(argv: list[str] | None = None) -> int:

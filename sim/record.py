@@ -36,11 +36,14 @@ give recordings that ``rerun rrd compare`` finds equal once the one wall-clock e
 from __future__ import annotations
 
 import uuid
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun.chunk as rrc
 
 from planner.belief import BeliefMap
 from planner.types import Edges, Points2D
@@ -213,3 +216,58 @@ class Recorder:
         """Flush and close the file sink."""
         self.flush()
         self.stream.disconnect()
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    """What a recording holds, read back for pictures and checks.
+
+    Attributes:
+        config_toml: the resolved scenario.
+        obstacles: ground-truth outlines, each ``(K, 2)`` [map units].
+        steps: ``(S,)`` physics step numbers, in order.
+        positions: ``(S, N, 2)`` robot positions at those steps [map units].
+        belief: ``(H, W)`` the last belief map logged (classes as in ``ANNOTATIONS``).
+    """
+
+    config_toml: str
+    obstacles: list[np.ndarray]
+    steps: np.ndarray
+    positions: np.ndarray
+    belief: np.ndarray | None
+
+
+def _rows(batch: object, names: list[str]) -> list[dict]:
+    """The rows of a chunk's record batch, restricted to ``names`` (log_time cannot be converted)."""
+    keep = [name for name in names if name in batch.schema.names]  # type: ignore[attr-defined]
+    return batch.select(keep).to_pylist()  # type: ignore[attr-defined]
+
+
+def read_recording(path: Path) -> RecordedRun:
+    """Read a ``.rrd`` written by :class:`Recorder` (also one cut short by an interrupt)."""
+    config, obstacles, belief = "", [], None
+    by_step: dict[int, np.ndarray] = {}
+    belief_iteration = -1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a file cut short has no footer; the stream reads it anyway
+        for chunk in rrc.RrdReader(path).stream():
+            batch = chunk.to_record_batch()
+            entity = chunk.entity_path
+            if entity == "/config":
+                config = _rows(batch, ["TextDocument:text"])[0]["TextDocument:text"][0]
+            elif entity == "/world/obstacles":
+                strips = _rows(batch, ["LineStrips2D:strips"])[0]["LineStrips2D:strips"]
+                obstacles = [np.asarray(strip) for strip in strips]
+            elif entity == "/world/robots":
+                for row in _rows(batch, ["physics_step", "Points2D:positions"]):
+                    by_step[row["physics_step"]] = np.asarray(row["Points2D:positions"], dtype=np.float64)
+            elif entity == "/belief/map":
+                for row in _rows(batch, ["iteration", "SegmentationImage:buffer", "SegmentationImage:format"]):
+                    if row["iteration"] > belief_iteration:
+                        belief_iteration = row["iteration"]
+                        shape = row["SegmentationImage:format"][0]
+                        buffer = np.asarray(row["SegmentationImage:buffer"][0], dtype=np.uint8)
+                        belief = buffer.reshape(shape["height"], shape["width"])
+    steps = np.array(sorted(by_step), dtype=np.int64)
+    positions = np.stack([by_step[step] for step in steps]) if len(steps) else np.zeros((0, 0, 2))
+    return RecordedRun(config, obstacles, steps, positions, belief)

@@ -5,13 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
 
+from sim.record import RecordedRun  # noqa: E402
 from sim.setup import Setup  # noqa: E402
+
+BELIEF_COLOURS = ["#2b2b33", "#e8e6dc", "#1e1e1e", "#f07820"]
+"""unknown, free, occupied, frontier: the recording's annotation classes."""
 
 
 def render_map(setup: Setup, out: Path, dpi: int = 120) -> None:
@@ -29,6 +34,39 @@ def render_map(setup: Setup, out: Path, dpi: int = 120) -> None:
     axes.plot(starts[:, 0], starts[:, 1], "o", ms=3, color="tab:red")
     source = setup.scenario.world.path or f"{setup.scenario.world.generator} map"
     axes.set_title(f"{setup.scenario.name}: {source}, {len(starts)} robots")
+    figure.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=dpi)
+    plt.close(figure)
+
+
+def render_run(run: RecordedRun, out: Path, comm_range: float | None = None, dpi: int = 130) -> None:
+    """Draw a recorded run: the final belief map, each robot's track, the final pack and its links."""
+    from matplotlib.colors import ListedColormap
+
+    figure, axes = plt.subplots(figsize=(6.4, 6.4))
+    if run.belief is not None:
+        height, width = run.belief.shape
+        axes.imshow(run.belief, cmap=ListedColormap(BELIEF_COLOURS), vmin=0, vmax=3, origin="lower",
+                    extent=(0, width, 0, height), interpolation="nearest")  # fmt: skip
+        axes.set_xlim(0, width)
+        axes.set_ylim(0, height)
+    for outline in run.obstacles:
+        axes.plot(outline[:, 0], outline[:, 1], color="0.45", lw=0.6)
+    if len(run.steps):
+        colours = plt.cm.tab10(np.arange(run.positions.shape[1]) % 10)
+        for robot in range(run.positions.shape[1]):
+            track = run.positions[:, robot]
+            axes.plot(track[:, 0], track[:, 1], lw=0.7, color=colours[robot], alpha=0.85)
+        final = run.positions[-1]
+        if comm_range is not None:
+            for i in range(len(final)):
+                for j in range(i + 1, len(final)):
+                    if np.linalg.norm(final[i] - final[j]) <= comm_range:
+                        axes.plot(*zip(final[i], final[j], strict=True), color="tab:cyan", lw=1.0)
+        axes.scatter(final[:, 0], final[:, 1], s=14, c=colours, edgecolors="white", linewidths=0.6, zorder=3)
+    axes.set_aspect("equal")
+    axes.set_title(f"{len(run.steps)} physics steps: belief map, robot tracks, final pack and links", fontsize=9)
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=dpi)

@@ -84,3 +84,16 @@ def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
     positions = robot_positions(out)
     assert len(positions) > 10
     assert sorted(positions) == list(range(len(positions)))  # every step up to the interrupt
+
+
+def test_picture_renders_a_recording(tmp_path):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text('name = "tiny"\n[run]\nmax_iterations = 2\n')
+    recording = tmp_path / "tiny.rrd"
+    assert _cli("run", str(scenario), "--out", str(recording), "--quiet").returncode == 0
+    out = tmp_path / "run.png"
+    result = _cli("picture", str(recording), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    missing = _cli("picture", str(tmp_path / "none.rrd"))
+    assert missing.returncode == 2 and "no such file" in missing.stderr and missing.stderr.count("\n") == 1

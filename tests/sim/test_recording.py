@@ -92,3 +92,14 @@ def test_same_seed_gives_recordings_rerun_finds_equal(tmp_path, recorded):
     recorder.close()
     assert rrd("compare", "--unordered", str(first), str(other)).returncode != 0
     assert np.isfinite(summary.min_link_margin)
+
+
+def test_read_recording_gives_back_the_logged_run(recorded):
+    from sim.record import read_recording
+
+    path, scenario, episode, _ = recorded
+    run = read_recording(path)
+    assert run.positions.shape == (episode.physics.steps + 1, scenario.pack.count, 2)
+    assert np.allclose(run.positions[-1], episode.physics.positions, atol=1e-3)
+    assert run.belief is not None and run.belief.shape == (512, 512)
+    assert len(run.obstacles) == len(episode.setup.world.obstacles)
