@@ -51,6 +51,10 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", type=Path, help="also write the summary JSON here")
     run.add_argument("--no-record", action="store_true", help="do not write a recording")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no summary table")
+
+    from sim.experiments_cli import add_commands
+
+    add_commands(commands)
     return parser
 
 
@@ -127,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``packexplore`` console script."""
     try:
         args = _build_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        handler = COMMANDS.get(args.command) or args.handler
+        return handler(args)
     except (UsageError, ScenarioError) as error:
         print(f"packexplore: error: {error}" if not str(error).startswith("packexplore") else error, file=sys.stderr)
         return 2

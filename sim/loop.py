@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import pdist
 
+import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from planner.belief import OCCUPIED, BeliefMap, cells_of
 from planner.config import PackSpec
 from planner.interface import make_planner
