@@ -72,6 +72,9 @@ FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
 """Radii of the inner candidate circles tried when the outer one has nothing admissible
 [fraction of the link range]."""
 
+CONTRACT_GAP = 10.0
+"""How far short of its parent's new position a robot stops when the pack draws in [map units]."""
+
 HOP_FRACTIONS = (1.0, 0.5, 0.25)
 """Lengths tried for the root's move, as fractions of ``step_radius``, before the pack
 holds: a shorter hop leaves the others less to follow."""
@@ -115,6 +118,7 @@ class _Round:
     admissible: list[npt.NDArray[np.bool_]] = field(default_factory=list)
     parent: dict[int, int] = field(default_factory=dict)
     motions: dict[int, Points2D] = field(default_factory=dict)
+    following: bool = False
 
     def __post_init__(self) -> None:
         self.reset()
@@ -270,7 +274,7 @@ class PackPlanner:
             best_visibility = max(best_visibility, round_.best_visibility())
             if plan is not None:
                 return plan, best_visibility
-        return self._hold(round_, start, "dfs", None), best_visibility
+        return self._contract(round_, start, "dfs"), best_visibility
 
     def _tree_plan(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan | None:
         """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan.
@@ -278,18 +282,81 @@ class PackPlanner:
         Returns None when some robot has no position that keeps the tree connected.
         """
         order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
-        try:
-            for child in order[1:]:
-                round_.parent[int(child)] = int(parent[child])
-                self._place(round_, int(child), int(parent[child]))
-        except _Stuck:
-            return None
+        round_.following = mode == "frontier"
+        parent = parent.copy()
+        for child in order[1:]:
+            adopted = self._place_under_any(round_, int(child), int(parent[child]))
+            if adopted is None:
+                return None
+            parent[child] = adopted
         return self._package(round_, root, mode, None, tree_edges(order, parent), self.link_range, **debug)
+
+    def _contract(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan:
+        """The pack draws in: ``root`` stays, every other robot moves along its shortest path
+        toward its parent's new position until ``CONTRACT_GAP`` short of it (or stays).
+
+        Used when no hop can be followed, typically a pack stretched link by link through
+        clutter: a compact pack can move again next iteration. Holds if even this fails.
+        """
+        round_.reset()
+        here = round_.positions
+        round_.assign(root, here[root], here[root][None].copy())
+        order, parent = spanning_tree(here, root, self.link_range, self.spec.comm_range)
+        longest = self.link_range
+        for child in (int(c) for c in order[1:]):
+            round_.parent[child] = int(parent[child])
+            goal = round_.targets[parent[child]]
+            # a link that is already longer (tracking error) may stay as long, not grow
+            limit = max(self.link_range, float(np.linalg.norm(here[child] - here[parent[child]])))
+            distance, via = round_.distances.to(child, goal[None])
+            if np.isfinite(distance[0]):
+                route = round_.distances.path(child, goal, int(via[0]))
+            elif round_.roadmap.segments_clear(here[child][None], goal[None])[0]:
+                # the parent stands inside an inflated obstacle: head straight for it
+                route, distance = np.stack([here[child], goal]), np.linalg.norm(goal - here[child])[None]
+            else:
+                route, distance = here[child][None].copy(), np.zeros(1)
+            target, path = point_along(route, max(float(distance[0]) - CONTRACT_GAP, 0.0))
+            for target, path in ((target, path), (here[child], here[child][None].copy())):
+                if (
+                    np.linalg.norm(target - goal) <= limit
+                    and self._spaced(round_, target[None])[0]
+                    and self._trackable(round_, child, path)
+                ):
+                    round_.assign(child, target, path)
+                    longest = max(longest, float(np.linalg.norm(target - goal)))
+                    break
+            else:
+                return self._hold(round_, root, mode, None)
+        return self._package(round_, root, mode, None, tree_edges(order, parent), longest, **debug)
+
+    def _place_under_any(self, round_: _Round, child: int, parent: int) -> int | None:
+        """Place ``child`` under its DFS parent or, failing that, under another placed robot
+        within the link range of it now (nearest first); return the parent used, or None."""
+        here = round_.positions[child]
+        placed = np.flatnonzero(round_.assigned)
+        gaps = np.linalg.norm(round_.positions[placed] - here, axis=1)
+        others = [int(p) for p in placed[np.argsort(gaps)] if p != parent and gaps[placed == p][0] <= self.link_range]
+        for candidate in [parent, *others]:
+            round_.parent[child] = candidate
+            try:
+                self._place(round_, child, candidate)
+            except _Stuck:
+                continue
+            return candidate
+        return None
 
     def _place(self, round_: _Round, robot: int, parent: int) -> None:
         """Algorithm 2's step for one robot: best metric gain around the parent's new position."""
         centre = round_.targets[parent]
         candidates = _circle(centre, self.link_range, self.config.angles)
+        if round_.following:
+            # Algorithm 3's chain: nothing new is in sight, so a robot keeps up with its
+            # parent by the shortest admissible move, staying put if it can.
+            rings = [_circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS]
+            here = round_.positions[robot][None]
+            inside = here if np.linalg.norm(here[0] - centre) <= self.link_range else np.empty((0, 2))
+            candidates = np.concatenate([candidates, *rings, inside])
         if self._place_among(round_, robot, candidates, centre, record=True):
             return
         # No admissible candidate: keep the tree connected another way.
@@ -418,7 +485,7 @@ class PackPlanner:
             plan = self._tree_plan(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
             if plan is not None:
                 return plan
-        return self._hold(round_, leader, "frontier", None)
+        return self._contract(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
 
     # ---- packaging ----
 
