@@ -317,11 +317,19 @@ class PackPlanner:
             else:
                 route, distance = here[child][None].copy(), np.zeros(1)
             target, path = point_along(route, max(float(distance[0]) - CONTRACT_GAP, 0.0))
-            for target, path in ((target, path), (here[child], here[child][None].copy())):
+            stay = (here[child], here[child][None].copy())
+            # strictly first; a robot that can only stay may then leave the spacing to the
+            # trajectory stage, which times the others past it or stops short of it
+            waiting = np.flatnonzero(~round_.assigned)
+            waiting = waiting[waiting != child]
+            for (target, path), strict in (((target, path), True), (stay, True), (stay, False)):
+                # keep clear of the robots still to be placed too: they may have to stay
+                clear_of_waiting = np.all(np.linalg.norm(here[waiting] - target, axis=1) >= self.spacing)
                 if (
                     np.linalg.norm(target - goal) <= limit
                     and self._spaced(round_, target[None])[0]
-                    and self._trackable(round_, child, path)
+                    and (clear_of_waiting or path is stay[1])
+                    and self._trackable(round_, child, path, strict)
                 ):
                     round_.assign(child, target, path)
                     longest = max(longest, float(np.linalg.norm(target - goal)))
@@ -398,10 +406,11 @@ class PackPlanner:
         round_.assign(robot, candidates[best], paths[best])
         return True
 
-    def _trackable(self, round_: _Round, robot: int, path: Points2D) -> bool:
-        """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link and spacing."""
+    def _trackable(self, round_: _Round, robot: int, path: Points2D, strict: bool = True) -> bool:
+        """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link
+        (and, when ``strict``, its spacing from every robot already placed)."""
         parent = round_.parent.get(robot)
-        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned) if j != robot]
+        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned) if j != robot] if strict else []
         return motion_admissible(
             synchronous_samples(path),
             round_.motions[parent] if parent is not None else None,
