@@ -211,6 +211,13 @@ class PackPlanner:
             VisibilityGain(belief, self.spec.sensing_range),
             roadmap.distances_from(positions),
         )
+        plan = self._plan(round_)
+        if plan.termination is None and _still(plan, positions):
+            plan = self._unstick(round_, plan)
+        return plan
+
+    def _plan(self, round_: _Round) -> PackPlan:
+        """The paper's iteration: Algorithms 1-2, or Algorithm 3 when they find nothing new."""
         if self._goal is not None:
             self._review_goal(round_)
         if self._goal is None:
@@ -222,6 +229,23 @@ class PackPlanner:
             if not self._choose_goal(round_):
                 return self._hold(round_, 0, "done", NO_REACHABLE_FRONTIER)
         return self._frontier_plan(round_)
+
+    def _unstick(self, round_: _Round, held: PackPlan) -> PackPlan:
+        """No robot would move: re-run the DFS from every other start robot in turn.
+
+        A pack can wedge itself, typically with a robot standing inside a known
+        obstacle's inflation that nobody can lead out. Rooted at that robot the DFS
+        lets it move first. If no root helps, the pack holds (and the stall counter
+        and the blacklist move it on to another goal, or to "done").
+        """
+        tried = held.start_robot
+        for root in range(len(round_.positions)):
+            if root == tried:
+                continue
+            plan, _ = self._dfs_plan(round_, start=root)
+            if not _still(plan, round_.positions):
+                return plan
+        return held
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of ``belief``'s known obstacles, reused while they do not change."""
@@ -245,14 +269,15 @@ class PackPlanner:
 
     # ---- Algorithms 1 and 2 ----
 
-    def _dfs_plan(self, round_: _Round) -> tuple[PackPlan, float]:
+    def _dfs_plan(self, round_: _Round, start: int | None = None) -> tuple[PackPlan, float]:
         """Algorithm 1 (start robot) then Algorithm 2 (DFS); also the best V seen.
 
         If the DFS cannot place every robot, the start robot's circle shrinks
         (``HOP_FRACTIONS``) before the pack holds still.
         """
         # Algorithm 1: the start robot has the largest visibility gain where it stands.
-        start = int(np.argmax(round_.gain(round_.positions)))
+        if start is None:
+            start = int(np.argmax(round_.gain(round_.positions)))
         best_visibility = 0.0
         for fraction in HOP_FRACTIONS:
             round_.reset()
@@ -547,6 +572,11 @@ class PackPlanner:
             frontier_goal=frontier_goal,
             leader_path=leader_path,
         )
+
+
+def _still(plan: PackPlan, positions: Points2D) -> bool:
+    """True when no robot of ``plan`` moves."""
+    return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < 1e-9))
 
 
 def _circle(centre: Point2D, radius: float, angles: int) -> Points2D:

@@ -8,9 +8,6 @@
                       [--address ADDR] [--workers K] [--retry-errors] [--quiet]
     packexplore sweep --preset paper-quick [--out results/paper-quick/results.csv]   # sweep, then figures
     packexplore figures RESULTS --out DIR
-
-Until ``sim/cli.py`` registers them, ``python -m sim.experiments_cli sweep ...`` runs them
-with the same parser class and error handling.
 """
 
 from __future__ import annotations
@@ -111,24 +108,3 @@ def figures_command(args: argparse.Namespace) -> int:
     for path in draw_figures(read_results(args.results), args.out):
         print(f"wrote {path}")
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m sim.experiments_cli``: these two commands alone, handled like ``packexplore``."""
-    from sim.cli import UsageError, _Parser
-
-    parser = _Parser(prog="packexplore", description="Experiments: sweeps and the paper's figures.")
-    add_commands(parser.add_subparsers(dest="command", required=True, parser_class=_Parser))
-    try:
-        args = parser.parse_args(argv)
-        return int(args.handler(args))
-    except (UsageError, ScenarioError) as error:
-        print(f"packexplore: error: {error}" if not str(error).startswith("packexplore") else error, file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("packexplore: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from sim.experiments_cli import main
+from sim.cli import main
 from sim.figures import FIGURES, iterations_to
 from sim.sweep import ResultsTable
 

@@ -89,7 +89,7 @@ def test_parquet_holds_the_same_rows_as_csv(tiny, tmp_path):
 
 def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_path):
     out = tmp_path / "results.csv"
-    command = [sys.executable, "-m", "sim.experiments_cli", "sweep", "--maps", str(tiny), "--planners", "pack",
+    command = [sys.executable, "-m", "sim.cli", "sweep", "--maps", str(tiny), "--planners", "pack",
                "--robots", "2,3", "--seeds", "0-3", "--executor", "local", "--workers", "1", "--quiet",
                "--out", str(out)]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
