@@ -53,7 +53,6 @@ the whole pack holds still this iteration, which keeps every link as it is.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -65,7 +64,8 @@ from planner.gain import VisibilityGain, metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
 from planner.motion import motion_admissible, synchronous_samples
-from planner.paths import Roadmap, SourceDistances, build_roadmap, point_along
+from planner.paths import Roadmap, build_roadmap, point_along
+from planner.round import Round, Stuck, best, circle, samples_near_end, still
 from planner.types import Point2D, Points2D
 
 FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
@@ -79,9 +79,6 @@ HOP_FRACTIONS = (1.0, 0.5, 0.25)
 """Lengths tried for the root's move, as fractions of ``step_radius``, before the pack
 holds: a shorter hop leaves the others less to follow."""
 
-PATH_SAMPLE_STEP = 0.5
-"""Spacing of the points on the parent's path tried as a last resort [map units]."""
-
 GOAL_REACHED = 1.0
 """The leader has reached its frontier goal within this distance [map units]."""
 
@@ -93,65 +90,6 @@ PROGRESS = 0.5
 
 LINK_TOLERANCE = 1e-6
 """Float slack of the tree-link assertion [map units]."""
-
-
-class _Stuck(Exception):
-    """A robot has no position that keeps the tree connected; the pack holds."""
-
-
-@dataclass
-class _Round:
-    """What one ``plan`` call shares: the inputs, their derived maps, and the growing answer."""
-
-    belief: BeliefMap
-    positions: Points2D
-    roadmap: Roadmap
-    gain: VisibilityGain
-    distances: SourceDistances
-    targets: Points2D = field(init=False)
-    paths: list[Points2D] = field(init=False)
-    assigned: npt.NDArray[np.bool_] = field(init=False)
-    candidates: list[Points2D] = field(default_factory=list)
-    visibility: list[npt.NDArray[np.float64]] = field(default_factory=list)
-    metric: list[npt.NDArray[np.float64]] = field(default_factory=list)
-    robot: list[npt.NDArray[np.int64]] = field(default_factory=list)
-    admissible: list[npt.NDArray[np.bool_]] = field(default_factory=list)
-    parent: dict[int, int] = field(default_factory=dict)
-    motions: dict[int, Points2D] = field(default_factory=dict)
-    following: bool = False
-
-    def __post_init__(self) -> None:
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget every assignment and candidate (before another attempt)."""
-        self.targets = self.positions.copy()
-        self.paths = [position[None].copy() for position in self.positions]
-        self.assigned = np.zeros(len(self.positions), dtype=bool)
-        self.candidates, self.visibility, self.metric, self.robot, self.admissible = [], [], [], [], []
-        self.parent, self.motions = {}, {}
-
-    def record(
-        self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray, admissible: np.ndarray
-    ) -> None:
-        self.candidates.append(points)
-        self.visibility.append(visibility)
-        self.metric.append(metric)
-        self.robot.append(np.full(len(points), robot, dtype=np.int64))
-        self.admissible.append(admissible)
-
-    def best_visibility(self) -> float:
-        """The largest V among the admissible candidates recorded so far (0 if none)."""
-        if not self.candidates:
-            return 0.0
-        visibility = np.concatenate(self.visibility)
-        return float(visibility[np.concatenate(self.admissible)].max(initial=0.0))
-
-    def assign(self, robot: int, target: Point2D, path: Points2D) -> None:
-        self.targets[robot] = target
-        self.paths[robot] = path
-        self.assigned[robot] = True
-        self.motions[robot] = synchronous_samples(path)
 
 
 class PackPlanner:
@@ -204,7 +142,7 @@ class PackPlanner:
         positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
         self._count_stall(belief)
         roadmap = self.roadmap(belief)
-        round_ = _Round(
+        round_ = Round(
             belief,
             positions,
             roadmap,
@@ -212,11 +150,11 @@ class PackPlanner:
             roadmap.distances_from(positions),
         )
         plan = self._plan(round_)
-        if plan.termination is None and _still(plan, positions):
+        if plan.termination is None and still(plan, positions):
             plan = self._unstick(round_, plan)
         return plan
 
-    def _plan(self, round_: _Round) -> PackPlan:
+    def _plan(self, round_: Round) -> PackPlan:
         """The paper's iteration: Algorithms 1-2, or Algorithm 3 when they find nothing new."""
         if self._goal is not None:
             self._review_goal(round_)
@@ -230,7 +168,7 @@ class PackPlanner:
                 return self._hold(round_, 0, "done", NO_REACHABLE_FRONTIER)
         return self._frontier_plan(round_)
 
-    def _unstick(self, round_: _Round, held: PackPlan) -> PackPlan:
+    def _unstick(self, round_: Round, held: PackPlan) -> PackPlan:
         """No robot would move: re-run the DFS from every other start robot in turn.
 
         A pack can wedge itself, typically with a robot standing inside a known
@@ -243,7 +181,7 @@ class PackPlanner:
             if root == tried:
                 continue
             plan, _ = self._dfs_plan(round_, start=root)
-            if not _still(plan, round_.positions):
+            if not still(plan, round_.positions):
                 return plan
         return held
 
@@ -269,7 +207,7 @@ class PackPlanner:
 
     # ---- Algorithms 1 and 2 ----
 
-    def _dfs_plan(self, round_: _Round, start: int | None = None) -> tuple[PackPlan, float]:
+    def _dfs_plan(self, round_: Round, start: int | None = None) -> tuple[PackPlan, float]:
         """Algorithm 1 (start robot) then Algorithm 2 (DFS); also the best V seen.
 
         If the DFS cannot place every robot, the start robot's circle shrinks
@@ -281,7 +219,7 @@ class PackPlanner:
         best_visibility = 0.0
         for fraction in HOP_FRACTIONS:
             round_.reset()
-            candidates = _circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
+            candidates = circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
             visibility = round_.gain(candidates)
             distance, via = round_.distances.to(start, candidates)
             admissible = (
@@ -291,8 +229,8 @@ class PackPlanner:
             )
             round_.record(start, candidates, visibility, visibility, admissible)
             if admissible.any():
-                best = _best(visibility, distance, admissible)
-                round_.assign(start, candidates[best], round_.distances.path(start, candidates[best], via[best]))
+                chosen = best(visibility, distance, admissible)
+                round_.assign(start, candidates[chosen], round_.distances.path(start, candidates[chosen], via[chosen]))
             else:
                 round_.assign(start, round_.positions[start], round_.paths[start])
             plan = self._tree_plan(round_, start, "dfs")
@@ -301,7 +239,7 @@ class PackPlanner:
                 return plan, best_visibility
         return self._contract(round_, start, "dfs"), best_visibility
 
-    def _tree_plan(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan | None:
+    def _tree_plan(self, round_: Round, root: int, mode: str, **debug: object) -> PackPlan | None:
         """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan.
 
         Returns None when some robot has no position that keeps the tree connected.
@@ -316,7 +254,7 @@ class PackPlanner:
             parent[child] = adopted
         return self._package(round_, root, mode, None, tree_edges(order, parent), self.link_range, **debug)
 
-    def _contract(self, round_: _Round, root: int, mode: str, **debug: object) -> PackPlan:
+    def _contract(self, round_: Round, root: int, mode: str, **debug: object) -> PackPlan:
         """The pack draws in: ``root`` stays, every other robot moves along its shortest path
         toward its parent's new position until ``CONTRACT_GAP`` short of it (or stays).
 
@@ -363,7 +301,7 @@ class PackPlanner:
                 return self._hold(round_, root, mode, None)
         return self._package(round_, root, mode, None, tree_edges(order, parent), longest, **debug)
 
-    def _place_under_any(self, round_: _Round, child: int, parent: int) -> int | None:
+    def _place_under_any(self, round_: Round, child: int, parent: int) -> int | None:
         """Place ``child`` under its DFS parent or, failing that, under another placed robot
         within the link range of it now (nearest first); return the parent used, or None."""
         here = round_.positions[child]
@@ -374,19 +312,19 @@ class PackPlanner:
             round_.parent[child] = candidate
             try:
                 self._place(round_, child, candidate)
-            except _Stuck:
+            except Stuck:
                 continue
             return candidate
         return None
 
-    def _place(self, round_: _Round, robot: int, parent: int) -> None:
+    def _place(self, round_: Round, robot: int, parent: int) -> None:
         """Algorithm 2's step for one robot: best metric gain around the parent's new position."""
         centre = round_.targets[parent]
-        candidates = _circle(centre, self.link_range, self.config.angles)
+        candidates = circle(centre, self.link_range, self.config.angles)
         if round_.following:
             # Algorithm 3's chain: nothing new is in sight, so a robot keeps up with its
             # parent by the shortest admissible move, staying put if it can.
-            rings = [_circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS]
+            rings = [circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS]
             here = round_.positions[robot][None]
             inside = here if np.linalg.norm(here[0] - centre) <= self.link_range else np.empty((0, 2))
             candidates = np.concatenate([candidates, *rings, inside])
@@ -401,16 +339,16 @@ class PackPlanner:
         ):
             round_.assign(robot, here, here[None].copy())
             return
-        rings = np.concatenate([_circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
+        rings = np.concatenate([circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
         if self._place_among(round_, robot, rings, centre, record=False):
             return
-        along = _samples_near_end(round_.paths[parent], self.link_range)
+        along = samples_near_end(round_.paths[parent], self.link_range)
         if self._place_among(round_, robot, along, None, record=False):
             return
-        raise _Stuck
+        raise Stuck
 
     def _place_among(
-        self, round_: _Round, robot: int, candidates: Points2D, anchor: Point2D | None, record: bool
+        self, round_: Round, robot: int, candidates: Points2D, anchor: Point2D | None, record: bool
     ) -> bool:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
@@ -427,11 +365,11 @@ class PackPlanner:
             round_.record(robot, candidates, visibility, metric, admissible)
         if not admissible.any():
             return False
-        best = _best(metric, distance, admissible)
-        round_.assign(robot, candidates[best], paths[best])
+        chosen = best(metric, distance, admissible)
+        round_.assign(robot, candidates[chosen], paths[chosen])
         return True
 
-    def _trackable(self, round_: _Round, robot: int, path: Points2D, strict: bool = True) -> bool:
+    def _trackable(self, round_: Round, robot: int, path: Points2D, strict: bool = True) -> bool:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link
         (and, when ``strict``, its spacing from every robot already placed)."""
         parent = round_.parent.get(robot)
@@ -444,12 +382,12 @@ class PackPlanner:
             self.spacing,
         )
 
-    def _in_sight(self, round_: _Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
+    def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
         start = round_.roadmap.escape(np.asarray(anchor, dtype=np.float64)[None])
         return round_.roadmap.segments_clear(np.repeat(start, len(points), axis=0), points)
 
-    def _spaced(self, round_: _Round, points: Points2D) -> npt.NDArray[np.bool_]:
+    def _spaced(self, round_: Round, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where a point keeps ``spacing`` from every target assigned so far."""
         taken = round_.targets[round_.assigned]
         if len(taken) == 0:
@@ -459,7 +397,7 @@ class PackPlanner:
 
     # ---- Algorithm 3 ----
 
-    def _choose_goal(self, round_: _Round) -> bool:
+    def _choose_goal(self, round_: Round) -> bool:
         """Pick the (robot, frontier goal) pair with the largest metric gain; False if none is reachable."""
         goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
         points = goals.points[self.blacklist.allowed(goals.points)]
@@ -471,14 +409,14 @@ class PackPlanner:
         reachable = np.isfinite(distance)
         if not reachable.any():
             return False
-        flat = _best(metric.ravel(), distance.ravel(), reachable.ravel())
+        flat = best(metric.ravel(), distance.ravel(), reachable.ravel())
         leader, goal = np.unravel_index(flat, distance.shape)
         self._leader, self._goal = int(leader), points[goal].copy()
         self._goal_best, self._goal_stall = float(distance[leader, goal]), 0
         round_.record(self._leader, points, visibility, metric[leader], reachable[leader])
         return True
 
-    def _review_goal(self, round_: _Round) -> None:
+    def _review_goal(self, round_: Round) -> None:
         """Drop the frontier goal when it is explored, reached, unreachable or stalled."""
         assert self._goal is not None
         remaining = float(round_.distances.to(self._leader, self._goal)[0][0])
@@ -503,7 +441,7 @@ class PackPlanner:
             self.blacklist.fail(self._goal)
             self._goal = None
 
-    def _frontier_plan(self, round_: _Round) -> PackPlan:
+    def _frontier_plan(self, round_: Round) -> PackPlan:
         """The leader hops along its shortest path to the goal; the DFS chains the rest behind it.
 
         A hop the others cannot follow is shortened (``HOP_FRACTIONS``) before the pack holds.
@@ -525,7 +463,7 @@ class PackPlanner:
 
     def _hold(
         self,
-        round_: _Round,
+        round_: Round,
         root: int,
         mode: str,
         termination: str | None,
@@ -543,7 +481,7 @@ class PackPlanner:
 
     def _package(
         self,
-        round_: _Round,
+        round_: Round,
         root: int,
         mode: str,
         termination: str | None,
@@ -572,31 +510,3 @@ class PackPlanner:
             frontier_goal=frontier_goal,
             leader_path=leader_path,
         )
-
-
-def _still(plan: PackPlan, positions: Points2D) -> bool:
-    """True when no robot of ``plan`` moves."""
-    return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < 1e-9))
-
-
-def _circle(centre: Point2D, radius: float, angles: int) -> Points2D:
-    """``(angles, 2)`` points on a circle, the first at 0 deg (the paper's 0, 30, ..., 330 deg)."""
-    theta = np.arange(angles) * (2 * np.pi / angles)
-    return np.asarray(centre, dtype=np.float64) + radius * np.stack([np.cos(theta), np.sin(theta)], axis=1)
-
-
-def _best(score: np.ndarray, distance: np.ndarray, admissible: np.ndarray) -> int:
-    """Index of the admissible entry with the largest score; ties go to the shortest distance."""
-    chosen = np.flatnonzero(admissible)
-    order = np.lexsort((distance[chosen], -score[chosen]))
-    return int(chosen[order[0]])
-
-
-def _samples_near_end(path: Points2D, reach: float) -> Points2D:
-    """Points along ``path``, every ``PATH_SAMPLE_STEP``, within ``reach`` of its end, nearest the end last."""
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    reversed_path = path[::-1]
-    total = float(np.linalg.norm(np.diff(reversed_path, axis=0), axis=1).sum())
-    arcs = np.arange(PATH_SAMPLE_STEP, min(total, reach) + 1e-9, PATH_SAMPLE_STEP)
-    points = np.array([point_along(reversed_path, arc)[0] for arc in arcs]).reshape(-1, 2)
-    return points[np.linalg.norm(points - path[-1], axis=1) <= reach]

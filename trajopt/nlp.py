@@ -167,7 +167,6 @@ def solve_joint_state(
     that then come too close get slots and the NLP is solved again, up to
     SEPARATION_ROUNDS times, starting from the previous solution.
     """
-    robots = len(paths)
     grid = knot_grid(paths, intervals, assignment)
     candidates = set(close_pairs(paths, min_separation))
     same_grid = warm_start is not None and warm_start.assignment == assignment

@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner import pack
+from planner.round import Stuck
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.interface import PackPlan
@@ -77,7 +78,7 @@ class _PinnedPackPlanner(pack.PackPlanner):
             return super()._place(round_, robot, parent)
         here = round_.positions[robot]
         if np.linalg.norm(here - round_.targets[parent]) > self.link_range + LINK_TOLERANCE:
-            raise pack._Stuck
+            raise Stuck
         round_.assign(robot, here, here[None].copy())
         return None
 

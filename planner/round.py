@@ -1,0 +1,108 @@
+"""The working state of one planning call, and small helpers of the pack planner.
+
+``Round`` is what one ``PackPlanner.plan`` call shares between Algorithms 1-3: its
+inputs, the maps derived from them, and the answer as it grows robot by robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.belief import BeliefMap
+from planner.gain import VisibilityGain
+from planner.interface import PackPlan
+from planner.motion import synchronous_samples
+from planner.paths import Roadmap, SourceDistances, point_along
+from planner.types import Point2D, Points2D
+
+PATH_SAMPLE_STEP = 0.5
+"""Spacing of the points on the parent's path tried as a last resort [map units]."""
+
+class Stuck(Exception):
+    """A robot has no position that keeps the tree connected; the pack holds."""
+
+
+@dataclass
+class Round:
+    """What one ``plan`` call shares: the inputs, their derived maps, and the growing answer."""
+
+    belief: BeliefMap
+    positions: Points2D
+    roadmap: Roadmap
+    gain: VisibilityGain
+    distances: SourceDistances
+    targets: Points2D = field(init=False)
+    paths: list[Points2D] = field(init=False)
+    assigned: npt.NDArray[np.bool_] = field(init=False)
+    candidates: list[Points2D] = field(default_factory=list)
+    visibility: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    metric: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    robot: list[npt.NDArray[np.int64]] = field(default_factory=list)
+    admissible: list[npt.NDArray[np.bool_]] = field(default_factory=list)
+    parent: dict[int, int] = field(default_factory=dict)
+    motions: dict[int, Points2D] = field(default_factory=dict)
+    following: bool = False
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every assignment and candidate (before another attempt)."""
+        self.targets = self.positions.copy()
+        self.paths = [position[None].copy() for position in self.positions]
+        self.assigned = np.zeros(len(self.positions), dtype=bool)
+        self.candidates, self.visibility, self.metric, self.robot, self.admissible = [], [], [], [], []
+        self.parent, self.motions = {}, {}
+
+    def record(
+        self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray, admissible: np.ndarray
+    ) -> None:
+        self.candidates.append(points)
+        self.visibility.append(visibility)
+        self.metric.append(metric)
+        self.robot.append(np.full(len(points), robot, dtype=np.int64))
+        self.admissible.append(admissible)
+
+    def best_visibility(self) -> float:
+        """The largest V among the admissible candidates recorded so far (0 if none)."""
+        if not self.candidates:
+            return 0.0
+        visibility = np.concatenate(self.visibility)
+        return float(visibility[np.concatenate(self.admissible)].max(initial=0.0))
+
+    def assign(self, robot: int, target: Point2D, path: Points2D) -> None:
+        self.targets[robot] = target
+        self.paths[robot] = path
+        self.assigned[robot] = True
+        self.motions[robot] = synchronous_samples(path)
+
+
+def still(plan: PackPlan, positions: Points2D) -> bool:
+    """True when no robot of ``plan`` moves."""
+    return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < 1e-9))
+
+
+def circle(centre: Point2D, radius: float, angles: int) -> Points2D:
+    """``(angles, 2)`` points on a circle, the first at 0 deg (the paper's 0, 30, ..., 330 deg)."""
+    theta = np.arange(angles) * (2 * np.pi / angles)
+    return np.asarray(centre, dtype=np.float64) + radius * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+
+
+def best(score: np.ndarray, distance: np.ndarray, admissible: np.ndarray) -> int:
+    """Index of the admissible entry with the largest score; ties go to the shortest distance."""
+    chosen = np.flatnonzero(admissible)
+    order = np.lexsort((distance[chosen], -score[chosen]))
+    return int(chosen[order[0]])
+
+
+def samples_near_end(path: Points2D, reach: float) -> Points2D:
+    """Points along ``path``, every ``PATH_SAMPLE_STEP``, within ``reach`` of its end, nearest the end last."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    reversed_path = path[::-1]
+    total = float(np.linalg.norm(np.diff(reversed_path, axis=0), axis=1).sum())
+    arcs = np.arange(PATH_SAMPLE_STEP, min(total, reach) + 1e-9, PATH_SAMPLE_STEP)
+    points = np.array([point_along(reversed_path, arc)[0] for arc in arcs]).reshape(-1, 2)
+    return points[np.linalg.norm(points - path[-1], axis=1) <= reach]
