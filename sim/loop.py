@@ -137,6 +137,7 @@ class Episode:
             path_length_per_robot=[0.0] * pack.count,
         )  # fmt: skip
         self._nlp_ms: list[float] = []
+        self._travelled = np.zeros(pack.count)
         self._mode: str | None = None
         self._previous_motion = None
 
@@ -150,7 +151,7 @@ class Episode:
             self.disturbance(step, self.physics)
         positions = self.physics.step(velocities)
         travelled = np.linalg.norm(positions - previous, axis=1)
-        self.summary.path_length_per_robot = (np.asarray(self.summary.path_length_per_robot) + travelled).tolist()
+        self._travelled += travelled
         distances = pdist(positions)
         margin = self.monitor.observe(positions, distances)
         if self.recorder is not None:
@@ -306,7 +307,8 @@ class Episode:
         finally:
             summary.termination = termination
             summary.sim_time = self.physics.steps * self.physics.dt
-            summary.path_length_total = float(np.sum(summary.path_length_per_robot))
+            summary.path_length_per_robot = self._travelled.tolist()
+            summary.path_length_total = float(self._travelled.sum())
             summary.connectivity_violations = self.monitor.violations
             summary.min_link_margin = self.monitor.min_margin
             summary.collisions = self.physics.obstacle_contacts
