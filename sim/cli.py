@@ -6,6 +6,7 @@ Every bad input ends in one line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -129,6 +130,9 @@ COMMANDS = {"check": _check, "map": _map, "picture": _picture, "run": _run}
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``packexplore`` console script."""
+    # A process started in the background by a non-interactive shell inherits SIGINT
+    # as ignored; a run must still stop cleanly on Ctrl-C or ``kill -INT``.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         args = _build_parser().parse_args(argv)
         handler = COMMANDS.get(args.command) or args.handler

@@ -68,8 +68,6 @@ def run_command(args: argparse.Namespace) -> int:
     source = args.scenario or "paper-sparse (built in)"
     scenario = apply_overrides(load_scenario(args.scenario), args)
     setup = prepare(scenario, source)
-    recording = None if args.no_record else (args.out or default_recording_path(scenario))
-    recorder = Recorder(recording, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius) if recording else None
     target = scenario.run.coverage_target
     bar = tqdm(total=round(100 * target), disable=args.quiet, unit="%", file=sys.stderr, mininterval=0.5,
                bar_format="{desc} {bar} {n}/{total}% coverage [{elapsed}]")  # fmt: skip
@@ -78,24 +76,25 @@ def run_command(args: argparse.Namespace) -> int:
         bar.set_description(f"iteration {progress.iteration:>4}", refresh=False)
         bar.update(min(round(100 * progress.coverage), bar.total) - bar.n)
 
-    episode = Episode(setup, recorder, on_progress=show)
+    episode = Episode(setup, on_progress=show)  # validates the run before any file is written
+    recording = None if args.no_record else (args.out or default_recording_path(scenario))
+    if recording is not None:
+        episode.recorder = Recorder(recording, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius)
+    interrupted = False
     try:
-        summary = episode.run()
+        episode.run()
     except KeyboardInterrupt:
+        interrupted = True
+    finally:
         bar.close()
-        summary = episode.summary
-        if recorder is not None:
-            recorder.close()
+        if episode.recorder is not None:
+            episode.recorder.close()
         if args.summary:
-            summary.write(args.summary)
+            episode.summary.write(args.summary)
+    if interrupted:
         where = f"; {recording} holds every step up to here" if recording else ""
-        print(f"packexplore: interrupted at iteration {summary.iterations}{where}", file=sys.stderr)
+        print(f"packexplore: interrupted at iteration {episode.summary.iterations}{where}", file=sys.stderr)
         return 130
-    bar.close()
-    if recorder is not None:
-        recorder.close()
-    if args.summary:
-        summary.write(args.summary)
     if not args.quiet:
-        print_summary(summary, recording)
+        print_summary(episode.summary, recording)
     return 0

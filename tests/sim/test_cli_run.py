@@ -77,7 +77,7 @@ def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
         time.sleep(0.2)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130
+    assert process.returncode == 130, stderr
     assert "interrupted at iteration" in stderr and "Traceback" not in stderr
     assert stderr.strip().count("\n") == 0
     assert rrd("verify", str(out)).returncode == 0
