@@ -97,3 +97,21 @@ def test_picture_renders_a_recording(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     missing = _cli("picture", str(tmp_path / "none.rrd"))
     assert missing.returncode == 2 and "no such file" in missing.stderr and missing.stderr.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_a_killed_run_leaves_a_readable_recording_of_every_flushed_step(tmp_path):
+    from sim.record import read_recording
+
+    out = tmp_path / "killed.rrd"
+    process = subprocess.Popen([sys.executable, "-m", "sim.cli", "run", "--out", str(out), "--quiet"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 500_000):
+        time.sleep(0.2)
+    process.kill()
+    process.wait(timeout=30)
+    run = read_recording(out)  # no footer, so `rrd verify` refuses it, but it streams
+    assert len(run.steps) > 10
+    assert (run.steps == range(len(run.steps))).all()
+    assert run.belief is not None and run.config_toml
