@@ -103,3 +103,15 @@ def test_read_recording_gives_back_the_logged_run(recorded):
     assert np.allclose(run.positions[-1], episode.physics.positions, atol=1e-3)
     assert run.belief is not None and run.belief.shape == (512, 512)
     assert len(run.obstacles) == len(episode.setup.world.obstacles)
+
+
+def test_the_default_blueprint_travels_with_the_recording(recorded):
+    import warnings
+
+    import rerun.chunk as rc
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reader = rc.RrdReader(recorded[0])
+        assert [entry.application_id for entry in reader.blueprints()] == ["packexplore"]
+        assert len(reader.recordings()) == 1
