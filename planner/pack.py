@@ -75,8 +75,9 @@ FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
 CONTRACT_GAP = 10.0
 """How far short of its parent's new position a robot stops when the pack draws in [map units]."""
 
-HOP_FRACTIONS = (1.0, 0.5, 0.25)
-"""Lengths tried for the root's move, as fractions of ``step_radius``, before the pack
+HOP_FRACTIONS = (1.0, 0.5, 0.25, 0.0)
+"""Lengths tried for the root's move, as fractions of ``step_radius`` (the last, 0, keeps the root
+where it is while the others move), before the pack
 holds: a shorter hop leaves the others less to follow."""
 
 GOAL_REACHED = 1.0
