@@ -75,10 +75,10 @@ FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
 CONTRACT_GAP = 10.0
 """How far short of its parent's new position a robot stops when the pack draws in [map units]."""
 
-HOP_FRACTIONS = (1.0, 0.5, 0.25, 0.0)
-"""Lengths tried for the root's move, as fractions of ``step_radius`` (the last, 0, keeps the root
-where it is while the others move), before the pack
-holds: a shorter hop leaves the others less to follow."""
+HOP_FRACTIONS = (1.0, 0.5, 0.25)
+"""Lengths tried for the root's move (Algorithm 1's start robot, Algorithm 3's leader),
+as fractions of ``step_radius``, before the pack draws in: a shorter hop leaves the
+others less to follow."""
 
 GOAL_REACHED = 1.0
 """The leader has reached its frontier goal within this distance [map units]."""
@@ -170,7 +170,8 @@ class PackPlanner:
         return self._frontier_plan(round_)
 
     def _unstick(self, round_: Round, held: PackPlan) -> PackPlan:
-        """No robot would move: re-run the DFS from every other start robot in turn.
+        """No robot would move: re-run the DFS from every other start robot in turn, then
+        from every robot staying where it is while the others move.
 
         A pack can wedge itself, typically with a robot standing inside a known
         obstacle's inflation that nobody can lead out. Rooted at that robot the DFS
@@ -178,10 +179,11 @@ class PackPlanner:
         and the blacklist move it on to another goal, or to "done").
         """
         tried = held.start_robot
-        for root in range(len(round_.positions)):
-            if root == tried:
-                continue
-            plan, _ = self._dfs_plan(round_, start=root)
+        robots = range(len(round_.positions))
+        # every other start robot moving as usual, then every start robot staying put
+        attempts = [(root, HOP_FRACTIONS) for root in robots if root != tried] + [(root, (0.0,)) for root in robots]
+        for root, fractions in attempts:
+            plan, _ = self._dfs_plan(round_, start=root, fractions=fractions)
             if not still(plan, round_.positions):
                 return plan
         return held
@@ -208,7 +210,9 @@ class PackPlanner:
 
     # ---- Algorithms 1 and 2 ----
 
-    def _dfs_plan(self, round_: Round, start: int | None = None) -> tuple[PackPlan, float]:
+    def _dfs_plan(
+        self, round_: Round, start: int | None = None, fractions: tuple[float, ...] = HOP_FRACTIONS
+    ) -> tuple[PackPlan, float]:
         """Algorithm 1 (start robot) then Algorithm 2 (DFS); also the best V seen.
 
         If the DFS cannot place every robot, the start robot's circle shrinks
@@ -218,7 +222,7 @@ class PackPlanner:
         if start is None:
             start = int(np.argmax(round_.gain(round_.positions)))
         best_visibility = 0.0
-        for fraction in HOP_FRACTIONS:
+        for fraction in fractions:
             round_.reset()
             candidates = circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
             visibility = round_.gain(candidates)
@@ -445,7 +449,7 @@ class PackPlanner:
     def _frontier_plan(self, round_: Round) -> PackPlan:
         """The leader hops along its shortest path to the goal; the DFS chains the rest behind it.
 
-        A hop the others cannot follow is shortened (``HOP_FRACTIONS``) before the pack holds.
+        A hop the others cannot follow is shortened (``HOP_FRACTIONS``) before the pack draws in.
         """
         assert self._goal is not None
         leader = self._leader

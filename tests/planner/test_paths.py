@@ -86,7 +86,9 @@ def test_paths_avoid_obstacles_and_are_shortest(spec, start, goal) -> None:
     if not np.isfinite(expected):
         assert not np.isfinite(distance[0])
         return
-    assert abs(distance[0] - expected) <= 0.2
+    # Never longer than the brute force; shorter only by what growing its corners by 0.05
+    # costs the brute force (about 0.1 a corner); the path is checked below to miss the obstacles.
+    assert expected - 0.5 <= distance[0] <= expected + 1e-6
     path = distances.path(0, goal, int(via[0]))
     assert np.allclose(path[0], start) and np.allclose(path[-1], goal)
     assert abs(path_length(path) - distance[0]) < 1e-9
