@@ -6,11 +6,11 @@ Every bad input ends in one line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
 import sim
+from sim import interrupt
 from sim.scenario import ScenarioError, load_scenario
 from sim.setup import prepare
 
@@ -131,8 +131,8 @@ COMMANDS = {"check": _check, "map": _map, "picture": _picture, "run": _run}
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``packexplore`` console script."""
     # A process started in the background by a non-interactive shell inherits SIGINT
-    # as ignored; a run must still stop cleanly on Ctrl-C or ``kill -INT``.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # as ignored, and ipopt swallows it during a solve; a run must still stop cleanly.
+    interrupt.install()
     try:
         args = _build_parser().parse_args(argv)
         handler = COMMANDS.get(args.command) or args.handler

@@ -44,6 +44,7 @@ from planner.belief import OCCUPIED, BeliefMap, cells_of
 from planner.config import PackSpec
 from planner.interface import make_planner
 from planner.types import Points2D
+from sim import interrupt
 from sim.connectivity import links
 from sim.coverage import Coverage
 from sim.monitor import ConnectivityMonitor
@@ -245,6 +246,8 @@ class Episode:
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
         self._previous_motion = motion
+        if interrupt.requested():  # ipopt caught the Ctrl-C and reported a failed solve
+            raise KeyboardInterrupt
         nlp = self.summary.nlp
         nlp.solves += 1
         self._nlp_ms.append(motion.solve_ms)

@@ -79,7 +79,8 @@ def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     assert "interrupted at iteration" in stderr and "Traceback" not in stderr
-    assert stderr.strip().count("\n") == 0
+    # our message is the last line; ipopt may print one warning of its own before it
+    assert stderr.strip().splitlines()[-1].startswith("packexplore: interrupted at iteration")
     assert rrd("verify", str(out)).returncode == 0
     positions = robot_positions(out)
     assert len(positions) > 10
