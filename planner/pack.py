@@ -57,14 +57,14 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from planner.belief import OCCUPIED, BeliefMap
+from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import VisibilityGain, metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
 from planner.motion import motion_admissible, synchronous_samples
-from planner.paths import Roadmap, build_roadmap, point_along
+from planner.paths import Roadmap, RoadmapCache, point_along
 from planner.round import Round, Stuck, best, circle, samples_near_end, still
 from planner.types import Point2D, Points2D
 
@@ -113,8 +113,9 @@ class PackPlanner:
         self._leader = 0
         self._goal_best = np.inf
         self._goal_stall = 0
-        self._roadmap_key: tuple[int, bytes] | None = None
-        self._roadmap: Roadmap | None = None
+        self._roadmaps = RoadmapCache(
+            spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
+        )
 
     @property
     def link_range(self) -> float:
@@ -190,17 +191,7 @@ class PackPlanner:
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of ``belief``'s known obstacles, reused while they do not change."""
-        occupied = belief.cells == OCCUPIED
-        key = (hash(np.packbits(occupied).tobytes()), bytes(str(occupied.shape), "ascii"))
-        if self._roadmap is None or key != self._roadmap_key:
-            self._roadmap = build_roadmap(
-                belief,
-                inflation=self.spec.robot_radius + self.config.clearance,
-                border=self.spec.robot_radius,
-                simplify_tolerance=self.config.simplify_tolerance,
-            )
-            self._roadmap_key = key
-        return self._roadmap
+        return self._roadmaps(belief)
 
     def _count_stall(self, belief: BeliefMap) -> None:
         known = int(np.count_nonzero(belief.known))

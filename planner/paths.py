@@ -398,3 +398,29 @@ def path_length(path: Points2D) -> float:
     """Length of a ``(K, 2)`` polyline [map units]."""
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+class RoadmapCache:
+    """The roadmap of a belief's known obstacles, rebuilt only when the OCCUPIED cells change.
+
+    Args:
+        inflation: robot radius + clearance [map units].
+        border: how far from the map's edge robots keep [map units].
+        simplify_tolerance: see :func:`build_roadmap` [map units].
+    """
+
+    def __init__(self, inflation: float, border: float, simplify_tolerance: float) -> None:
+        self.inflation = inflation
+        self.border = border
+        self.simplify_tolerance = simplify_tolerance
+        self._key: bytes | None = None
+        self._roadmap: Roadmap | None = None
+
+    def __call__(self, belief: BeliefMap) -> Roadmap:
+        """The roadmap for ``belief``."""
+        key = bytes(str(belief.cells.shape), "ascii") + np.packbits(belief.cells == OCCUPIED).tobytes()
+        if self._roadmap is None or key != self._key:
+            self._roadmap = build_roadmap(belief, self.inflation, self.border, self.simplify_tolerance)
+            self._key = key
+        return self._roadmap
+

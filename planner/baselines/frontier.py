@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.belief import OCCUPIED, BeliefMap
+from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.frontier import Blacklist, frontier_goals
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
-from planner.paths import Roadmap, build_roadmap, point_along
+from planner.paths import Roadmap, RoadmapCache, point_along
 from planner.types import Points2D
 
 DISTANCE_WEIGHT = 0.01
@@ -56,8 +56,9 @@ class FrontierPlanner:
         self.spec = spec
         self.distance_weight = float(distance_weight)
         self.blacklist = Blacklist(radius=spec.sensing_range / 4, limit=config.blacklist_after)
-        self._roadmap_key: bytes | None = None
-        self._roadmap: Roadmap | None = None
+        self._roadmaps = RoadmapCache(
+            spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
+        )
         self._last_known: int | None = None
         self._stall = 0
 
@@ -73,16 +74,7 @@ class FrontierPlanner:
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of the known obstacles, rebuilt only when they change."""
-        key = np.packbits(belief.cells == OCCUPIED).tobytes()
-        if self._roadmap is None or key != self._roadmap_key:
-            self._roadmap = build_roadmap(
-                belief,
-                inflation=self.spec.robot_radius + self.config.clearance,
-                border=self.spec.robot_radius,
-                simplify_tolerance=self.config.simplify_tolerance,
-            )
-            self._roadmap_key = key
-        return self._roadmap
+        return self._roadmaps(belief)
 
     def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
         """Assign goals greedily and hop every robot toward its own."""
