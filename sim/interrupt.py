@@ -1,10 +1,11 @@
 """Ctrl-C that survives native code.
 
-ipopt (through CasADi) catches a ``KeyboardInterrupt`` raised during a solve and
-reports the solve as failed, so the interrupt would be lost and the run would go
-on. The handler installed here also remembers the signal; the episode loop asks
-:func:`requested` after every solve and raises ``KeyboardInterrupt`` itself.
-The flag is process-wide because a signal is.
+A ``KeyboardInterrupt`` raised inside native code is lost: ipopt (through CasADi)
+catches it and reports a failed solve, and pymunk's cffi callbacks print it with a
+traceback and carry on. So the handler installed here only records the signal; the
+episode loop asks :func:`requested` at every physics step and after every solve and
+raises ``KeyboardInterrupt`` itself, in Python. The flag is process-wide because a
+signal is.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ _requested = False
 def _handle(signum: int, frame: FrameType | None) -> None:
     global _requested
     _requested = True
-    raise KeyboardInterrupt
 
 
 def install() -> None:

@@ -147,6 +147,8 @@ class Episode:
         self.belief.apply_scan(self.lidar.scan(positions))
 
     def _physics_step(self, velocities: Points2D, previous: Points2D) -> Points2D:
+        if interrupt.requested():
+            raise KeyboardInterrupt
         step = self.physics.steps
         if self.disturbance is not None:
             self.disturbance(step, self.physics)

@@ -3,3 +3,9 @@
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+from hypothesis import settings  # noqa: E402
+
+# The same examples on every run, so CI is as deterministic as the simulation.
+settings.register_profile("deterministic", derandomize=True)
+settings.load_profile("deterministic")

@@ -175,6 +175,10 @@ def _hole_x(piece: Polygon) -> float:
     return float(xs[widest] + gaps[widest] / 2)
 
 
+MAX_ERROR = 1.0
+"""No part of a simplified obstacle lies further than this from its cells [cells]."""
+
+
 def obstacle_polygons(mask: Mask, tolerance: float = SIMPLIFY_TOLERANCE) -> list[Polygon]:
     """Simplified, valid, hole-free polygons covering the True cells, within ``tolerance`` [cells]."""
     height, width = mask.shape
@@ -184,6 +188,9 @@ def obstacle_polygons(mask: Mask, tolerance: float = SIMPLIFY_TOLERANCE) -> list
         simple = shapely.simplify(traced, tolerance, preserve_topology=True)
         if not simple.is_valid:  # preserve_topology keeps rings apart; this is a safety net
             simple = shapely.make_valid(simple)
+        # Douglas-Peucker bounds the error along the outline, not the sliver it can push out
+        # past a diagonal corner; clipping makes "within one cell of the raster" hold exactly.
+        simple = simple.intersection(traced.buffer(MAX_ERROR))
         for part in _polygons(simple.intersection(bounds)):
             if part.area > SLIVER_AREA:
                 pieces.extend(p for p in without_holes(part) if p.area > SLIVER_AREA)
