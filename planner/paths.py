@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-import scipy.ndimage as ndimage
 import shapely
+from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -107,6 +107,13 @@ class Roadmap:
         outward = nearest - points[inside]
         outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
         points[inside] = nearest + ESCAPE_PUSH * outward
+        # Past a concave corner, or into a neighbouring piece, that push can stay inside:
+        # those few points go to the nearest point of the whole outline grown by the push.
+        trapped = inside[self.part_containing(points[inside]) != _NO_PART]
+        if len(trapped):
+            grown = shapely.boundary(shapely.buffer(self.obstacles, 2 * ESCAPE_PUSH))
+            lines = shapely.shortest_line(grown, shapely.points(points[trapped]))
+            points[trapped] = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
         return points
 
     def segments_clear(self, starts: Points2D, ends: Points2D) -> npt.NDArray[np.bool_]:

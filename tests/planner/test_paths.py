@@ -125,6 +125,20 @@ def test_start_inside_inflation_can_leave() -> None:
     assert distance[1] > 2 * 20.0  # it leaves the way it came: round the wall, not through it
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes)
+def test_escape_leaves_every_inflated_obstacle(spec) -> None:
+    # a dense grid of starts finds the concave corners where the outline meets itself
+    roadmap = build_roadmap(known_belief(world_from(spec)), INFLATION, border=2.0)
+    across = np.arange(0.1, SIZE, 0.35)
+    grid = np.stack(np.meshgrid(across, across), axis=-1).reshape(-1, 2)
+    inside = grid[roadmap.part_containing(grid) >= 0]
+    escaped = roadmap.escape(inside)
+    assert np.all(roadmap.part_containing(escaped) == -1)
+    depth = shapely.distance(shapely.boundary(roadmap.obstacles), shapely.points(inside))
+    assert np.all(np.linalg.norm(escaped - inside, axis=1) <= depth + 0.2)
+
+
 def test_unknown_space_is_free_and_scattered_hits_join() -> None:
     belief = BeliefMap.empty(SIZE, SIZE)
     belief.cells[10:50:2, 30] = OCCUPIED  # a lidar's dotted wall, every other cell
