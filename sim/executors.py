@@ -6,14 +6,20 @@ results as they finish, so the sweep has one code path whatever runs it.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Protocol
 
+from sim import interrupt
 from sim.scenario import ScenarioError
 
 EXECUTORS = ("local", "ray", "serial")
+
+POLL_S = 0.2
+"""How often the local pool looks for a Ctrl-C while it waits for runs [s]."""
 
 SINGLE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 """Each worker is one run on one core: no BLAS/OpenMP threads of its own."""
@@ -39,6 +45,35 @@ def _single_thread() -> None:
     os.environ.update(SINGLE_THREAD)
 
 
+def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool's runs now: drop the queued ones and pass SIGINT on to the workers.
+
+    A SIGINT sent to the sweep alone (``kill -INT``, or Ctrl-C on a sweep started in
+    the background) reaches only this process; each worker's own handler turns it into
+    a ``KeyboardInterrupt`` at its run's next physics step, so the pool shuts down at once.
+    """
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in multiprocessing.active_children():
+        os.kill(worker.pid, signal.SIGINT)
+
+
+def _results(
+    pool: ProcessPoolExecutor, function: Callable[[Any], Any], tasks: list[Any], ahead: int
+) -> Iterator[Any]:
+    """Keep ``ahead`` tasks submitted; yield results as they finish; stop at a Ctrl-C."""
+    running = {pool.submit(function, task) for task in tasks[:ahead]}
+    queued = iter(tasks[ahead:])
+    while running:
+        done, running = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+        for future in done:
+            yield future.result()
+            following = next(queued, None)
+            if following is not None:
+                running.add(pool.submit(function, following))
+        if interrupt.requested():
+            raise KeyboardInterrupt
+
+
 class LocalExecutor:
     """A ``ProcessPoolExecutor``, one process per core by default.
 
@@ -55,15 +90,11 @@ class LocalExecutor:
         os.environ.update(SINGLE_THREAD)  # inherited by the workers before they import numpy
         try:
             with ProcessPoolExecutor(max_workers=self.workers, initializer=_single_thread) as pool:
-                running = {pool.submit(function, task) for task in pending[: 2 * self.workers]}
-                queued = iter(pending[2 * self.workers :])
-                while running:
-                    done, running = wait(running, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        yield future.result()
-                        following = next(queued, None)
-                        if following is not None:
-                            running.add(pool.submit(function, following))
+                try:
+                    yield from _results(pool, function, pending, 2 * self.workers)
+                except BaseException:  # Ctrl-C, or the caller stopped early: no run is left going
+                    _interrupt_workers(pool)
+                    raise
         finally:
             for key, value in saved.items():
                 if value is None:

@@ -113,6 +113,33 @@ def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_pat
     assert {row["key"] for row in partial} <= set(keys)
 
 
+def test_sigint_to_the_sweep_alone_stops_its_workers_and_keeps_the_rows(tiny, tmp_path):
+    # kill -INT on the sweep (or Ctrl-C on one started in the background) reaches no worker
+    out = tmp_path / "results.csv"
+    command = [sys.executable, "-m", "sim.cli", "sweep", "--maps", str(tiny), "--planners", "pack",
+               "--robots", "2,3", "--seeds", "0-20", "--max-iterations", "400", "--executor", "local",
+               "--workers", "2", "--quiet", "--out", str(out)]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    process = subprocess.Popen(command, cwd=ROOT, env=env, start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if out.exists() and out.read_text(encoding="utf-8").count("\n") >= 2:  # header + 1 row
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, process.stderr.read() if process.stderr else ""
+    process.send_signal(signal.SIGINT)
+    try:
+        _, stderr = process.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        raise
+    assert process.returncode == 130
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    rows = read_results(out)
+    assert 1 <= len(rows) < 42 and all(row["status"] == "ok" for row in rows)
+
+
 @pytest.mark.slow
 def test_a_ray_sweep_gives_the_same_rows_as_the_local_pool(tiny, tmp_path):
     ray = pytest.importorskip("ray")
