@@ -79,6 +79,12 @@ def _ok(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [row for row in rows if row["status"] == "ok"]
 
 
+def _mean_count(values: list[int]) -> str:
+    """A mean count, with a decimal when small (0.2 must not read as 0)."""
+    mean = statistics.fmean(values)
+    return f"{mean:.0f}" if mean == 0 or mean >= 10 else f"{mean:.1f}"
+
+
 def _group(rows: Iterable[dict[str, Any]], *fields: str) -> dict[tuple[Any, ...], list[dict[str, Any]]]:
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
@@ -208,19 +214,14 @@ def _table(rows: list[dict[str, Any]], errors: int) -> str:
         violations = [r["connectivity_violations"] for r in group]
         stalls = [r["stalls"] for r in group if r["stalls"] is not None]
         eighty, ninety = iterations_to(group, "0.8"), iterations_to(group, "0.9")
+        stall_text = f"{statistics.fmean(stalls):.0f}" if stalls else "-"
         lines.append(
             f"| {planner} | {map_label(scenario)} | {robots} | {rc:g} | {len(group)} "
             f"| {statistics.fmean(coverage):.3f} ± {statistics.pstdev(coverage):.3f} "
             f"| {eighty.text() if eighty else '-'} | {ninety.text() if ninety else '-'} "
-            f"| {statistics.fmean(violations):.0f} | {sum(v > 0 for v in violations)}/{len(group)} "
-            f"| {statistics.fmean(stalls):.0f} | {statistics.fmean(r['wall_s'] for r in group):.0f} |"
-            if stalls else
-            f"| {planner} | {map_label(scenario)} | {robots} | {rc:g} | {len(group)} "
-            f"| {statistics.fmean(coverage):.3f} ± {statistics.pstdev(coverage):.3f} "
-            f"| {eighty.text() if eighty else '-'} | {ninety.text() if ninety else '-'} "
-            f"| {statistics.fmean(violations):.0f} | {sum(v > 0 for v in violations)}/{len(group)} "
-            f"| - | {statistics.fmean(r['wall_s'] for r in group):.0f} |"
-        )  # fmt: skip
+            f"| {_mean_count(violations)} | {sum(v > 0 for v in violations)}/{len(group)} "
+            f"| {stall_text} | {statistics.fmean(r['wall_s'] for r in group):.0f} |"
+        )
     lines += ["", f"{len(rows)} runs ok, {errors} failed (rows with status `error` are left out)."]
     return "\n".join(lines) + "\n"
 
