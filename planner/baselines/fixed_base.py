@@ -73,6 +73,10 @@ class _PinnedPackPlanner(pack.PackPlanner):
         round_.assign(self.pinned, here, here[None].copy())
         return super()._tree_plan(round_, self.pinned, mode, **debug)
 
+    def _contract(self, round_, root, mode, **debug):  # type: ignore[no-untyped-def, override]
+        # Drawing in toward any other root would move the base toward its parent.
+        return super()._contract(round_, self.pinned, mode, **debug)
+
     def _place(self, round_, robot, parent):  # type: ignore[no-untyped-def, override]
         if robot != self.pinned:
             return super()._place(round_, robot, parent)

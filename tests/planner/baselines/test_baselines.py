@@ -108,3 +108,21 @@ def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
     for _, plan in plans:
         assert np.all(np.linalg.norm(plan.targets - base, axis=1) <= reach)
     assert summary.coverage_final < 0.9  # the 200x200 map reaches past what a tethered pack can see
+
+
+def test_fixed_base_draws_in_toward_its_base_whatever_root_the_pack_planner_asks_for():
+    from planner.baselines.fixed_base import FixedBasePlanner
+    from planner.gain import VisibilityGain
+    from planner.round import Round
+
+    planner = FixedBasePlanner(PlannerConfig(), PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0))
+    inner = planner.inner
+    belief = BeliefMap.empty(200, 200)
+    # a stretched chain ending at the base (last): drawing in toward robot 0 would pull the base along
+    positions = np.array([[50.0, 50.0], [75.0, 50.0], [100.0, 50.0], [125.0, 50.0]])
+    inner.pinned = 3
+    roadmap = inner.roadmap(belief)
+    round_ = Round(belief, positions, roadmap, VisibilityGain(belief, 20.0), roadmap.distances_from(positions))
+    plan = inner._contract(round_, 0, "frontier")
+    np.testing.assert_array_equal(plan.targets[3], positions[3])
+    assert np.any(plan.targets[:3] != positions[:3])  # the others still draw in
