@@ -53,7 +53,6 @@ the whole pack holds still this iteration, which keeps every link as it is.
 
 from __future__ import annotations
 
-
 import numpy as np
 import numpy.typing as npt
 

@@ -430,4 +430,3 @@ class RoadmapCache:
             self._roadmap = build_roadmap(belief, self.inflation, self.border, self.simplify_tolerance)
             self._key = key
         return self._roadmap
-

@@ -21,6 +21,7 @@ from planner.types import Point2D, Points2D
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""
 
+
 class Stuck(Exception):
     """A robot has no position that keeps the tree connected; the pack holds."""
 

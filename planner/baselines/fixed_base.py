@@ -29,10 +29,10 @@ from __future__ import annotations
 import numpy as np
 
 from planner import pack
-from planner.round import Stuck
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.interface import PackPlan
+from planner.round import Stuck
 from planner.types import Points2D
 
 LINK_TOLERANCE = 1e-9
