@@ -1,3 +1,6 @@
 """packexplore's simulation: the ground-truth world, pymunk robots, lidar, scenarios and the CLI."""
 
-__version__ = "0.1.0"
+from importlib.metadata import version
+
+__version__ = version("packexplore")
+"""The installed distribution's version; pyproject.toml is the one place it is written."""

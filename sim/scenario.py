@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import importlib.resources
 import tomllib
 import types
 import typing
@@ -34,8 +35,9 @@ from planner.config import PlannerConfig
 from sim.config import CommConfig, ExpectConfig, PackConfig, RunConfig, SensingConfig, WorldConfig
 from trajopt.types import TrajOptConfig
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
-"""Where named scenarios (``packexplore run paper-dense``) are looked up."""
+# A wheel or an editable install puts the package on disk, never in a zip, so its folder is a Path.
+SCENARIO_DIR = Path(str(importlib.resources.files("sim.scenarios")))
+"""Where named scenarios (``packexplore run paper-dense``) are looked up (``scenarios/``, as ``sim.scenarios``)."""
 
 DEFAULT_NAME = "paper-sparse"
 
