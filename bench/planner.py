@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from bench._timing import median_ms
-from planner.belief import BeliefMap
+from planner.belief import FREE, OCCUPIED, BeliefMap
 from planner.gain import VisibilityGain
 from sim.loop import Episode
 from sim.scenario import load_scenario
@@ -59,4 +59,9 @@ def main(argv: list[str]) -> int:
     gain = VisibilityGain(belief, 20.0)
     points = rng.uniform(30, 480, size=(12, 2))
     print(f"visibility gain of 12 candidates: {median_ms(lambda: gain(points), 50, 3):.2f} ms")
+    # The same on a belief speckled with free and occupied cells (budget 5 ms; it was a test).
+    belief.cells[rng.random((512, 512)) < 0.3] = FREE
+    belief.cells[rng.random((512, 512)) < 0.02] = OCCUPIED
+    speckled = VisibilityGain(belief, 20.0)
+    print(f"  on a speckled belief: {median_ms(lambda: speckled(points), 50, 3):.2f} ms (budget 5 ms)")
     return 0

@@ -142,6 +142,7 @@ class FixedBasePlanner:
             candidate_visibility=plan.candidate_visibility[keep_candidates],
             candidate_metric=plan.candidate_metric[keep_candidates],
             candidate_robot=plan.candidate_robot[keep_candidates],
+            candidate_admissible=plan.candidate_admissible[keep_candidates],
             frontier_goal=plan.frontier_goal,
             leader_path=plan.leader_path,
         )

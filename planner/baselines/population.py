@@ -155,6 +155,7 @@ class PopulationPlanner:
             candidate_visibility=np.zeros(cost.size),
             candidate_metric=-cost.ravel(),
             candidate_robot=np.repeat(np.arange(count, dtype=np.int64), len(COMPASS)),
+            candidate_admissible=~blocked.ravel(),  # a step clear of the known obstacles
         )
 
     # ---- validity and the tree ----

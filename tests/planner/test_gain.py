@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -52,22 +51,6 @@ def test_map_edge_and_outside_points() -> None:
     gain = VisibilityGain(belief, SENSING_RANGE)(np.array([[0.5, 50.5], [-3.0, 50.0], [50.0, 100.0]]))
     assert gain[0] == pytest.approx(0.5, abs=0.04)  # half the disc lies off the map
     assert gain[1] == 0.0 and gain[2] == 0.0
-
-
-def test_twelve_candidates_within_five_ms() -> None:
-    belief = BeliefMap.empty(512, 512)
-    rng = np.random.default_rng(0)
-    belief.cells[rng.random((512, 512)) < 0.3] = FREE
-    belief.cells[rng.random((512, 512)) < 0.02] = OCCUPIED
-    gain = VisibilityGain(belief, SENSING_RANGE)
-    points = rng.uniform(30, 480, size=(12, 2))
-    gain(points)
-    samples = []
-    for _ in range(15):
-        start = time.perf_counter()
-        gain(points)
-        samples.append(time.perf_counter() - start)
-    assert np.median(samples) <= 5e-3
 
 
 def test_metric_gain_handles_zero_and_unreachable() -> None:

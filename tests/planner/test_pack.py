@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
@@ -77,8 +77,7 @@ def test_random_configurations_keep_every_promise(seed, count, known_share, tigh
     occupied = random_boxes(rng, 160, 160, 6, size=30)
     link = SPEC.link_range(CONFIG.margin) if tight else SPEC.comm_range
     positions = pack_positions(rng, occupied, count, link)
-    if positions is None:
-        return
+    assume(positions is not None)
     belief = known_belief(occupied, rng.random(occupied.shape) < known_share)
     planner = PackPlanner(CONFIG, SPEC)
     plan = planner.plan(belief, positions)

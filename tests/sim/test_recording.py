@@ -16,8 +16,8 @@ from sim.setup import prepare
 from .rrd import entity_rows, robot_positions, rrd
 
 
-def _record(path, iterations: int = 10):
-    scenario = load_scenario("paper-sparse").replace(run={"max_iterations": iterations})
+def _record(path, iterations: int = 10, **tables):
+    scenario = load_scenario("paper-sparse").replace(run={"max_iterations": iterations}, **tables)
     setup = prepare(scenario)
     recorder = Recorder(path, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius)
     episode = Episode(setup, recorder)
@@ -76,21 +76,23 @@ def test_same_seed_gives_recordings_rerun_finds_equal(tmp_path, recorded):
     second = tmp_path / "again.rrd"
     _, _, summary = _record(second)
     assert summary.deterministic() == recorded[3].deterministic()
-    # nlp_ms is a wall-clock measurement; it is the only entity that may differ.
-    filtered = []
-    for source in (first, second):
-        out = tmp_path / f"{source.stem}-filtered.rrd"
-        assert rrd("filter", "--drop-entity", "/metrics/nlp_ms", "-o", str(out), str(source)).returncode == 0
-        filtered.append(out)
-    result = rrd("compare", "--unordered", str(filtered[0]), str(filtered[1]))
+
+    def filtered(source, *drop):
+        # nlp_ms is a wall-clock measurement; it is the only entity that may differ.
+        out = tmp_path / f"{source.stem}-without-{len(drop)}.rrd"
+        dropped = [arg for entity in ("/metrics/nlp_ms", *drop) for arg in ("--drop-entity", entity)]
+        assert rrd("filter", *dropped, "-o", str(out), str(source)).returncode == 0
+        return out
+
+    result = rrd("compare", "--unordered", str(filtered(first)), str(filtered(second)))
     assert result.returncode == 0, result.stdout + result.stderr
-    # ...and the comparison is not blind: a different seed differs.
+    # ...and the comparison is not blind: the same 10 iterations on the map of another
+    # seed differ, and not only in the resolved scenario (/config).
     other = tmp_path / "other.rrd"
-    scenario = load_scenario("paper-sparse").replace(run={"max_iterations": 3})
-    recorder = Recorder(other, "different", scenario.pack.radius)
-    Episode(prepare(scenario), recorder).run()
-    recorder.close()
-    assert rrd("compare", "--unordered", str(first), str(other)).returncode != 0
+    _, _, other_summary = _record(other, map={"seed": 2})
+    assert other_summary.iterations == summary.iterations
+    result = rrd("compare", "--unordered", str(filtered(first, "/config")), str(filtered(other, "/config")))
+    assert result.returncode != 0
     assert np.isfinite(summary.min_link_margin)
 
 

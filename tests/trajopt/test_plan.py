@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import ast
 import pathlib
-import time
 
 import numpy as np
 import pytest
@@ -173,28 +172,18 @@ def test_joint_and_decomposed_agree_on_feasibility_and_joint_is_not_slower_to_ar
     assert isinstance(solve_decomposed(impossible, ONE_EDGE, **LIMITS, intervals=4), SolveFailure)
 
 
-def test_warm_started_resolve_of_a_changed_problem(capsys: pytest.CaptureFixture[str]) -> None:
+def test_warm_started_resolve_of_a_changed_problem() -> None:
+    # Its speed is measured by `python -m bench trajopt`; here, that it gives the cold answer.
     move = random_move(14, 3, np.random.default_rng(3))
     nudged = [np.vstack([path[:-1], path[-1] + 0.3]) for path in move.paths]  # targets moved a little
     config = TrajOptConfig(use_straight=False)
     first = plan_motion(move.starts, move.paths, move.tree_edges, **LIMITS, config=config)
     assert first.method == "joint" and first.solver_state is not None
-
-    def timed(warm_start):  # type: ignore[no-untyped-def]
-        samples = []
-        for _ in range(4):  # the first call builds the warm solver; report the best of the rest
-            begin = time.perf_counter()
-            plan = plan_motion(move.starts, nudged, move.tree_edges, **LIMITS, config=config, warm_start=warm_start)
-            samples.append((time.perf_counter() - begin) * 1e3)
-        return plan, min(samples[1:])
-
-    cold, cold_ms = timed(None)
-    warm, warm_ms = timed(first)
+    cold = plan_motion(move.starts, nudged, move.tree_edges, **LIMITS, config=config)
+    warm = plan_motion(move.starts, nudged, move.tree_edges, **LIMITS, config=config, warm_start=first)
     assert cold.method == warm.method == "joint"
     assert check(warm.trajectory, move.tree_edges).ok
     assert warm.trajectory.duration == pytest.approx(cold.trajectory.duration, rel=1e-4)
-    with capsys.disabled():
-        print(f"\n  14x3 re-solve: cold {cold_ms:.1f} ms, warm {warm_ms:.1f} ms")
 
 
 def test_trajopt_imports_neither_sim_nor_planner() -> None:

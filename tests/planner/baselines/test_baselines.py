@@ -104,9 +104,10 @@ def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
     summary = episode.run()
     base = episode.planner.base
     np.testing.assert_allclose(base, episode.setup.starts.mean(axis=0))
-    reach = summary.robots * episode.planner.link_range + 1e-6
     for _, plan in plans:
-        assert np.all(np.linalg.norm(plan.targets - base, axis=1) <= reach)
+        # The base is a node of the network: the pack with it is connected at every plan
+        # (any connected pack of N meets "each robot within N link ranges of the base").
+        assert is_connected(np.vstack([plan.targets, base]), plan.link_range + 1e-9)
     assert summary.coverage_final < 0.9  # the 200x200 map reaches past what a tethered pack can see
 
 
