@@ -13,11 +13,11 @@ import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from bench._timing import median_ms  # noqa: E402
-from trajopt import TrajOptConfig, plan_motion  # noqa: E402
-from trajopt.random_problems import random_move  # noqa: E402
+from bench._timing import median_ms
+from trajopt import MotionPlan, TrajOptConfig, plan_motion
+from trajopt.random_problems import PackMove, random_move
 
 LIMITS = dict(link_range=35.0, max_speed=1.0, min_separation=2.0)
 METHODS = {
@@ -42,7 +42,7 @@ def main(argv: list[str]) -> int:
                 if segments > 1 and name.startswith("straight"):
                     continue
 
-                def run(config: TrajOptConfig = config):  # type: ignore[no-untyped-def]
+                def run(config: TrajOptConfig = config, move: PackMove = move) -> MotionPlan:
                     return plan_motion(move.starts, move.paths, move.tree_edges, **LIMITS, config=config)
 
                 plan = run()

@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon, box
+from shapely.geometry.base import BaseGeometry
 
 from sim.config import WorldConfig
 
@@ -38,7 +39,9 @@ def _blob(rng: np.random.Generator, centre: np.ndarray, size: float) -> Polygon:
     else:
         angles = np.sort(rng.uniform(0, 2 * np.pi, 9))
         radii = half * rng.uniform(0.6, 1.0, 9)
-        shape = Polygon(np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])).convex_hull
+        hull = Polygon(np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])).convex_hull
+        assert isinstance(hull, Polygon)  # 9 random angles: never collinear
+        shape = hull
     shape = shapely.affinity.rotate(shape, float(rng.uniform(0, 360)), origin=(0, 0))
     return shapely.affinity.translate(shape, *centre)
 
@@ -92,7 +95,7 @@ def office(config: WorldConfig) -> list[Polygon]:
     width, height = config.width, config.height
     corridor = max(24.0, height * 0.1)
     low, high = height / 2 - corridor / 2, height / 2 + corridor / 2
-    walls: list[shapely.Geometry] = []
+    walls: list[BaseGeometry] = []
     for y_wall, y_far in ((low - WALL, 0.0), (high, float(height))):
         x = 0.0
         while x < width - 1:
@@ -104,7 +107,7 @@ def office(config: WorldConfig) -> list[Polygon]:
             walls.append(box(door + DOOR, y_wall, x + room, y_wall + WALL))
             if x + room < width:  # wall to the next room, sometimes with a door through it
                 span = sorted((y_far, y_wall + (WALL if y_far < y_wall else 0.0)))
-                wall = box(x + room - WALL / 2, span[0], x + room + WALL / 2, span[1])
+                wall: BaseGeometry = box(x + room - WALL / 2, span[0], x + room + WALL / 2, span[1])
                 if rng.random() < 0.5:
                     door_y = float(rng.uniform(span[0] + 6, span[1] - DOOR - 6))
                     wall = wall.difference(box(0, door_y, width, door_y + DOOR))

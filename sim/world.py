@@ -5,6 +5,7 @@ Only ``sim/`` sees this. The planners learn about it through the lidar alone.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -54,7 +55,7 @@ def convex_pieces(polygon: Polygon) -> list[Polygon]:
     if polygon.convex_hull.area - polygon.area <= CONVEX_TOLERANCE and not polygon.interiors:
         return [polygon]
     triangles = shapely.constrained_delaunay_triangles(polygon)
-    return [piece for piece in triangles.geoms if piece.area > CONVEX_TOLERANCE]
+    return [piece for piece in triangles.geoms if isinstance(piece, Polygon) and piece.area > CONVEX_TOLERANCE]
 
 
 @dataclass(frozen=True)
@@ -72,9 +73,9 @@ class World:
     obstacles: tuple[Polygon, ...] = field(default=())
 
     @classmethod
-    def from_vertices(cls, width: int, height: int, outlines: object) -> World:
+    def from_vertices(cls, width: int, height: int, outlines: Iterable[object]) -> World:
         """Build a world from raw vertex lists, validating each obstacle."""
-        polygons = tuple(validate_obstacle(v, i, width, height) for i, v in enumerate(outlines))  # type: ignore[arg-type]
+        polygons = tuple(validate_obstacle(v, i, width, height) for i, v in enumerate(outlines))
         return cls(width, height, polygons)
 
     @cached_property
@@ -90,13 +91,13 @@ class World:
         if not self.obstacles:
             return np.zeros((self.height, self.width), dtype=bool)
         cols, rows = np.meshgrid(np.arange(self.width) + 0.5, np.arange(self.height) + 0.5)
-        return shapely.contains_xy(self.obstacle_union, cols, rows)
+        return np.asarray(shapely.contains_xy(self.obstacle_union, cols, rows), dtype=bool)
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """``(N,)`` distance from each ``(N, 2)`` point to the nearest obstacle (0 inside) [map units]."""
         if not self.obstacles:
             return np.full(len(points), np.inf)
-        return shapely.distance(self.obstacle_union, shapely.points(points))
+        return np.asarray(shapely.distance(self.obstacle_union, shapely.points(points)), dtype=np.float64)
 
     def convex_pieces(self) -> list[Polygon]:
         """Every obstacle split into convex pieces, in obstacle order."""

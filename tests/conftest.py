@@ -4,7 +4,7 @@ import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from hypothesis import settings  # noqa: E402
+from hypothesis import settings
 
 # The same examples on every run, so CI is as deterministic as the simulation.
 settings.register_profile("deterministic", derandomize=True)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -58,8 +58,9 @@ def _problem(builder: Builder, shape: tuple[int, ...]) -> Problem:
 @functools.lru_cache(maxsize=64)
 def _solver(builder: Builder, shape: tuple[int, ...], max_iterations: int, warm: bool) -> ca.Function:
     problem = _problem(builder, shape)
-    options = {**_QUIET, "ipopt.max_iter": max_iterations, **(_WARM if warm else {})}
-    return ca.nlpsol(builder.__name__.strip("_"), "ipopt", {"x": problem.x, "p": problem.p, "f": problem.f, "g": problem.g}, options)
+    options: dict[str, Any] = {**_QUIET, "ipopt.max_iter": max_iterations, **(_WARM if warm else {})}
+    symbols = {"x": problem.x, "p": problem.p, "f": problem.f, "g": problem.g}
+    return ca.nlpsol(builder.__name__.strip("_"), "ipopt", symbols, options)
 
 
 def solve(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from functools import partial
+from typing import TypedDict
 
 import numpy as np
 
@@ -13,7 +14,7 @@ from trajopt.fallback import connected_prefix, halt
 from trajopt.nlp import interval_count, solve_joint_state
 from trajopt.paths import ASSIGNMENTS, segment_count
 from trajopt.straight import solve_straight
-from trajopt.types import Edges, MotionPlan, Points2D, SolveFailure, SolverState, TrajOptConfig, Trajectory
+from trajopt.types import Edges, MotionPlan, Points2D, SolveFailure, SolverState, Trajectory, TrajOptConfig
 
 
 def plan_motion(
@@ -106,6 +107,17 @@ def plan_motion(
     return finish(halt(starts), "fallback:halt", failure)
 
 
+class _GridArguments(TypedDict):
+    """The keywords that both multi-segment solvers take."""
+
+    link_range: float
+    max_speed: float
+    min_separation: float
+    intervals: int
+    assignment: str
+    max_iterations: int
+
+
 def _solve(
     paths: list[Points2D], edges: Edges, link_range: float, max_speed: float, min_separation: float,
     config: TrajOptConfig, state: SolverState | None,
@@ -113,18 +125,21 @@ def _solve(
     """The configured multi-segment NLP, on each corner assignment of the knot grid in turn."""
     intervals = interval_count(paths, config.intervals_per_segment)
     single_segment = all(segment_count(path) <= 1 for path in paths)
-    assignments = ASSIGNMENTS[:1] if single_segment else ASSIGNMENTS  # one segment: no corners to assign
+    assignments: tuple[str, ...] = ASSIGNMENTS[:1] if single_segment else ASSIGNMENTS  # one segment: no corners
     if state is not None and state.assignment in assignments:  # the assignment that worked last time first
         assignments = (state.assignment, *(a for a in assignments if a != state.assignment))
     reasons = []
     for assignment in assignments:
-        arguments = dict(link_range=link_range, max_speed=max_speed, min_separation=min_separation,
-                         intervals=intervals, assignment=assignment, max_iterations=config.max_iterations)
+        arguments: _GridArguments = {
+            "link_range": link_range, "max_speed": max_speed, "min_separation": min_separation,
+            "intervals": intervals, "assignment": assignment, "max_iterations": config.max_iterations,
+        }
+        solved: tuple[Trajectory, SolverState | None] | SolveFailure
         if config.method == "decomposed":
-            result = solve_decomposed(paths, edges, **arguments)  # type: ignore[arg-type]
+            result = solve_decomposed(paths, edges, **arguments)
             solved = result if isinstance(result, SolveFailure) else (result, None)
         else:
-            solved = solve_joint_state(paths, edges, warm_start=state, **arguments)  # type: ignore[arg-type]
+            solved = solve_joint_state(paths, edges, warm_start=state, **arguments)
         if not isinstance(solved, SolveFailure):
             return solved
         reasons.append(f"{assignment}: {solved.reason} ({solved.stage})")

@@ -74,11 +74,12 @@ def random_move(
 
     The targets are the starts shifted along x, each robot jittered by up to
     ``jitter * link_range`` (at most min_separation / 2), so targets stay connected
-    and separated. With one segment every robot goes straight to its target. With more, the pack first detours rigidly, as around an obstacle: every
-    robot follows the same ``segments - 1`` legs (sideways by up to ``detour *
-    link_range``, then along), and the last leg goes straight to its target. The
-    rigid legs keep every link and the last leg is straight between connected
-    configurations, so a connected timing exists by construction.
+    and separated. With one segment every robot goes straight to its target. With
+    more, the pack first detours rigidly, as around an obstacle: every robot follows
+    the same ``segments - 1`` legs (sideways by up to ``detour * link_range``, then
+    along), and the last leg goes straight to its target. The rigid legs keep every
+    link and the last leg is straight between connected configurations, so a
+    connected timing exists by construction.
     """
     edges = random_tree(robots, rng)
     starts = embed_tree(edges, np.zeros(2), link_range, min_separation, rng)

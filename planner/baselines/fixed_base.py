@@ -62,7 +62,7 @@ class _PinnedPackPlanner(pack.PackPlanner):
 
     pinned: int = -1
 
-    def _tree_plan(self, round_, root, mode, **debug):  # type: ignore[no-untyped-def, override]
+    def _tree_plan(self, round_, root, mode, **debug):
         if root != self.pinned:
             plan = super()._tree_plan(round_, root, mode, **debug)
             if plan is not None and np.any(plan.targets != round_.positions):
@@ -73,11 +73,11 @@ class _PinnedPackPlanner(pack.PackPlanner):
         round_.assign(self.pinned, here, here[None].copy())
         return super()._tree_plan(round_, self.pinned, mode, **debug)
 
-    def _contract(self, round_, root, mode, **debug):  # type: ignore[no-untyped-def, override]
+    def _contract(self, round_, root, mode, **debug):
         # Drawing in toward any other root would move the base toward its parent.
         return super()._contract(round_, self.pinned, mode, **debug)
 
-    def _place(self, round_, robot, parent):  # type: ignore[no-untyped-def, override]
+    def _place(self, round_, robot, parent):
         if robot != self.pinned:
             return super()._place(round_, robot, parent)
         here = round_.positions[robot]
@@ -86,7 +86,7 @@ class _PinnedPackPlanner(pack.PackPlanner):
         round_.assign(robot, here, here[None].copy())
         return None
 
-    def _choose_goal(self, round_):  # type: ignore[no-untyped-def, override]
+    def _choose_goal(self, round_):
         real = round_.distances
         round_.distances = _HiddenSource(real, self.pinned)
         try:

@@ -236,7 +236,8 @@ def _blocks(mask: npt.NDArray[np.bool_], cell: int) -> npt.NDArray[np.bool_]:
     height, width = mask.shape
     padded = np.zeros((-(-height // cell) * cell, -(-width // cell) * cell), dtype=bool)
     padded[:height, :width] = mask
-    return padded.reshape(padded.shape[0] // cell, cell, padded.shape[1] // cell, cell).any(axis=(1, 3))
+    blocks = padded.reshape(padded.shape[0] // cell, cell, padded.shape[1] // cell, cell)
+    return np.asarray(blocks.any(axis=(1, 3)), dtype=bool)
 
 
 def _dilate(mask: npt.NDArray[np.bool_], cells: int) -> npt.NDArray[np.bool_]:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
 
 from sim.config import WorldConfig
 from sim.maps.raster import FREE, OCCUPIED, MapError, MapFrame, OccupancyRaster, check_size
@@ -41,8 +42,12 @@ def _pair(value: Any, what: str, source: str) -> tuple[float, float]:
     return float(value[0]), float(value[1])
 
 
-def read_plan(path: Path, source: str) -> tuple[Polygon, tuple[float, float], tuple[float, float]]:
-    """The free-space outline and the ``bbox`` corners ``(min, max)`` of a HouseExpo file [m]."""
+def read_plan(path: Path, source: str) -> tuple[BaseGeometry, tuple[float, float], tuple[float, float]]:
+    """The free-space outline and the ``bbox`` corners ``(min, max)`` of a HouseExpo file [m].
+
+    The outline is a polygon, or what ``make_valid`` makes of a self-touching one
+    (a multipolygon, say); the raster only asks which pixel centres lie inside.
+    """
     if not path.is_file():
         raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
     if path.stat().st_size > MAX_JSON_BYTES:
@@ -58,7 +63,7 @@ def read_plan(path: Path, source: str) -> tuple[Polygon, tuple[float, float], tu
     verts = data["verts"]
     if not isinstance(verts, list) or len(verts) < 3:
         raise MapError(f"{source}: verts: expected at least 3 [x, y] vertices in metres")
-    outline = Polygon([_pair(v, f"verts[{i}]", source) for i, v in enumerate(verts)])
+    outline: BaseGeometry = Polygon([_pair(v, f"verts[{i}]", source) for i, v in enumerate(verts)])
     if not outline.is_valid:
         outline = shapely.make_valid(outline)  # the data set's outlines are traced, and a few touch themselves
     if outline.area <= 0:

@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 from shapely.affinity import scale as scale_geometry
 from shapely.geometry import LineString, Polygon, box
+from shapely.geometry.base import BaseGeometry
 from shapely.ops import split
 
 from planner.types import Grid, Mask, Points2D
@@ -185,7 +186,7 @@ def obstacle_polygons(mask: Mask, tolerance: float = SIMPLIFY_TOLERANCE) -> list
     bounds = box(0, 0, width, height)
     pieces: list[Polygon] = []
     for traced in trace_cells(mask):
-        simple = shapely.simplify(traced, tolerance, preserve_topology=True)
+        simple: BaseGeometry = shapely.simplify(traced, tolerance, preserve_topology=True)
         if not simple.is_valid:  # preserve_topology keeps rings apart; this is a safety net
             simple = shapely.make_valid(simple)
         # Douglas-Peucker bounds the error along the outline, not the sliver it can push out

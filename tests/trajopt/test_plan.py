@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from trajopt import (
     SolveFailure,
-    TrajOptConfig,
     Trajectory,
+    TrajOptConfig,
     check_trajectory,
     path_deviation,
     plan_motion,

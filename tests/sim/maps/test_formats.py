@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from sim.config import WorldConfig
-from sim.maps import FREE, OCCUPIED, LOADERS, load_map, load_raster, write_map_saver
+from sim.maps import FREE, LOADERS, OCCUPIED, load_map, load_raster, write_map_saver
 from sim.scenario import Scenario
 from sim.setup import prepare
 from tests.sim.maps.mapfiles import office_cells
