@@ -274,7 +274,9 @@ def _grid_graph(blocked: npt.NDArray[np.bool_], cell: float) -> csr_matrix:
     )
 
 
-def _step_clear(belief: BeliefMap, positions: Points2D, options: npt.NDArray[np.float64], keep: float) -> npt.NDArray[np.bool_]:
+def _step_clear(
+    belief: BeliefMap, positions: Points2D, options: npt.NDArray[np.float64], keep: float
+) -> npt.NDArray[np.bool_]:
     """``(N, 9)`` True where the straight step keeps ``keep`` from known obstacles and the map edge.
 
     The step is sampled every half cell; a sample is clear when no occupied cell
@@ -292,7 +294,8 @@ def _step_clear(belief: BeliefMap, positions: Points2D, options: npt.NDArray[np.
     rows = np.floor(flat[:, 1]).astype(np.intp)[:, None, None] + offsets[None, :, None]
     cols = np.floor(flat[:, 0]).astype(np.intp)[:, None, None] + offsets[None, None, :]
     on_map = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    occupied = np.where(on_map, belief.cells[np.clip(rows, 0, height - 1), np.clip(cols, 0, width - 1)] == OCCUPIED, False)
+    seen = belief.cells[np.clip(rows, 0, height - 1), np.clip(cols, 0, width - 1)]
+    occupied = np.where(on_map, seen == OCCUPIED, False)
     near = np.hypot(rows + 0.5 - flat[:, 1, None, None], cols + 0.5 - flat[:, 0, None, None]) <= keep
     clear = inside & ~np.any(occupied & near, axis=(1, 2))
     return clear.reshape(count, choices, samples).all(axis=2)
