@@ -134,7 +134,8 @@ def maze(config: WorldConfig) -> list[Polygon]:
             stack.pop()
             continue
         nxt = neighbours[rng.integers(len(neighbours))]
-        open_edges.add(tuple(sorted(((c, r), nxt))))  # type: ignore[arg-type]
+        first, second = sorted(((c, r), nxt))
+        open_edges.add((first, second))
         visited.add(nxt)
         stack.append(nxt)
     walls = []

@@ -113,7 +113,7 @@ def load_ros(path: Path, config: WorldConfig, source: str | None = None) -> Occu
         raise MapError(f"{image_source}: no such file ({image_path})")
     grey, alpha = read_pixels(image_path, image_source)
     values = occupancy_values(grey, alpha, mode, bool(negate), occupied, free)
-    frame = MapFrame(resolution, pose)  # type: ignore[arg-type]
+    frame = MapFrame(resolution, (pose[0], pose[1], pose[2]))
     return OccupancyRaster(states_from_occupancy(values)[::-1].copy(), frame, source)
 
 
