@@ -1,0 +1,73 @@
+"""``BeliefMap.apply_scan`` against the straightforward rasteriser it replaced, cell for cell."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.belief import HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, cells_of
+from planner.types import Scan
+
+
+def reference_apply_scan(cells: np.ndarray, scan: Scan) -> int:
+    """The original (R, S, 2) implementation, kept as the definition of the update."""
+    before = int(np.count_nonzero(cells == UNKNOWN))
+    shape = cells.shape
+    delta = scan.endpoints - scan.origins
+    lengths = np.linalg.norm(delta, axis=1)
+    samples = int(np.ceil(lengths.max(initial=0.0) / RAY_SAMPLE_STEP)) + 1
+    distance = np.arange(samples) * RAY_SAMPLE_STEP
+    safe = np.where(lengths > 0, lengths, 1.0)
+    fraction = distance[None, :] / safe[:, None]
+    limit = np.where(scan.hits, 1.0 - 1e-9, 1.0)
+    inside = fraction < limit[:, None]
+    points = scan.origins[:, None, :] + fraction[..., None] * delta[:, None, :]
+    rows, cols = cells_of(points[inside], shape)
+    cells[rows, cols] = np.where(cells[rows, cols] == OCCUPIED, OCCUPIED, 1)
+    misses = ~scan.hits
+    rows_end, cols_end = cells_of(scan.endpoints[misses], shape)
+    cells[rows_end, cols_end] = np.where(cells[rows_end, cols_end] == OCCUPIED, OCCUPIED, 1)
+    if scan.hits.any():
+        direction = delta[scan.hits] / safe[scan.hits, None]
+        nudged = scan.endpoints[scan.hits] + HIT_NUDGE * direction
+        on_map = (nudged[:, 0] >= 0) & (nudged[:, 0] < shape[1]) & (nudged[:, 1] >= 0) & (nudged[:, 1] < shape[0])
+        hit_rows, hit_cols = cells_of(nudged[on_map], shape)
+        cells[hit_rows, hit_cols] = OCCUPIED
+    return before - int(np.count_nonzero(cells == UNKNOWN))
+
+
+coordinate = st.floats(-3.0, 43.0, allow_nan=False)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(
+        st.lists(st.tuples(coordinate, coordinate, coordinate, coordinate, st.booleans()), min_size=1, max_size=40),
+        min_size=1, max_size=3,
+    ),
+    st.sampled_from([(40, 40), (25, 40), (40, 17)]),
+)  # fmt: skip
+def test_apply_scan_matches_the_reference_rasteriser(sweeps, shape):
+    """A sequence of scans (rays anywhere, also off the map and of zero length) leaves
+    the same cells and reports the same counts as the reference."""
+    height, width = shape
+    belief = BeliefMap.empty(width, height)
+    cells = belief.cells.copy()
+    for rays in sweeps:
+        values = np.asarray([ray[:4] for ray in rays], dtype=float)
+        scan = Scan(values[:, :2], values[:, 2:], np.array([ray[4] for ray in rays]))
+        assert belief.apply_scan(scan) == reference_apply_scan(cells, scan)
+        assert np.array_equal(belief.cells, cells)
+
+
+def test_apply_scan_matches_the_reference_on_a_lidar_sweep():
+    rng = np.random.default_rng(3)
+    belief = BeliefMap.empty(64, 48)
+    cells = belief.cells.copy()
+    for _ in range(20):
+        origins = np.repeat(rng.uniform(0, 64, size=(5, 2)) * [1, 0.75], 126, axis=0)
+        angles = np.tile(np.arange(126) * 2 * np.pi / 126, 5)
+        reach = rng.uniform(0.0, 20.0, len(origins))
+        endpoints = origins + reach[:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+        scan = Scan(origins, endpoints, reach < 15.0)
+        assert belief.apply_scan(scan) == reference_apply_scan(cells, scan)
+        assert np.array_equal(belief.cells, cells)
