@@ -59,10 +59,67 @@ class _Workspace:
     rows: np.ndarray
 
     @classmethod
-    def of(cls, shape: tuple[int, int]) -> _Workspace:
-        floats = [np.empty(shape) for _ in range(3)]
-        return cls(floats[0], np.empty(shape, dtype=bool), floats[1], floats[2],
-                   np.empty(shape, dtype=np.intp), np.empty(shape, dtype=np.intp))  # fmt: skip
+    def of(cls, size: int, index: type) -> _Workspace:
+        floats = [np.empty(size) for _ in range(3)]
+        return cls(floats[0], np.empty(size, dtype=bool), floats[1], floats[2],
+                   np.empty(size, dtype=index), np.empty(size, dtype=index))  # fmt: skip
+
+    def view(self, shape: tuple[int, int]) -> _Workspace:
+        """Contiguous ``shape`` views on the front of each buffer."""
+        size = shape[0] * shape[1]
+        return _Workspace(*(array[:size].reshape(shape) for array in
+                            (self.fraction, self.inside, self.x, self.y, self.cols, self.rows)))  # fmt: skip
+
+
+BLOCK = 8
+"""Side of the blocks in which :class:`_UnknownBlocks` counts unknown cells [cells]."""
+
+
+@dataclass
+class _UnknownBlocks:
+    """How many UNKNOWN cells each ``BLOCK`` x ``BLOCK`` block of ``cells`` holds.
+
+    A ray all of whose samples lie in blocks without UNKNOWN cells cannot change the
+    map, so :meth:`BeliefMap.apply_scan` skips it. A ray's samples lie on the segment
+    from its origin to its endpoint, so within that segment's bounding box; the box is
+    grown by a cell on each side to absorb rounding, then clipped to the grid exactly as
+    samples are, so the test never skips a ray that would have marked a cell.
+    """
+
+    cells: Grid
+    counts: npt.NDArray[np.int64]
+
+    @classmethod
+    def count(cls, cells: Grid) -> _UnknownBlocks:
+        height, width = cells.shape
+        padded = np.zeros((-(-height // BLOCK) * BLOCK, -(-width // BLOCK) * BLOCK), dtype=bool)
+        padded[:height, :width] = cells == UNKNOWN
+        rows, cols = padded.shape[0] // BLOCK, padded.shape[1] // BLOCK
+        return cls(cells, padded.reshape(rows, BLOCK, cols, BLOCK).sum(axis=(1, 3), dtype=np.int64))
+
+    def may_hold_unknown(self, origins: Points2D, endpoints: Points2D) -> npt.NDArray[np.bool_]:
+        """``(R,)`` True for each ray whose bounding box touches a block with UNKNOWN cells."""
+        height, width = self.cells.shape
+        top = np.array([width - 1, height - 1])
+        low = np.floor(np.minimum(origins, endpoints) - 1.0).astype(np.intp)
+        high = np.floor(np.maximum(origins, endpoints) + 1.0).astype(np.intp)
+        low = np.minimum(np.maximum(low, 0, out=low), top, out=low) // BLOCK
+        high = np.minimum(np.maximum(high, 0, out=high), top, out=high) // BLOCK
+        col_low, row_low, col_high, row_high = low[:, 0], low[:, 1], high[:, 0], high[:, 1]
+        table = np.zeros((self.counts.shape[0] + 1, self.counts.shape[1] + 1), dtype=np.int64)
+        np.cumsum(np.cumsum(self.counts > 0, axis=0), axis=1, out=table[1:, 1:])
+        inside = (
+            table[row_high + 1, col_high + 1] - table[row_low, col_high + 1]
+            - table[row_high + 1, col_low] + table[row_low, col_low]
+        )  # fmt: skip
+        return inside > 0
+
+    def forget(self, fresh: np.ndarray) -> None:
+        """Count the cells at flat indices ``fresh`` (unique, formerly UNKNOWN) as known."""
+        if len(fresh):
+            width = self.cells.shape[1]
+            blocks = (fresh // width) // BLOCK * self.counts.shape[1] + (fresh % width) // BLOCK
+            np.subtract.at(self.counts.reshape(-1), blocks, 1)
 
 
 @dataclass
@@ -75,6 +132,7 @@ class BeliefMap:
 
     cells: Grid = field(repr=False)
     _buffers: _Workspace | None = field(default=None, init=False, repr=False, compare=False)
+    _blocks: _UnknownBlocks | None = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def empty(cls, width: int, height: int) -> BeliefMap:
@@ -98,54 +156,93 @@ class BeliefMap:
 
     def copy(self) -> BeliefMap:
         """An independent copy."""
-        return BeliefMap(self.cells.copy())
+        twin = BeliefMap(self.cells.copy())
+        if self._blocks is not None and self._blocks.cells is self.cells:
+            twin._blocks = _UnknownBlocks(twin.cells, self._blocks.counts.copy())
+        return twin
 
     def apply_scan(self, scan: Scan) -> int:
         """Mark what ``scan`` saw: cells along each ray FREE, each hit cell OCCUPIED.
 
         Samples every ``RAY_SAMPLE_STEP`` along each ray, vectorised over all rays and
-        samples at once; x and y are kept in separate ``(R, S)`` arrays and cells are
-        addressed by flat index (an ``(R, S, 2)`` broadcast costs ten times more).
+        samples at once. Rays whose cells are all known already are skipped (see
+        :class:`_UnknownBlocks`); for the others the samples are computed with the same
+        float operations as always, so the cells come out identical. ``cells`` must change
+        only through this method once it has been called (or call :meth:`cells_changed`).
 
         Returns:
             How many cells went from UNKNOWN to known.
         """
         if not self.cells.flags.c_contiguous:
             self.cells = np.ascontiguousarray(self.cells)
+        blocks = self._unknown_blocks()
+        active = blocks.may_hold_unknown(scan.origins, scan.endpoints)
+        fresh = self._mark_free(scan.origins[active], scan.endpoints[active], scan.hits[active])
+        newly_known = len(fresh)
+        blocks.forget(fresh)
+        if scan.hits.any():
+            hit = scan.hits
+            height, width = self.cells.shape
+            delta = scan.endpoints[hit] - scan.origins[hit]
+            lengths = np.linalg.norm(delta, axis=1)
+            direction = delta / np.where(lengths > 0, lengths, 1.0)[:, None]
+            nudged = scan.endpoints[hit] + HIT_NUDGE * direction
+            # A hit on the map's boundary wall lands outside the grid: nothing to mark.
+            on_map = (nudged[:, 0] >= 0) & (nudged[:, 0] < width) & (nudged[:, 1] >= 0) & (nudged[:, 1] < height)
+            hit_cells = self._flat_cells(nudged[on_map, 0], nudged[on_map, 1])
+            flat_cells = self.cells.reshape(-1)
+            fresh = np.unique(hit_cells[flat_cells[hit_cells] == UNKNOWN])
+            newly_known += len(fresh)
+            blocks.forget(fresh)
+            flat_cells[hit_cells] = OCCUPIED
+        return newly_known
+
+    def cells_changed(self) -> None:
+        """Say that ``cells`` was written directly: the next scan recounts the unknown cells."""
+        self._blocks = None
+
+    def _mark_free(self, origins: Points2D, endpoints: Points2D, hits: np.ndarray) -> np.ndarray:
+        """Mark every UNKNOWN cell along the rays FREE; return those cells' flat indices (unique)."""
         cells = self.cells
         height, width = cells.shape
         flat_cells = cells.reshape(-1)
-        origins = scan.origins
-        delta = scan.endpoints - origins
+        if len(origins) == 0:
+            return np.zeros(0, dtype=np.intp)
+        delta = endpoints - origins
         lengths = np.linalg.norm(delta, axis=1)
-        longest = lengths.max(initial=0.0)
-        window = self._window(origins, longest)
-        before = int(np.count_nonzero(cells[window] == UNKNOWN))
+        longest = float(lengths.max())
         samples = int(np.ceil(longest / RAY_SAMPLE_STEP)) + 1
         distance = np.arange(samples) * RAY_SAMPLE_STEP  # (S,) along the ray
         safe = np.where(lengths > 0, lengths, 1.0)
         work = self._workspace(samples, len(origins))
         fraction = np.divide(distance[:, None], safe[None, :], out=work.fraction)  # (S, R)
         # A ray that hit stops just short of the hit point; one that did not reaches its end.
-        limit = np.where(scan.hits, 1.0 - 1e-9, 1.0)
+        limit = np.where(hits, 1.0 - 1e-9, 1.0)
         inside = np.less(fraction, limit[None, :], out=work.inside)
         # Rays that stay more than a cell inside the map need no clipping.
-        clip = window[0].start == 0 or window[1].start == 0 or window[0].stop == height or window[1].stop == width
+        along_x, along_y = origins.reshape(-1)[0::2], origins.reshape(-1)[1::2]
+        clip = bool(
+            along_x.min() - longest < 1 or along_y.min() - longest < 1
+            or along_x.max() + longest > width - 1 or along_y.max() + longest > height - 1
+        )  # fmt: skip
         cols = self._axis_cells(fraction, delta[:, 0], origins[:, 0], width, clip, work.x, work.cols)
         rows = self._axis_cells(fraction, delta[:, 1], origins[:, 1], height, clip, work.y, work.rows)
         rows *= width
         rows += cols
-        misses = ~scan.hits
-        flat = np.concatenate([rows[inside], self._flat_cells(scan.endpoints[misses, 0], scan.endpoints[misses, 1])])
-        seen = flat_cells[flat]
-        flat_cells[flat] = np.where(seen == OCCUPIED, OCCUPIED, FREE)
-        if scan.hits.any():
-            direction = delta[scan.hits] / safe[scan.hits, None]
-            nudged = scan.endpoints[scan.hits] + HIT_NUDGE * direction
-            # A hit on the map's boundary wall lands outside the grid: nothing to mark.
-            on_map = (nudged[:, 0] >= 0) & (nudged[:, 0] < width) & (nudged[:, 1] >= 0) & (nudged[:, 1] < height)
-            flat_cells[self._flat_cells(nudged[on_map, 0], nudged[on_map, 1])] = OCCUPIED
-        return before - int(np.count_nonzero(cells[window] == UNKNOWN))
+        # Sample 0 (the origin) is inside every ray; samples past a ray's end repeat it, which
+        # marks nothing new and is cheaper than compacting the (S, R) array.
+        np.copyto(rows, rows[:1], where=~inside)
+        misses = ~hits
+        fresh = []
+        for flat in (rows.reshape(-1), self._flat_cells(endpoints[misses, 0], endpoints[misses, 1])):
+            fresh.append(flat[np.flatnonzero(flat_cells[flat] == UNKNOWN)])
+            flat_cells[fresh[-1]] = FREE
+        return np.unique(np.concatenate(fresh))
+
+    def _unknown_blocks(self) -> _UnknownBlocks:
+        if self._blocks is None or self._blocks.cells is not self.cells:
+            self._blocks = _UnknownBlocks.count(self.cells)
+        return self._blocks
 
     @staticmethod
     def _axis_cells(fraction: np.ndarray, delta: np.ndarray, origin: np.ndarray, size: int, clip: bool,
@@ -157,12 +254,13 @@ class BeliefMap:
         ``clip`` False says every point is known to lie on the grid.
         """
         np.multiply(fraction, delta[None, :], out=coordinate)
-        np.add(coordinate, origin[None, :], out=index, casting="unsafe")  # the float sum, truncated
+        coordinate += origin[None, :]
+        np.copyto(index, coordinate, casting="unsafe")
         if clip:
             np.clip(index, 0, size - 1, out=index)
         return index
 
-    def _flat_cells(self, x: np.ndarray, y: np.ndarray) -> npt.NDArray[np.intp]:
+    def _flat_cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Flat indices of the cells holding points ``(x, y)``, clipped to the grid as :func:`cells_of`."""
         rows, cols = cells_of(np.column_stack([x, y]), self.cells.shape)
         return rows * self.cells.shape[1] + cols
@@ -171,20 +269,10 @@ class BeliefMap:
         """Buffers for a scan of ``rays`` rays x ``samples`` samples, kept between scans:
         fresh arrays this size cost more in page faults than the arithmetic."""
         work = self._buffers
-        if work is None or work.fraction.shape != (samples, rays):
-            work = self._buffers = _Workspace.of((samples, rays))
-        return work
-
-    def _window(self, origins: Points2D, reach: float) -> tuple[slice, slice]:
-        """The rows and columns within ``reach`` (plus a cell) of any of ``origins``: all a scan can touch."""
-        if len(origins) == 0:
-            return slice(0, 0), slice(0, 0)
-        low = np.floor(origins.min(axis=0) - reach - 1.0)
-        high = np.ceil(origins.max(axis=0) + reach + 2.0)
-        height, width = self.cells.shape
-        cols = slice(int(np.clip(low[0], 0, width)), int(np.clip(high[0], 0, width)))
-        rows = slice(int(np.clip(low[1], 0, height)), int(np.clip(high[1], 0, height)))
-        return rows, cols
+        if work is None or work.fraction.size < samples * rays:
+            index = np.int32 if self.cells.size < 2**31 else np.int64
+            work = self._buffers = _Workspace.of(samples * rays, index)
+        return work.view((samples, rays))
 
     def frontier_mask(self) -> Mask:
         """``(H, W)`` True on FREE cells with an UNKNOWN 4-neighbour."""

@@ -45,7 +45,7 @@ from planner.config import PackSpec
 from planner.interface import make_planner
 from planner.types import Points2D
 from sim import interrupt
-from sim.connectivity import links
+from sim.connectivity import links, pair_distances
 from sim.coverage import Coverage
 from sim.monitor import ConnectivityMonitor
 from sim.physics import Physics
@@ -155,7 +155,7 @@ class Episode:
         positions = self.physics.step(velocities)
         travelled = np.linalg.norm(positions - previous, axis=1)
         self._travelled += travelled
-        distances = pdist(positions)
+        distances = pair_distances(positions)
         margin = self.monitor.observe(positions, distances)
         if self.recorder is not None:
             sim_time = self.physics.steps * self.physics.dt

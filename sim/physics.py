@@ -55,7 +55,9 @@ class Physics:
         self.space.iterations = SOLVER_ITERATIONS
         self.space.collision_slop = 0.05
         self._add_obstacles(world)
-        self._commands = np.zeros((len(starts), 2))
+        # The capped command of each robot as Python floats, refreshed once per step:
+        # the callbacks (N per substep) then only read a tuple.
+        self._commands: list[tuple[float, float]] = [(0.0, 0.0)] * len(starts)
         self.bodies = [self._add_robot(index, start) for index, start in enumerate(np.asarray(starts, float))]
         self.obstacle_contacts = 0
         self.space.on_collision(ROBOT_TYPE, OBSTACLE_TYPE, begin=self._count_contact)
@@ -83,13 +85,9 @@ class Physics:
         body = pymunk.Body(ROBOT_MASS, math.inf)
         body.position = float(start[0]), float(start[1])
         commands = self._commands
-        cap = self.max_speed
 
         def follow_command(body: pymunk.Body, gravity: object, damping: float, dt: float) -> None:
-            vx, vy = commands[index]
-            speed = math.hypot(vx, vy)
-            scale = cap / speed if speed > cap else 1.0
-            body.velocity = vx * scale, vy * scale
+            body.velocity = commands[index]
 
         body.velocity_func = follow_command
         shape = pymunk.Circle(body, self.radius)
@@ -115,7 +113,11 @@ class Physics:
 
     def step(self, velocities: Points2D) -> Points2D:
         """Advance one ``dt`` with the ``(N, 2)`` commanded velocities; return the new positions."""
-        self._commands[:] = velocities
+        cap = self.max_speed
+        for index, (vx, vy) in enumerate(np.asarray(velocities, dtype=float).tolist()):
+            speed = math.hypot(vx, vy)
+            scale = cap / speed if speed > cap else 1.0
+            self._commands[index] = (vx * scale, vy * scale)
         for _ in range(self.substeps):
             self.space.step(self.dt / self.substeps)
         self.steps += 1

@@ -153,9 +153,8 @@ class Recorder:
         self.stream.send_columns(
             "world/links",
             indexes=indexes,
-            columns=rr.LineStrips2D.columns(strips=[strip for step in strips for strip in step]).partition(
-                [len(step) for step in strips]
-            ),
+            # One (E, 2, 2) array takes rerun's numpy fast path; a list of small arrays is converted one by one.
+            columns=rr.LineStrips2D.columns(strips=np.concatenate(strips)).partition([len(step) for step in strips]),
         )
         self.stream.send_columns(
             "metrics/min_link_margin", indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(margins))

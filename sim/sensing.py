@@ -53,6 +53,8 @@ class ObstacleEdges:
         self.ends = np.concatenate(ends) if ends else np.zeros((0, 2))
         self.polygon = np.concatenate(owners) if owners else np.zeros(0, dtype=np.intp)
         side = self.ends - self.starts
+        self.sides = side[:, 0].copy(), side[:, 1].copy()
+        self.inverse_length2 = 1.0 / np.maximum((side * side).sum(axis=1), TINY)
         rperp = np.column_stack([side[:, 1], -side[:, 0]])
         self.normals = rperp * (1.0 / (np.sqrt((rperp * rperp).sum(axis=1)) + TINY))[:, None]
         self.offsets = (self.ends * self.normals).sum(axis=1)  # dot(v0, n)
@@ -63,12 +65,13 @@ class ObstacleEdges:
 
     def distances(self, points: Points2D) -> np.ndarray:
         """``(N, E)`` distance from each of ``(N, 2)`` points to each edge segment [map units]."""
-        side = self.ends - self.starts
-        length2 = np.maximum((side * side).sum(axis=1), TINY)
-        rel = points[:, None, :] - self.starts[None, :, :]
-        along = np.clip((rel * side).sum(axis=2) / length2, 0.0, 1.0)
-        gap = rel - along[..., None] * side
-        return np.sqrt((gap * gap).sum(axis=2))
+        side_x, side_y = self.sides
+        rel_x = points[:, 0, None] - self.starts[:, 0]
+        rel_y = points[:, 1, None] - self.starts[:, 1]
+        along = np.clip((rel_x * side_x + rel_y * side_y) * self.inverse_length2, 0.0, 1.0)
+        gap_x = rel_x - along * side_x
+        gap_y = rel_y - along * side_y
+        return np.sqrt(gap_x * gap_x + gap_y * gap_y)
 
 
 class Lidar:
@@ -112,7 +115,8 @@ class Lidar:
     @staticmethod
     def _scan(origins: np.ndarray, ends: np.ndarray, fractions: np.ndarray) -> Scan:
         hits = fractions < 1.0
-        endpoints = origins + fractions[:, None] * (ends - origins)
+        # origins + fractions[:, None] * (ends - origins), without the slow (R, 1) broadcast.
+        endpoints = origins + np.repeat(fractions, 2).reshape(-1, 2) * (ends - origins)
         return Scan(origins=origins, endpoints=endpoints, hits=hits)
 
     def fractions(self, positions: Points2D, ends: np.ndarray) -> np.ndarray:
@@ -136,7 +140,7 @@ class Lidar:
         with np.errstate(over="ignore", invalid="ignore"):  # rays parallel to an edge: t = inf, no hit
             alpha = self._pair_alphas(positions, ends.reshape(count, rays, 2), robot, edge, origin_n, side)
         # Pairs come robot by robot (np.nonzero is row-major): reduce each robot's block.
-        first = np.flatnonzero(np.r_[True, robot[1:] != robot[:-1]])
+        first = np.flatnonzero(np.concatenate([[True], robot[1:] != robot[:-1]]))
         fractions[robot[first]] = np.minimum(fractions[robot[first]], np.minimum.reduceat(alpha, first, axis=0))
         return fractions.reshape(-1)
 

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.belief import HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, cells_of
+from planner.belief import HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, _UnknownBlocks, cells_of
 from planner.types import Scan
 
 
@@ -57,6 +57,17 @@ def test_apply_scan_matches_the_reference_rasteriser(sweeps, shape):
         scan = Scan(values[:, :2], values[:, 2:], np.array([ray[4] for ray in rays]))
         assert belief.apply_scan(scan) == reference_apply_scan(cells, scan)
         assert np.array_equal(belief.cells, cells)
+        # The unknown-cell counts that let a scan skip rays stay exact.
+        assert np.array_equal(belief._unknown_blocks().counts, _UnknownBlocks.count(belief.cells).counts)
+
+
+def test_a_direct_write_announced_by_cells_changed_is_seen_by_the_next_scan():
+    belief = BeliefMap.empty(30, 30)
+    ray = Scan(np.array([[5.5, 5.5]]), np.array([[25.5, 5.5]]), np.array([False]))
+    belief.apply_scan(ray)
+    belief.cells[5, :] = UNKNOWN
+    belief.cells_changed()
+    assert belief.apply_scan(ray) == 21
 
 
 def test_apply_scan_matches_the_reference_on_a_lidar_sweep():
