@@ -35,8 +35,8 @@ from sim.sensing import Lidar
 from sim.world import World
 
 
-def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, float, float, float]:
-    """Wall seconds of ``steps`` steps: total, lidar, belief, and the mean hits per scan."""
+def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, float, float, float, float]:
+    """Seconds of ``steps`` steps: wall, CPU, lidar (wall), belief (wall), and the mean hits per scan."""
     world = World.from_vertices(int(data["width"]), int(data["height"]), data["obstacles"])
     starts = np.asarray(data["robots"], dtype=float)
     speed, dt = float(data["speed"]), float(data["dt"])
@@ -49,7 +49,7 @@ def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, 
     previous = physics.positions
     lidar_s = belief_s = 0.0
     hits = 0
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         velocities = speed * np.column_stack([np.cos(headings), np.sin(headings)])
         positions = physics.step(velocities)
@@ -64,8 +64,8 @@ def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, 
         lidar_s += t1 - t0
         belief_s += t2 - t1
         hits += int(sweep.hits.sum())
-    wall = time.perf_counter() - began
-    return wall, lidar_s, belief_s, hits / (steps * len(starts))
+    wall, cpu = time.perf_counter() - began, time.process_time() - cpu
+    return wall, cpu, lidar_s, belief_s, hits / (steps * len(starts))
 
 
 def main(argv: list[str]) -> int:
@@ -78,11 +78,13 @@ def main(argv: list[str]) -> int:
     data = json.loads(args.world.read_text())
     results = []
     for run in range(args.runs):
-        wall, lidar_s, belief_s, hits = one_run(data, args.steps, 0, args.lidar == "pymunk")
-        results.append((wall, lidar_s, belief_s))
-        print(f"run {run}: {1e3 * wall / args.steps:.3f} ms/step, lidar {1e3 * lidar_s / args.steps:.3f}, "
-              f"belief {1e3 * belief_s / args.steps:.3f}, hits/scan {hits:.1f}", flush=True)  # fmt: skip
-    total, lidar_ms, belief_ms = (1e3 * statistics.median(column) / args.steps for column in zip(*results, strict=True))
-    print(f"RESULT packexplore ({args.lidar} lidar): median {total:.3f} ms/step, lidar {lidar_ms:.3f}, "
-          f"belief {belief_ms:.3f}")  # fmt: skip
+        wall, cpu, lidar_s, belief_s, hits = one_run(data, args.steps, 0, args.lidar == "pymunk")
+        results.append((wall, cpu, lidar_s, belief_s))
+        print(f"run {run}: {1e3 * wall / args.steps:.3f} ms/step ({1e3 * cpu / args.steps:.3f} CPU), "
+              f"lidar {1e3 * lidar_s / args.steps:.3f}, belief {1e3 * belief_s / args.steps:.3f}, "
+              f"hits/scan {hits:.1f}", flush=True)  # fmt: skip
+    total, cpu_ms, lidar_ms, belief_ms = (1e3 * statistics.median(column) / args.steps
+                                          for column in zip(*results, strict=True))  # fmt: skip
+    print(f"RESULT packexplore: median {total:.3f} ms/step, lidar {lidar_ms:.3f}, belief {belief_ms:.3f} "
+          f"({args.lidar} lidar; CPU {cpu_ms:.3f} ms/step)")  # fmt: skip
     return 0

@@ -88,6 +88,7 @@ class _UnknownBlocks:
 
     cells: Grid
     counts: npt.NDArray[np.int64]
+    table: np.ndarray | None = None
 
     @classmethod
     def count(cls, cells: Grid) -> _UnknownBlocks:
@@ -99,27 +100,37 @@ class _UnknownBlocks:
 
     def may_hold_unknown(self, origins: Points2D, endpoints: Points2D) -> npt.NDArray[np.bool_]:
         """``(R,)`` True for each ray whose bounding box touches a block with UNKNOWN cells."""
-        height, width = self.cells.shape
-        top = np.array([width - 1, height - 1])
-        low = np.floor(np.minimum(origins, endpoints) - 1.0).astype(np.intp)
-        high = np.floor(np.maximum(origins, endpoints) + 1.0).astype(np.intp)
-        low = np.minimum(np.maximum(low, 0, out=low), top, out=low) // BLOCK
-        high = np.minimum(np.maximum(high, 0, out=high), top, out=high) // BLOCK
-        col_low, row_low, col_high, row_high = low[:, 0], low[:, 1], high[:, 0], high[:, 1]
-        table = np.zeros((self.counts.shape[0] + 1, self.counts.shape[1] + 1), dtype=np.int64)
-        np.cumsum(np.cumsum(self.counts > 0, axis=0), axis=1, out=table[1:, 1:])
-        inside = (
-            table[row_high + 1, col_high + 1] - table[row_low, col_high + 1]
-            - table[row_high + 1, col_low] + table[row_low, col_low]
-        )  # fmt: skip
+        rows, cols = self.counts.shape
+        # Block of a clipped cell = the clipped block of the point: floor(v / BLOCK) is exact.
+        low = np.floor((np.minimum(origins, endpoints).T - 1.0) * (1.0 / BLOCK))
+        high = np.floor((np.maximum(origins, endpoints).T + 1.0) * (1.0 / BLOCK))
+        col_low, row_low = (np.clip(low[axis], 0, size - 1).astype(np.intp) for axis, size in ((0, cols), (1, rows)))
+        col_high, row_high = (np.clip(high[axis], 0, size - 1).astype(np.intp) + 1 for axis, size in ((0, cols), (1, rows)))
+        flat = self._table()
+        stride = cols + 1
+        row_low *= stride
+        row_high *= stride
+        inside = flat[row_high + col_high] - flat[row_low + col_high] - flat[row_high + col_low] + flat[row_low + col_low]
         return inside > 0
+
+    def _table(self) -> np.ndarray:
+        """The flat summed-area table of "block holds UNKNOWN cells", rebuilt when a block empties."""
+        if self.table is None:
+            rows, cols = self.counts.shape
+            table = np.zeros((rows + 1, cols + 1), dtype=np.int64)
+            np.cumsum(np.cumsum(self.counts > 0, axis=0), axis=1, out=table[1:, 1:])
+            self.table = table.reshape(-1)
+        return self.table
 
     def forget(self, fresh: np.ndarray) -> None:
         """Count the cells at flat indices ``fresh`` (unique, formerly UNKNOWN) as known."""
         if len(fresh):
             width = self.cells.shape[1]
             blocks = (fresh // width) // BLOCK * self.counts.shape[1] + (fresh % width) // BLOCK
-            np.subtract.at(self.counts.reshape(-1), blocks, 1)
+            counts = self.counts.reshape(-1)
+            np.subtract.at(counts, blocks, 1)
+            if not counts[blocks].all():
+                self.table = None
 
 
 @dataclass
@@ -181,15 +192,18 @@ class BeliefMap:
         newly_known = len(fresh)
         blocks.forget(fresh)
         if scan.hits.any():
-            hit = scan.hits
             height, width = self.cells.shape
-            delta = scan.endpoints[hit] - scan.origins[hit]
-            lengths = np.linalg.norm(delta, axis=1)
-            direction = delta / np.where(lengths > 0, lengths, 1.0)[:, None]
-            nudged = scan.endpoints[hit] + HIT_NUDGE * direction
+            hit = scan.hits
+            # Per axis, the float operations of endpoint + HIT_NUDGE * delta / length.
+            origin, end = scan.origins[hit].T, scan.endpoints[hit].T  # (2, K)
+            delta = end - origin
+            lengths = np.sqrt(delta[0] * delta[0] + delta[1] * delta[1])
+            safe = np.where(lengths > 0, lengths, 1.0)
+            nudged_x = end[0] + HIT_NUDGE * (delta[0] / safe)
+            nudged_y = end[1] + HIT_NUDGE * (delta[1] / safe)
             # A hit on the map's boundary wall lands outside the grid: nothing to mark.
-            on_map = (nudged[:, 0] >= 0) & (nudged[:, 0] < width) & (nudged[:, 1] >= 0) & (nudged[:, 1] < height)
-            hit_cells = self._flat_cells(nudged[on_map, 0], nudged[on_map, 1])
+            on_map = (nudged_x >= 0) & (nudged_x < width) & (nudged_y >= 0) & (nudged_y < height)
+            hit_cells = np.floor(nudged_y[on_map]).astype(np.intp) * width + np.floor(nudged_x[on_map]).astype(np.intp)
             flat_cells = self.cells.reshape(-1)
             fresh = np.unique(hit_cells[flat_cells[hit_cells] == UNKNOWN])
             newly_known += len(fresh)

@@ -109,7 +109,7 @@ class Physics:
     @property
     def positions(self) -> Points2D:
         """``(N, 2)`` robot centres now [map units]."""
-        return np.array([tuple(body.position) for body in self.bodies], dtype=float)
+        return np.array([body.position for body in self.bodies], dtype=float)  # Vec2d is a tuple
 
     def step(self, velocities: Points2D) -> Points2D:
         """Advance one ``dt`` with the ``(N, 2)`` commanded velocities; return the new positions."""
