@@ -71,6 +71,15 @@ class _Workspace:
                             (self.fraction, self.inside, self.x, self.y, self.cols, self.rows)))  # fmt: skip
 
 
+def _distinct(values: np.ndarray) -> np.ndarray:
+    """``np.unique(values)`` by sorting: numpy 2's hash-based ``unique`` is ten times slower here."""
+    ordered = np.sort(values)
+    keep = np.empty(len(ordered), dtype=bool)
+    keep[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
+
+
 BLOCK = 8
 """Side of the blocks in which :class:`_UnknownBlocks` counts unknown cells [cells]."""
 
@@ -168,6 +177,7 @@ class BeliefMap:
     def copy(self) -> BeliefMap:
         """An independent copy."""
         twin = BeliefMap(self.cells.copy())
+        twin._buffers = self._buffers  # scratch space only, never state
         if self._blocks is not None and self._blocks.cells is self.cells:
             twin._blocks = _UnknownBlocks(twin.cells, self._blocks.counts.copy())
         return twin
@@ -205,7 +215,7 @@ class BeliefMap:
             on_map = (nudged_x >= 0) & (nudged_x < width) & (nudged_y >= 0) & (nudged_y < height)
             hit_cells = np.floor(nudged_y[on_map]).astype(np.intp) * width + np.floor(nudged_x[on_map]).astype(np.intp)
             flat_cells = self.cells.reshape(-1)
-            fresh = np.unique(hit_cells[flat_cells[hit_cells] == UNKNOWN])
+            fresh = _distinct(hit_cells[flat_cells[hit_cells] == UNKNOWN])
             newly_known += len(fresh)
             blocks.forget(fresh)
             flat_cells[hit_cells] = OCCUPIED
@@ -251,7 +261,7 @@ class BeliefMap:
         for flat in (rows.reshape(-1), self._flat_cells(endpoints[misses, 0], endpoints[misses, 1])):
             fresh.append(flat[np.flatnonzero(flat_cells[flat] == UNKNOWN)])
             flat_cells[fresh[-1]] = FREE
-        return np.unique(np.concatenate(fresh))
+        return _distinct(np.concatenate(fresh))
 
     def _unknown_blocks(self) -> _UnknownBlocks:
         if self._blocks is None or self._blocks.cells is not self.cells:
