@@ -10,6 +10,8 @@ crosses unknown cells); ``python -m bench irsim`` measures the steady state.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
@@ -60,6 +62,14 @@ def main(argv: list[str]) -> int:
         ("monitor (bottleneck edge) on them", median_ms(lambda: monitor.observe(spread, distances), repeats=500), 0.02),
         ("  the scipy MST it replaced", median_ms(lambda: _scipy_bottleneck(spread, distances), repeats=500), None),
     ]
+    # A pack drifting 0.05 per step (one physics step at 1 unit/s): the tree is reused until it changes.
+    walk = [spread + offset for offset in np.cumsum(np.random.default_rng(1).uniform(-0.05, 0.05, (2000, 14, 2)), 0)]
+    walk_distances = [pair_distances(at) for at in walk]
+    drifting = ConnectivityMonitor(35.0)
+    began = time.perf_counter()
+    for at, between in zip(walk, walk_distances, strict=True):
+        drifting.observe(at, between)
+    rows.append(("monitor along a 2000-step drift (mean)", (time.perf_counter() - began) / len(walk) * 1e3, 0.02))
     print(f"{'what':<40} {'median ms':>10} {'target':>8}")
     for name, value, target in rows:
         print(f"{name:<40} {value:>10.3f} {'' if target is None else f'<= {target:g}':>8}")

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.types import Points2D
-from sim.connectivity import bottleneck_edge
+from sim.connectivity import BottleneckTracker
 
 
 @dataclass
@@ -25,11 +25,12 @@ class ConnectivityMonitor:
     violations: int = 0
     min_margin: float = field(default=float("inf"))
     steps: int = 0
+    _bottleneck: BottleneckTracker = field(default_factory=BottleneckTracker, repr=False, compare=False)
 
     def observe(self, positions: Points2D, distances: np.ndarray | None = None) -> float:
         """Check one step's ``(N, 2)`` positions (and their condensed pairwise
         ``distances``, if known); return this step's margin ``R_c - bottleneck``."""
-        margin = self.comm_range - bottleneck_edge(positions, distances)
+        margin = self.comm_range - self._bottleneck(positions, distances)
         self.steps += 1
         self.min_margin = min(self.min_margin, margin)
         if margin < 0:

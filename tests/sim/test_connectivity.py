@@ -8,7 +8,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial.distance import pdist
 
-from sim.connectivity import COINCIDENT, bottleneck_edge, links, pair_distances
+from sim.connectivity import COINCIDENT, BottleneckTracker, bottleneck_edge, links, pair_distances
 
 
 def scipy_bottleneck(positions: np.ndarray) -> float:
@@ -58,3 +58,17 @@ def test_one_robot_has_no_bottleneck():
 @given(packs)
 def test_pair_distances_equal_pdist_to_the_bit(positions):
     assert np.array_equal(pair_distances(positions), pdist(positions))
+
+
+@settings(max_examples=60, deadline=None)
+@given(packs, st.integers(0, 2**32 - 1), st.floats(0.01, 5.0))
+def test_the_tracker_equals_scipy_at_every_step_of_a_random_walk(start, seed, step):
+    """Reusing the last tree never changes the answer, whether or not the tree changes."""
+    tracker = BottleneckTracker()
+    rng = np.random.default_rng(seed)
+    positions = start.copy()
+    for _ in range(25):
+        assert tracker(positions) == scipy_bottleneck(positions)
+        positions = positions + rng.uniform(-step, step, size=positions.shape)
+        if rng.random() < 0.1:  # now and then two robots meet exactly
+            positions[0] = positions[-1]
