@@ -35,8 +35,8 @@ from sim.sensing import Lidar
 from sim.world import World
 
 
-def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, float, float, float, float]:
-    """Seconds of ``steps`` steps: wall, CPU, lidar (wall), belief (wall), and the mean hits per scan."""
+def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, ...]:
+    """Seconds of ``steps`` steps: wall, CPU, lidar and belief (wall, then CPU); and the mean hits per scan."""
     world = World.from_vertices(int(data["width"]), int(data["height"]), data["obstacles"])
     starts = np.asarray(data["robots"], dtype=float)
     speed, dt = float(data["speed"]), float(data["dt"])
@@ -47,7 +47,7 @@ def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, 
     rng = np.random.default_rng(seed)
     headings = rng.uniform(0, 2 * np.pi, len(starts))
     previous = physics.positions
-    lidar_s = belief_s = 0.0
+    lidar_s = belief_s = lidar_cpu = belief_cpu = 0.0
     hits = 0
     began, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
@@ -56,16 +56,18 @@ def one_run(data: dict, steps: int, seed: int, reference: bool) -> tuple[float, 
         blocked = np.linalg.norm(positions - previous, axis=1) < 0.5 * speed * dt
         headings[blocked] = rng.uniform(0, 2 * np.pi, int(blocked.sum()))
         previous = positions
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sweep = scan(positions)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         belief.apply_scan(sweep)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         lidar_s += t1 - t0
         belief_s += t2 - t1
+        lidar_cpu += c1 - c0
+        belief_cpu += c2 - c1
         hits += int(sweep.hits.sum())
     wall, cpu = time.perf_counter() - began, time.process_time() - cpu
-    return wall, cpu, lidar_s, belief_s, hits / (steps * len(starts))
+    return wall, cpu, lidar_s, belief_s, lidar_cpu, belief_cpu, hits / (steps * len(starts))
 
 
 def main(argv: list[str]) -> int:
@@ -78,13 +80,14 @@ def main(argv: list[str]) -> int:
     data = json.loads(args.world.read_text())
     results = []
     for run in range(args.runs):
-        wall, cpu, lidar_s, belief_s, hits = one_run(data, args.steps, 0, args.lidar == "pymunk")
-        results.append((wall, cpu, lidar_s, belief_s))
+        wall, cpu, lidar_s, belief_s, lidar_cpu, belief_cpu, hits = one_run(data, args.steps, 0, args.lidar == "pymunk")
+        results.append((wall, cpu, lidar_s, belief_s, lidar_cpu, belief_cpu))
         print(f"run {run}: {1e3 * wall / args.steps:.3f} ms/step ({1e3 * cpu / args.steps:.3f} CPU), "
               f"lidar {1e3 * lidar_s / args.steps:.3f}, belief {1e3 * belief_s / args.steps:.3f}, "
               f"hits/scan {hits:.1f}", flush=True)  # fmt: skip
-    total, cpu_ms, lidar_ms, belief_ms = (1e3 * statistics.median(column) / args.steps
-                                          for column in zip(*results, strict=True))  # fmt: skip
+    total, cpu_ms, lidar_ms, belief_ms, lidar_cpu_ms, belief_cpu_ms = (
+        1e3 * statistics.median(column) / args.steps for column in zip(*results, strict=True)
+    )
     print(f"RESULT packexplore: median {total:.3f} ms/step, lidar {lidar_ms:.3f}, belief {belief_ms:.3f} "
-          f"({args.lidar} lidar; CPU {cpu_ms:.3f} ms/step)")  # fmt: skip
+          f"({args.lidar} lidar; CPU {cpu_ms:.3f} ms/step, lidar {lidar_cpu_ms:.3f}, belief {belief_cpu_ms:.3f})")
     return 0
