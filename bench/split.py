@@ -75,7 +75,9 @@ def main(argv: list[str]) -> int:
         scenario = scenario.replace(**changes)  # type: ignore[arg-type]
     began, wall = time.process_time(), time.perf_counter()
     with tempfile.TemporaryDirectory() as folder:
-        recorder = record.Recorder(Path(folder) / "run.rrd", scenario.name, scenario.pack.radius) if args.record else None
+        recorder = None
+        if args.record:
+            recorder = record.Recorder(Path(folder) / "run.rrd", scenario.name, scenario.pack.radius)
         episode = loop.Episode(prepare(scenario), recorder)
         _timed(episode.planner, "plan", "planner", totals)
         summary = episode.run()

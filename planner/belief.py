@@ -113,14 +113,17 @@ class _UnknownBlocks:
         # Block of a clipped cell = the clipped block of the point: floor(v / BLOCK) is exact.
         low = np.floor((np.minimum(origins, endpoints).T - 1.0) * (1.0 / BLOCK))
         high = np.floor((np.maximum(origins, endpoints).T + 1.0) * (1.0 / BLOCK))
-        col_low, row_low = (np.clip(low[axis], 0, size - 1).astype(np.intp) for axis, size in ((0, cols), (1, rows)))
-        col_high, row_high = (np.clip(high[axis], 0, size - 1).astype(np.intp) + 1 for axis, size in ((0, cols), (1, rows)))
+        col_low = np.clip(low[0], 0, cols - 1).astype(np.intp)
+        row_low = np.clip(low[1], 0, rows - 1).astype(np.intp)
+        col_high = np.clip(high[0], 0, cols - 1).astype(np.intp) + 1
+        row_high = np.clip(high[1], 0, rows - 1).astype(np.intp) + 1
         flat = self._table()
         stride = cols + 1
         row_low *= stride
         row_high *= stride
-        inside = flat[row_high + col_high] - flat[row_low + col_high] - flat[row_high + col_low] + flat[row_low + col_low]
-        return inside > 0
+        # Unknown-holding blocks in the box, from the summed-area table's four corners.
+        inside = flat[row_high + col_high] - flat[row_low + col_high] - flat[row_high + col_low]
+        return inside + flat[row_low + col_low] > 0
 
     def _table(self) -> np.ndarray:
         """The flat summed-area table of "block holds UNKNOWN cells", rebuilt when a block empties."""

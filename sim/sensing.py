@@ -61,7 +61,8 @@ class ObstacleEdges:
         self.cross_min = self.normals[:, 0] * self.starts[:, 1] - self.normals[:, 1] * self.starts[:, 0]
         self.cross_max = self.normals[:, 0] * self.ends[:, 1] - self.normals[:, 1] * self.ends[:, 0]
         # Each polygon's edges are contiguous; ``first`` indexes the start of each run.
-        self.first = np.flatnonzero(np.r_[True, self.polygon[1:] != self.polygon[:-1]]) if len(self.polygon) else self.polygon
+        starts_run = np.concatenate([[True], self.polygon[1:] != self.polygon[:-1]]) if len(self.polygon) else []
+        self.first = np.flatnonzero(starts_run)
 
     def distances(self, points: Points2D) -> np.ndarray:
         """``(N, E)`` distance from each of ``(N, 2)`` points to each edge segment [map units]."""
