@@ -141,8 +141,13 @@ class _UnknownBlocks:
             blocks = (fresh // width) // BLOCK * self.counts.shape[1] + (fresh % width) // BLOCK
             counts = self.counts.reshape(-1)
             np.subtract.at(counts, blocks, 1)
-            if not counts[blocks].all():
-                self.table = None
+            emptied = blocks[counts[blocks] == 0]
+            if len(emptied) and self.table is not None:
+                # A block that just lost its last unknown cell leaves every sum below and right of it.
+                table = self.table.reshape(self.counts.shape[0] + 1, self.counts.shape[1] + 1)
+                for block in _distinct(emptied).tolist():
+                    row, col = divmod(block, self.counts.shape[1])
+                    table[row + 1 :, col + 1 :] -= 1
 
 
 @dataclass

@@ -58,7 +58,9 @@ def test_apply_scan_matches_the_reference_rasteriser(sweeps, shape):
         assert belief.apply_scan(scan) == reference_apply_scan(cells, scan)
         assert np.array_equal(belief.cells, cells)
         # The unknown-cell counts that let a scan skip rays stay exact.
-        assert np.array_equal(belief._unknown_blocks().counts, _UnknownBlocks.count(belief.cells).counts)
+        blocks, recount = belief._unknown_blocks(), _UnknownBlocks.count(belief.cells)
+        assert np.array_equal(blocks.counts, recount.counts)
+        assert np.array_equal(blocks._table(), recount._table())
 
 
 def test_a_direct_write_announced_by_cells_changed_is_seen_by_the_next_scan():
