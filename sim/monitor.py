@@ -25,7 +25,7 @@ class ConnectivityMonitor:
     violations: int = 0
     min_margin: float = field(default=float("inf"))
     steps: int = 0
-    _bottleneck: BottleneckTracker = field(default_factory=BottleneckTracker, repr=False, compare=False)
+    _bottleneck: BottleneckTracker = field(default_factory=BottleneckTracker, init=False, repr=False, compare=False)
 
     def observe(self, positions: Points2D, distances: np.ndarray | None = None) -> float:
         """Check one step's ``(N, 2)`` positions (and their condensed pairwise
