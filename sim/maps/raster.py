@@ -7,8 +7,8 @@ like occupied ones, so the robots cannot cross them, the lidar stops on them, an
 coverage (free cells 4-connected to the start) never counts them.
 
 Polygons are traced exactly (the union of the obstacle cells' squares), simplified
-with Douglas-Peucker at ``SIMPLIFY_TOLERANCE`` cells (so every vertex of the result
-is within one cell of the traced outline and back), cut into pieces without holes,
+with Douglas-Peucker at ``SIMPLIFY_TOLERANCE`` cells (so every cell is within one cell
+of the result and the result within one cell of the cells), cut into pieces without holes,
 and left to :func:`sim.world.convex_pieces` to split into convex parts for pymunk.
 """
 
@@ -177,25 +177,99 @@ def _hole_x(piece: Polygon) -> float:
 
 
 MAX_ERROR = 1.0
-"""No part of a simplified obstacle lies further than this from its cells [cells]."""
+"""No part of a simplified obstacle lies further than this from its cells, and no cell further
+than this from the obstacle [cells]."""
 
 
 def obstacle_polygons(mask: Mask, tolerance: float = SIMPLIFY_TOLERANCE) -> list[Polygon]:
-    """Simplified, valid, hole-free polygons covering the True cells, within ``tolerance`` [cells]."""
+    """Simplified, valid, hole-free polygons covering the True cells, within ``MAX_ERROR`` of them [cells].
+
+    Why within: GEOS's Douglas-Peucker result for a traced polygon is kept when every traced
+    vertex lies within ``tolerance`` of the segment that replaced it (:func:`_keeps_tolerance`),
+    or failing that when it still comes within ``MAX_ERROR`` of every cell (:func:`_reaches`);
+    otherwise its rings are simplified as closed lines (:func:`_simplified_rings`), kept under
+    the first test, and else the traced polygon is kept as it is. Under the first test, moving
+    each point of the traced outline onto its segment (by at most ``tolerance``) deforms it into
+    the simplified one, so a point further than ``tolerance`` from both outlines is inside both
+    or outside neither: every cell is within ``tolerance`` < ``MAX_ERROR`` of the result. Clipping
+    to ``MAX_ERROR`` around the cells then bounds the other side; slivers dropped are tiny.
+    """
     height, width = mask.shape
     bounds = box(0, 0, width, height)
     pieces: list[Polygon] = []
     for traced in trace_cells(mask):
-        simple: BaseGeometry = shapely.simplify(traced, tolerance, preserve_topology=True)
-        if not simple.is_valid:  # preserve_topology keeps rings apart; this is a safety net
-            simple = shapely.make_valid(simple)
-        # Douglas-Peucker bounds the error along the outline, not the sliver it can push out
-        # past a diagonal corner; clipping makes "within one cell of the raster" hold exactly.
+        simple: BaseGeometry = _simplified(traced, tolerance)
+        if not (_keeps_tolerance(traced, simple, tolerance) or _reaches(traced, simple)):
+            simple = _simplified_rings(traced, tolerance)
+            if not _keeps_tolerance(traced, simple, tolerance):
+                simple = traced
+        # Douglas-Peucker bounds the error along the outline; GEOS's dropped ring start (see
+        # _simplified_rings) need not, so clipping makes "no part beyond one cell" hold exactly.
         simple = simple.intersection(traced.buffer(MAX_ERROR))
         for part in _polygons(simple.intersection(bounds)):
             if part.area > SLIVER_AREA:
                 pieces.extend(p for p in without_holes(part) if p.area > SLIVER_AREA)
     return [shapely.normalize(piece) for piece in pieces]
+
+
+def _simplified(traced: Polygon, tolerance: float) -> BaseGeometry:
+    """Douglas-Peucker at ``tolerance`` by GEOS, rings kept apart (the first choice)."""
+    return shapely.simplify(traced, tolerance, preserve_topology=True)
+
+
+def _simplified_rings(traced: Polygon, tolerance: float) -> BaseGeometry:
+    """Douglas-Peucker at ``tolerance`` of each ring as a closed line, which keeps its first point.
+
+    GEOS (3.12 on) lets a polygon's ring drop its first point after Douglas-Peucker when that
+    point alone is within ``tolerance`` of the segment joining its neighbours; the points
+    Douglas-Peucker had already dropped on either side are not checked again, so the joined
+    segment can pass beyond one cell of the outline (1.11 cells in ``test_raster``'s
+    regression example). A closed line keeps its endpoints, so this Douglas-Peucker keeps its bound.
+    """
+    rings = shapely.MultiLineString([ring.coords for ring in (traced.exterior, *traced.interiors)])
+    lines = shapely.get_parts(shapely.simplify(rings, tolerance, preserve_topology=True))  # one per ring
+    return Polygon(lines[0].coords, [line.coords for line in lines[1:]])
+
+
+def _keeps_tolerance(traced: Polygon, simple: BaseGeometry, tolerance: float) -> bool:
+    """Douglas-Peucker's bound: whether ``simple`` is a valid polygon whose rings keep some of
+    ``traced``'s vertices, in order, and every dropped vertex is within ``tolerance`` of the segment
+    between the kept ones around it."""
+    if not isinstance(simple, Polygon) or not simple.is_valid or len(simple.interiors) != len(traced.interiors):
+        return False
+    rings = zip((traced.exterior, *traced.interiors), (simple.exterior, *simple.interiors), strict=True)
+    for ring, simple_ring in rings:
+        points = np.asarray(ring.coords)[:-1]
+        keys, kept_keys = points @ [1, 1j], np.asarray(simple_ring.coords)[:-1] @ [1, 1j]  # exact
+        sort = np.argsort(keys)
+        found = np.searchsorted(keys[sort], kept_keys).clip(0, len(keys) - 1)
+        if np.any(keys[sort][found] != kept_keys):  # a vertex that is not a traced one
+            return False
+        positions = sort[found]
+        if np.count_nonzero(np.diff(positions, append=positions[0]) <= 0) != 1:  # not in cyclic order
+            return False
+        kept, index = np.sort(positions), np.arange(len(points))
+        before = kept[np.searchsorted(kept, index, side="right") - 1]  # -1: the last, cyclically
+        after = kept[np.searchsorted(kept, index) % len(kept)]
+        if _segment_distances(points, points[before], points[after]).max() > tolerance + 1e-9:
+            return False
+    return True
+
+
+def _reaches(traced: Polygon, simple: BaseGeometry) -> bool:
+    """Whether ``simple`` is a valid polygon within ``MAX_ERROR`` of every cell of ``traced`` (up to rounding)."""
+    if not isinstance(simple, Polygon) or not simple.is_valid:
+        return False
+    return bool(traced.difference(simple.buffer(MAX_ERROR)).area < 1e-9)
+
+
+def _segment_distances(points: Points2D, starts: Points2D, ends: Points2D) -> np.ndarray:
+    """Distance of each point to its segment ``starts[i]``-``ends[i]`` (a point if they coincide)."""
+    direction = ends - starts
+    length2 = np.einsum("ij,ij->i", direction, direction)
+    along = np.einsum("ij,ij->i", points - starts, direction) / np.where(length2 > 0, length2, 1.0)
+    nearest = starts + np.clip(along, 0.0, 1.0)[:, None] * direction
+    return np.hypot(*(points - nearest).T)
 
 
 def crop_to_known(raster: OccupancyRaster) -> tuple[Grid, tuple[int, int]]:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy import ndimage
 
 from sim.maps import FREE, OCCUPIED, UNKNOWN, MapError, MapFrame, OccupancyRaster
-from sim.maps.raster import obstacle_polygons, trace_cells, world_from_raster
+from sim.maps.raster import _keeps_tolerance, _simplified_rings, obstacle_polygons, trace_cells, world_from_raster
 from sim.world import convex_pieces
 
 masks = arrays(np.bool_, st.tuples(st.integers(1, 24), st.integers(1, 24)))
@@ -19,6 +19,19 @@ masks = arrays(np.bool_, st.tuples(st.integers(1, 24), st.integers(1, 24)))
 def _cells(mask: np.ndarray) -> shapely.Geometry:
     rows, cols = np.nonzero(mask)
     return shapely.union_all(shapely.box(cols, rows, cols + 1, rows + 1))
+
+
+def _blobs(mask: np.ndarray) -> np.ndarray:
+    """Blobs with diagonal, staircase outlines, which simplification straightens."""
+    return ndimage.binary_dilation(mask, iterations=2) & ~ndimage.binary_erosion(mask)
+
+
+def _dropped_ring_start() -> np.ndarray:
+    """A counter-example hypothesis found: GEOS drops the first corner (1, 13) of the upper blob's
+    outline and joins (5, 12)-(0, 14), which passes 1.11 cells from the blob's corner (2, 12)."""
+    mask = np.zeros((16, 17), bool)
+    mask[1, 0] = mask[14, 2] = mask[14, 4] = True
+    return mask
 
 
 @settings(max_examples=80, deadline=None)
@@ -32,9 +45,10 @@ def test_tracing_is_exact(mask):
 
 @settings(max_examples=80, deadline=None)
 @given(masks, st.booleans())
+@example(_dropped_ring_start(), True)
 def test_simplified_polygons_lie_within_one_cell_of_the_obstacle_cells(mask, smooth):
-    if smooth:  # blobs with diagonal, staircase outlines, which simplification straightens
-        mask = ndimage.binary_dilation(mask, iterations=2) & ~ndimage.binary_erosion(mask)
+    if smooth:
+        mask = _blobs(mask)
     polygons = obstacle_polygons(mask)
     if not mask.any():
         assert polygons == []
@@ -49,6 +63,25 @@ def test_simplified_polygons_lie_within_one_cell_of_the_obstacle_cells(mask, smo
         pieces = convex_pieces(polygon)  # what pymunk gets
         assert all(piece.convex_hull.area - piece.area < 1e-6 for piece in pieces)
         assert abs(sum(piece.area for piece in pieces) - polygon.area) < 1e-6
+
+
+def test_an_outline_whose_ring_start_is_dropped_too_far_is_simplified_again():
+    mask = _blobs(_dropped_ring_start())
+    cells, union = _cells(mask), shapely.union_all(obstacle_polygons(mask))
+    assert cells.difference(union.buffer(1.0)).area < 1e-9
+    assert union.difference(cells.buffer(1.0)).area < 1e-9
+    (blob,) = (traced for traced in trace_cells(mask) if traced.bounds[1] >= 12)
+    assert not _keeps_tolerance(blob, shapely.Polygon([(5, 12), (0, 14), (1, 16), (6, 16), (7, 15)]), 0.75)
+    assert _keeps_tolerance(blob, shapely.Polygon([(1, 13), (0, 14), (1, 16), (6, 16), (7, 15), (5, 12)]), 0.75)
+
+
+def test_closed_line_douglas_peucker_keeps_its_bound_and_foreign_vertices_fail_it():
+    mask = _blobs(np.random.default_rng(3).random((40, 40)) < 0.1)
+    assert all(_keeps_tolerance(traced, _simplified_rings(traced, 0.75), 0.75) for traced in trace_cells(mask))
+    (square,) = trace_cells(np.ones((2, 2), bool))  # clockwise, with the edges' midpoints
+    assert _keeps_tolerance(square, shapely.Polygon([(0, 0), (0, 2), (2, 2), (2, 0)]), 0.75)
+    assert not _keeps_tolerance(square, shapely.Polygon([(0, 0), (0, 2.5), (2, 2), (2, 0)]), 0.75)  # not a corner
+    assert not _keeps_tolerance(square, shapely.Polygon([(0, 0), (2, 0), (2, 2), (0, 2)]), 0.75)  # out of order
 
 
 def test_a_staircase_becomes_a_straight_wall():
