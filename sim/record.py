@@ -118,10 +118,13 @@ class Recorder:
     def physics_step(self, step: int, sim_time: float, positions: Points2D, links: Edges, margin: float) -> None:
         """Queue the robots, their links and the link margin at one physics step.
 
-        Steps are sent in columns (``send_columns``) at every :meth:`flush`, i.e. once
-        per iteration: one call per entity instead of one per step and entity.
+        The hot path only copies two small arrays; no rerun archetype and no
+        link strip is built. :meth:`flush` (every iteration, and :meth:`close`, so an
+        interrupted run keeps every step) sends the queued steps in columns, one
+        ``send_columns`` call per entity.
         """
-        self._steps.append((step, sim_time, np.array(positions, dtype=np.float64), positions[links], margin))
+        self._steps.append((step, sim_time, np.array(positions, dtype=np.float64),
+                            np.array(links, dtype=np.intp), margin))  # fmt: skip
         self._now = (step, sim_time)
 
     def _stamp(self) -> None:
@@ -133,28 +136,28 @@ class Recorder:
     def _send_steps(self) -> None:
         if not self._steps:
             return
-        steps, times, positions, strips, margins = zip(*self._steps, strict=True)
+        steps, times, positions, links, margins = zip(*self._steps, strict=True)
         self._steps = []
-        count = len(steps)
+        count, robots = len(steps), len(self.labels)
+        points = np.stack(positions)  # (S, N, 2)
+        link_counts = np.fromiter(map(len, links), np.int64, count)
+        # Every step's link strips at once, (E, 2, 2): the numpy fast path of LineStrips2D.
+        strips = points[np.repeat(np.arange(count), link_counts)[:, None], np.concatenate(links).reshape(-1, 2)]
         indexes = [
             rr.TimeColumn("physics_step", sequence=np.asarray(steps)),
             rr.TimeColumn("sim_time", duration=np.asarray(times)),
             rr.TimeColumn("iteration", sequence=np.full(count, self._iteration)),
         ]
-        robots = len(self.labels)
         self.stream.send_columns(
             "world/robots",
             indexes=indexes,
             columns=rr.Points2D.columns(
-                positions=np.concatenate(positions), radii=np.full(count * robots, self.radius),
+                positions=points.reshape(-1, 2), radii=np.full(count * robots, self.radius),
                 labels=self.labels * count,
-            ).partition([robots] * count),
+            ).partition(np.full(count, robots)),
         )  # fmt: skip
         self.stream.send_columns(
-            "world/links",
-            indexes=indexes,
-            # One (E, 2, 2) array takes rerun's numpy fast path; a list of small arrays is converted one by one.
-            columns=rr.LineStrips2D.columns(strips=np.concatenate(strips)).partition([len(step) for step in strips]),
+            "world/links", indexes=indexes, columns=rr.LineStrips2D.columns(strips=strips).partition(link_counts)
         )
         self.stream.send_columns(
             "metrics/min_link_margin", indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(margins))

@@ -115,3 +115,31 @@ def test_the_default_blueprint_travels_with_the_recording(recorded):
         reader = rc.RrdReader(recorded[0])
         assert [entry.application_id for entry in reader.blueprints()] == ["packexplore"]
         assert len(reader.recordings()) == 1
+
+
+def test_steps_buffered_since_the_last_flush_reach_the_file_at_close(tmp_path):
+    """One long iteration, never flushed: every step reaches the file at close, values intact."""
+    from sim.world import World
+
+    rng = np.random.default_rng(3)
+    path = tmp_path / "buffered.rrd"
+    recorder = Recorder(path, "buffered", 1.5)
+    recorder.start("", World(64, 64, ()), 4)
+    logged = []
+    for step in range(700):
+        positions = rng.uniform(0, 64, (4, 2))
+        links = np.argwhere(np.triu(rng.random((4, 4)) < rng.random(), 1))  # 0 to 6 pairs
+        recorder.physics_step(step, 0.05 * step, positions, links, float(step) - 0.5)
+        logged.append((positions, positions[links]))
+    recorder.close()
+    robots = entity_rows(path, "/world/robots")
+    strips = entity_rows(path, "/world/links")
+    margins = entity_rows(path, "/metrics/min_link_margin")
+    assert [row["physics_step"] for row in robots] == list(range(700))
+    assert [row["physics_step"] for row in strips] == list(range(700))
+    assert [row["Scalars:scalars"] for row in margins] == [[step - 0.5] for step in range(700)]
+    assert {len(links) for _, links in logged} >= {0, 6}  # empty and full partitions
+    for (positions, links), robot_row, link_row in zip(logged, robots, strips, strict=True):
+        assert np.array_equal(np.asarray(robot_row["Points2D:positions"]), positions.astype(np.float32))
+        assert robot_row["Points2D:radii"] == [1.5] * 4 and robot_row["Points2D:labels"] == ["r0", "r1", "r2", "r3"]
+        assert np.array_equal(np.asarray(link_row["LineStrips2D:strips"]).reshape(-1, 2, 2), links.astype(np.float32))
