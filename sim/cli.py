@@ -1,18 +1,22 @@
 """The ``packexplore`` command line.
 
-Every bad input ends in one line on stderr and exit status 2, never a traceback.
+Every bad input ends in one line on stderr and exit status 2, never a traceback. An
+output that cannot be written while a command runs (disk full) ends in one line and
+exit status 1. SIGINT and SIGTERM end a command cleanly with status 130 and 143.
+
+Only the standard library is imported before :func:`main` has installed the signal
+handlers, so a Ctrl-C during the (half-second) start-up is one line, not a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
 import sim
 from sim import interrupt
-from sim.scenario import ScenarioError, load_scenario
-from sim.setup import prepare
 
 
 class UsageError(Exception):
@@ -46,7 +50,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--robots", type=_positive_int("--robots"), help="N, overriding [pack] count")
     run.add_argument("--rc", type=_positive_float("--rc"), help="R_c, overriding [comm] range")
     run.add_argument("--rs", type=_positive_float("--rs"), help="R_s, overriding [sensing] range")
-    run.add_argument("--seed", type=int, help="run seed, overriding [run] seed")
+    run.add_argument("--seed", type=_seed, help="run seed, overriding [run] seed")
     run.add_argument("--planner", help="planner name, overriding [run] planner (default pack)")
     run.add_argument("--out", type=Path, help="recording path (default logs/<scenario>-seed<S>.rrd)")
     run.add_argument("--summary", type=Path, help="also write the summary JSON here")
@@ -59,17 +63,30 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+MAX_INT = 2**63 - 1
+
+
 def _positive(kind: type, flag: str, accepted: str):  # type: ignore[no-untyped-def]
     def parse(text: str) -> object:
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected {accepted}") from None
-        if value <= 0:
+        if not math.isfinite(value) or value <= 0 or (kind is int and value > MAX_INT):
             raise argparse.ArgumentTypeError(f"{flag} {text}: expected {accepted}")
         return value
 
     return parse
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed {text!r}: expected an integer >= 0") from None
+    if not 0 <= value <= MAX_INT:
+        raise argparse.ArgumentTypeError(f"--seed {text}: expected an integer from 0 to {MAX_INT}")
+    return value
 
 
 def _positive_int(flag: str):  # type: ignore[no-untyped-def]
@@ -77,10 +94,13 @@ def _positive_int(flag: str):  # type: ignore[no-untyped-def]
 
 
 def _positive_float(flag: str):  # type: ignore[no-untyped-def]
-    return _positive(float, flag, "a number > 0")
+    return _positive(float, flag, "a finite number > 0")
 
 
 def _check(args: argparse.Namespace) -> int:
+    from sim.scenario import load_scenario
+    from sim.setup import prepare
+
     scenario = load_scenario(args.scenario)
     setup = prepare(scenario, args.scenario)
     print(scenario.to_toml(), end="")
@@ -93,10 +113,18 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _map(args: argparse.Namespace) -> int:
+    from sim.outputs import check_output, replacing
     from sim.render import render_map
+    from sim.scenario import load_scenario, resolve_path
+    from sim.setup import map_file, prepare
 
     setup = prepare(load_scenario(args.scenario), args.scenario)
-    render_map(setup, args.out)
+    inputs = [resolve_path(args.scenario)]
+    if setup.scenario.world.path is not None:
+        inputs.append(map_file(setup.scenario.world, args.scenario))
+    check_output(args.out, "--out", (".png",), inputs)
+    with replacing(args.out) as temporary:
+        render_map(setup, temporary)
     print(f"wrote {args.out}")
     return 0
 
@@ -104,17 +132,25 @@ def _map(args: argparse.Namespace) -> int:
 def _picture(args: argparse.Namespace) -> int:
     import tomllib
 
+    from sim.outputs import check_output, replacing
     from sim.record import read_recording
     from sim.render import render_run
 
+    shown = f"recording {str(args.recording)!r}"
+    if not args.recording.exists():
+        raise UsageError(f"packexplore: {shown}: no such file")
     if not args.recording.is_file():
-        raise UsageError(f"packexplore: recording {str(args.recording)!r}: no such file")
+        raise UsageError(f"packexplore: {shown}: not a regular file; expected a .rrd written by packexplore run")
+    check_output(args.out, "--out", (".png",), [args.recording])
     try:
         run = read_recording(args.recording)
-    except (OSError, ValueError, IndexError, KeyError) as error:
-        raise UsageError(f"packexplore: recording {str(args.recording)!r}: not a packexplore recording ({error})") from None
-    comm_range = tomllib.loads(run.config_toml).get("comm", {}).get("range") if run.config_toml else None
-    render_run(run, args.out, comm_range)
+        config = tomllib.loads(run.config_toml)
+    except (OSError, ValueError, IndexError, KeyError, TypeError, AttributeError) as error:
+        # TOMLDecodeError is a ValueError; the others: chunks of an unexpected layout
+        raise UsageError(f"packexplore: {shown}: not a readable packexplore recording ({error})") from None
+    comm_range = config.get("comm", {}).get("range") if isinstance(config.get("comm"), dict) else None
+    with replacing(args.out) as temporary:
+        render_run(run, temporary, comm_range if isinstance(comm_range, int | float) else None)
     print(f"wrote {args.out}")
     return 0
 
@@ -129,20 +165,38 @@ COMMANDS = {"check": _check, "map": _map, "picture": _picture, "run": _run}
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``packexplore`` console script."""
+    """Entry point of the ``packexplore`` console script; returns the exit status."""
     # A process started in the background by a non-interactive shell inherits SIGINT
     # as ignored, and ipopt swallows it during a solve; a run must still stop cleanly.
-    interrupt.install()
+    previous = interrupt.install()
+    try:
+        return _dispatch(argv)
+    except KeyboardInterrupt:  # during start-up; a run reports its own interrupt
+        print(f"packexplore: interrupted by {interrupt.signal_name()}", file=sys.stderr)
+        return interrupt.exit_status()
+    finally:
+        interrupt.restore(previous)
+
+
+def _dispatch(argv: list[str] | None) -> int:
+    from sim.outputs import OutputError
+    from sim.scenario import ScenarioError
+
     try:
         args = _build_parser().parse_args(argv)
         handler = COMMANDS.get(args.command) or args.handler
         return handler(args)
     except (UsageError, ScenarioError) as error:
-        print(f"packexplore: error: {error}" if not str(error).startswith("packexplore") else error, file=sys.stderr)
+        print(_one_line(error), file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("packexplore: interrupted", file=sys.stderr)
-        return 130
+    except OutputError as error:
+        print(_one_line(error), file=sys.stderr)
+        return 1
+
+
+def _one_line(error: Exception) -> str:
+    text = " ".join(str(error).split("\n"))
+    return text if text.startswith("packexplore") else f"packexplore: error: {text}"
 
 
 if __name__ == "__main__":

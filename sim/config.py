@@ -14,6 +14,22 @@ from pathlib import Path
 
 MAP_GENERATORS = ("sparse", "dense", "office", "maze", "empty")
 
+MAX_ROBOTS = 256
+"""Largest ``[pack] count``: the trajectory NLP and the pairwise link checks grow as N^2."""
+
+MAX_RAYS = 100_000
+"""Most rays a scan may be asked for (``ceil(2 pi R_s)`` is 72,800 at the largest map's diagonal)."""
+
+MAX_LENGTH = 1e6
+"""Largest length or speed a key takes [map units]: 100 times the largest map's diagonal.
+An R_c this long leaves the pack unconstrained; a longer one only risks overflow."""
+
+MAX_ITERATIONS = 10**7
+"""Largest ``[run] max_iterations``."""
+
+MIN_PHYSICS_DT = 1e-3
+"""Smallest physics step [s]: a trajectory of T seconds takes T / physics_dt steps."""
+
 MAP_FILE_SUFFIXES = (".yaml", ".yml", ".pgm", ".png", ".json")
 """Map files ``[map] path`` can name: ROS map_server YAML, a bare PGM/PNG image, HouseExpo JSON."""
 
@@ -21,7 +37,7 @@ MAP_FILE_SUFFIXES = (".yaml", ".yml", ".pgm", ".png", ".json")
 def require(condition: bool, name: str, value: object, accepted: str) -> None:
     """Raise the project's one-line ``ValueError`` unless ``condition`` holds."""
     if not condition:
-        shown = int(value) if isinstance(value, float) and value.is_integer() else value
+        shown = int(value) if isinstance(value, float) and value.is_integer() and abs(value) < 1e15 else value
         raise ValueError(f"{name}={shown!r}: {accepted}")
 
 
@@ -68,7 +84,10 @@ class WorldConfig:
         require(self.height >= 16, "height", self.height, "an integer >= 16")
         require(self.width * self.height <= 8192**2, "width", self.width, "width*height at most 8192^2")
         require(self.generator in MAP_GENERATORS, "generator", self.generator, f"one of {', '.join(MAP_GENERATORS)}")
-        require(self.obstacles is None or self.obstacles >= 0, "obstacles", self.obstacles, "an integer >= 0")
+        require(self.seed >= 0, "seed", self.seed, "an integer >= 0")
+        most = self.width * self.height // 64  # an obstacle and its gap need far more than 8x8 cells
+        require(self.obstacles is None or 0 <= self.obstacles <= most, "obstacles", self.obstacles,
+                f"an integer from 0 to width*height/64 = {most}")  # fmt: skip
         if self.path is not None:
             accepted = f"a map file ending in {', '.join(MAP_FILE_SUFFIXES)}"
             require(Path(self.path).suffix.lower() in MAP_FILE_SUFFIXES, "path", self.path, accepted)
@@ -105,9 +124,10 @@ class PackConfig:
     spacing: float = 10.0
 
     def __post_init__(self) -> None:
-        require(self.count >= 1, "count", self.count, "an integer >= 1")
-        require(self.radius > 0, "radius", self.radius, "a number > 0")
-        require(self.max_speed > 0, "max_speed", self.max_speed, "a number > 0")
+        require(1 <= self.count <= MAX_ROBOTS, "count", self.count, f"an integer from 1 to {MAX_ROBOTS}")
+        require(0 < self.radius <= MAX_LENGTH, "radius", self.radius, f"a number in (0, {MAX_LENGTH:g}]")
+        require(0 < self.max_speed <= MAX_LENGTH, "max_speed", self.max_speed, f"a number in (0, {MAX_LENGTH:g}]")
+        require(self.spacing <= MAX_LENGTH, "spacing", self.spacing, f"a number <= {MAX_LENGTH:g}")
         require(self.spacing > 2 * self.radius, "spacing", self.spacing, f"a number > 2*radius = {2 * self.radius}")
         if self.starts is not None:
             require(
@@ -131,8 +151,10 @@ class SensingConfig:
     every: int = 10
 
     def __post_init__(self) -> None:
-        require(self.range > 0, "range", self.range, "a number > 0")
-        require(self.rays == 0 or self.rays >= self.min_rays, "rays", self.rays, f"0 (auto) or >= {self.min_rays}")
+        require(0 < self.range <= MAX_LENGTH, "range", self.range, f"a number in (0, {MAX_LENGTH:g}]")
+        most = max(MAX_RAYS, self.min_rays)
+        require(self.rays == 0 or self.min_rays <= self.rays <= most, "rays", self.rays,
+                f"0 (auto) or from {self.min_rays} to {most}")  # fmt: skip
         require(self.every >= 1, "every", self.every, "an integer >= 1")
 
     @property
@@ -158,7 +180,7 @@ class CommConfig:
     range: float = 35.0
 
     def __post_init__(self) -> None:
-        require(self.range > 0, "range", self.range, "a number > 0")
+        require(0 < self.range <= MAX_LENGTH, "range", self.range, f"a number in (0, {MAX_LENGTH:g}]")
 
 
 @dataclass(frozen=True)
@@ -188,10 +210,14 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         require(0 < self.coverage_target <= 1, "coverage_target", self.coverage_target, "a fraction in (0, 1]")
-        require(self.max_iterations >= 1, "max_iterations", self.max_iterations, "an integer >= 1")
-        require(self.physics_dt > 0, "physics_dt", self.physics_dt, "a number > 0")
-        require(self.physics_substeps >= 1, "physics_substeps", self.physics_substeps, "an integer >= 1")
-        require(self.deviation_limit > 0, "deviation_limit", self.deviation_limit, "a number > 0")
+        require(1 <= self.max_iterations <= MAX_ITERATIONS, "max_iterations", self.max_iterations,
+                f"an integer from 1 to {MAX_ITERATIONS}")  # fmt: skip
+        require(self.seed >= 0, "seed", self.seed, "an integer >= 0")
+        require(MIN_PHYSICS_DT <= self.physics_dt <= 1, "physics_dt", self.physics_dt,
+                f"seconds from {MIN_PHYSICS_DT} to 1")  # fmt: skip
+        require(1 <= self.physics_substeps <= 64, "physics_substeps", self.physics_substeps, "an integer from 1 to 64")
+        require(0 < self.deviation_limit <= MAX_LENGTH, "deviation_limit", self.deviation_limit,
+                f"a number in (0, {MAX_LENGTH:g}]")  # fmt: skip
 
 
 @dataclass(frozen=True)

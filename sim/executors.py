@@ -41,16 +41,24 @@ class SerialExecutor:
             yield function(task)
 
 
-def _single_thread() -> None:
+def _worker_start() -> None:
+    """Each worker: one core, and signals only recorded (its run polls them at every step).
+
+    A worker never dies of SIGINT or SIGTERM mid-run: the signal (from the sweep, or
+    from a scheduler that signals the whole process group) ends its run at the next
+    physics step, and the sweep stops the pool.
+    """
     os.environ.update(SINGLE_THREAD)
+    interrupt.install(defer=True)
 
 
 def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
     """Stop the pool's runs now: drop the queued ones and pass SIGINT on to the workers.
 
-    A SIGINT sent to the sweep alone (``kill -INT``, or Ctrl-C on a sweep started in
-    the background) reaches only this process; each worker's own handler turns it into
-    a ``KeyboardInterrupt`` at its run's next physics step, so the pool shuts down at once.
+    A SIGINT or SIGTERM sent to the sweep alone (``kill``, or Ctrl-C on a sweep started
+    in the background) reaches only this process; each worker's own handler turns the
+    SIGINT it is sent into a ``KeyboardInterrupt`` at its run's next physics step, so
+    the pool shuts down at once and no worker is left running.
     """
     pool.shutdown(wait=False, cancel_futures=True)
     for worker in multiprocessing.active_children():
@@ -89,7 +97,7 @@ class LocalExecutor:
         saved = {key: os.environ.get(key) for key in SINGLE_THREAD}
         os.environ.update(SINGLE_THREAD)  # inherited by the workers before they import numpy
         try:
-            with ProcessPoolExecutor(max_workers=self.workers, initializer=_single_thread) as pool:
+            with ProcessPoolExecutor(max_workers=self.workers, initializer=_worker_start) as pool:
                 try:
                     yield from _results(pool, function, pending, 2 * self.workers)
                 except BaseException:  # Ctrl-C, or the caller stopped early: no run is left going

@@ -19,13 +19,19 @@ spread over maps of the same kind.
 
 from __future__ import annotations
 
+import difflib
 import itertools
+import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from sim.scenario import ScenarioError, _unknown_key
+from sim.config import MAX_ITERATIONS, MAX_ROBOTS
+from sim.scenario import MAX_INT, ScenarioError, _unknown_key
+
+MAX_VALUES = 10_000
+"""Most values one grid key may list (a sweep of that many runs per axis is already years)."""
 
 
 @dataclass(frozen=True, order=True)
@@ -96,7 +102,22 @@ def grid_from_dict(data: dict[str, Any], source: str = "<grid>") -> Grid:
         if key not in known:
             raise _unknown_key(key, known, source)
         values[key] = _checked(key, value, source)
-    return Grid(**values)
+    grid = Grid(**values)
+    _check_max_iterations(grid, source)
+    return grid
+
+
+def _check_max_iterations(grid: Grid, source: str) -> None:
+    """Every planner named in ``max_iterations`` is a registered one (a typo would be ignored silently)."""
+    import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
+    from planner.interface import known_planners
+
+    known = known_planners()
+    for name in grid.max_iterations:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else f"known planners: {', '.join(known)}"
+            raise ScenarioError(f"{source}: max_iterations: unknown planner {name!r}; {hint}")
 
 
 def _checked(key: str, value: Any, source: str) -> Any:
@@ -104,18 +125,24 @@ def _checked(key: str, value: Any, source: str) -> Any:
         return ScenarioError(f"{source}: {key} = {value!r}: expected {accepted}")
 
     if key in ("planners", "maps"):
-        if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        if not isinstance(value, list | tuple) or not value or not all(isinstance(v, str) and v for v in value):
             raise bad("a non-empty list of strings")
         return tuple(value)
     if key in ("robots", "seeds"):
-        if not isinstance(value, list) or not value or not all(type(v) is int for v in value):
+        if not isinstance(value, list | tuple) or not value or not all(type(v) is int for v in value):
             raise bad("a non-empty list of integers")
-        if key == "robots" and min(value) < 1:
-            raise bad("robot counts >= 1")
+        if key == "robots" and not all(1 <= v <= MAX_ROBOTS for v in value):
+            raise bad(f"robot counts from 1 to {MAX_ROBOTS}")
+        if key == "seeds" and not all(0 <= v <= MAX_INT for v in value):
+            raise bad("seeds >= 0")
+        if len(value) > MAX_VALUES:
+            raise bad(f"at most {MAX_VALUES} values")
         return tuple(value)
     if key == "rc":
-        if not isinstance(value, list) or not value or not all(_number(v) and v > 0 for v in value):
-            raise bad("a non-empty list of numbers > 0")
+        if not isinstance(value, list | tuple) or not value or not all(_number(v) and v > 0 for v in value):
+            raise bad("a non-empty list of finite numbers > 0")
+        if len(value) > MAX_VALUES:
+            raise bad(f"at most {MAX_VALUES} values")
         return tuple(float(v) for v in value)
     if key == "coverage_target":
         if not (_number(value) and 0 < value <= 1):
@@ -123,17 +150,17 @@ def _checked(key: str, value: Any, source: str) -> Any:
         return float(value)
     if key == "wall_limit":
         if not (_number(value) and value >= 0):
-            raise bad("a number of seconds >= 0")
+            raise bad("a finite number of seconds >= 0")
         return float(value)
     if key == "max_iterations":
-        if not isinstance(value, dict) or not all(type(v) is int and v >= 1 for v in value.values()):
-            raise bad("a table of planner = integer >= 1")
+        if not isinstance(value, dict) or not all(type(v) is int and 1 <= v <= MAX_ITERATIONS for v in value.values()):
+            raise bad(f"a table of planner = integer from 1 to {MAX_ITERATIONS}")
         return dict(value)
     raise AssertionError(key)
 
 
 def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def parse_list(text: str, kind: type, flag: str) -> tuple[Any, ...]:
@@ -144,6 +171,8 @@ def parse_list(text: str, kind: type, flag: str) -> tuple[Any, ...]:
             part = part.strip()
             if kind is int and "-" in part[1:]:
                 low, high = part.split("-", 1) if not part.startswith("-") else (part, part)
+                if int(high) - int(low) >= MAX_VALUES:
+                    raise ScenarioError(f"{flag} {text!r}: the range {part} has more than {MAX_VALUES} values")
                 items.extend(range(int(low), int(high) + 1))
             elif part:
                 items.append(kind(part))
@@ -199,6 +228,15 @@ def preset_grids(name: str) -> list[Grid]:
     return list(PRESETS[name].values())
 
 
-def with_overrides(grid: Grid, **changes: Any) -> Grid:
-    """``grid`` with the non-None ``changes`` applied."""
-    return replace(grid, **{key: value for key, value in changes.items() if value is not None})
+def with_overrides(grid: Grid, flags: dict[str, str] | None = None, **changes: Any) -> Grid:
+    """``grid`` with the non-None ``changes`` applied, each checked as in a grid file.
+
+    Args:
+        flags: key -> how an error names it (the command-line flag); default the key.
+    """
+    values = {}
+    for key, value in changes.items():
+        if value is not None:
+            values[key] = _checked(key, value, (flags or {}).get(key, key)) if key != "max_iterations" else value
+    grid = replace(grid, **values)
+    return grid

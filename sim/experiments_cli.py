@@ -17,7 +17,9 @@ import sys
 import time
 from pathlib import Path
 
+from sim import interrupt
 from sim.executors import EXECUTORS, make_executor
+from sim.config import MAX_ITERATIONS
 from sim.experiments import PRESETS, Grid, load_grid, parse_list, preset_grids, with_overrides
 from sim.scenario import ScenarioError
 
@@ -33,12 +35,14 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
     run.add_argument("--robots", help="N values, e.g. 2,5,7 or 2-14")
     run.add_argument("--rc", help="R_c values, e.g. 30,35,40")
     run.add_argument("--seeds", help="seeds, e.g. 0-4")
-    run.add_argument("--max-iterations", type=int, help="iteration limit of every planner")
-    run.add_argument("--coverage-target", type=float, help="stop each run at this coverage")
-    run.add_argument("--wall-limit", type=float, help="cut each run after this many seconds (0: none)")
+    run.add_argument("--max-iterations", type=_number(int, "--max-iterations"), help="iteration limit of every planner")
+    run.add_argument("--coverage-target", type=_number(float, "--coverage-target"), help="stop each run at this coverage")
+    run.add_argument("--wall-limit", type=_number(float, "--wall-limit"),
+                     help="cut each run after this many seconds (0: none)")
     run.add_argument("--executor", choices=EXECUTORS, default="local", help="local process pool (default), ray, serial")
     run.add_argument("--address", help="Ray cluster address (default: a local instance)")
-    run.add_argument("--workers", type=int, help="processes (local) or CPUs of a local Ray instance; default all cores")
+    run.add_argument("--workers", type=_number(int, "--workers"),
+                     help="processes (local) or CPUs of a local Ray instance; default all cores")
     run.add_argument("--retry-errors", action="store_true", help="run again the rows that failed")
     run.add_argument("--figures", type=Path, help="with --preset: where to draw (default: beside the results)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -48,6 +52,22 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
     draw.add_argument("results", type=Path, help="results table written by packexplore sweep")
     draw.add_argument("--out", type=Path, required=True, help="directory for fig5/6/8/9.png and table.md")
     draw.set_defaults(handler=figures_command)
+
+
+def _number(kind: type, flag: str):  # type: ignore[no-untyped-def]
+    """An argparse type: ``kind(text)``, or one line naming the flag (ranges are checked with the grid)."""
+
+    def parse(text: str) -> object:
+        try:
+            return kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected {'an integer' if kind is int else 'a number'}")
+
+    return parse
+
+
+FLAGS = {"planners": "--planners", "maps": "--maps", "robots": "--robots", "rc": "--rc", "seeds": "--seeds",
+         "coverage_target": "--coverage-target", "wall_limit": "--wall-limit"}  # fmt: skip
 
 
 def _grids(args: argparse.Namespace) -> list[Grid]:
@@ -64,32 +84,46 @@ def _grids(args: argparse.Namespace) -> list[Grid]:
         "wall_limit": args.wall_limit,
     }
     if args.max_iterations is not None:
-        if args.max_iterations < 1:
-            raise ScenarioError(f"--max-iterations {args.max_iterations}: expected an integer >= 1")
+        if not 1 <= args.max_iterations <= MAX_ITERATIONS:
+            raise ScenarioError(f"--max-iterations {args.max_iterations}: expected an integer from 1 to {MAX_ITERATIONS}")
         planners = changes["planners"] or tuple(p for grid in grids for p in grid.planners)
         changes["max_iterations"] = dict.fromkeys(planners, args.max_iterations)
-    if args.coverage_target is not None and not 0 < args.coverage_target <= 1:
-        raise ScenarioError(f"--coverage-target {args.coverage_target}: expected a fraction in (0, 1]")
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError(f"--workers {args.workers}: expected an integer >= 1")
-    return [with_overrides(grid, **changes) for grid in grids]
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise ScenarioError(f"--workers {args.workers}: expected an integer from 1 to {MAX_WORKERS}")
+    return [with_overrides(grid, FLAGS, **changes) for grid in grids]
+
+
+MAX_WORKERS = 1024
+"""Most worker processes (each holds a whole run in memory)."""
 
 
 def sweep_command(args: argparse.Namespace) -> int:
-    """Run the sweep (and, for a preset, draw its figures); return the exit status."""
-    from sim.sweep import read_results, sweep
+    """Run the sweep (and, for a preset, draw its figures); return the exit status.
+
+    The whole grid is checked (every key's scenario built and validated) and the
+    results table locked before the first run starts.
+    """
+    from sim.outputs import OutputLock, check_output
+    from sim.sweep import plan_tasks, read_results, sweep
 
     grids = _grids(args)
     if args.out is None and not args.preset:
         raise ScenarioError("sweep: --out RESULTS.csv is required (or use --preset)")
     out = args.out or Path("results") / args.preset / "results.csv"
+    tasks = plan_tasks(grids)
+    inputs = [args.grid, *{Path(task["scenario"]) for task in tasks.values()}]
+    check_output(out, "--out", (".csv", ".parquet"), inputs)
+    if args.figures is not None and args.figures.exists() and not args.figures.is_dir():
+        raise ScenarioError(f"--figures {str(args.figures)!r}: not a directory")
     executor = make_executor(args.executor, args.workers, args.address)
     began = time.perf_counter()
-    try:
-        report = sweep(grids, out, executor, retry_errors=args.retry_errors, quiet=args.quiet)
-    except KeyboardInterrupt:
-        print(f"packexplore: interrupted; {out} holds every finished run, rerun to resume", file=sys.stderr)
-        return 130
+    with OutputLock(out, "--out"):
+        try:
+            report = sweep(tasks, out, executor, retry_errors=args.retry_errors, quiet=args.quiet)
+        except KeyboardInterrupt:
+            print(f"packexplore: interrupted by {interrupt.signal_name()}; {out} holds every finished run, "
+                  "rerun to resume", file=sys.stderr)  # fmt: skip
+            return interrupt.exit_status()
     print(f"{out}: {report.ran} runs in {time.perf_counter() - began:.0f} s ({report.failed} failed), "
           f"{report.skipped} already done, {report.total} in the sweep")  # fmt: skip
     if args.preset:
@@ -102,9 +136,15 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 def figures_command(args: argparse.Namespace) -> int:
     """Draw the figures and the table; return the exit status."""
-    from sim.figures import draw_figures
+    from sim.figures import FIGURES, draw_figures
+    from sim.outputs import check_output
     from sim.sweep import read_results
 
-    for path in draw_figures(read_results(args.results), args.out):
+    rows = read_results(args.results)
+    if args.out.exists() and not args.out.is_dir():
+        raise ScenarioError(f"--out {str(args.out)!r}: not a directory; figures go into a folder")
+    for name in (*FIGURES, "table.md"):
+        check_output(args.out / name, "--out", (Path(name).suffix,), [args.results])
+    for path in draw_figures(rows, args.out):
         print(f"wrote {path}")
     return 0

@@ -228,14 +228,22 @@ def _table(rows: list[dict[str, Any]], errors: int) -> str:
 
 def draw_figures(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     """Write ``FIGURES`` and ``table.md`` into ``out`` from sweep ``rows``; return the paths."""
+    from sim.outputs import replacing, write_text
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ok = _ok(rows)
     paths = [out / name for name in FIGURES]
-    _iterations_vs_robots(ok, "pack", "0.9", "pack: iterations to 90 % coverage (paper Fig. 5)", paths[0])
-    _coverage_curves(ok, paths[1])
-    _iterations_vs_robots(ok, "population", "0.8", "population: iterations to 80 % coverage (paper Fig. 8)", paths[2])
-    _pack_vs_population(ok, paths[3])
+    drawings = (
+        lambda path: _iterations_vs_robots(ok, "pack", "0.9", "pack: iterations to 90 % coverage (paper Fig. 5)", path),
+        lambda path: _coverage_curves(ok, path),
+        lambda path: _iterations_vs_robots(ok, "population", "0.8",
+                                           "population: iterations to 80 % coverage (paper Fig. 8)", path),
+        lambda path: _pack_vs_population(ok, path),
+    )  # fmt: skip
+    for path, draw in zip(paths, drawings, strict=True):
+        with replacing(path) as temporary:  # each figure whole, or the previous one kept
+            draw(temporary)
     table = out / "table.md"
-    table.write_text(_table(ok, len(rows) - len(ok)), encoding="utf-8")
+    write_text(table, _table(ok, len(rows) - len(ok)))
     return [*paths, table]

@@ -54,6 +54,7 @@ from sim.scenario import ScenarioError
 from sim.sensing import Lidar
 from sim.setup import Setup
 from sim.summary import COVERAGE_LEVELS, Summary
+from sim.validate import check_scenario
 from trajopt import check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
@@ -111,14 +112,7 @@ class Episode:
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
         self.transit_range = scenario.comm.range * (1 - scenario.planner.transit_margin)
-        needed = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
-        budget = scenario.comm.range * scenario.planner.transit_margin
-        if needed > budget + 1e-9:
-            raise ScenarioError(
-                f"[run] deviation_limit = {run.deviation_limit:g}: a halt could break a link; need "
-                f"2*(deviation_limit + max_speed*physics_dt) = {needed:g} <= R_c * [planner] transit_margin "
-                f"= {budget:g}"
-            )
+        check_scenario(scenario, "scenario")  # the link budget; parsing checked it, a Scenario built in code may not be
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)

@@ -1,9 +1,17 @@
 """The rerun recording: the only module that imports rerun.
 
 The ``.rrd`` file is written while the run goes: a file sink, flushed every
-iteration (the physics steps of an iteration are sent together, as columns). A run
-stopped with Ctrl-C flushes and leaves a readable file holding every step up to the
-interrupt; a killed run leaves one holding every iteration before the current one. Layout (tests read it back; keep it stable):
+iteration (the physics steps of an iteration are sent together, as columns).
+
+**Safety.** The stream goes to ``NAME.partial.rrd`` beside the output, which is renamed
+to ``NAME.rrd`` when the sink is closed: at the end of the run, at Ctrl-C or SIGTERM
+(every step up to the interrupt), or after a failed write. So an earlier recording at
+the same path is replaced only by a complete (closed) one, never overwritten half-way.
+A killed run (SIGKILL, power cut) leaves ``NAME.partial.rrd`` holding every iteration
+before the current one, readable without a footer. When a write fails (disk full),
+rerun's writer has stopped mid-message; :meth:`Recorder.close` cuts the file back to
+its size after the last successful flush, so it stays readable up to there, renames
+it into place and raises :class:`~sim.outputs.OutputError`. Layout (tests read it back; keep it stable):
 
 =========================== ================================ ==================================================
 entity                      when                             what
@@ -27,7 +35,8 @@ entity                      when                             what
 ``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks, end
 =========================== ================================ ==================================================
 
-The recording id is derived from the scenario name and seed, and chunks are cut by
+The recording id is derived from the resolved scenario (its TOML), so different runs
+never share an id (the viewer would merge them) and the same run always gets the same one; chunks are cut by
 row count rather than by wall-clock time, so two runs of the same scenario and seed
 give recordings that ``rerun rrd compare`` finds equal once the one wall-clock entity,
 ``metrics/nlp_ms``, is dropped (``rerun rrd filter --drop-entity /metrics/nlp_ms``).
@@ -35,6 +44,7 @@ give recordings that ``rerun rrd compare`` finds equal once the one wall-clock e
 
 from __future__ import annotations
 
+import os
 import uuid
 import warnings
 from dataclasses import dataclass
@@ -47,6 +57,7 @@ import rerun.chunk as rrc
 
 from planner.belief import BeliefMap
 from planner.types import Edges, Points2D
+from sim.outputs import OutputError
 from sim.world import World
 
 APPLICATION_ID = "packexplore"
@@ -83,20 +94,25 @@ class Recorder:
     """Streams one run to ``path``.
 
     Args:
-        path: the ``.rrd`` file to write; its folder is created.
-        run_key: a string naming the run (scenario and seed); it fixes the recording id.
+        path: the ``.rrd`` file to write; its folder is created. The stream goes to
+            :attr:`partial` until :meth:`close` renames it to ``path``.
+        run_key: a string naming the run (the resolved scenario); it fixes the recording id.
         radius: robot radius, logged with every position [map units].
     """
 
     def __init__(self, path: Path, run_key: str, radius: float) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
+        self.partial = partial_path(path)
         self.radius = radius
         recording_id = uuid.uuid5(uuid.NAMESPACE_URL, f"packexplore:{run_key}")
         self.stream = rr.RecordingStream(
             APPLICATION_ID, recording_id=recording_id, send_properties=False, batcher_config=DETERMINISTIC_BATCHING
         )
-        self.stream.save(path, default_blueprint=blueprint())
+        self.stream.save(self.partial, default_blueprint=blueprint())
+        self._flushed_bytes = 0
+        self.failure: str | None = None
+        self.flushed_iteration: int | None = None
         self.labels: list[str] = []
         self._steps: list[tuple[int, float, np.ndarray, np.ndarray, float]] = []
         self._iteration = 0
@@ -208,14 +224,61 @@ class Recorder:
 
     # ---- lifetime ----
     def flush(self) -> None:
-        """Push queued steps and buffered data to the file, so a killed run keeps it."""
+        """Push queued steps and buffered data to the file, so a killed run keeps it.
+
+        Raises:
+            OutputError: the file could not be written (disk full); the run should stop.
+        """
+        if self.failure is not None:
+            raise OutputError(self.failure)
         self._send_steps()
-        self.stream.flush()
+        try:
+            self.stream.flush()
+            size = os.path.getsize(self.partial)
+        except (RuntimeError, OSError) as error:  # rerun's writer thread died: ENOSPC, EIO
+            self.failure = f"{self.path}: recording could not be written ({_reason(error, self.partial)})"
+            raise OutputError(self.failure) from None
+        self._flushed_bytes = size
+        self.flushed_iteration = self._iteration
 
     def close(self) -> None:
-        """Flush and close the file sink."""
-        self.flush()
-        self.stream.disconnect()
+        """Flush, close the file sink and rename the file to :attr:`path`.
+
+        Raises:
+            OutputError: a write failed; the file was cut back to the last flush and
+                renamed into place all the same.
+        """
+        try:
+            self.flush()
+        except OutputError:
+            pass
+        try:
+            self.stream.disconnect()
+        except RuntimeError as error:
+            self.failure = self.failure or f"{self.path}: recording could not be written ({error})"
+        if self.failure is not None:
+            with open(self.partial, "r+b") as file:  # drop the half-written message after the last flush
+                file.truncate(self._flushed_bytes)
+        os.replace(self.partial, self.path)
+        if self.failure is not None:
+            kept = f"iteration {self.flushed_iteration}" if self.flushed_iteration is not None else "the start"
+            raise OutputError(f"{self.failure}; it holds every step up to {kept}")
+
+
+def partial_path(path: Path) -> Path:
+    """``NAME.partial.rrd``: where a recording to ``NAME.rrd`` streams until it is closed."""
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def _reason(error: Exception, path: Path) -> str:
+    """Why the file sink failed: the file system's reason when there is one (rerun's own text is vague)."""
+    try:
+        usage = os.statvfs(path.parent)
+        if usage.f_bavail * usage.f_frsize < 1 << 20:
+            return "No space left on device"
+    except OSError:
+        pass
+    return str(error).splitlines()[0] if str(error) else type(error).__name__
 
 
 @dataclass(frozen=True)
@@ -248,26 +311,32 @@ def read_recording(path: Path) -> RecordedRun:
     config, obstacles, belief = "", [], None
     by_step: dict[int, np.ndarray] = {}
     belief_iteration = -1
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # a file cut short has no footer; the stream reads it anyway
-        for chunk in rrc.RrdReader(path).stream():
-            batch = chunk.to_record_batch()
-            entity = chunk.entity_path
-            if entity == "/config":
-                config = _rows(batch, ["TextDocument:text"])[0]["TextDocument:text"][0]
-            elif entity == "/world/obstacles":
-                strips = _rows(batch, ["LineStrips2D:strips"])[0]["LineStrips2D:strips"]
-                obstacles = [np.asarray(strip) for strip in strips]
-            elif entity == "/world/robots":
-                for row in _rows(batch, ["physics_step", "Points2D:positions"]):
-                    by_step[row["physics_step"]] = np.asarray(row["Points2D:positions"], dtype=np.float64)
-            elif entity == "/belief/map":
-                for row in _rows(batch, ["iteration", "SegmentationImage:buffer", "SegmentationImage:format"]):
-                    if row["iteration"] > belief_iteration:
-                        belief_iteration = row["iteration"]
-                        shape = row["SegmentationImage:format"][0]
-                        buffer = np.asarray(row["SegmentationImage:buffer"][0], dtype=np.uint8)
-                        belief = buffer.reshape(shape["height"], shape["width"])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a file cut short has no footer; the stream reads it anyway
+            for chunk in rrc.RrdReader(path).stream():
+                batch = chunk.to_record_batch()
+                entity = chunk.entity_path
+                if entity == "/config":
+                    config = _rows(batch, ["TextDocument:text"])[0]["TextDocument:text"][0]
+                elif entity == "/world/obstacles":
+                    strips = _rows(batch, ["LineStrips2D:strips"])[0]["LineStrips2D:strips"]
+                    obstacles = [np.asarray(strip) for strip in strips]
+                elif entity == "/world/robots":
+                    for row in _rows(batch, ["physics_step", "Points2D:positions"]):
+                        by_step[row["physics_step"]] = np.asarray(row["Points2D:positions"], dtype=np.float64)
+                elif entity == "/belief/map":
+                    for row in _rows(batch, ["iteration", "SegmentationImage:buffer", "SegmentationImage:format"]):
+                        if row["iteration"] > belief_iteration:
+                            belief_iteration = row["iteration"]
+                            shape = row["SegmentationImage:format"][0]
+                            buffer = np.asarray(row["SegmentationImage:buffer"][0], dtype=np.uint8)
+                            belief = buffer.reshape(shape["height"], shape["width"])
+    except (RuntimeError, OSError) as error:  # empty, truncated mid-message, not an .rrd at all
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ValueError(f"cannot be read ({reason})") from None
+    if not config:
+        raise ValueError("not a packexplore recording (it has no /config entity)")
     steps = np.array(sorted(by_step), dtype=np.int64)
     positions = np.stack([by_step[step] for step in steps]) if len(steps) else np.zeros((0, 0, 2))
     return RecordedRun(config, obstacles, steps, positions, belief)

@@ -36,7 +36,7 @@ def render_map(setup: Setup, out: Path, dpi: int = 120) -> None:
     axes.set_title(f"{setup.scenario.name}: {source}, {len(starts)} robots")
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=dpi)
+    figure.savefig(out, dpi=dpi, format="png")
     plt.close(figure)
 
 
@@ -69,5 +69,5 @@ def render_run(run: RecordedRun, out: Path, comm_range: float | None = None, dpi
     axes.set_title(f"{len(run.steps)} physics steps: belief map, robot tracks, final pack and links", fontsize=9)
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=dpi)
+    figure.savefig(out, dpi=dpi, format="png")
     plt.close(figure)

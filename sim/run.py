@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import re
 import sys
 from pathlib import Path
 
 from tqdm import tqdm
 
+from sim import interrupt
 from sim.loop import Episode, Progress
-from sim.record import Recorder
-from sim.scenario import Scenario, load_scenario
-from sim.setup import prepare
+from sim.outputs import OutputError, OutputLock, check_output
+from sim.record import Recorder, partial_path
+from sim.scenario import Scenario, load_scenario, resolve_path
+from sim.setup import map_file, prepare
 from sim.summary import Summary
 
 LOG_DIR = Path("logs")
@@ -33,12 +37,22 @@ def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
         changes.setdefault("run", {})["seed"] = args.seed
     if args.planner is not None:
         changes.setdefault("run", {})["planner"] = args.planner
-    return scenario.replace(**changes) if changes else scenario  # type: ignore[arg-type]
+    if not changes:
+        return scenario
+    flags = " ".join(f"--{flag} {getattr(args, attribute)}" for flag, attribute in OVERRIDE_FLAGS
+                     if getattr(args, attribute, None) is not None)  # fmt: skip
+    return scenario.replace(source=flags, **changes)  # type: ignore[arg-type]
+
+
+OVERRIDE_FLAGS = (("map", "map_path"), ("robots", "robots"), ("rc", "rc"), ("rs", "rs"), ("seed", "seed"),
+                  ("planner", "planner"))  # fmt: skip
+"""Flag -> argparse attribute of the scenario overrides, named in their errors."""
 
 
 def default_recording_path(scenario: Scenario) -> Path:
-    """``logs/<scenario>-seed<S>.rrd``."""
-    return LOG_DIR / f"{scenario.name}-seed{scenario.run.seed}.rrd"
+    """``logs/<scenario>-seed<S>.rrd``, the name made safe: a name never leads out of ``logs/``."""
+    safe = re.sub(r"[^A-Za-z0-9._+-]+", "_", scenario.name).lstrip(".") or "scenario"
+    return LOG_DIR / f"{safe[:100]}-seed{scenario.run.seed}.rrd"
 
 
 def print_summary(summary: Summary, recording: Path | None) -> None:
@@ -63,11 +77,39 @@ def print_summary(summary: Summary, recording: Path | None) -> None:
         print(f"\nview the run:  rerun {recording}")
 
 
+def _inputs(args: argparse.Namespace, scenario: Scenario, source: str) -> list[Path]:
+    """The files a run reads (its scenario and map file): no output may be one of them."""
+    inputs = [resolve_path(args.scenario)] if args.scenario else []
+    if scenario.world.path is not None:
+        inputs.append(map_file(scenario.world, source))
+    return inputs
+
+
 def run_command(args: argparse.Namespace) -> int:
-    """Run one episode as the CLI asked; return the exit status."""
+    """Run one episode as the CLI asked; return the exit status.
+
+    Every output is checked and locked before the run starts; the recording and the
+    summary are written whole (see :mod:`sim.outputs`), also at Ctrl-C or SIGTERM.
+    """
     source = args.scenario or "paper-sparse (built in)"
     scenario = apply_overrides(load_scenario(args.scenario), args)
     setup = prepare(scenario, source)
+    recording = None if args.no_record else (args.out or default_recording_path(scenario))
+    inputs = _inputs(args, scenario, source)
+    if recording is not None:
+        check_output(recording, "--out", (".rrd",), inputs)
+        inputs.append(partial_path(recording))
+    if args.summary is not None:
+        check_output(args.summary, "--summary", (".json",), [*inputs, recording])
+    with contextlib.ExitStack() as locks:
+        for path, flag in ((recording, "--out"), (args.summary, "--summary")):
+            if path is not None:
+                locks.enter_context(OutputLock(path, flag))
+        return _run_locked(args, setup, recording)
+
+
+def _run_locked(args: argparse.Namespace, setup: object, recording: Path | None) -> int:
+    scenario = setup.scenario  # type: ignore[attr-defined]
     target = scenario.run.coverage_target
     bar = tqdm(total=round(100 * target), disable=args.quiet, unit="%", file=sys.stderr, mininterval=0.5,
                bar_format="{desc} {bar} {n}/{total}% coverage [{elapsed}]")  # fmt: skip
@@ -76,25 +118,39 @@ def run_command(args: argparse.Namespace) -> int:
         bar.set_description(f"iteration {progress.iteration:>4}", refresh=False)
         bar.update(min(round(100 * progress.coverage), bar.total) - bar.n)
 
-    episode = Episode(setup, on_progress=show)  # validates the run before any file is written
-    recording = None if args.no_record else (args.out or default_recording_path(scenario))
-    if recording is not None:
-        episode.recorder = Recorder(recording, f"{scenario.name}:{scenario.run.seed}", scenario.pack.radius)
-    interrupted = False
-    try:
-        episode.run()
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        bar.close()
-        if episode.recorder is not None:
-            episode.recorder.close()
-        if args.summary:
-            episode.summary.write(args.summary)
-    if interrupted:
+    episode = Episode(setup, on_progress=show)  # type: ignore[arg-type]
+    interrupted, failures = False, []
+    # From here a signal only stops the episode at its next step: closing the
+    # recording and writing the summary are never cut short.
+    with interrupt.deferred():
+        try:
+            if recording is not None:
+                episode.recorder = Recorder(recording, scenario.to_toml(), scenario.pack.radius)
+            episode.run()
+        except KeyboardInterrupt:
+            interrupted = True
+        except OutputError as error:
+            failures.append(str(error))
+        finally:
+            bar.close()
+            if episode.recorder is not None:
+                try:
+                    episode.recorder.close()
+                except OutputError as error:
+                    failures[:] = [str(error)]
+            if args.summary:
+                try:
+                    episode.summary.write(args.summary)
+                except OutputError as error:
+                    failures.append(str(error))
+    if failures:
+        print(f"packexplore: error: {failures[0]}", file=sys.stderr)
+        return 1
+    if interrupted or interrupt.requested():
         where = f"; {recording} holds every step up to here" if recording else ""
-        print(f"packexplore: interrupted at iteration {episode.summary.iterations}{where}", file=sys.stderr)
-        return 130
+        print(f"packexplore: interrupted at iteration {episode.summary.iterations} by {interrupt.signal_name()}{where}",
+              file=sys.stderr)  # fmt: skip
+        return interrupt.exit_status()
     if not args.quiet:
         print_summary(episode.summary, recording)
     return 0

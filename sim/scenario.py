@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import tomllib
 import types
 import typing
@@ -38,6 +39,9 @@ SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 """Where named scenarios (``packexplore run paper-dense``) are looked up."""
 
 DEFAULT_NAME = "paper-sparse"
+
+MAX_SCENARIO_BYTES = 16 << 20
+"""A scenario is a page of TOML (polygons make it longer); larger files are refused unread."""
 
 
 class ScenarioError(ValueError):
@@ -104,6 +108,10 @@ def _unknown_key(key: str, known: typing.Iterable[str], where: str) -> ScenarioE
     return ScenarioError(f"{where}: unknown key {key!r}; {hint}")
 
 
+MAX_INT = 2**63 - 1
+"""Largest integer a scenario key takes (TOML's own limit; results tables store int64)."""
+
+
 def _type_name(kind: Any) -> str:
     origin = typing.get_origin(kind)
     if origin in (types.UnionType, typing.Union):
@@ -113,7 +121,8 @@ def _type_name(kind: Any) -> str:
         if len(args) == 2 and args[1] is Ellipsis:
             return f"a list of ({_type_name(args[0])})"
         return f"a list of {len(args)} ({', '.join(_type_name(a) for a in args)})"
-    return {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(kind, str(kind))
+    names = {int: "an integer", float: "a finite number", bool: "true or false", str: "a string"}
+    return names.get(kind, str(kind))
 
 
 def _coerce(value: Any, kind: Any) -> Any:
@@ -142,12 +151,12 @@ def _coerce(value: Any, kind: Any) -> Any:
             raise TypeError
         return value
     if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, int) or abs(value) > MAX_INT:
             raise TypeError
         return value
     if kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise TypeError
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise TypeError  # TOML has inf and nan; no quantity here is infinite
         return float(value)
     if kind is str:
         if not isinstance(value, str):
@@ -182,15 +191,19 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
         if key not in known:
             raise _unknown_key(key, known, source)
     name = data.get("name", Path(source).stem if source.endswith(".toml") else DEFAULT_NAME)
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(f"{source}: name = {name!r}: expected a non-empty string")
+    if not isinstance(name, str) or not name.strip() or len(name) > 200 or not name.isprintable():
+        raise ScenarioError(f"{source}: name = {name!r}: expected a non-empty printable string of at most 200 characters")
     sections = {
         attribute: _build_table(
             typing.get_type_hints(Scenario)[attribute], data.get(table, {}), f"{source}: [{table}]"
         )
         for table, attribute in TABLES.items()
     }
-    return Scenario(name=name, **sections)
+    scenario = Scenario(name=name, **sections)
+    from sim.validate import check_scenario  # it imports this module
+
+    check_scenario(scenario, source)
+    return scenario
 
 
 def resolve_path(spec: str | Path) -> Path:
@@ -212,6 +225,8 @@ def load_scenario(spec: str | Path | None = None) -> Scenario:
     if spec is None:
         return Scenario()
     path = resolve_path(spec)
+    if path.stat().st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: {path.stat().st_size} bytes; a scenario file is at most {MAX_SCENARIO_BYTES}")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as error:

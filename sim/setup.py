@@ -25,6 +25,7 @@ from sim.coverage import FOUR_CONNECTED, Region, unreachable_regions
 from sim.mapgen import generate
 from sim.maps import FileMap, MapError, MapFrame, load_map
 from sim.scenario import SCENARIO_DIR, Scenario, ScenarioError
+from sim.validate import check_world
 from sim.world import World, WorldError, validate_obstacle
 
 FORMATION_CLEARANCE = 1.5
@@ -194,6 +195,7 @@ def prepare(scenario: Scenario, source: str = "<scenario>") -> Setup:
     """Build the world and start positions of ``scenario`` and check them."""
     file_map = load_file_map(scenario.world, source) if scenario.world.path is not None else None
     world = build_world(scenario.world, source, file_map.world if file_map is not None else None)
+    check_world(scenario, world.width, world.height, source)
     if scenario.pack.starts is not None:
         starts = np.asarray(scenario.pack.starts, dtype=float)
     elif file_map is not None:

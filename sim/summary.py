@@ -85,6 +85,7 @@ class Summary:
         return data
 
     def write(self, path: Path) -> None:
-        """Write the summary as indented JSON."""
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        """Write the summary as indented JSON, whole (a temporary file renamed into place)."""
+        from sim.outputs import write_text
+
+        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n")

@@ -69,6 +69,13 @@ class TrajOptConfig:
             raise ValueError(f"TrajOptConfig.intervals_per_segment: {self.intervals_per_segment} must be >= 1")
         if self.max_iterations < 1:
             raise ValueError(f"TrajOptConfig.max_iterations: {self.max_iterations} must be >= 1")
+        if self.intervals_per_segment > 64 or self.max_iterations > 100_000:  # the NLP's size and time
+            raise ValueError("TrajOptConfig.intervals_per_segment <= 64 and max_iterations <= 100000 expected, got "
+                             f"{self.intervals_per_segment} and {self.max_iterations}")  # fmt: skip
+        if self.check_step is not None and not 1e-4 <= self.check_step <= 10:
+            raise ValueError(f"TrajOptConfig.check_step: {self.check_step} must be in [0.0001, 10] seconds, or omitted")
+        if not 0 <= self.tolerance <= 1:
+            raise ValueError(f"TrajOptConfig.tolerance: {self.tolerance} must be in [0, 1]")
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,8 @@ def _cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     [
         (("run", "no/such/file.toml"), "no such file"),
         (("run", "--robots", "0"), "--robots 0: expected an integer >= 1"),
-        (("run", "--rc", "-1"), "--rc -1: expected a number > 0"),
-        (("run", "--rs", "abc"), "--rs 'abc': expected a number > 0"),
+        (("run", "--rc", "-1"), "--rc -1: expected a finite number > 0"),
+        (("run", "--rs", "abc"), "--rs 'abc': expected a finite number > 0"),
         (("run", "--planner", "teleport"), "[run] planner = 'teleport'"),
     ],
 )

@@ -48,12 +48,11 @@ def test_a_pushed_robot_halts_the_pack_without_breaking_a_link():
 
 
 def test_a_deviation_limit_the_margin_cannot_cover_is_refused():
-    scenario = load_scenario("paper-sparse").replace(run={"deviation_limit": 5.0})
+    # refused when the scenario is parsed, so `check` refuses it too
     with pytest.raises(ScenarioError, match=r"\[run\] deviation_limit = 5: a halt could break a link; need 2\*\(deviation_limit"):
-        Episode(prepare(scenario))
+        load_scenario("paper-sparse").replace(run={"deviation_limit": 5.0})
 
 
 def test_an_unknown_planner_is_refused():
-    scenario = load_scenario("paper-sparse").replace(run={"planner": "teleport"})
-    with pytest.raises(ScenarioError, match=r"\[run\] planner = 'teleport'"):
-        Episode(prepare(scenario))
+    with pytest.raises(ScenarioError, match=r"\[run\] planner = 'teleport': expected one of fixed-base, frontier"):
+        load_scenario("paper-sparse").replace(run={"planner": "teleport"})

@@ -40,16 +40,16 @@ def test_every_shipped_scenario_prepares():
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("[comm]\nrange = 0\n", r"\[comm\] range=0: a number > 0"),
-        ("[sensing]\nrange = -5\n", r"\[sensing\] range=-5: a number > 0"),
-        ("[pack]\ncount = 0\n", r"\[pack\] count=0: an integer >= 1"),
+        ("[comm]\nrange = 0\n", r"\[comm\] range=0: a number in \(0, 1e\+06\]"),
+        ("[sensing]\nrange = -5\n", r"\[sensing\] range=-5: a number in \(0, 1e\+06\]"),
+        ("[pack]\ncount = 0\n", r"\[pack\] count=0: an integer from 1 to 256"),
         ("[pack]\ncount = 2.5\n", r"\[pack\] count = 2.5: expected an integer"),
-        ("[pack]\nradius = 'big'\n", r"\[pack\] radius = 'big': expected a number"),
+        ("[pack]\nradius = 'big'\n", r"\[pack\] radius = 'big': expected a finite number"),
         ("[map]\ngenerator = 'forest'\n", r"\[map\] generator='forest': one of sparse, dense"),
         ("[comm]\nrnage = 30\n", r"\[comm\]: unknown key 'rnage'; did you mean 'range'\?"),
         ("[pakc]\ncount = 3\n", r"unknown key 'pakc'; did you mean 'pack'\?"),
         ("[planner]\nmargin = 1.5\n", r"\[planner\] margin=1.5"),
-        ("[run]\nphysics_dt = -1\n", r"\[run\] physics_dt=-1: a number > 0"),
+        ("[run]\nphysics_dt = -1\n", r"\[run\] physics_dt=-1: seconds from 0.001 to 1"),
         ("[pack]\ncount = 2\nstarts = [[1, 2]]\n", r"\[pack\] starts='1 positions': exactly count=2"),
     ],
 )
@@ -95,7 +95,7 @@ def test_cli_check_rejects_a_bad_scenario_in_one_line(tmp_path):
     result = _cli("check", str(path))
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
-    assert "[comm] range=-1: a number > 0" in result.stderr
+    assert "[comm] range=-1: a number in (0, 1e+06]" in result.stderr
 
 
 def test_cli_rejects_a_missing_file_and_a_bad_flag():

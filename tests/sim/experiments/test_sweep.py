@@ -167,15 +167,20 @@ def test_a_partial_last_line_is_dropped_on_restart(tmp_path):
     table.append({"key": "a", "planner": "pack", "status": "ok"})
     with path.open("a", encoding="utf-8") as file:
         file.write("b,pack,sc")  # killed mid-row
-    assert ResultsTable(path).done_keys() == {"a"}
-    assert path.read_text(encoding="utf-8").count("\n") == 2
+    before = path.read_bytes()
+    reopened = ResultsTable(path)
+    assert reopened.done_keys() == {"a"}
+    assert path.read_bytes() == before  # reading never writes
+    reopened.append({"key": "c", "planner": "pack", "status": "ok"})  # the writer repairs, then appends
+    assert ResultsTable(path).done_keys() == {"a", "c"}
+    assert path.read_text(encoding="utf-8").count("\n") == 3 and "b,pack,sc" not in path.read_text()
     assert len(COLUMNS) == len(set(COLUMNS))
 
 
 def test_grid_files_and_lists_are_checked():
     with pytest.raises(ScenarioError, match="unknown key 'robot'; did you mean 'robots'"):
         grid_from_dict({"robot": [2]}, "g.toml")
-    with pytest.raises(ScenarioError, match=r"g.toml: rc = \[0\]: expected a non-empty list of numbers > 0"):
+    with pytest.raises(ScenarioError, match=r"g.toml: rc = \[0\]: expected a non-empty list of finite numbers > 0"):
         grid_from_dict({"rc": [0]}, "g.toml")
     assert parse_list("0-3,7", int, "--seeds") == (0, 1, 2, 3, 7)
     with pytest.raises(ScenarioError, match="--robots 'two'"):

@@ -1,0 +1,67 @@
+"""The checks that span tables: one function, used by ``check``, ``run`` and every sweep key.
+
+Each table checks its own fields (``__post_init__`` of the config dataclasses, and
+:mod:`sim.scenario` refuses non-finite numbers); what needs two tables at once is
+checked here, so that ``packexplore check`` accepts exactly what ``packexplore run``
+runs. :func:`check_scenario` needs no map file and runs when a scenario is parsed
+(also for every key of a sweep grid, before the first run); :func:`check_world`
+runs once the world is built, when a map file's size is known.
+
+Sizes are bounded by what one run can hold (the README states the same bounds):
+
+- the map: at most ``MAX_CELLS`` = 8192^2 cells (``[map] width * height``, or a map
+  file's raster at ``[map] scale``); the belief, coverage and clearance grids take
+  about 30 bytes a cell, so 2 GB at the bound;
+- the robots: at most ``sim.config.MAX_ROBOTS`` (256); the trajectory NLP and the pairwise distances
+  grow as N^2;
+- R_s: at most the map diagonal (a longer ray sees nothing more), so a scan has at
+  most ``ceil(2 pi R_s)`` = 72,800 rays on the largest map.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sim.scenario import Scenario, ScenarioError
+
+
+def check_scenario(scenario: Scenario, source: str) -> None:
+    """Raise a one-line :class:`ScenarioError` for values that tables cannot check alone."""
+    import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
+    from planner.interface import known_planners
+
+    run, pack, world = scenario.run, scenario.pack, scenario.world
+    planners = known_planners()
+    if run.planner not in planners:
+        raise ScenarioError(f"{source}: [run] planner = {run.planner!r}: expected one of {', '.join(planners)}")
+    step = pack.max_speed * run.physics_dt
+    if step >= pack.radius:
+        raise ScenarioError(
+            f"{source}: [run] physics_dt = {run.physics_dt:g}: a robot would move max_speed*physics_dt = {step:g} "
+            f"per step, expected below [pack] radius = {pack.radius:g} (so it cannot tunnel through a wall)"
+        )
+    needed = 2 * (run.deviation_limit + step)
+    budget = scenario.comm.range * scenario.planner.transit_margin
+    if needed > budget + 1e-9:
+        raise ScenarioError(
+            f"{source}: [run] deviation_limit = {run.deviation_limit:g}: a halt could break a link; need "
+            f"2*(deviation_limit + max_speed*physics_dt) = {needed:g} <= [comm] range * [planner] transit_margin "
+            f"= {budget:g}"
+        )
+    if world.path is None:
+        check_sensing_range(scenario, world.width, world.height, source)
+
+
+def check_sensing_range(scenario: Scenario, width: int, height: int, source: str) -> None:
+    """R_s at most the diagonal of a ``width`` x ``height`` map."""
+    diagonal = math.hypot(width, height)
+    if scenario.sensing.range > diagonal:
+        raise ScenarioError(
+            f"{source}: [sensing] range = {scenario.sensing.range:g}: expected at most the map diagonal "
+            f"{diagonal:.0f} ({width}x{height} map)"
+        )
+
+
+def check_world(scenario: Scenario, width: int, height: int, source: str) -> None:
+    """The checks that need the built world's size (a map file's is known only once loaded)."""
+    check_sensing_range(scenario, width, height, source)
