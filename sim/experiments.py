@@ -166,18 +166,23 @@ def _number(value: Any) -> bool:
 def parse_list(text: str, kind: type, flag: str) -> tuple[Any, ...]:
     """``"2,5,7"`` or a range ``"0-4"`` (integers) into a tuple; one-line error otherwise."""
     items: list[Any] = []
+    too_long = None
     try:
         for part in text.split(","):
             part = part.strip()
             if kind is int and "-" in part[1:]:
                 low, high = part.split("-", 1) if not part.startswith("-") else (part, part)
-                if int(high) - int(low) >= MAX_VALUES:
-                    raise ScenarioError(f"{flag} {text!r}: the range {part} has more than {MAX_VALUES} values")
-                items.extend(range(int(low), int(high) + 1))
+                span = range(int(low), int(high) + 1)
+                if len(span) > MAX_VALUES:
+                    too_long = part
+                    break
+                items.extend(span)
             elif part:
                 items.append(kind(part))
     except ValueError:
         raise ScenarioError(f"{flag} {text!r}: expected a comma-separated list of {kind.__name__}s") from None
+    if too_long is not None:
+        raise ScenarioError(f"{flag} {text!r}: the range {too_long} has more than {MAX_VALUES} values")
     if not items:
         raise ScenarioError(f"{flag} {text!r}: expected at least one value")
     return tuple(items)

@@ -51,6 +51,11 @@ def _number(data: dict[str, Any], key: str, default: float | None, source: str) 
     value = data.get(key, default)
     if value is None:
         raise MapError(f"{source}: {key}: missing; expected a number")
+    if isinstance(value, str):  # YAML 1.1 reads 5e-2 (no dot) as a string; ROS's yaml-cpp reads a number
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise MapError(f"{source}: {key} = {value!r}: expected a number") from None
     if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
         raise MapError(f"{source}: {key} = {value!r}: expected a number")
     return float(value)
@@ -91,9 +96,9 @@ def load_ros(path: Path, config: WorldConfig, source: str | None = None) -> Occu
     if resolution <= 0:
         raise MapError(f"{source}: resolution = {resolution:g}: expected metres per pixel > 0")
     origin = data.get("origin", [0.0, 0.0, 0.0])
-    if not (isinstance(origin, list) and len(origin) in (2, 3)):
-        raise MapError(f"{source}: origin = {origin!r}: expected [x, y, yaw]")
-    pose = tuple(_number({"origin": v}, "origin", None, source) for v in origin) + (0.0,) * (3 - len(origin))
+    if not (isinstance(origin, list) and len(origin) == 3):  # map_server requires all three
+        raise MapError(f"{source}: origin = {origin!r}: expected [x, y, yaw], three numbers")
+    pose = tuple(_number({"origin": v}, "origin", None, source) for v in origin)
     negate = data.get("negate", 0)
     if negate not in (0, 1) or isinstance(negate, float):
         raise MapError(f"{source}: negate = {negate!r}: expected 0 or 1")
