@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -169,13 +170,27 @@ def main(argv: list[str] | None = None) -> int:
     # A process started in the background by a non-interactive shell inherits SIGINT
     # as ignored, and ipopt swallows it during a solve; a run must still stop cleanly.
     previous = interrupt.install()
+    # rerun's writer logs its own lines when a write fails; packexplore reports every
+    # failure itself in one line, so they are off unless RUST_LOG asks for them.
+    os.environ.setdefault("RUST_LOG", "off")
+    hard_exit = False
     try:
-        return _dispatch(argv)
-    except KeyboardInterrupt:  # during start-up; a run reports its own interrupt
+        status = _dispatch(argv)
+    except KeyboardInterrupt:  # during start-up, before any output is open; a run reports its own
         print(f"packexplore: interrupted by {interrupt.signal_name()}", file=sys.stderr)
-        return interrupt.exit_status()
+        status = interrupt.exit_status()
+        # A KeyboardInterrupt inside an extension's import can leave the interpreter set
+        # to kill itself with SIGINT at exit, which would turn 143 into -2.
+        hard_exit = True
     finally:
         interrupt.restore(previous)
+    record = sys.modules.get("sim.record")
+    if hard_exit or (record is not None and getattr(record, "writer_failed", bool)()):
+        # ...and after a failed recording write rerun's exit hook would wait forever.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
 
 
 def _dispatch(argv: list[str] | None) -> int:

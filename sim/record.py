@@ -64,6 +64,9 @@ APPLICATION_ID = "packexplore"
 DETERMINISTIC_BATCHING = rr.ChunkBatcherConfig(flush_tick=86400.0, flush_num_bytes=2**40, flush_num_rows=256)
 """Chunks are cut by row count and by the explicit flush after every iteration, never by
 wall-clock ticks, so the same run always produces the same chunks."""
+FLUSH_TIMEOUT_S = 10.0
+"""A flush (one iteration's data, well under a megabyte) that takes longer has failed: rerun's
+file writer thread has died (disk full), and without a timeout the flush would wait forever."""
 FRONTIER_CLASS = 3
 ANNOTATIONS = rr.AnnotationContext(
     [
@@ -233,10 +236,11 @@ class Recorder:
             raise OutputError(self.failure)
         self._send_steps()
         try:
-            self.stream.flush()
+            self.stream.flush(timeout_sec=FLUSH_TIMEOUT_S)  # a dead writer thread makes a flush wait forever
             size = os.path.getsize(self.partial)
         except (RuntimeError, OSError) as error:  # rerun's writer thread died: ENOSPC, EIO
             self.failure = f"{self.path}: recording could not be written ({_reason(error, self.partial)})"
+            self.failure += "" if "space" in self.failure else " (rerun's file writer stopped)"
             raise OutputError(self.failure) from None
         self._flushed_bytes = size
         self.flushed_iteration = self._iteration
@@ -248,14 +252,25 @@ class Recorder:
             OutputError: a write failed; the file was cut back to the last flush and
                 renamed into place all the same.
         """
+        global _writer_failed
         try:
             self.flush()
         except OutputError:
             pass
-        try:
-            self.stream.disconnect()
-        except RuntimeError as error:
-            self.failure = self.failure or f"{self.path}: recording could not be written ({error})"
+        if self.failure is None:
+            try:
+                self.stream.disconnect()
+            except RuntimeError as error:
+                self.failure = f"{self.path}: recording could not be written ({_reason(error, self.partial)})"
+                _writer_failed = True
+                _dead_streams.append(self.stream)
+        else:
+            # After a failed write, disconnecting, dropping the stream and rerun's own
+            # exit hook would each wait forever on the dead writer thread: keep the
+            # stream alive until the process ends with os._exit (sim/cli.py).
+            _writer_failed = True
+            _dead_streams.append(self.stream)
+            rr.unregister_shutdown()
         if self.failure is not None:
             with open(self.partial, "r+b") as file:  # drop the half-written message after the last flush
                 file.truncate(self._flushed_bytes)
@@ -263,6 +278,18 @@ class Recorder:
         if self.failure is not None:
             kept = f"iteration {self.flushed_iteration}" if self.flushed_iteration is not None else "the start"
             raise OutputError(f"{self.failure}; it holds every step up to {kept}")
+
+
+_writer_failed = False
+_dead_streams: list[rr.RecordingStream] = []
+
+
+def writer_failed() -> bool:
+    """Whether a recording's writer died in this process; rerun's threads then block a normal exit.
+
+    The CLI then ends with ``os._exit`` once its message is printed and every file is closed.
+    """
+    return _writer_failed
 
 
 def partial_path(path: Path) -> Path:

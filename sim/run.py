@@ -131,6 +131,7 @@ def _run_locked(args: argparse.Namespace, setup: object, recording: Path | None)
             interrupted = True
         except OutputError as error:
             failures.append(str(error))
+            episode.summary.termination = "recording failed"
         finally:
             bar.close()
             if episode.recorder is not None:

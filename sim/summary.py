@@ -19,7 +19,7 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
 ``nlp``                         ``solves``, ``failures``, ``fallbacks``, ``median_ms``
 ``wall_s``                      wall-clock seconds of the episode
 ``termination``                 ``coverage target reached`` | ``no reachable frontier`` |
-                                ``max iterations`` | ``interrupted``
+                                ``max iterations`` | ``interrupted`` | ``recording failed``
 =============================== ==============================================================
 
 ``wall_s`` and ``nlp.median_ms`` are measurements of this machine; everything else is

@@ -68,12 +68,13 @@ def test_run_prints_the_view_command(tmp_path):
 @pytest.mark.slow
 def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
     out = tmp_path / "interrupted.rrd"
+    partial = tmp_path / "interrupted.partial.rrd"  # the stream, renamed to `out` when it is closed
     process = subprocess.Popen(
         [sys.executable, "-m", "sim.cli", "run", "--out", str(out), "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )  # fmt: skip
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 200_000):
+    while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 200_000):
         time.sleep(0.2)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
@@ -81,6 +82,7 @@ def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
     assert "interrupted at iteration" in stderr and "Traceback" not in stderr
     # our message is the last line; ipopt may print one warning of its own before it
     assert stderr.strip().splitlines()[-1].startswith("packexplore: interrupted at iteration")
+    assert not partial.exists()
     assert rrd("verify", str(out)).returncode == 0
     positions = robot_positions(out)
     assert len(positions) > 10
@@ -105,14 +107,17 @@ def test_a_killed_run_leaves_a_readable_recording_of_every_flushed_step(tmp_path
     from sim.record import read_recording
 
     out = tmp_path / "killed.rrd"
+    out.write_bytes(b"an earlier recording")
+    partial = tmp_path / "killed.partial.rrd"
     process = subprocess.Popen([sys.executable, "-m", "sim.cli", "run", "--out", str(out), "--quiet"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 500_000):
+    while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 500_000):
         time.sleep(0.2)
     process.kill()
     process.wait(timeout=30)
-    run = read_recording(out)  # no footer, so `rrd verify` refuses it, but it streams
+    assert out.read_bytes() == b"an earlier recording"  # replaced only by a closed recording
+    run = read_recording(partial)  # no footer, so `rrd verify` refuses it, but it streams
     assert len(run.steps) > 10
     assert (run.steps == range(len(run.steps))).all()
     assert run.belief is not None and run.config_toml
