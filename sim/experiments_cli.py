@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -88,13 +89,15 @@ def _grids(args: argparse.Namespace) -> list[Grid]:
             raise ScenarioError(f"--max-iterations {args.max_iterations}: expected an integer from 1 to {MAX_ITERATIONS}")
         planners = changes["planners"] or tuple(p for grid in grids for p in grid.planners)
         changes["max_iterations"] = dict.fromkeys(planners, args.max_iterations)
-    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
-        raise ScenarioError(f"--workers {args.workers}: expected an integer from 1 to {MAX_WORKERS}")
+    most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if args.workers is not None and not 1 <= args.workers <= most:
+        raise ScenarioError(f"--workers {args.workers}: expected an integer from 1 to {most} "
+                            f"({MAX_WORKERS_PER_CORE} per core)")  # fmt: skip
     return [with_overrides(grid, FLAGS, **changes) for grid in grids]
 
 
-MAX_WORKERS = 1024
-"""Most worker processes (each holds a whole run in memory)."""
+MAX_WORKERS_PER_CORE = 4
+"""Most worker processes per core: each holds a whole run (a few hundred MB) in memory."""
 
 
 def sweep_command(args: argparse.Namespace) -> int:

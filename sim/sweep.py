@@ -36,6 +36,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import os
 import sys
 import time
@@ -76,6 +77,8 @@ _INT = {"robots", "seed", "iterations", *(f"it_{level}" for level in COVERAGE_LE
 _FLOAT = {"rc", "coverage_final", "sim_time", "path_length_total", "min_link_margin", "nlp_median_ms", "wall_s",
           "rs", "robot_radius", "coverage_target", "wall_limit"}  # fmt: skip
 WALL_LIMIT = "wall limit"
+MAX_RUNS = 1_000_000
+"""Most runs one sweep may hold (each key's scenario is built before the first run)."""
 
 
 class _WallLimit(Exception):
@@ -120,6 +123,10 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
 
     tasks: dict[str, dict[str, Any]] = {}
     bases: dict[str, Scenario] = {}
+    grids = list(grids)
+    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds))) for g in grids)
+    if count > MAX_RUNS:
+        raise ScenarioError(f"sweep: {count} runs in the grid; at most {MAX_RUNS} are accepted")
     for grid in grids:
         for key in grid.keys():
             if str(key) in tasks:
@@ -201,6 +208,22 @@ def _from_text(column: str, text: str) -> Any:
     if column in _FLOAT:
         return float(text)
     return text
+
+
+REQUIRED = {
+    "ok": (*KEY_COLUMNS, "iterations", "coverage_final", "connectivity_violations", "wall_s"),
+    "error": ("key",),
+}
+"""Columns a row of each status must fill (the figures read them)."""
+JSON_COLUMNS = ("path_length_per_robot", "coverage_trace")
+
+
+def _json_numbers(text: Any) -> bool:
+    try:
+        value = json.loads(text)
+    except (TypeError, ValueError):
+        return False
+    return isinstance(value, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
 
 
 class ResultsTable:
@@ -317,6 +340,12 @@ class ResultsTable:
                 raise ScenarioError(f"{self.path}: {where}: key = {row.get('key')!r}: expected a run key")
             if row.get("status") not in STATUSES:
                 raise ScenarioError(f"{self.path}: {where}: status = {row.get('status')!r}: expected ok or error")
+            for column in REQUIRED[row["status"]]:
+                if row.get(column) is None:
+                    raise ScenarioError(f"{self.path}: {where}: {column} is empty; a {row['status']} row needs it")
+            for column in JSON_COLUMNS:
+                if row.get(column) is not None and not _json_numbers(row[column]):
+                    raise ScenarioError(f"{self.path}: {where}: {column} = {row[column][:40]!r}: expected a JSON list of numbers")
             if row["key"] in seen:
                 raise ScenarioError(
                     f"{self.path}: {where}: key {row['key']!r} is also in {seen[row['key']]}; "

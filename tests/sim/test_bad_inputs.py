@@ -269,6 +269,11 @@ case("figures-non-number", "figures r.csv --out figs", "r.csv: line 2: rc = 'wid
 case("figures-duplicate-key", "figures r.csv --out figs", "r.csv: line 3: key", r__csv=_table("{ROW}", "{ROW}"))
 case("figures-bad-status", "figures r.csv --out figs", "r.csv: line 2: status = 'maybe'",
      r__csv=_table("{ROW_BAD_STATUS}"))  # fmt: skip
+case("figures-trace-not-json", "figures r.csv --out figs", "r.csv: line 2: coverage_trace = 'up'",
+     r__csv=_table("{ROW_BAD_TRACE}"))  # fmt: skip
+case("figures-ok-row-without-iterations", "figures r.csv --out figs", "r.csv: line 2: iterations is empty",
+     r__csv=_table("{ROW_NO_ITERATIONS}"))  # fmt: skip
+case("figures-row-without-rc", "figures r.csv --out figs", "r.csv: line 2: rc is empty", r__csv=_table("{ROW_NO_RC}"))
 case("figures-empty-parquet", "figures r.parquet --out figs", "r.parquet: not a readable Parquet", r__parquet=b"")
 case("figures-random-parquet", "figures r.parquet --out figs", "r.parquet: not a readable Parquet",
      r__parquet=b"PAR1" + os.urandom(300) + b"PAR1")  # fmt: skip
@@ -303,6 +308,8 @@ for _name, _extra, _needle in [
     ("target-nan", ("--coverage-target", "nan"), "--coverage-target: coverage_target = nan"),
     ("target-big", ("--coverage-target", "2"), "--coverage-target: coverage_target = 2.0"),
     ("workers-zero", ("--workers", "0"), "--workers 0"),
+    ("workers-many", ("--workers", "100000"), "--workers 100000"),
+    ("grid-too-big", ("--seeds", "0-9999", "--robots", "1-200", "--rc", "30,35"), "runs in the grid; at most"),
     ("executor", ("--executor", "cloud"), "invalid choice: 'cloud'"),
     ("out-suffix", ("--out", "r.txt"), "--out 'r.txt': expected a file name ending in .csv or .parquet"),
     ("out-dir", ("--out", "out_dir"), "--out 'out_dir': is a directory"),
@@ -391,6 +398,9 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
         "{ROW_BAD_FLOAT}": changed("rc", "wide").encode(),
         "{ROW_BAD_STATUS}": changed("status", "maybe").encode(),
         "{ROW_DONE}": done.encode(),
+        "{ROW_BAD_TRACE}": changed("coverage_trace", "up").encode(),
+        "{ROW_NO_ITERATIONS}": changed("iterations", "").encode(),
+        "{ROW_NO_RC}": changed("rc", "").encode(),
     }
 
 

@@ -44,6 +44,10 @@ def _grid(tiny: Path, **changes: object) -> Grid:
     return grid_from_dict(values)
 
 
+OK_ROW = {"planner": "pack", "scenario": "s", "robots": 2, "rc": 35.0, "seed": 0, "status": "ok", "iterations": 3,
+          "coverage_final": 0.5, "connectivity_violations": 0, "wall_s": 1.0}  # fmt: skip
+
+
 def _by_key(rows: list[dict]) -> dict[str, dict]:
     return {row["key"]: {column: row[column] for column in DETERMINISTIC_COLUMNS} for row in rows}
 
@@ -164,14 +168,14 @@ def test_a_table_of_another_layout_is_refused(tmp_path):
 def test_a_partial_last_line_is_dropped_on_restart(tmp_path):
     path = tmp_path / "r.csv"
     table = ResultsTable(path)
-    table.append({"key": "a", "planner": "pack", "status": "ok"})
+    table.append({**OK_ROW, "key": "a"})
     with path.open("a", encoding="utf-8") as file:
         file.write("b,pack,sc")  # killed mid-row
     before = path.read_bytes()
     reopened = ResultsTable(path)
     assert reopened.done_keys() == {"a"}
     assert path.read_bytes() == before  # reading never writes
-    reopened.append({"key": "c", "planner": "pack", "status": "ok"})  # the writer repairs, then appends
+    reopened.append({**OK_ROW, "key": "c"})  # the writer repairs, then appends
     assert ResultsTable(path).done_keys() == {"a", "c"}
     assert path.read_text(encoding="utf-8").count("\n") == 3 and "b,pack,sc" not in path.read_text()
     assert len(COLUMNS) == len(set(COLUMNS))
