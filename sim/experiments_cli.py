@@ -19,9 +19,16 @@ import time
 from pathlib import Path
 
 from sim import interrupt
-from sim.executors import EXECUTORS, make_executor
 from sim.config import MAX_ITERATIONS
-from sim.experiments import PRESETS, Grid, load_grid, parse_list, preset_grids, with_overrides
+from sim.executors import EXECUTORS, make_executor
+from sim.experiments import (
+    PRESETS,
+    Grid,
+    load_grid,
+    parse_list,
+    preset_grids,
+    with_overrides,
+)
 from sim.scenario import ScenarioError
 
 

@@ -219,7 +219,7 @@ def test_a_full_tmpfs_ends_a_run_and_a_sweep_cleanly(tmp_path):
 
 
 def test_a_row_that_cannot_be_written_stops_the_sweep_and_keeps_the_rows_before(tiny, capsys, monkeypatch):
-    import sim.sweep
+    import sim.results
 
     calls = {"count": 0}
     real_fsync = os.fsync
@@ -230,13 +230,13 @@ def test_a_row_that_cannot_be_written_stops_the_sweep_and_keeps_the_rows_before(
             raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(descriptor)
 
-    monkeypatch.setattr(sim.sweep.os, "fsync", fsync)
+    monkeypatch.setattr(sim.results.os, "fsync", fsync)
     code = main(["sweep", "--maps", "tiny.toml", "--planners", "pack", "--seeds", "0-4", "--executor", "serial",
                  "--quiet", "--out", "r.csv"])  # fmt: skip
     stderr = capsys.readouterr().err
     assert code == 1 and len(_lines(stderr)) == 1, stderr
     assert "could not be written (No space left on device); the 2 rows before it are kept" in stderr
-    monkeypatch.setattr(sim.sweep.os, "fsync", real_fsync)
+    monkeypatch.setattr(sim.results.os, "fsync", real_fsync)
     assert 2 <= len(read_results(Path("r.csv"))) <= 3  # the third row was written; only its fsync failed
     assert main(["sweep", "--maps", "tiny.toml", "--planners", "pack", "--seeds", "0-4", "--executor", "serial",
                  "--quiet", "--out", "r.csv"]) == 0  # fmt: skip
