@@ -14,7 +14,7 @@ from sim import interrupt
 from sim.loop import Episode, Progress
 from sim.outputs import OutputError, OutputLock, check_output
 from sim.record import Recorder, partial_path
-from sim.scenario import Scenario, load_scenario, resolve_path
+from sim.scenario import Scenario, ScenarioError, load_scenario, resolve_path
 from sim.setup import map_file, prepare
 from sim.summary import Summary
 
@@ -91,6 +91,8 @@ def run_command(args: argparse.Namespace) -> int:
     Every output is checked and locked before the run starts; the recording and the
     summary are written whole (see :mod:`sim.outputs`), also at Ctrl-C or SIGTERM.
     """
+    if args.no_record and args.out is not None:
+        raise ScenarioError(f"--out {str(args.out)!r} and --no-record: give one or the other")
     source = args.scenario or "paper-sparse (built in)"
     scenario = apply_overrides(load_scenario(args.scenario), args)
     setup = prepare(scenario, source)

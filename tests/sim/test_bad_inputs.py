@@ -200,6 +200,15 @@ case("run-missing-value", "run s.toml --rc", "argument --rc: expected one argume
 case("run-summary-is-map", "run h.toml --summary plan.json --no-record", "--summary 'plan.json': is an input",
      h__toml='name = "h"\n[map]\npath = "plan.json"\n',
      plan__json='{"verts": [[0, 0], [6, 0], [6, 6], [0, 6]], "bbox": {"min": [0, 0], "max": [6, 6]}}')  # fmt: skip
+case("run-out-and-no-record", "run s.toml --out r.rrd --no-record", "--out 'r.rrd' and --no-record", s__toml=TINY)
+case("run-logs-is-a-file", "run s.toml --quiet", "cannot write in 'logs'", s__toml=TINY, logs="not a folder")
+case("run-seed-hex", "run s.toml --seed 0x10", "--seed '0x10'", s__toml=TINY)
+case("run-count-beyond-int64", "check s.toml", "[pack] count = 99999999999999999999: expected an integer",
+     s__toml=_scenario("[pack]\ncount = 99999999999999999999"))  # fmt: skip
+case("run-name-too-long", "check s.toml", "expected a non-empty printable string of at most 200",
+     s__toml=_scenario(f"name = '{'x' * 201}'"))  # fmt: skip
+case("sweep-planners-empty", "sweep --maps s.toml --planners ,, --out r.csv", "--planners ',,'", s__toml=TINY)
+case("figures-out-holds-input", "figures figs/table.md --out figs", "figs/table.md", figs__keep="")
 case("run-out-locked", "run s.toml --out locked.rrd --quiet", "another packexplore process", s__toml=TINY)
 case("no-command", (), "the following arguments are required: command")
 case("unknown-command", "fly", "invalid choice: 'fly'")
