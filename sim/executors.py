@@ -142,10 +142,17 @@ class RayExecutor:
         self._start()
         remote = self.ray.remote(num_cpus=1, max_retries=0)(function)
         running = [remote.remote(task) for task in tasks]
-        while running:
-            done, running = self.ray.wait(running, num_returns=1)
-            for reference in done:
-                yield self.ray.get(reference)
+        try:
+            while running:
+                done, running = self.ray.wait(running, num_returns=1, timeout=POLL_S)
+                for reference in done:
+                    yield self.ray.get(reference)
+                if interrupt.requested():
+                    raise KeyboardInterrupt
+        except BaseException:  # Ctrl-C, SIGTERM, a row that cannot be written: no task is left running
+            for reference in running:
+                self.ray.cancel(reference, force=True)
+            raise
 
 
 def make_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:

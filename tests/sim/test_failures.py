@@ -141,11 +141,24 @@ def test_sigterm_ends_a_sweep_stops_its_workers_and_a_second_sweep_is_refused(ti
     assert len({row["key"] for row in rows}) == len(rows)
 
 
+def _handles_sigterm(pid: int) -> bool:
+    """Whether the process has a handler for SIGTERM (``sim.cli.main`` installs it first thing)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+    return False
+
+
 @pytest.mark.parametrize(("number", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-@pytest.mark.parametrize("delay", [0.15, 0.4])
+@pytest.mark.parametrize("delay", [0.0, 0.25])
 def test_an_interrupt_during_start_up_is_one_line(tmp_path, number, status, delay):
+    # Before main() runs there is only the interpreter's own start-up (tens of ms);
+    # the half second of imports and world building comes after the handlers are in.
     process = subprocess.Popen(_cli("run", "--out", str(tmp_path / "r.rrd"), "--quiet"), env=ENV,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 30
+    while not _handles_sigterm(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.002)
     time.sleep(delay)
     process.send_signal(number)
     _, stderr = process.communicate(timeout=60)
