@@ -112,7 +112,10 @@ class Recorder:
         self.stream = rr.RecordingStream(
             APPLICATION_ID, recording_id=recording_id, send_properties=False, batcher_config=DETERMINISTIC_BATCHING
         )
-        self.stream.save(self.partial, default_blueprint=blueprint())
+        try:
+            self.stream.save(self.partial, default_blueprint=blueprint())
+        except (RuntimeError, OSError) as error:
+            raise OutputError(f"{self.partial}: cannot be written ({_reason(error, self.partial)})") from None
         self._flushed_bytes = 0
         self.failure: str | None = None
         self.flushed_iteration: int | None = None

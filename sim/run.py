@@ -15,7 +15,7 @@ from sim.loop import Episode, Progress
 from sim.outputs import OutputError, OutputLock, check_output
 from sim.record import Recorder, partial_path
 from sim.scenario import Scenario, ScenarioError, load_scenario, resolve_path
-from sim.setup import map_file, prepare
+from sim.setup import Setup, map_file, prepare
 from sim.summary import Summary
 
 LOG_DIR = Path("logs")
@@ -110,8 +110,8 @@ def run_command(args: argparse.Namespace) -> int:
         return _run_locked(args, setup, recording)
 
 
-def _run_locked(args: argparse.Namespace, setup: object, recording: Path | None) -> int:
-    scenario = setup.scenario  # type: ignore[attr-defined]
+def _run_locked(args: argparse.Namespace, setup: Setup, recording: Path | None) -> int:
+    scenario = setup.scenario
     target = scenario.run.coverage_target
     bar = tqdm(total=round(100 * target), disable=args.quiet, unit="%", file=sys.stderr, mininterval=0.5,
                bar_format="{desc} {bar} {n}/{total}% coverage [{elapsed}]")  # fmt: skip
@@ -120,8 +120,8 @@ def _run_locked(args: argparse.Namespace, setup: object, recording: Path | None)
         bar.set_description(f"iteration {progress.iteration:>4}", refresh=False)
         bar.update(min(round(100 * progress.coverage), bar.total) - bar.n)
 
-    episode = Episode(setup, on_progress=show)  # type: ignore[arg-type]
-    interrupted, failures = False, []
+    episode = Episode(setup, on_progress=show)
+    interrupted, failures = False, list[str]()
     # From here a signal only stops the episode at its next step: closing the
     # recording and writing the summary are never cut short.
     with interrupt.deferred():
