@@ -13,9 +13,9 @@ matrix and ``minimum_spanning_tree`` cost ten times that at this size.
 
 from __future__ import annotations
 
-import numpy as np
 from functools import lru_cache
 
+import numpy as np
 from scipy.spatial.distance import pdist, squareform
 
 from planner.types import Edges, Points2D

@@ -150,7 +150,8 @@ class OutputLock:
                 owner = os.read(descriptor, 32).decode("ascii", "replace").strip() or "?"
                 os.close(descriptor)
                 if error.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
-                    raise ScenarioError(f"{self.what} {str(self.path)!r}: cannot be locked ({describe(error)})") from None
+                    raise ScenarioError(
+                        f"{self.what} {str(self.path)!r}: cannot be locked ({describe(error)})") from None
                 raise ScenarioError(
                     f"{self.what} {str(self.path)!r}: another packexplore process (pid {owner}) is writing it; "
                     "wait for it to end or choose another file"

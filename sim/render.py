@@ -8,12 +8,12 @@ import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.patches import Circle
+from matplotlib.patches import Polygon as PolygonPatch
 
-from sim.record import RecordedRun  # noqa: E402
-from sim.setup import Setup  # noqa: E402
+from sim.record import RecordedRun
+from sim.setup import Setup
 
 BELIEF_COLOURS = ["#2b2b33", "#e8e6dc", "#1e1e1e", "#f07820"]
 """unknown, free, occupied, frontier: the recording's annotation classes."""

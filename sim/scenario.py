@@ -194,7 +194,8 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
             raise _unknown_key(key, known, source)
     name = data.get("name", Path(source).stem if source.endswith(".toml") else DEFAULT_NAME)
     if not isinstance(name, str) or not name.strip() or len(name) > 200 or not name.isprintable():
-        raise ScenarioError(f"{source}: name = {name!r}: expected a non-empty printable string of at most 200 characters")
+        raise ScenarioError(
+            f"{source}: name = {name!r}: expected a non-empty printable string of at most 200 characters")
     sections = {
         attribute: _build_table(
             typing.get_type_hints(Scenario)[attribute], data.get(table, {}), f"{source}: [{table}]"

@@ -333,7 +333,8 @@ for _name, _extra, _needle in [
          out_dir__keep="", short__csv=_table("{ROW}", "x,y", "{ROW2}"), badint__csv=_table("{ROW_BAD_INT}"),
          done__csv=_table("{ROW_DONE}"))  # fmt: skip
 for _name, _grid, _needle in [
-    ("grid-unknown-planner-limit", "max_iterations = {pakc = 3}", "max_iterations: unknown planner 'pakc'; did you mean 'pack'"),
+    ("grid-unknown-planner-limit", "max_iterations = {pakc = 3}",
+     "max_iterations: unknown planner 'pakc'; did you mean 'pack'"),
     ("grid-seeds-negative", "seeds = [-1]", "g.toml: seeds = [-1]: expected seeds >= 0"),
     ("grid-rc-nan", "rc = [nan]", "g.toml: rc = [nan]"),
     ("grid-rc-string", 'rc = ["35"]', "g.toml: rc = ['35']"),
@@ -371,7 +372,8 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     mangled[middle : middle + 64] = os.urandom(64)
     table = ResultsTable(root / "good.csv")
     row = {"key": "pack|s.toml|N2|rc35|s0", "planner": "pack", "scenario": "s.toml", "robots": 2, "rc": 35.0,
-           "seed": 0, "status": "ok", "iterations": 3, "coverage_final": 0.5, "wall_s": 1.0, "connectivity_violations": 0,
+           "seed": 0, "status": "ok", "iterations": 3, "coverage_final": 0.5, "wall_s": 1.0,
+           "connectivity_violations": 0,
            "coverage_trace": "[0.1, 0.5]", "coverage_target": 0.9, "wall_limit": 0.0}  # fmt: skip
     table.append(row)
     lines = (root / "good.csv").read_text(encoding="utf-8").splitlines()

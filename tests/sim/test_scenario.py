@@ -62,15 +62,18 @@ def test_bad_values_name_key_and_value(tmp_path, text, message):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("[pack]\ncount = 2\nstarts = [[600, 40], [40, 50]]\n", r"starts\[0\] = \[600, 40\]: robot leaves the 512x512 map"),
+        ("[pack]\ncount = 2\nstarts = [[600, 40], [40, 50]]\n",
+         r"starts\[0\] = \[600, 40\]: robot leaves the 512x512 map"),
         (
             "[map]\npolygons = [[[100, 100], [140, 100], [140, 140], [100, 140]]]\n"
             "[pack]\ncount = 2\nstarts = [[120, 120], [40, 50]]\n",
             r"starts\[0\] = \[120, 120\]: robot overlaps an obstacle",
         ),
         ("[pack]\ncount = 2\nstarts = [[40, 40], [41, 40]]\n", r"starts\[0\] and \[1\]: robots overlap"),
-        ("[pack]\ncount = 2\nstarts = [[40, 40], [100, 40]]\n", r"starting pack is not connected under \[comm\] range = 35"),
-        ("[map]\npolygons = [[[10, 10], [50, 50], [50, 10], [10, 50]]]\n", r"\[map\] polygons: obstacle 0: invalid polygon"),
+        ("[pack]\ncount = 2\nstarts = [[40, 40], [100, 40]]\n",
+         r"starting pack is not connected under \[comm\] range = 35"),
+        ("[map]\npolygons = [[[10, 10], [50, 50], [50, 10], [10, 50]]]\n",
+         r"\[map\] polygons: obstacle 0: invalid polygon"),
     ],
 )
 def test_bad_starts_and_obstacles(tmp_path, text, message):

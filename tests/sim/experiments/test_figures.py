@@ -16,7 +16,8 @@ def _row(planner: str, robots: int, rc: float, seed: int, reached: int | None) -
     return {
         "key": f"{planner}|paper-sparse|N{robots}|rc{rc:g}|s{seed}", "planner": planner, "scenario": "paper-sparse",
         "robots": robots, "rc": rc, "seed": seed, "status": "ok", "iterations": iterations, "it_0.5": iterations // 2,
-        "it_0.8": reached, "it_0.9": reached, "coverage_final": 0.95, "connectivity_violations": 3 * (planner == "frontier"),
+        "it_0.8": reached, "it_0.9": reached, "coverage_final": 0.95,
+        "connectivity_violations": 3 * (planner == "frontier"),
         "wall_s": 1.0, "stalls": 7 if planner == "population" else None, "coverage_trace": json.dumps(trace),
     }  # fmt: skip
 
