@@ -54,8 +54,8 @@ def frontier_goals(belief: BeliefMap, roadmap: Roadmap, tile: float, min_cells: 
     _, cluster = np.unique(labels[rows, cols].astype(np.int64) * tiles_across**2 + tile_index, return_inverse=True)
     sizes = np.bincount(cluster)
     centres = np.stack([cols + 0.5, rows + 0.5], axis=1)
-    centroid = np.stack([np.bincount(cluster, centres[:, 0]), np.bincount(cluster, centres[:, 1])], axis=1)
-    centroid /= sizes[:, None]
+    sums = np.stack([np.bincount(cluster, centres[:, 0]), np.bincount(cluster, centres[:, 1])], axis=1)
+    centroid = sums / sizes[:, None]
     large = sizes[cluster] >= min_cells
     clear = np.zeros(len(rows), dtype=bool)
     clear[large] = roadmap.is_clear(centres[large])

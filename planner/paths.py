@@ -132,7 +132,8 @@ class Roadmap:
         same = np.all(starts == ends, axis=1)
         ends = np.where(same[:, None], starts + np.array([1e-9, 0.0]), ends)
         lines = shapely.linestrings(np.stack([starts, ends], axis=1))
-        return ~shapely.intersects(self.obstacles, lines)
+        # ``lines`` is an array, so this is one bool per segment (the stubs also allow a scalar).
+        return ~np.asarray(shapely.intersects(self.obstacles, lines), dtype=bool)
 
     # ---- shortest paths ----
 

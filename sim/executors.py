@@ -62,7 +62,8 @@ def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
     """
     pool.shutdown(wait=False, cancel_futures=True)
     for worker in multiprocessing.active_children():
-        os.kill(worker.pid, signal.SIGINT)
+        if worker.pid is not None:  # an active child has started, so it has a pid
+            os.kill(worker.pid, signal.SIGINT)
 
 
 def _results(

@@ -49,7 +49,7 @@ def install(defer: bool = False) -> dict[int, Callable[..., Any] | int | None]:
     """
     global _received, _deferred
     _received, _deferred = 0, defer
-    previous = {}
+    previous: dict[int, Callable[..., Any] | int | None] = {}
     for number in SIGNALS:
         previous[number] = signal.getsignal(number)
         signal.signal(number, _handle)

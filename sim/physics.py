@@ -67,13 +67,13 @@ class Physics:
         static = self.space.static_body
         shape_filter = pymunk.ShapeFilter(categories=OBSTACLE_CATEGORY)
         w, h, t = world.width, world.height, WALL_THICKNESS
-        walls = [
+        walls: list[list[tuple[float, float]]] = [
             [(-t, -t), (w + t, -t), (w + t, 0), (-t, 0)],
             [(-t, h), (w + t, h), (w + t, h + t), (-t, h + t)],
             [(-t, 0), (0, 0), (0, h), (-t, h)],
             [(w, 0), (w + t, 0), (w + t, h), (w, h)],
         ]
-        outlines = walls + [list(piece.exterior.coords)[:-1] for piece in world.convex_pieces()]
+        outlines = walls + [[(x, y) for x, y in piece.exterior.coords[:-1]] for piece in world.convex_pieces()]
         for outline in outlines:
             shape = pymunk.Poly(static, outline)
             shape.friction = 0.0

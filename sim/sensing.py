@@ -43,9 +43,11 @@ class ObstacleEdges:
     def __init__(self, space: pymunk.Space, mask: int) -> None:
         starts, ends, owners = [], [], []
         for index, shape in enumerate(shape for shape in space.shapes if shape.filter.categories & mask):
-            if not isinstance(shape, pymunk.Poly) or shape.radius != 0 or shape.body.body_type != pymunk.Body.STATIC:
+            body = shape.body
+            if (not isinstance(shape, pymunk.Poly) or shape.radius != 0 or body is None
+                    or body.body_type != pymunk.Body.STATIC):
                 raise TypeError(f"obstacle shape {shape!r}: the lidar handles static polygons of radius 0 only")
-            vertices = np.array([tuple(shape.body.local_to_world(v)) for v in shape.get_vertices()], dtype=float)
+            vertices = np.array([tuple(body.local_to_world(v)) for v in shape.get_vertices()], dtype=float)
             starts.append(np.roll(vertices, 1, axis=0))
             ends.append(vertices)
             owners.append(np.full(len(vertices), index))
@@ -61,7 +63,9 @@ class ObstacleEdges:
         self.cross_min = self.normals[:, 0] * self.starts[:, 1] - self.normals[:, 1] * self.starts[:, 0]
         self.cross_max = self.normals[:, 0] * self.ends[:, 1] - self.normals[:, 1] * self.ends[:, 0]
         # Each polygon's edges are contiguous; ``first`` indexes the start of each run.
-        starts_run = np.concatenate([[True], self.polygon[1:] != self.polygon[:-1]]) if len(self.polygon) else []
+        starts_run: np.ndarray | list[bool] = (
+            np.concatenate([[True], self.polygon[1:] != self.polygon[:-1]]) if len(self.polygon) else []
+        )
         self.first = np.flatnonzero(starts_run)
 
     def distances(self, points: Points2D) -> np.ndarray:
@@ -132,7 +136,8 @@ class Lidar:
         side = origin_n - edges.offsets
         near = edges.distances(positions) <= self.sensing_range + REACH_SLACK
         # A ray that starts inside (or on) a polygon hits it at alpha 0.
-        inside = (np.maximum.reduceat(side, edges.first, axis=1) <= 0).any(axis=1)
+        # An (N, E) array reduced along axis 1 is an (N,) array (the stubs also allow a scalar).
+        inside = np.asarray((np.maximum.reduceat(side, edges.first, axis=1) <= 0).any(axis=1))
         fractions[inside] = 0.0
         # Only edges facing the robot (d >= 0) can be entered.
         robot, edge = np.nonzero(near & (side >= 0) & ~inside[:, None])

@@ -105,11 +105,11 @@ def check_starts(starts: Points2D, world: World, scenario: Scenario, source: str
                 f"{source}: {key}[{index}] = [{x:g}, {y:g}]: robot leaves the {world.width}x{world.height} map"
             )
     rows, cols = cells_of(starts, (world.height, world.width))
-    for index in np.flatnonzero(world.occupied_mask[rows, cols]):
+    for index in np.flatnonzero(world.occupied_mask[rows, cols]).tolist():
         x, y = starts[index]
         raise ScenarioError(f"{source}: {key}[{index}] = [{x:g}, {y:g}]: robot overlaps an obstacle (occupied cell)")
     clearance = world.clearance(starts)
-    for index in np.flatnonzero(clearance < radius):
+    for index in np.flatnonzero(clearance < radius).tolist():
         x, y = starts[index]
         raise ScenarioError(f"{source}: {key}[{index}] = [{x:g}, {y:g}]: robot overlaps an obstacle")
     if len(starts) > 1:
