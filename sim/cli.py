@@ -14,7 +14,9 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import sim
 from sim import interrupt
@@ -65,10 +67,11 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 MAX_INT = 2**63 - 1
+NumberT = TypeVar("NumberT", int, float)
 
 
-def _positive(kind: type, flag: str, accepted: str):  # type: ignore[no-untyped-def]
-    def parse(text: str) -> object:
+def _positive(kind: type[NumberT], flag: str, accepted: str) -> Callable[[str], NumberT]:
+    def parse(text: str) -> NumberT:
         try:
             value = kind(text)
         except ValueError:
@@ -90,11 +93,11 @@ def _seed(text: str) -> int:
     return value
 
 
-def _positive_int(flag: str):  # type: ignore[no-untyped-def]
+def _positive_int(flag: str) -> Callable[[str], int]:
     return _positive(int, flag, "an integer >= 1")
 
 
-def _positive_float(flag: str):  # type: ignore[no-untyped-def]
+def _positive_float(flag: str) -> Callable[[str], float]:
     return _positive(float, flag, "a finite number > 0")
 
 

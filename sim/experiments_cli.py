@@ -16,7 +16,9 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from sim import interrupt
 from sim.config import MAX_ITERATIONS
@@ -31,8 +33,11 @@ from sim.experiments import (
 )
 from sim.scenario import ScenarioError
 
+ParserT = TypeVar("ParserT", bound=argparse.ArgumentParser)
+NumberT = TypeVar("NumberT", int, float)
 
-def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+
+def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
     """Register ``sweep`` and ``figures`` on the ``packexplore`` subparsers (``parser_class`` is kept)."""
     run = subparsers.add_parser("sweep", help="run planners x maps x N x R_c x seeds, one row per run")
     run.add_argument("grid", nargs="?", type=Path, help="grid TOML (see sim/experiments.py)")
@@ -44,7 +49,8 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
     run.add_argument("--rc", help="R_c values, e.g. 30,35,40")
     run.add_argument("--seeds", help="seeds, e.g. 0-4")
     run.add_argument("--max-iterations", type=_number(int, "--max-iterations"), help="iteration limit of every planner")
-    run.add_argument("--coverage-target", type=_number(float, "--coverage-target"), help="stop each run at this coverage")
+    run.add_argument("--coverage-target", type=_number(float, "--coverage-target"),
+                     help="stop each run at this coverage")
     run.add_argument("--wall-limit", type=_number(float, "--wall-limit"),
                      help="cut each run after this many seconds (0: none)")
     run.add_argument("--executor", choices=EXECUTORS, default="local", help="local process pool (default), ray, serial")
@@ -62,14 +68,15 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
     draw.set_defaults(handler=figures_command)
 
 
-def _number(kind: type, flag: str):  # type: ignore[no-untyped-def]
+def _number(kind: type[NumberT], flag: str) -> Callable[[str], NumberT]:
     """An argparse type: ``kind(text)``, or one line naming the flag (ranges are checked with the grid)."""
 
-    def parse(text: str) -> object:
+    def parse(text: str) -> NumberT:
         try:
             return kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected {'an integer' if kind is int else 'a number'}")
+            expected = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected {expected}") from None
 
     return parse
 
@@ -93,7 +100,8 @@ def _grids(args: argparse.Namespace) -> list[Grid]:
     }
     if args.max_iterations is not None:
         if not 1 <= args.max_iterations <= MAX_ITERATIONS:
-            raise ScenarioError(f"--max-iterations {args.max_iterations}: expected an integer from 1 to {MAX_ITERATIONS}")
+            raise ScenarioError(
+                f"--max-iterations {args.max_iterations}: expected an integer from 1 to {MAX_ITERATIONS}")
         planners = changes["planners"] or tuple(p for grid in grids for p in grid.planners)
         changes["max_iterations"] = dict.fromkeys(planners, args.max_iterations)
     most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)

@@ -30,8 +30,8 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 FIG6_ROBOTS = (2, 5, 7, 10, 14)
 FIG6_RC = 35.0
@@ -114,7 +114,8 @@ def _iterations_vs_robots(rows: list[dict[str, Any]], planner: str, level: str, 
         _empty(panels[0], planner)
     for axes, scenario in zip(panels, maps, strict=False):
         for (rc,), group in _group([r for r in chosen if r["scenario"] == scenario], "rc").items():
-            stats = {n: iterations_to(g, level) for (n,), g in _group(group, "robots").items()}
+            # Every group holds rows, so each has a Stat.
+            stats = {n: s for (n,), g in _group(group, "robots").items() if (s := iterations_to(g, level)) is not None}
             robots = np.array(sorted(stats))
             mean = np.array([stats[n].mean for n in robots])
             std = np.array([stats[n].std for n in robots])
@@ -204,11 +205,13 @@ def _table(rows: list[dict[str, Any]], errors: int) -> str:
                   "|---|---|" + "---|" * len(rcs)]  # fmt: skip
         for (scenario, robots), group in _group(chosen, "scenario", "robots").items():
             cells = [iterations_to([r for r in group if r["rc"] == rc], level) for rc in rcs]
-            lines.append(f"| {map_label(scenario)} | {robots} | " + " | ".join(c.text() if c else "-" for c in cells) + " |")
+            texts = " | ".join(c.text() if c else "-" for c in cells)
+            lines.append(f"| {map_label(scenario)} | {robots} | {texts} |")
         lines.append("")
     lines += ["## All planners", "",
               "| planner | map | N | R_c | runs | coverage at end | it to 80 % | it to 90 % | disconnected steps "
-              "| runs disconnected | stalls | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+              "| runs disconnected | stalls | wall s |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for (planner, scenario, robots, rc), group in _group(rows, "planner", "scenario", "robots", "rc").items():
         coverage = [r["coverage_final"] for r in group]
         violations = [r["connectivity_violations"] for r in group]

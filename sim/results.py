@@ -195,7 +195,8 @@ class ResultsTable:
                     raise ScenarioError(f"{self.path}: {where}: {column} is empty; a {row['status']} row needs it")
             for column in JSON_COLUMNS:
                 if row.get(column) is not None and not _json_numbers(row[column]):
-                    raise ScenarioError(f"{self.path}: {where}: {column} = {row[column][:40]!r}: expected a JSON list of numbers")
+                    raise ScenarioError(
+                        f"{self.path}: {where}: {column} = {row[column][:40]!r}: expected a JSON list of numbers")
             if row["key"] in seen:
                 raise ScenarioError(
                     f"{self.path}: {where}: key {row['key']!r} is also in {seen[row['key']]}; "
@@ -216,7 +217,7 @@ class ResultsTable:
         self._clean = True
 
 
-def _parquet_schema():  # type: ignore[no-untyped-def]
+def _parquet_schema() -> Any:
     import pyarrow as pa
 
     kind = {**dict.fromkeys(_INT, pa.int64()), **dict.fromkeys(_FLOAT, pa.float64())}
@@ -248,7 +249,8 @@ def _read_parquet(path: Path) -> list[dict[str, Any]]:
     schema = _parquet_schema()
     for name in table.column_names:
         if table.schema.field(name).type != schema.field(name).type and table.num_rows:
-            raise ScenarioError(f"{path}: column {name}: {table.schema.field(name).type}, expected {schema.field(name).type}")
+            raise ScenarioError(
+                f"{path}: column {name}: {table.schema.field(name).type}, expected {schema.field(name).type}")
     return [{**dict.fromkeys(COLUMNS), **row} for row in table.to_pylist()]
 
 

@@ -41,7 +41,7 @@ def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
         return scenario
     flags = " ".join(f"--{flag} {getattr(args, attribute)}" for flag, attribute in OVERRIDE_FLAGS
                      if getattr(args, attribute, None) is not None)  # fmt: skip
-    return scenario.replace(source=flags, **changes)  # type: ignore[arg-type]
+    return scenario.replace(source=flags, **changes)
 
 
 OVERRIDE_FLAGS = (("map", "map_path"), ("robots", "robots"), ("rc", "rc"), ("rs", "rs"), ("seed", "seed"),
@@ -57,7 +57,8 @@ def default_recording_path(scenario: Scenario) -> Path:
 
 def print_summary(summary: Summary, recording: Path | None) -> None:
     """The one-screen report at the end of a run."""
-    levels = ", ".join(f"{level}: {it if it is not None else '-'}" for level, it in summary.iterations_to_coverage.items())
+    levels = ", ".join(f"{level}: {it if it is not None else '-'}"
+                       for level, it in summary.iterations_to_coverage.items())
     nlp = summary.nlp
     median = f"{nlp.median_ms:.1f} ms" if nlp.median_ms is not None else "-"
     rows = [
@@ -65,7 +66,8 @@ def print_summary(summary: Summary, recording: Path | None) -> None:
                      f"R_c={summary.rc:g}, R_s={summary.rs:g}, seed {summary.seed})"),
         ("termination", f"{summary.termination} after {summary.iterations} iterations"),
         ("coverage", f"{summary.coverage_final:.3f}   iterations to coverage  {levels}"),
-        ("connectivity", f"{summary.connectivity_violations} violations, min link margin {summary.min_link_margin:.2f}"),
+        ("connectivity", f"{summary.connectivity_violations} violations, "
+                         f"min link margin {summary.min_link_margin:.2f}"),
         ("motion", f"sim time {summary.sim_time:.1f} s, path length {summary.path_length_total:.0f}, "
                    f"{summary.halts} halts, {summary.collisions} obstacle contacts"),
         ("trajectories", f"{nlp.solves} solves, {nlp.failures} failures, {nlp.fallbacks} fallbacks, median {median}"),
@@ -113,12 +115,13 @@ def run_command(args: argparse.Namespace) -> int:
 def _run_locked(args: argparse.Namespace, setup: Setup, recording: Path | None) -> int:
     scenario = setup.scenario
     target = scenario.run.coverage_target
-    bar = tqdm(total=round(100 * target), disable=args.quiet, unit="%", file=sys.stderr, mininterval=0.5,
+    total = round(100 * target)
+    bar = tqdm(total=total, disable=args.quiet, unit="%", file=sys.stderr, mininterval=0.5,
                bar_format="{desc} {bar} {n}/{total}% coverage [{elapsed}]")  # fmt: skip
 
     def show(progress: Progress) -> None:
         bar.set_description(f"iteration {progress.iteration:>4}", refresh=False)
-        bar.update(min(round(100 * progress.coverage), bar.total) - bar.n)
+        bar.update(min(round(100 * progress.coverage), total) - bar.n)
 
     episode = Episode(setup, on_progress=show)
     interrupted, failures = False, list[str]()
