@@ -218,8 +218,10 @@ def resolve_path(spec: str | Path) -> Path:
             return named
         available = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
         raise ScenarioError(f"scenario {str(spec)!r}: no such file or named scenario; named ones: {available}")
-    if not path.is_file():
+    if not path.exists():
         raise ScenarioError(f"scenario {str(spec)!r}: no such file")
+    if not path.is_file():
+        raise ScenarioError(f"scenario {str(spec)!r}: not a regular file; expected a TOML scenario file")
     return path
 
 

@@ -148,6 +148,7 @@ for _name, (_extra, _needle) in SCENARIO_KEYS.items():
 case("scenario-missing", "check nothing.toml", "scenario 'nothing.toml': no such file")
 case("scenario-unknown-name", "check paper-spars", "no such file or named scenario")
 case("scenario-directory", "check sub.toml", "scenario 'sub.toml'", sub__toml__keep="")
+case("scenario-device", "check /dev/null", "scenario '/dev/null': not a regular file")
 case("scenario-bad-toml", "check s.toml", "s.toml: not valid TOML", s__toml="[map\nwidth = 3")
 case("scenario-not-utf8", "check s.toml", "s.toml: cannot be read", s__toml=b"name = \"\xff\xfe\"\n")
 case("scenario-binary", "check s.toml", "s.toml", s__toml=os.urandom(64).replace(b"\n", b" "))
