@@ -12,6 +12,10 @@ import math
 from dataclasses import dataclass
 
 
+FOLLOW_MODES = ("convoy", "dfs")
+START_ROBOTS = ("max-gain", "max-degree")
+
+
 def _require(condition: bool, name: str, value: object, accepted: str) -> None:
     """Raise the project's one-line ``ValueError`` unless ``condition`` holds."""
     if not condition:
@@ -52,6 +56,16 @@ class PlannerConfig:
         simplify_tolerance: how far the obstacle outlines may be simplified before
             they are inflated; the outline is first grown by the same amount, so the
             simplified obstacle still covers every known occupied cell [map units].
+        follow: how Algorithm 3 moves the pack toward its frontier goal: ``"convoy"``
+            (``planner/convoy.py``: every robot on the leader's trail, one speed) or
+            ``"dfs"`` (the paper's: the leader hops, the DFS chains the rest behind it).
+        start_robot: Algorithm 1's start robot: ``"max-gain"`` (the paper's: largest
+            visibility gain where it stands) or ``"max-degree"`` (most neighbours within
+            the link range; ties go to the larger gain).
+        resume_gain: after a frontier goal is done, the DFS takes over again only if its
+            best candidate sees at least this visibility gain, else the next frontier
+            goal is chosen at once (no dfs/frontier flapping on scraps) [fraction of the
+            sensor disc, 0..1].
     """
 
     angles: int = 12
@@ -64,6 +78,9 @@ class PlannerConfig:
     blacklist_after: int = 3
     min_frontier_cells: int = 3
     simplify_tolerance: float = 1.0
+    follow: str = "convoy"
+    start_robot: str = "max-gain"
+    resume_gain: float = 0.05
 
     def __post_init__(self) -> None:
         _require(
@@ -96,6 +113,16 @@ class PlannerConfig:
             "transit_margin",
             self.transit_margin,
             f"a number in [0, margin = {self.margin}]",
+        )
+        _require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
+        _require(
+            self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"
+        )
+        _require(
+            _finite(self.resume_gain) and 0 <= self.resume_gain <= 1,
+            "resume_gain",
+            self.resume_gain,
+            "a number in [0, 1]",
         )
         _require(
             _finite(self.simplify_tolerance) and 0 <= self.simplify_tolerance <= 2,

@@ -58,12 +58,13 @@ import numpy.typing as npt
 
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
+from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, path_joined, retreat_move
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import VisibilityGain, metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
 from planner.motion import motion_admissible, synchronous_samples
-from planner.paths import Roadmap, RoadmapCache, point_along
+from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.round import Round, Stuck, best, circle, samples_near_end, still
 from planner.types import Point2D, Points2D
 
@@ -87,6 +88,9 @@ GOAL_FRONTIER_RADIUS = 2
 
 PROGRESS = 0.5
 """The leader progresses when its remaining distance shrinks by this much [map units]."""
+
+HISTORY = 40
+"""How many past moves the pack remembers to walk back out of a tether [iterations]."""
 
 LINK_TOLERANCE = 1e-6
 """Float slack of the tree-link assertion [map units]."""
@@ -112,6 +116,9 @@ class PackPlanner:
         self._leader = 0
         self._goal_best = np.inf
         self._goal_stall = 0
+        self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
+        self._retreated = False
+        self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
         self._roadmaps = RoadmapCache(
             spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
         )
@@ -150,10 +157,26 @@ class PackPlanner:
             VisibilityGain(belief, self.spec.sensing_range),
             roadmap.distances_from(positions),
         )
+        self._retreated = False
         plan = self._plan(round_)
         if plan.termination is None and still(plan, positions):
             plan = self._unstick(round_, plan)
+        if not self._retreated:
+            self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
         return plan
+
+    def _retreat(self, round_: Round) -> ConvoyMove | None:
+        """Undo the latest move still on record (``convoy.retreat_move``), forgetting it."""
+        if not self._history:
+            return None
+        earlier, paths, edges = self._history.pop()
+        move = retreat_move(
+            round_.positions, earlier, paths, self.transit_range, self.spec.comm_range, self.spacing, edges
+        )
+        if move is None:
+            self._history.clear()  # an older move does not start where the pack stands now
+        self._retreated = move is not None
+        return move
 
     def _plan(self, round_: Round) -> PackPlan:
         """The paper's iteration: Algorithms 1-2, or Algorithm 3 when they find nothing new."""
@@ -161,8 +184,16 @@ class PackPlanner:
             self._review_goal(round_)
         if self._goal is None:
             plan, best_visibility = self._dfs_plan(round_)
-            if best_visibility >= self.config.gain_threshold and self._stall < self.config.stall_iterations:
+            # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
+            enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
+            # a robot linked through a wall it cannot walk round: the convoy walks the pack back
+            tethered = self.config.follow == "convoy" and not path_joined(
+                round_.positions, round_.distances, self.transit_range
+            )
+            if best_visibility >= enough and self._stall < self.config.stall_iterations and not tethered:
+                self._travelling = False
                 return plan
+            self._travelling = True
             self._stall = 0
             round_.reset()
             if not self._choose_goal(round_):
@@ -193,8 +224,12 @@ class PackPlanner:
         return self._roadmaps(belief)
 
     def _count_stall(self, belief: BeliefMap) -> None:
+        """Count the iterations in a row in which the known cells grew by less than
+        ``gain_threshold`` of a sensor disc: a pack that shuffles in place and sees a
+        few cells more each time is stalled too."""
         known = int(np.count_nonzero(belief.known))
-        grew = self._last_known is None or known > self._last_known
+        least = self.config.gain_threshold * np.pi * self.spec.sensing_range**2
+        grew = self._last_known is None or known >= self._last_known + least
         self._stall = 0 if grew else self._stall + 1
         self._last_known = known
 
@@ -445,16 +480,48 @@ class PackPlanner:
         leader = self._leader
         distance, via = round_.distances.to(leader, self._goal)
         route = round_.distances.path(leader, self._goal, int(via[0]))
+        debug = {"frontier_goal": self._goal.copy(), "leader_path": route}
+        if self.config.follow == "convoy":
+            # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
+            chain = best_chain(round_.positions, round_.distances, leader, self._goal, self.transit_range)
+            move = convoy_move(chain, self.step_radius, self.spacing, round_.positions)
+            if move is not None and chain.order[0] != leader:  # another head strings them all
+                self._leader = leader = chain.order[0]
+                self._goal_best, self._goal_stall = path_length(chain.trails[0]), 0
+                debug["leader_path"] = chain.trails[0]
+            if move is None:
+                move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.spacing)
+            if move is not None:
+                return self._package_move(round_, leader, move, debug)
+            # No chain and no gather: a robot is linked through a wall it cannot walk round.
+            # Walk the last moves back until the pack is joined by paths again.
+            joined = path_joined(round_.positions, round_.distances, self.transit_range)
+            move = None if joined else self._retreat(round_)
+            if move is not None:
+                return self._package_move(round_, leader, move, debug)
+            self.blacklist.fail(self._goal)
         for fraction in HOP_FRACTIONS:
             round_.reset()
             hop, hop_path = point_along(route, self.step_radius * fraction)
             round_.assign(leader, hop, hop_path)
-            plan = self._tree_plan(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+            plan = self._tree_plan(round_, leader, "frontier", **debug)
             if plan is not None:
                 return plan
-        return self._contract(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+        return self._contract(round_, leader, "frontier", **debug)
 
     # ---- packaging ----
+
+    def _package_move(self, round_: Round, leader: int, move: ConvoyMove, debug: dict[str, object]) -> PackPlan:
+        """A convoy, gather or retreat move as a plan; its links may be as long as the transit range
+        (``link_range`` then says how long, at the start and at the targets)."""
+        round_.reset()
+        round_.targets, round_.paths = move.targets, move.paths
+        # the move holds each link within its path gap: no longer than at either end
+        longest = max(
+            float(edge_lengths(move.targets, move.edges).max(initial=0.0)),
+            float(edge_lengths(round_.positions, move.edges).max(initial=0.0)),
+        )
+        return self._package(round_, leader, "frontier", None, move.edges, max(longest, self.link_range), **debug)
 
     def _hold(
         self,

@@ -15,6 +15,7 @@ The pack planner cannot pin a robot, so a small subclass does, in its two DFS ho
   base of refs [1], [2]); only if that is stuck too does the pack planner go on to
   its own fallbacks (shorter hops, then holding).
 
+Algorithm 3 follows the paper (``follow = "dfs"``): the convoy moves every robot.
 The base is never chosen as Algorithm 3's leader: its distances to frontier goals are
 hidden from the goal choice.
 
@@ -25,6 +26,8 @@ guaranteed at the iteration's ends but not checked in transit.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -109,7 +112,8 @@ class FixedBasePlanner:
     name = "fixed-base"
 
     def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
-        self.inner = _PinnedPackPlanner(config, spec)
+        # The convoy moves every robot, the base too; the paper's DFS chain can pin it.
+        self.inner = _PinnedPackPlanner(replace(config, follow="dfs"), spec)
         self.base: np.ndarray | None = None
 
     @property

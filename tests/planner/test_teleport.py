@@ -6,7 +6,7 @@ seen yet; the jump then stops the whole pack just before it, as the run loop's g
 does, and the next plan starts from there. The test checks the issue's "done when": 90%
 coverage, with every tree link in range at every plan's targets, and at its start
 whenever the robots stand where the previous plan put them (after a stop, within
-the transit range).
+the transit range; a convoy move, planner/convoy.py, may hold a link that long too).
 """
 
 from __future__ import annotations
@@ -63,9 +63,10 @@ def test_paper_sparse_reaches_ninety_percent_with_every_link_in_range() -> None:
         plan = planner.plan(belief, positions)
         modes.add(plan.mode)
         assert plan.termination is None, f"stopped at {coverage.of(belief):.1%}: {plan.termination}"
-        # After a stop short of the targets a link may be as long as the transit range.
-        limit = scenario.planner.margin if on_plan else scenario.planner.transit_margin
-        assert plan.link_range <= scenario.comm.range * (1 - limit) + 1e-6
+        # A convoy move holds each link within its path gap, up to the transit range (and a
+        # plan after it, or after a stop short of the targets, may keep such a link).
+        transit = scenario.comm.range * (1 - scenario.planner.transit_margin)
+        assert plan.link_range <= transit + 1e-6
         edges = plan.tree_edges
         at_targets = np.linalg.norm(plan.targets[edges[:, 0]] - plan.targets[edges[:, 1]], axis=1)
         assert at_targets.max(initial=0.0) <= plan.link_range + 1e-6
