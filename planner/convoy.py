@@ -323,13 +323,16 @@ def retreat_move(
     if edges is None:
         order, parent = spanning_tree(positions, 0, transit_range, comm_range)
         edges = tree_edges(order, parent)
-    samples = [synchronous_samples(p) for p in paths]
-    for k in range(len(paths)):
-        if not motion_admissible(samples[k], None, samples[:k], np.inf, spacing):
-            return None
+    samples = np.stack([synchronous_samples(p) for p in paths])  # (N, S, 2)
+    # going back to where the pack stood may restore a link or a gap it had there
+    gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
+    np.einsum("iis->is", gaps)[:] = np.inf
+    allowed = np.minimum(spacing, np.minimum(gaps[..., 0], gaps[..., -1]))
+    if np.any(gaps.min(axis=2) < allowed - 1e-9):
+        return None
     for up, down in edges:
-        link = np.linalg.norm(samples[up] - samples[down], axis=1)
-        if link.max() > max(transit_range, link[0]) + 1e-9:
+        link = gaps[up, down]
+        if link.max() > max(transit_range, link[0], link[-1]) + 1e-9:
             return None
     targets = np.array([p[-1] for p in paths])
     return ConvoyMove(targets, paths, np.asarray(edges, dtype=np.int64).reshape(-1, 2), 0.0)

@@ -118,6 +118,8 @@ class PackPlanner:
         self._goal_stall = 0
         self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
         self._retreated = False
+        self.motion = "dfs"
+        """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
         self._roadmaps = RoadmapCache(
             spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
@@ -158,10 +160,11 @@ class PackPlanner:
             roadmap.distances_from(positions),
         )
         self._retreated = False
+        self.motion = "dfs"
         plan = self._plan(round_)
         if plan.termination is None and still(plan, positions):
             plan = self._unstick(round_, plan)
-        if not self._retreated:
+        if not self._retreated and not still(plan, positions):  # a hold has nothing to undo
             self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
         return plan
 
@@ -216,6 +219,7 @@ class PackPlanner:
         for root, fractions in attempts:
             plan, _ = self._dfs_plan(round_, start=root, fractions=fractions)
             if not still(plan, round_.positions):
+                self.motion = "unstick"
                 return plan
         return held
 
@@ -489,8 +493,10 @@ class PackPlanner:
                 self._leader = leader = chain.order[0]
                 self._goal_best, self._goal_stall = path_length(chain.trails[0]), 0
                 debug["leader_path"] = chain.trails[0]
+            self.motion = "convoy"
             if move is None:
                 move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.spacing)
+                self.motion = "gather"
             if move is not None:
                 return self._package_move(round_, leader, move, debug)
             # No chain and no gather: a robot is linked through a wall it cannot walk round.
@@ -498,8 +504,10 @@ class PackPlanner:
             joined = path_joined(round_.positions, round_.distances, self.transit_range)
             move = None if joined else self._retreat(round_)
             if move is not None:
+                self.motion = "retreat"
                 return self._package_move(round_, leader, move, debug)
             self.blacklist.fail(self._goal)
+        self.motion = "chain"
         for fraction in HOP_FRACTIONS:
             round_.reset()
             hop, hop_path = point_along(route, self.step_radius * fraction)
