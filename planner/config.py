@@ -9,7 +9,7 @@ robots: their radio and sensor ranges and their size.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 
 FOLLOW_MODES = ("convoy", "dfs")
@@ -130,6 +130,39 @@ class PlannerConfig:
             self.simplify_tolerance,
             "a number in [0, 2]",
         )
+
+
+def physical_margins(config: PlannerConfig, comm_range: float, halt_slack: float, spacing: float) -> PlannerConfig:
+    """``config`` with its margins raised to what the physics needs at ``comm_range``.
+
+    A halted robot may stand ``halt_slack`` = 2 (delta + max_speed * dt) further from its
+    parent than the trajectory said (both ends of a link off by delta plus one step of
+    travel), so the transit range must leave that much below R_c:
+    ``transit_margin >= halt_slack / R_c``. The planned link range keeps the configured
+    slack below the transit range in map units (``(margin - transit_margin) * R_c`` of the
+    default R_c 35 is 1.4 units), so detours stay timeable at any R_c. At R_c 35 and the
+    default physics the configured fractions already suffice and nothing changes; at a
+    small R_c (``--rc 25``) the fractions grow instead of the run being refused.
+
+    Raises:
+        ValueError: R_c is below the physical minimum ``halt_slack + detour slack +
+            spacing`` (two robots could not stand apart within the link range).
+    """
+    detour = (config.margin - config.transit_margin) * DETOUR_SLACK_RC
+    transit_margin = max(config.transit_margin, halt_slack / comm_range)
+    margin = max(config.margin, transit_margin + detour / comm_range)
+    minimum = halt_slack + detour + spacing
+    if comm_range < minimum:
+        raise ValueError(
+            f"range={comm_range:g}: R_c must be >= 2*(deviation_limit + max_speed*physics_dt) + "
+            f"{detour:g} (detour slack) + 2*radius + clearance = {minimum:g}"
+        )
+    return replace(config, margin=margin, transit_margin=transit_margin)
+
+
+DETOUR_SLACK_RC = 35.0
+"""R_c at which the configured ``margin - transit_margin`` fixes the detour slack in map units
+(the paper's default R_c) [map units]."""
 
 
 @dataclass(frozen=True)

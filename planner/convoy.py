@@ -191,10 +191,15 @@ def build_chain(positions: Points2D, distances: SourceDistances, leader: int, ro
 
 
 def path_joined(positions: Points2D, distances: SourceDistances, link_range: float) -> bool:
-    """True if shortest paths of at most ``link_range`` join every robot (the gather can work)."""
+    """False if the pack is *tethered*: its robots split into groups that no known path of at
+    most ``link_range`` joins. A pair with no path at all (both robots stand inside inflated
+    obstacles, where the roadmap cannot plan) counts as joined when the two are within
+    ``link_range``: that is no evidence of a wall between them, and walking back would not help."""
     distance, _, _ = robot_distances(positions, distances)
-    symmetric = np.minimum(distance, distance.T) <= link_range + LINK_SLACK
-    return bool(connected_components(symmetric, directed=False)[0] == 1)
+    symmetric = np.minimum(distance, distance.T)
+    straight = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+    joined = (symmetric <= link_range + LINK_SLACK) | (np.isinf(symmetric) & (straight <= link_range + LINK_SLACK))
+    return bool(connected_components(joined, directed=False)[0] == 1)
 
 
 def convoy_move(chain: Chain, step: float, spacing: float, positions: Points2D) -> ConvoyMove | None:
@@ -238,8 +243,9 @@ def gather_move(
     which stays, and stops ``spacing`` of arc length short of it; a leaf that would come
     closer than ``spacing`` to another robot stays. **Safety:** a leaf's only link is to
     its parent, which does not move, and the straight distance to the parent is at most
-    the arc length left on the path, which only shrinks; every other link keeps both ends
-    still. So every link stays within its length at the start, at any timing. **Progress:**
+    the arc length left on the path, which only shrinks from the path gap (<= ``link_range``);
+    every other link keeps both ends still. So every link stays within ``link_range`` at
+    any timing. **Progress:**
     each leaf that moves shortens the tree by the arc it walks, so repeated gathers pack the
     robots until a chain (``build_chain``) holds them all.
     """

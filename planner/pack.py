@@ -53,6 +53,8 @@ the whole pack holds still this iteration, which keeps every link as it is.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import numpy.typing as npt
 
@@ -220,7 +222,8 @@ class PackPlanner:
             plan, _ = self._dfs_plan(round_, start=root, fractions=fractions)
             if not still(plan, round_.positions):
                 self.motion = "unstick"
-                return plan
+                # a fallback motion: the planner stays in the mode it is in
+                return replace(plan, mode=held.mode, frontier_goal=held.frontier_goal, leader_path=held.leader_path)
         return held
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
@@ -247,9 +250,9 @@ class PackPlanner:
         If the DFS cannot place every robot, the start robot's circle shrinks
         (``HOP_FRACTIONS``) before the pack holds still.
         """
-        # Algorithm 1: the start robot has the largest visibility gain where it stands.
+        # Algorithm 1: the start robot (largest visibility gain where it stands, in the paper)
         if start is None:
-            start = int(np.argmax(round_.gain(round_.positions)))
+            start = self._start_robot(round_)
         best_visibility = 0.0
         for fraction in fractions:
             round_.reset()
@@ -272,6 +275,16 @@ class PackPlanner:
             if plan is not None:
                 return plan, best_visibility
         return self._contract(round_, start, "dfs"), best_visibility
+
+    def _start_robot(self, round_: Round) -> int:
+        """Algorithm 1's start robot: the largest visibility gain where it stands (the paper),
+        or with ``start_robot = "max-degree"`` the most neighbours within the link range."""
+        gains = round_.gain(round_.positions)
+        if self.config.start_robot == "max-gain":
+            return int(np.argmax(gains))
+        gaps = np.linalg.norm(round_.positions[:, None] - round_.positions[None], axis=2)
+        degree = np.count_nonzero(gaps <= self.link_range, axis=1) - 1
+        return int(np.lexsort((-gains, -degree))[0])
 
     def _tree_plan(self, round_: Round, root: int, mode: str, **debug: object) -> PackPlan | None:
         """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan.
@@ -434,7 +447,7 @@ class PackPlanner:
     def _choose_goal(self, round_: Round) -> bool:
         """Pick the (robot, frontier goal) pair with the largest metric gain; False if none is reachable."""
         goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
-        points = goals.points[self.blacklist.allowed(goals.points)]
+        points = goals.points
         if len(points) == 0:
             return False
         visibility = round_.gain(points)
@@ -442,7 +455,13 @@ class PackPlanner:
         metric = metric_gain(visibility[None, :], distance)
         reachable = np.isfinite(distance)
         if not reachable.any():
-            return False
+            return False  # the one honest "no reachable frontier": none is reachable at all
+        allowed = reachable & self.blacklist.allowed(points)[None, :]
+        if allowed.any():
+            reachable = allowed
+        else:
+            # every reachable goal failed before; the map has changed since, so try them again
+            self.blacklist = Blacklist(radius=self.blacklist.radius, limit=self.blacklist.limit)
         flat = best(metric.ravel(), distance.ravel(), reachable.ravel())
         leader, goal = np.unravel_index(flat, distance.shape)
         self._leader, self._goal = int(leader), points[goal].copy()

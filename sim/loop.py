@@ -22,8 +22,9 @@ stop on the same step and the planner replans from where they stand.
 link within the *transit range* ``R_c (1 - transit_margin)``; the trajectory
 optimiser holds links within the transit range throughout. A robot is at most
 ``delta + max_speed * dt`` off its trajectory when the guard stops it, so the
-scenario must satisfy ``2 (delta + max_speed * dt) <= transit_margin * R_c`` and no
-link ever exceeds R_c (checked when the episode is built).
+margins are raised where needed to ``2 (delta + max_speed * dt) <= transit_margin * R_c``
+(``planner.config.physical_margins``) and no link ever exceeds R_c; an R_c below the
+physical minimum is refused when the episode is built.
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
 has speed in hand to correct small errors without hitting the physics speed cap.
@@ -41,7 +42,7 @@ from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from planner.belief import OCCUPIED, BeliefMap, cells_of
-from planner.config import PackSpec
+from planner.config import PackSpec, physical_margins
 from planner.interface import make_planner
 from planner.types import Points2D
 from sim import interrupt
@@ -53,7 +54,7 @@ from sim.record import Recorder
 from sim.scenario import ScenarioError
 from sim.sensing import Lidar
 from sim.setup import Setup
-from sim.summary import COVERAGE_LEVELS, Summary
+from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from trajopt import check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
@@ -110,15 +111,14 @@ class Episode:
         self.on_progress = on_progress
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
-        self.transit_range = scenario.comm.range * (1 - scenario.planner.transit_margin)
-        needed = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
-        budget = scenario.comm.range * scenario.planner.transit_margin
-        if needed > budget + 1e-9:
-            raise ScenarioError(
-                f"[run] deviation_limit = {run.deviation_limit:g}: a halt could break a link; need "
-                f"2*(deviation_limit + max_speed*physics_dt) = {needed:g} <= R_c * [planner] transit_margin "
-                f"= {budget:g}"
+        halt_slack = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
+        try:
+            self.planner_config = physical_margins(
+                scenario.planner, scenario.comm.range, halt_slack, 2 * pack.radius + scenario.planner.clearance
             )
+        except ValueError as error:
+            raise ScenarioError(f"[comm] {error}") from None
+        self.transit_range = scenario.comm.range * (1 - self.planner_config.transit_margin)
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
@@ -126,7 +126,7 @@ class Episode:
         self.coverage = Coverage(setup.world, setup.starts)
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius)
         try:
-            self.planner = make_planner(run.planner, scenario.planner, spec, np.random.default_rng(run.seed))
+            self.planner = make_planner(run.planner, self.planner_config, spec, np.random.default_rng(run.seed))
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
         self.monitor = ConnectivityMonitor(scenario.comm.range)
@@ -137,6 +137,9 @@ class Episode:
             rs=scenario.sensing.range, robot_radius=pack.radius, seed=run.seed,
             path_length_per_robot=[0.0] * pack.count,
         )  # fmt: skip
+        self.summary.swath_bound_s = swath_bound(
+            self.coverage.total, pack.count, scenario.comm.range, scenario.sensing.range, pack.max_speed
+        )
         self._nlp_ms: list[float] = []
         self._travelled = np.zeros(pack.count)
         self._mode: str | None = None
@@ -174,6 +177,9 @@ class Episode:
         for level in COVERAGE_LEVELS:
             if self.summary.iterations_to_coverage[level] is None and coverage >= float(level) - 1e-12:
                 self.summary.iterations_to_coverage[level] = iteration
+                if float(level) == SWATH_LEVEL and self.summary.swath_bound_s > 0:
+                    sim_time = self.physics.steps * self.physics.dt
+                    self.summary.swath_ratio = sim_time / self.summary.swath_bound_s
         return coverage
 
     # ---- execution ----

@@ -17,6 +17,10 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
 ``collisions``                  robot-obstacle contacts begun (pymunk collision ``begin``)
 ``halts``                       times the execution guard stopped the pack
 ``nlp``                         ``solves``, ``failures``, ``fallbacks``, ``median_ms``
+``swath_bound_s``               T_conn = 0.9 A_reach / (((N - 1) R_c + 2 R_s) v_max): the time to sweep
+                                90 % of the reachable free area with the widest line a connected
+                                pack can hold [s]
+``swath_ratio``                 simulated seconds to 90 % coverage / ``swath_bound_s``, or null
 ``wall_s``                      wall-clock seconds of the episode
 ``termination``                 ``coverage target reached`` | ``no reachable frontier`` |
                                 ``max iterations`` | ``interrupted``
@@ -34,6 +38,14 @@ from pathlib import Path
 from typing import Any
 
 COVERAGE_LEVELS = ("0.5", "0.8", "0.9", "0.99")
+SWATH_LEVEL = 0.9
+"""The coverage level of the swath bound and ratio."""
+
+
+def swath_bound(reachable_cells: int, robots: int, comm_range: float, sensing_range: float, max_speed: float) -> float:
+    """T_conn [s]: ``SWATH_LEVEL`` of the reachable area [cells] swept by a line of width
+    (N - 1) R_c + 2 R_s [map units] at ``max_speed`` [map units/s] (issue #11's bound)."""
+    return SWATH_LEVEL * reachable_cells / (((robots - 1) * comm_range + 2 * sensing_range) * max_speed)
 TIMING_FIELDS = ("wall_s",)
 
 
@@ -69,6 +81,8 @@ class Summary:
     collisions: int = 0
     halts: int = 0
     nlp: NlpStats = field(default_factory=NlpStats)
+    swath_bound_s: float = 0.0
+    swath_ratio: float | None = None
     wall_s: float = 0.0
     termination: str = ""
 

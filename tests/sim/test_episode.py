@@ -47,9 +47,25 @@ def test_a_pushed_robot_halts_the_pack_without_breaking_a_link():
     assert summary.connectivity_violations == 0
 
 
-def test_a_deviation_limit_the_margin_cannot_cover_is_refused():
-    scenario = load_scenario("paper-sparse").replace(run={"deviation_limit": 5.0})
-    with pytest.raises(ScenarioError, match=r"\[run\] deviation_limit = 5: a halt could break a link; need 2\*\(deviation_limit"):
+def test_a_small_comm_range_raises_the_margins_to_what_a_halt_needs():
+    scenario = load_scenario("paper-sparse").replace(comm={"range": 25.0}, run={"max_iterations": 3})
+    episode = Episode(prepare(scenario))
+    halt_slack = 2 * (scenario.run.deviation_limit + scenario.pack.max_speed * scenario.run.physics_dt)
+    config = episode.planner_config
+    assert config.transit_margin * 25.0 >= halt_slack - 1e-9
+    # the detour slack (link range below transit range) keeps its size in map units
+    assert (config.margin - config.transit_margin) * 25.0 == pytest.approx(0.04 * 35.0)
+    assert episode.run().connectivity_violations == 0
+
+
+def test_the_default_comm_range_keeps_the_configured_margins():
+    scenario = load_scenario("paper-sparse")
+    assert Episode(prepare(scenario)).planner_config == scenario.planner
+
+
+def test_a_comm_range_below_the_physical_minimum_is_refused():
+    scenario = load_scenario("paper-sparse").replace(run={"deviation_limit": 15.0})
+    with pytest.raises(ScenarioError, match=r"\[comm\] range=35: R_c must be >= 2\*\(deviation_limit"):
         Episode(prepare(scenario))
 
 
