@@ -22,6 +22,10 @@ from planner.types import Edges, Point2D, Points2D
 
 MODES = ("dfs", "frontier", "done")
 NO_REACHABLE_FRONTIER = "no reachable frontier"
+"""No frontier goal is reachable by a robot's footprint on the known map."""
+FRONTIER_FAILED = "every reachable frontier failed"
+"""Frontier goals are reachable, but each failed ``blacklist_after`` times, and failed again
+after the blacklist was cleared without the map changing in between."""
 
 
 @dataclass(frozen=True)
@@ -35,8 +39,8 @@ class PackPlan:
             one-row path [map units].
         tree_edges: ``(E, 2)`` parent -> child robot indices; a spanning tree of the pack.
         mode: ``"dfs"`` (Algorithms 1-2), ``"frontier"`` (Algorithm 3) or ``"done"``.
-        termination: why the planner has nothing left to do (``"no reachable frontier"``),
-            else None.
+        termination: why the planner has nothing left to do (``NO_REACHABLE_FRONTIER`` or
+            ``FRONTIER_FAILED``), else None.
         link_range: every tree link is at most this long at the targets [map units]:
             R_c * (1 - margin), unless the pack had drifted further apart and the planner
             held it in place. At the current positions the tree's links are within this

@@ -64,7 +64,7 @@ from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, pat
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import VisibilityGain, metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
-from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
+from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan
 from planner.motion import motion_admissible, synchronous_samples
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.round import Round, Stuck, best, circle, samples_near_end, still
@@ -122,6 +122,8 @@ class PackPlanner:
         self._retreated = False
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
+        self._forgiven_at: int | None = None  # known cells when the blacklist was last cleared
+        self._exhausted = False
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
         self._roadmaps = RoadmapCache(
             spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
@@ -202,7 +204,8 @@ class PackPlanner:
             self._stall = 0
             round_.reset()
             if not self._choose_goal(round_):
-                return self._hold(round_, 0, "done", NO_REACHABLE_FRONTIER)
+                reason = FRONTIER_FAILED if self._exhausted else NO_REACHABLE_FRONTIER
+                return self._hold(round_, 0, "done", reason)
         return self._frontier_plan(round_)
 
     def _unstick(self, round_: Round, held: PackPlan) -> PackPlan:
@@ -459,9 +462,13 @@ class PackPlanner:
         allowed = reachable & self.blacklist.allowed(points)[None, :]
         if allowed.any():
             reachable = allowed
-        else:
+        elif self._last_known != self._forgiven_at:
             # every reachable goal failed before; the map has changed since, so try them again
             self.blacklist = Blacklist(radius=self.blacklist.radius, limit=self.blacklist.limit)
+            self._forgiven_at = self._last_known
+        else:
+            self._exhausted = True  # failed again on an unchanged map: say so, not "no reachable"
+            return False
         flat = best(metric.ravel(), distance.ravel(), reachable.ravel())
         leader, goal = np.unravel_index(flat, distance.shape)
         self._leader, self._goal = int(leader), points[goal].copy()

@@ -22,8 +22,9 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
                                 pack can hold [s]
 ``swath_ratio``                 simulated seconds to 90 % coverage / ``swath_bound_s``, or null
 ``wall_s``                      wall-clock seconds of the episode
-``termination``                 ``coverage target reached`` | ``no reachable frontier`` |
-                                ``max iterations`` | ``interrupted``
+``termination``                 ``coverage target reached`` | ``no reachable frontier`` (none is
+                                reachable by a robot's footprint) | ``every reachable frontier
+                                failed`` | ``max iterations`` | ``interrupted``
 =============================== ==============================================================
 
 ``wall_s`` and ``nlp.median_ms`` are measurements of this machine; everything else is

@@ -11,7 +11,7 @@ from scipy.sparse.csgraph import connected_components
 
 from planner.belief import FREE, OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.interface import NO_REACHABLE_FRONTIER, PackPlan, Planner, known_planners, make_planner
+from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, Planner, known_planners, make_planner
 from planner.pack import PackPlanner
 from planner.paths import path_length
 from tests.planner.test_paths import distance_to_cells
@@ -176,7 +176,8 @@ def test_boxed_in_pack_terminates_without_spinning(outside_patch) -> None:
 
 def test_unreachable_frontier_gets_blacklisted_and_the_run_ends() -> None:
     # The belief never changes (no sensing): every goal the pack reaches stays a
-    # frontier, so each must fail, be blacklisted, and the planner must end.
+    # frontier, so each must fail, be blacklisted, be tried once more, and the planner
+    # must end, saying the frontier is reachable but failed (not "no reachable frontier").
     occupied = np.zeros((120, 120), dtype=bool)
     known = np.zeros(occupied.shape, dtype=bool)
     known[:, :60] = True
@@ -189,7 +190,7 @@ def test_unreachable_frontier_gets_blacklisted_and_the_run_ends() -> None:
         positions = plan.targets
         if plan.termination is not None:
             break
-    assert plan.termination == NO_REACHABLE_FRONTIER
+    assert plan.termination == FRONTIER_FAILED
     assert planner.blacklist.banned
 
 

@@ -46,13 +46,15 @@ def test_summary_json_has_the_documented_fields(tmp_path):
     expected = {
         "scenario", "planner", "robots", "rc", "rs", "robot_radius", "seed", "iterations",
         "iterations_to_coverage", "coverage_final", "sim_time", "path_length_total", "path_length_per_robot",
-        "connectivity_violations", "min_link_margin", "collisions", "halts", "nlp", "wall_s", "termination",
+        "connectivity_violations", "min_link_margin", "collisions", "halts", "nlp", "swath_bound_s", "swath_ratio",
+        "wall_s", "termination",
     }  # fmt: skip
     assert set(summary) == expected
     assert set(summary["iterations_to_coverage"]) == {"0.5", "0.8", "0.9", "0.99"}
     assert set(summary["nlp"]) == {"solves", "failures", "fallbacks", "median_ms"}
     assert summary["scenario"] == "tiny" and summary["iterations"] == 3
     assert summary["termination"] == "max iterations"
+    assert summary["swath_bound_s"] > 0 and summary["swath_ratio"] is None  # 90 % not reached
 
 
 def test_run_prints_the_view_command(tmp_path):
