@@ -121,4 +121,17 @@ def _make_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) 
     return PackPlanner(config, spec)
 
 
+def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) -> Planner:
+    from dataclasses import replace
+
+    from planner.pack import PackPlanner
+
+    # The paper's Algorithm 3 (the leader hops, the DFS chains the rest) and its mode switch.
+    paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain")
+    planner = PackPlanner(paper, spec)
+    planner.name = "pack-paper"
+    return planner
+
+
 register_planner("pack", _make_pack)
+register_planner("pack-paper", _make_paper_pack)

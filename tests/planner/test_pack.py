@@ -233,3 +233,24 @@ def test_occupied_cells_are_obstacles_in_a_plan() -> None:
     positions = np.array([[100.0, 100.0]])
     plan = PackPlanner(CONFIG, SPEC).plan(belief, positions)
     assert plan.targets[0][0] <= 120 - INFLATION or plan.targets[0][0] >= 124 + INFLATION
+
+
+def test_the_papers_method_is_available_by_name() -> None:
+    paper = make_planner("pack-paper", CONFIG, SPEC, np.random.default_rng(0))
+    assert isinstance(paper, PackPlanner) and paper.name == "pack-paper"
+    assert paper.config.follow == "dfs" and paper.config.start_robot == "max-gain"
+    assert paper.config.resume_gain == paper.config.gain_threshold
+    assert make_planner("pack", CONFIG, SPEC, np.random.default_rng(0)).config.follow == "convoy"
+
+
+@pytest.mark.parametrize("start_robot", ["max-gain", "max-degree"])
+def test_the_start_robot_strategy(start_robot: str) -> None:
+    # robot 2 sees the most unknown (the east half), robot 1 has the most neighbours
+    occupied = np.zeros((120, 120), dtype=bool)
+    known = np.zeros(occupied.shape, dtype=bool)
+    known[:, :70] = True
+    belief = known_belief(occupied, known)
+    positions = np.array([[20.0, 60.0], [40.0, 60.0], [68.0, 60.0], [40.0, 80.0], [40.0, 40.0]])
+    planner = PackPlanner(PlannerConfig(start_robot=start_robot), SPEC)
+    plan = planner.plan(belief, positions)
+    assert plan.start_robot == (2 if start_robot == "max-gain" else 1)
