@@ -91,6 +91,10 @@ GOAL_FRONTIER_RADIUS = 2
 PROGRESS = 0.5
 """The leader progresses when its remaining distance shrinks by this much [map units]."""
 
+TETHER = 2.0
+"""A pack counts as tethered when no path shorter than this many transit ranges joins its
+groups: a wall between two linked robots, not a corner the path goes round."""
+
 HISTORY = 40
 """How many past moves the pack remembers to walk back out of a tether [iterations]."""
 
@@ -193,11 +197,7 @@ class PackPlanner:
             plan, best_visibility = self._dfs_plan(round_)
             # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
             enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
-            # a robot linked through a wall it cannot walk round: the convoy walks the pack back
-            tethered = self.config.follow == "convoy" and not path_joined(
-                round_.positions, round_.distances, self.transit_range
-            )
-            if best_visibility >= enough and self._stall < self.config.stall_iterations and not tethered:
+            if best_visibility >= enough and self._stall < self.config.stall_iterations:
                 self._travelling = False
                 return plan
             self._travelling = True
@@ -504,13 +504,24 @@ class PackPlanner:
     def _frontier_plan(self, round_: Round) -> PackPlan:
         """The leader hops along its shortest path to the goal; the DFS chains the rest behind it.
 
-        A hop the others cannot follow is shortened (``HOP_FRACTIONS``) before the pack draws in.
+        A hop the others cannot follow is shortened (``HOP_FRACTIONS``). If even the shortest
+        cannot be followed (a corridor, a doorway), the pack moves as a convoy along the
+        leader's trail (``planner/convoy.py``), gathers, or walks back out of a tether,
+        before it draws in.
         """
         assert self._goal is not None
         leader = self._leader
         distance, via = round_.distances.to(leader, self._goal)
         route = round_.distances.path(leader, self._goal, int(via[0]))
         debug = {"frontier_goal": self._goal.copy(), "leader_path": route}
+        self.motion = "chain"
+        for fraction in HOP_FRACTIONS:
+            round_.reset()
+            hop, hop_path = point_along(route, self.step_radius * fraction)
+            round_.assign(leader, hop, hop_path)
+            plan = self._tree_plan(round_, leader, "frontier", **debug)
+            if plan is not None:
+                return plan
         if self.config.follow == "convoy":
             # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
             chain = best_chain(round_.positions, round_.distances, leader, self._goal, self.transit_range)
@@ -525,22 +536,13 @@ class PackPlanner:
                 self.motion = "gather"
             if move is not None:
                 return self._package_move(round_, leader, move, debug)
-            # No chain and no gather: a robot is linked through a wall it cannot walk round.
-            # Walk the last moves back until the pack is joined by paths again.
-            joined = path_joined(round_.positions, round_.distances, self.transit_range)
+            # No chain and no gather. If a robot is linked through a wall it cannot walk round
+            # (no path within TETHER times the transit range), walk the last moves back.
+            joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
             move = None if joined else self._retreat(round_)
             if move is not None:
                 self.motion = "retreat"
                 return self._package_move(round_, leader, move, debug)
-            self.blacklist.fail(self._goal)
-        self.motion = "chain"
-        for fraction in HOP_FRACTIONS:
-            round_.reset()
-            hop, hop_path = point_along(route, self.step_radius * fraction)
-            round_.assign(leader, hop, hop_path)
-            plan = self._tree_plan(round_, leader, "frontier", **debug)
-            if plan is not None:
-                return plan
         return self._contract(round_, leader, "frontier", **debug)
 
     # ---- packaging ----
