@@ -3,40 +3,48 @@
 Algorithm 3 of the paper moves one leader toward a frontier goal and chains the rest
 behind it with the DFS of Algorithm 2. In a corridor or a doorway that chain can fail:
 the candidate circles around each parent lie mostly inside the walls, nobody can
-follow, and the pack wedges at the mouth. The convoy replaces the circles by one
-polyline.
+follow, and the pack wedges at the mouth. The pack planner then uses the convoy, which
+replaces the circles by one polyline.
 
-**Chain.** Starting at the leader, the robot whose shortest path (on the known map,
-clear of the inflated obstacles) to the chain's tail is shortest joins the chain, as
-long as that path is at most the link range. Robot ``k`` of the chain gets the *trail*
+**Chain** (``build_chain``). Starting at a head (the leader, or the first robot, nearest
+the goal first, that strings everyone), a robot joins at the tail when its shortest path
+(on the known map, clear of the inflated obstacles) to the tail is at most the range, or
+slots in between two chained robots when its paths to both are. Robot ``k`` of the chain
+gets the *trail*
 
-    trail_k = path(k -> k-1) + trail_{k-1},    trail_0 = the leader's route to the goal,
+    trail_k = path(k -> k-1) + trail_{k-1},    trail_0 = the head's route to the goal,
 
 so every trail ends at the goal and robot ``k - 1`` stands on ``trail_k`` exactly
 ``gap_k = |path(k -> k-1)|`` of arc length ahead of robot ``k``.
 
-**Move.** Every robot advances the same arc length ``s`` along its own trail (its
-path is the first ``s`` of the trail), ``s`` = ``step`` or the leader's remaining
+**Move** (``convoy_move``). Every robot advances the same arc length ``s`` along its own
+trail (its path is the first ``s`` of the trail), ``s`` = ``step`` or the head's remaining
 route, whichever is shorter. Under the synchronous schedule (the trajectory stage's
 fallback) all paths have the same length, so all robots move at one speed.
 
 **Guarantee (safety).** At every moment robots ``k`` and ``k - 1`` are on the same
 polyline ``trail_k`` at arc distance ``gap_k`` (both advanced the same ``s``), and the
 straight distance between two points of a polyline is at most the arc length between
-them, so every chain link is at most ``gap_k <= link range`` throughout the move and at
-the targets. Every path is a piece of a roadmap path, so it is clear of the inflated
-known obstacles. Spacing between robots is not implied by the arc gaps (a trail may
-fold back round an obstacle), so it is checked on the synchronous samples and the
-step is shortened (1, 1/2, 1/4 of ``step``) if needed.
+them, so every chain link is at most ``gap_k <= range`` throughout the move and at the
+targets. Every path is a piece of a roadmap path, so it is clear of the inflated known
+obstacles. Spacing is not implied by the arc gaps (a trail may fold back round an
+obstacle), so it is checked on the synchronous samples and the step is shortened (1,
+1/2, 1/4 of ``step``) if needed. The gather and the retreat below argue their own safety.
 
-**Guarantee (progress).** If the goal is reachable by the leader's footprint and the
-chain holds every robot, the leader's remaining route shrinks by ``s > 0`` each
-iteration, unless spacing forbids even the shortest step (the trails then fold onto
-robots ahead, which the gather step below undoes). When some robot cannot join the
-chain (its path to the tail is longer than the link range), ``plan`` returns None and
-the pack planner *gathers* the pack: it draws every robot in toward its parent along
-its shortest path (``PackPlanner._contract``), which shortens the path gaps, and the
-convoy is tried again on the next iteration.
+**Guarantee (progress), and where it stops.** If the goal is reachable by the head's
+footprint and the chain holds every robot, the head's remaining route shrinks by
+``s >= MIN_STEP`` each iteration unless spacing forbids even a quarter step, and a chain
+stays a chain while it moves (the gaps do not change) until a newly seen obstacle
+lengthens a path. When no chain holds everyone, ``gather_move`` walks the leaves of the
+shortest-path spanning tree in to their parents; each walk shortens the tree, so repeated
+gathers end in a pack tight enough to chain. When no such tree exists either, the pack is
+*tethered*: two robots linked by radio through a wall the pack saw only after they got
+there; ``retreat_move`` walks the recorded moves back, each checked, to where paths join
+them again. What this does not cover, said plainly: a tether older than the recorded
+moves, and robots standing where the roadmap cannot plan (inside an obstacle's inflation
+on both ends of a link); the pack planner then falls back to drawing in. Tests:
+``tests/planner/test_convoy.py`` (safety of every move on random worlds) and
+``tests/planner/test_liveness.py`` (runs on random worlds).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
 
 * **DFS mode** (Algorithms 1 and 2). The start robot A is the one with the largest
-  visibility gain where it stands; it moves to the best-V point of ``angles``
+  visibility gain where it stands (``start_robot = "max-degree"``: the most neighbours); it moves to the best-V point of ``angles``
   candidates on a circle of ``step_radius`` around it. A depth-first walk of the
   connection graph of the *current* positions then places every other robot B on
   the circle of radius R_c * (1 - margin) around its parent's *new* position, at the
@@ -21,8 +21,17 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   everywhere the metric gain ties and the tie-break (shortest d) makes each robot
   trail its parent. So a long journey is a sequence of connected configurations of
   about one hop each, and ``leader_path`` carries the whole route for the recorder.
-* **Done**: frontier mode found no reachable, non-blacklisted frontier goal; the
-  plan holds every robot and says ``termination = "no reachable frontier"``.
+  When even the shortest hop cannot be followed (a corridor, a doorway), the pack moves
+  as a convoy along the leader's trail, gathers, or walks back out of a tether
+  (``planner/convoy.py``, issue #11) before it draws in.
+* **Done**: no frontier goal is reachable at all (``"no reachable frontier"``), or every
+  reachable one failed again after the blacklist was cleared on a map that has not changed
+  since (``"every reachable frontier failed"``); the plan holds every robot.
+
+Modes do not flap: a frontier goal is kept until it is explored, reached or failed, and
+after it the DFS resumes only when its best candidate sees ``resume_gain``. K =
+``stall_iterations``: an iteration whose known cells grew by less than ``gain_threshold``
+of a sensor disc is stalled, and K in a row hand the DFS over to Algorithm 3.
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
