@@ -523,12 +523,10 @@ class PackPlanner:
         distance, via = round_.distances.to(leader, self._goal)
         route = round_.distances.path(leader, self._goal, int(via[0]))
         debug = {"frontier_goal": self._goal.copy(), "leader_path": route}
-        self.motion = "chain"
-        for fraction in HOP_FRACTIONS:
-            round_.reset()
-            hop, hop_path = point_along(route, self.step_radius * fraction)
-            round_.assign(leader, hop, hop_path)
-            plan = self._tree_plan(round_, leader, "frontier", **debug)
+        # the paper's chain while it gets the leader closer; the convoy first once it does not
+        convoy_first = self.config.follow == "convoy" and self._goal_stall > 0
+        if not convoy_first:
+            plan = self._chain_plan(round_, leader, route, debug)
             if plan is not None:
                 return plan
         if self.config.follow == "convoy":
@@ -552,7 +550,25 @@ class PackPlanner:
             if move is not None:
                 self.motion = "retreat"
                 return self._package_move(round_, leader, move, debug)
+        if convoy_first:
+            plan = self._chain_plan(round_, leader, route, debug)
+            if plan is not None:
+                return plan
         return self._contract(round_, leader, "frontier", **debug)
+
+    def _chain_plan(
+        self, round_: Round, leader: int, route: Points2D, debug: dict[str, object]
+    ) -> PackPlan | None:
+        """Algorithm 3 as the paper: the leader hops (``HOP_FRACTIONS``), the DFS chains the rest."""
+        self.motion = "chain"
+        for fraction in HOP_FRACTIONS:
+            round_.reset()
+            hop, hop_path = point_along(route, self.step_radius * fraction)
+            round_.assign(leader, hop, hop_path)
+            plan = self._tree_plan(round_, leader, "frontier", **debug)
+            if plan is not None:
+                return plan
+        return None
 
     # ---- packaging ----
 
