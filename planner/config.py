@@ -9,7 +9,11 @@ robots: their radio and sensor ranges and their size.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+
+FOLLOW_MODES = ("convoy", "dfs")
+START_ROBOTS = ("max-gain", "max-degree")
 
 
 def _require(condition: bool, name: str, value: object, accepted: str) -> None:
@@ -52,6 +56,16 @@ class PlannerConfig:
         simplify_tolerance: how far the obstacle outlines may be simplified before
             they are inflated; the outline is first grown by the same amount, so the
             simplified obstacle still covers every known occupied cell [map units].
+        follow: how Algorithm 3 moves the pack toward its frontier goal: ``"convoy"``
+            (``planner/convoy.py``: every robot on the leader's trail, one speed) or
+            ``"dfs"`` (the paper's: the leader hops, the DFS chains the rest behind it).
+        start_robot: Algorithm 1's start robot: ``"max-gain"`` (the paper's: largest
+            visibility gain where it stands) or ``"max-degree"`` (most neighbours within
+            the link range; ties go to the larger gain).
+        resume_gain: after a frontier goal is done, the DFS takes over again only if its
+            best candidate sees at least this visibility gain, else the next frontier
+            goal is chosen at once (no dfs/frontier flapping on scraps) [fraction of the
+            sensor disc, 0..1].
     """
 
     angles: int = 12
@@ -64,6 +78,9 @@ class PlannerConfig:
     blacklist_after: int = 3
     min_frontier_cells: int = 3
     simplify_tolerance: float = 1.0
+    follow: str = "convoy"
+    start_robot: str = "max-gain"
+    resume_gain: float = 0.05
 
     def __post_init__(self) -> None:
         _require(
@@ -97,12 +114,55 @@ class PlannerConfig:
             self.transit_margin,
             f"a number in [0, margin = {self.margin}]",
         )
+        _require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
+        _require(
+            self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"
+        )
+        _require(
+            _finite(self.resume_gain) and 0 <= self.resume_gain <= 1,
+            "resume_gain",
+            self.resume_gain,
+            "a number in [0, 1]",
+        )
         _require(
             _finite(self.simplify_tolerance) and 0 <= self.simplify_tolerance <= 2,
             "simplify_tolerance",
             self.simplify_tolerance,
             "a number in [0, 2]",
         )
+
+
+def physical_margins(config: PlannerConfig, comm_range: float, halt_slack: float, spacing: float) -> PlannerConfig:
+    """``config`` with its margins raised to what the physics needs at ``comm_range``.
+
+    A halted robot may stand ``halt_slack`` = 2 (delta + max_speed * dt) further from its
+    parent than the trajectory said (both ends of a link off by delta plus one step of
+    travel), so the transit range must leave that much below R_c:
+    ``transit_margin >= halt_slack / R_c``. The planned link range keeps the configured
+    slack below the transit range in map units (``(margin - transit_margin) * R_c`` of the
+    default R_c 35 is 1.4 units), so detours stay timeable at any R_c. At R_c 35 and the
+    default physics the configured fractions already suffice and nothing changes; at a
+    small R_c (``--rc 25``) the fractions grow instead of the run being refused.
+
+    Raises:
+        ValueError: R_c is below the physical minimum ``halt_slack + detour slack +
+            spacing`` (two robots could not stand apart within the link range).
+    """
+    detour = (config.margin - config.transit_margin) * DETOUR_SLACK_RC
+    transit_margin = max(config.transit_margin, halt_slack / comm_range)
+    margin = max(config.margin, transit_margin + detour / comm_range)
+    minimum = halt_slack + detour + spacing
+    if comm_range < minimum:
+        raise ValueError(
+            f"range={comm_range:g}: R_c must be >= 2*(deviation_limit + max_speed*physics_dt) + "
+            f"{detour:g} (detour slack) + 2*radius + clearance = {minimum:g}"
+        )
+    return replace(config, margin=margin, transit_margin=transit_margin)
+
+
+DETOUR_SLACK_RC = 35.0
+"""R_c at which the configured ``margin - transit_margin`` fixes the detour slack in map units
+(the paper's default R_c) [map units]."""
 
 
 @dataclass(frozen=True)

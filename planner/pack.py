@@ -3,7 +3,7 @@
 Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
 
 * **DFS mode** (Algorithms 1 and 2). The start robot A is the one with the largest
-  visibility gain where it stands; it moves to the best-V point of ``angles``
+  visibility gain where it stands (``start_robot = "max-degree"``: the most neighbours); it moves to the best-V point of ``angles``
   candidates on a circle of ``step_radius`` around it. A depth-first walk of the
   connection graph of the *current* positions then places every other robot B on
   the circle of radius R_c * (1 - margin) around its parent's *new* position, at the
@@ -21,8 +21,17 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   everywhere the metric gain ties and the tie-break (shortest d) makes each robot
   trail its parent. So a long journey is a sequence of connected configurations of
   about one hop each, and ``leader_path`` carries the whole route for the recorder.
-* **Done**: frontier mode found no reachable, non-blacklisted frontier goal; the
-  plan holds every robot and says ``termination = "no reachable frontier"``.
+  When even the shortest hop cannot be followed (a corridor, a doorway), the pack moves
+  as a convoy along the leader's trail, gathers, or walks back out of a tether
+  (``planner/convoy.py``, issue #11) before it draws in.
+* **Done**: no frontier goal is reachable at all (``"no reachable frontier"``), or every
+  reachable one failed again after the blacklist was cleared on a map that has not changed
+  since (``"every reachable frontier failed"``); the plan holds every robot.
+
+Modes do not flap: a frontier goal is kept until it is explored, reached or failed, and
+after it the DFS resumes only when its best candidate sees ``resume_gain``. K =
+``stall_iterations``: an iteration whose known cells grew by less than ``gain_threshold``
+of a sensor disc is stalled, and K in a row hand the DFS over to Algorithm 3.
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -53,17 +62,20 @@ the whole pack holds still this iteration, which keeps every link as it is.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import numpy.typing as npt
 
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
+from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, path_joined, retreat_move
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import VisibilityGain, metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
-from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
+from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan
 from planner.motion import motion_admissible, synchronous_samples
-from planner.paths import Roadmap, RoadmapCache, point_along
+from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.round import Round, Stuck, best, circle, samples_near_end, still
 from planner.types import Point2D, Points2D
 
@@ -87,6 +99,13 @@ GOAL_FRONTIER_RADIUS = 2
 
 PROGRESS = 0.5
 """The leader progresses when its remaining distance shrinks by this much [map units]."""
+
+TETHER = 2.0
+"""A pack counts as tethered when no path shorter than this many transit ranges joins its
+groups: a wall between two linked robots, not a corner the path goes round."""
+
+HISTORY = 40
+"""How many past moves the pack remembers to walk back out of a tether [iterations]."""
 
 LINK_TOLERANCE = 1e-6
 """Float slack of the tree-link assertion [map units]."""
@@ -112,6 +131,13 @@ class PackPlanner:
         self._leader = 0
         self._goal_best = np.inf
         self._goal_stall = 0
+        self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
+        self._retreated = False
+        self.motion = "dfs"
+        """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
+        self._forgiven_at: int | None = None  # known cells when the blacklist was last cleared
+        self._exhausted = False
+        self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
         self._roadmaps = RoadmapCache(
             spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
         )
@@ -150,10 +176,27 @@ class PackPlanner:
             VisibilityGain(belief, self.spec.sensing_range),
             roadmap.distances_from(positions),
         )
+        self._retreated = False
+        self.motion = "dfs"
         plan = self._plan(round_)
         if plan.termination is None and still(plan, positions):
             plan = self._unstick(round_, plan)
+        if not self._retreated and not still(plan, positions):  # a hold has nothing to undo
+            self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
         return plan
+
+    def _retreat(self, round_: Round) -> ConvoyMove | None:
+        """Undo the latest move still on record (``convoy.retreat_move``), forgetting it."""
+        if not self._history:
+            return None
+        earlier, paths, edges = self._history.pop()
+        move = retreat_move(
+            round_.positions, earlier, paths, self.transit_range, self.spec.comm_range, self.spacing, edges
+        )
+        if move is None:
+            self._history.clear()  # an older move does not start where the pack stands now
+        self._retreated = move is not None
+        return move
 
     def _plan(self, round_: Round) -> PackPlan:
         """The paper's iteration: Algorithms 1-2, or Algorithm 3 when they find nothing new."""
@@ -161,12 +204,17 @@ class PackPlanner:
             self._review_goal(round_)
         if self._goal is None:
             plan, best_visibility = self._dfs_plan(round_)
-            if best_visibility >= self.config.gain_threshold and self._stall < self.config.stall_iterations:
+            # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
+            enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
+            if best_visibility >= enough and self._stall < self.config.stall_iterations:
+                self._travelling = False
                 return plan
+            self._travelling = True
             self._stall = 0
             round_.reset()
             if not self._choose_goal(round_):
-                return self._hold(round_, 0, "done", NO_REACHABLE_FRONTIER)
+                reason = FRONTIER_FAILED if self._exhausted else NO_REACHABLE_FRONTIER
+                return self._hold(round_, 0, "done", reason)
         return self._frontier_plan(round_)
 
     def _unstick(self, round_: Round, held: PackPlan) -> PackPlan:
@@ -185,7 +233,9 @@ class PackPlanner:
         for root, fractions in attempts:
             plan, _ = self._dfs_plan(round_, start=root, fractions=fractions)
             if not still(plan, round_.positions):
-                return plan
+                self.motion = "unstick"
+                # a fallback motion: the planner stays in the mode it is in
+                return replace(plan, mode=held.mode, frontier_goal=held.frontier_goal, leader_path=held.leader_path)
         return held
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
@@ -193,8 +243,12 @@ class PackPlanner:
         return self._roadmaps(belief)
 
     def _count_stall(self, belief: BeliefMap) -> None:
+        """Count the iterations in a row in which the known cells grew by less than
+        ``gain_threshold`` of a sensor disc: a pack that shuffles in place and sees a
+        few cells more each time is stalled too."""
         known = int(np.count_nonzero(belief.known))
-        grew = self._last_known is None or known > self._last_known
+        least = self.config.gain_threshold * np.pi * self.spec.sensing_range**2
+        grew = self._last_known is None or known >= self._last_known + least
         self._stall = 0 if grew else self._stall + 1
         self._last_known = known
 
@@ -208,9 +262,9 @@ class PackPlanner:
         If the DFS cannot place every robot, the start robot's circle shrinks
         (``HOP_FRACTIONS``) before the pack holds still.
         """
-        # Algorithm 1: the start robot has the largest visibility gain where it stands.
+        # Algorithm 1: the start robot (largest visibility gain where it stands, in the paper)
         if start is None:
-            start = int(np.argmax(round_.gain(round_.positions)))
+            start = self._start_robot(round_)
         best_visibility = 0.0
         for fraction in fractions:
             round_.reset()
@@ -233,6 +287,16 @@ class PackPlanner:
             if plan is not None:
                 return plan, best_visibility
         return self._contract(round_, start, "dfs"), best_visibility
+
+    def _start_robot(self, round_: Round) -> int:
+        """Algorithm 1's start robot: the largest visibility gain where it stands (the paper),
+        or with ``start_robot = "max-degree"`` the most neighbours within the link range."""
+        gains = round_.gain(round_.positions)
+        if self.config.start_robot == "max-gain":
+            return int(np.argmax(gains))
+        gaps = np.linalg.norm(round_.positions[:, None] - round_.positions[None], axis=2)
+        degree = np.count_nonzero(gaps <= self.link_range, axis=1) - 1
+        return int(np.lexsort((-gains, -degree))[0])
 
     def _tree_plan(self, round_: Round, root: int, mode: str, **debug: object) -> PackPlan | None:
         """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan.
@@ -395,7 +459,7 @@ class PackPlanner:
     def _choose_goal(self, round_: Round) -> bool:
         """Pick the (robot, frontier goal) pair with the largest metric gain; False if none is reachable."""
         goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
-        points = goals.points[self.blacklist.allowed(goals.points)]
+        points = goals.points
         if len(points) == 0:
             return False
         visibility = round_.gain(points)
@@ -403,6 +467,16 @@ class PackPlanner:
         metric = metric_gain(visibility[None, :], distance)
         reachable = np.isfinite(distance)
         if not reachable.any():
+            return False  # the one honest "no reachable frontier": none is reachable at all
+        allowed = reachable & self.blacklist.allowed(points)[None, :]
+        if allowed.any():
+            reachable = allowed
+        elif self._last_known != self._forgiven_at:
+            # every reachable goal failed before; the map has changed since, so try them again
+            self.blacklist = Blacklist(radius=self.blacklist.radius, limit=self.blacklist.limit)
+            self._forgiven_at = self._last_known
+        else:
+            self._exhausted = True  # failed again on an unchanged map: say so, not "no reachable"
             return False
         flat = best(metric.ravel(), distance.ravel(), reachable.ravel())
         leader, goal = np.unravel_index(flat, distance.shape)
@@ -439,22 +513,76 @@ class PackPlanner:
     def _frontier_plan(self, round_: Round) -> PackPlan:
         """The leader hops along its shortest path to the goal; the DFS chains the rest behind it.
 
-        A hop the others cannot follow is shortened (``HOP_FRACTIONS``) before the pack draws in.
+        A hop the others cannot follow is shortened (``HOP_FRACTIONS``). If even the shortest
+        cannot be followed (a corridor, a doorway), the pack moves as a convoy along the
+        leader's trail (``planner/convoy.py``), gathers, or walks back out of a tether,
+        before it draws in.
         """
         assert self._goal is not None
         leader = self._leader
         distance, via = round_.distances.to(leader, self._goal)
         route = round_.distances.path(leader, self._goal, int(via[0]))
+        debug = {"frontier_goal": self._goal.copy(), "leader_path": route}
+        # the paper's chain while it gets the leader closer; the convoy first once it does not
+        convoy_first = self.config.follow == "convoy" and self._goal_stall > 0
+        if not convoy_first:
+            plan = self._chain_plan(round_, leader, route, debug)
+            if plan is not None:
+                return plan
+        if self.config.follow == "convoy":
+            # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
+            chain = best_chain(round_.positions, round_.distances, leader, self._goal, self.transit_range)
+            move = convoy_move(chain, self.step_radius, self.spacing, round_.positions)
+            if move is not None and chain.order[0] != leader:  # another head strings them all
+                self._leader = leader = chain.order[0]
+                self._goal_best, self._goal_stall = path_length(chain.trails[0]), 0
+                debug["leader_path"] = chain.trails[0]
+            self.motion = "convoy"
+            if move is None:
+                move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.spacing)
+                self.motion = "gather"
+            if move is not None:
+                return self._package_move(round_, leader, move, debug)
+            # No chain and no gather. If a robot is linked through a wall it cannot walk round
+            # (no path within TETHER times the transit range), walk the last moves back.
+            joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
+            move = None if joined else self._retreat(round_)
+            if move is not None:
+                self.motion = "retreat"
+                return self._package_move(round_, leader, move, debug)
+        if convoy_first:
+            plan = self._chain_plan(round_, leader, route, debug)
+            if plan is not None:
+                return plan
+        return self._contract(round_, leader, "frontier", **debug)
+
+    def _chain_plan(
+        self, round_: Round, leader: int, route: Points2D, debug: dict[str, object]
+    ) -> PackPlan | None:
+        """Algorithm 3 as the paper: the leader hops (``HOP_FRACTIONS``), the DFS chains the rest."""
+        self.motion = "chain"
         for fraction in HOP_FRACTIONS:
             round_.reset()
             hop, hop_path = point_along(route, self.step_radius * fraction)
             round_.assign(leader, hop, hop_path)
-            plan = self._tree_plan(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+            plan = self._tree_plan(round_, leader, "frontier", **debug)
             if plan is not None:
                 return plan
-        return self._contract(round_, leader, "frontier", frontier_goal=self._goal.copy(), leader_path=route)
+        return None
 
     # ---- packaging ----
+
+    def _package_move(self, round_: Round, leader: int, move: ConvoyMove, debug: dict[str, object]) -> PackPlan:
+        """A convoy, gather or retreat move as a plan; its links may be as long as the transit range
+        (``link_range`` then says how long, at the start and at the targets)."""
+        round_.reset()
+        round_.targets, round_.paths = move.targets, move.paths
+        # the move holds each link within its path gap: no longer than at either end
+        longest = max(
+            float(edge_lengths(move.targets, move.edges).max(initial=0.0)),
+            float(edge_lengths(round_.positions, move.edges).max(initial=0.0)),
+        )
+        return self._package(round_, leader, "frontier", None, move.edges, max(longest, self.link_range), **debug)
 
     def _hold(
         self,

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+from planner.config import physical_margins
 from sim.scenario import Scenario, ScenarioError
 
 
@@ -40,14 +41,16 @@ def check_scenario(scenario: Scenario, source: str) -> None:
             f"{source}: [run] physics_dt = {run.physics_dt:g}: a robot would move max_speed*physics_dt = {step:g} "
             f"per step, expected below [pack] radius = {pack.radius:g} (so it cannot tunnel through a wall)"
         )
-    needed = 2 * (run.deviation_limit + step)
-    budget = scenario.comm.range * scenario.planner.transit_margin
-    if needed > budget + 1e-9:
+    # The margins grow with the physics (planner.config.physical_margins); only an R_c below
+    # the physical minimum is refused, here, so that `check` refuses what `run` would.
+    halt_slack = 2 * (run.deviation_limit + step)
+    try:
+        physical_margins(scenario.planner, scenario.comm.range, halt_slack, 2 * pack.radius + scenario.planner.clearance)
+    except ValueError as error:
         raise ScenarioError(
-            f"{source}: [run] deviation_limit = {run.deviation_limit:g}: a halt could break a link; need "
-            f"2*(deviation_limit + max_speed*physics_dt) = {needed:g} <= [comm] range * [planner] transit_margin "
-            f"= {budget:g}"
-        )
+            f"{source}: [comm] range = {scenario.comm.range:g} with [run] deviation_limit = {run.deviation_limit:g}: "
+            f"a halt could break a link; {str(error).split(': ', 1)[1]}"
+        ) from None
     if world.path is None:
         check_sensing_range(scenario, world.width, world.height, source)
 

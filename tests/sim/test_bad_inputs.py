@@ -131,7 +131,7 @@ SCENARIO_KEYS = {
     "run-dt-inf": ("[run]\nphysics_dt = inf", "[run] physics_dt = inf"),
     "run-substeps": ("[run]\nphysics_substeps = 0", "[run] physics_substeps=0"),
     "run-substeps-huge": ("[run]\nphysics_substeps = 100000", "[run] physics_substeps=100000"),
-    "run-deviation": ("[run]\ndeviation_limit = 5", "[run] deviation_limit = 5: a halt could break a link"),
+    "run-deviation": ("[run]\ndeviation_limit = 15", "[run] deviation_limit = 15: a halt could break a link"),
     "run-deviation-nan": ("[run]\ndeviation_limit = nan", "[run] deviation_limit = nan"),
     "expect-coverage": ("[expect]\ncoverage = 2", "[expect] coverage=2"),
     "expect-iteration": ("[expect]\nby_iteration = 0", "[expect] by_iteration=0"),
