@@ -88,7 +88,7 @@ def run_one(task: tuple[dict[str, Any], int, float]) -> dict[str, Any]:
         radius, scenario = setup.scenario.pack.radius, setup.scenario
         bound = scenario.pack.max_speed * scenario.run.physics_dt / scenario.run.physics_substeps
 
-        def probe(step: int, physics) -> None:  # noqa: ANN001  (a Physics)
+        def probe(step: int, physics) -> None:
             if step % 5 == 0:
                 deepest[0] = min(deepest[0], float(setup.world.clearance(physics.positions).min()))
 

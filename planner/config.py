@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-
 FOLLOW_MODES = ("convoy", "dfs")
 START_ROBOTS = ("max-gain", "max-degree")
 

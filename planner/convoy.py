@@ -152,7 +152,9 @@ def robot_path(
     return path
 
 
-def build_chain(positions: Points2D, distances: SourceDistances, leader: int, route: Points2D, link_range: float) -> Chain:
+def build_chain(
+    positions: Points2D, distances: SourceDistances, leader: int, route: Points2D, link_range: float
+) -> Chain:
     """String the robots behind ``leader`` by shortest paths of at most ``link_range``.
 
     A robot joins at the tail when its path to the tail is short enough (nearest first),

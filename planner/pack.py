@@ -3,9 +3,9 @@
 Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
 
 * **DFS mode** (Algorithms 1 and 2). The start robot A is the one with the largest
-  visibility gain where it stands (``start_robot = "max-degree"``: the most neighbours); it moves to the best-V point of ``angles``
-  candidates on a circle of ``step_radius`` around it. A depth-first walk of the
-  connection graph of the *current* positions then places every other robot B on
+  visibility gain where it stands (``start_robot = "max-degree"``: the most neighbours);
+  it moves to the best-V point of ``angles`` candidates on a circle of ``step_radius``
+  around it. A depth-first walk of the connection graph of the *current* positions then places every other robot B on
   the circle of radius R_c * (1 - margin) around its parent's *new* position, at the
   candidate with the largest metric gain M = V / d, d the shortest-path length from
   B's current position. The walk's tree is a spanning tree of the current graph and
@@ -78,6 +78,9 @@ from planner.motion import motion_admissible, synchronous_samples
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.round import Round, Stuck, best, circle, samples_near_end, still
 from planner.types import Point2D, Points2D
+
+Debug = npt.NDArray[np.float64]
+"""A plan's optional debug arrays (``frontier_goal``, ``leader_path``), passed through to :class:`PackPlan`."""
 
 FALLBACK_RINGS = (2.0 / 3.0, 1.0 / 3.0)
 """Radii of the inner candidate circles tried when the outer one has nothing admissible
@@ -298,7 +301,7 @@ class PackPlanner:
         degree = np.count_nonzero(gaps <= self.link_range, axis=1) - 1
         return int(np.lexsort((-gains, -degree))[0])
 
-    def _tree_plan(self, round_: Round, root: int, mode: str, **debug: object) -> PackPlan | None:
+    def _tree_plan(self, round_: Round, root: int, mode: str, **debug: Debug) -> PackPlan | None:
         """Place every robot but ``root`` by the DFS of Algorithm 2 and package the plan.
 
         Returns None when some robot has no position that keeps the tree connected.
@@ -313,7 +316,7 @@ class PackPlanner:
             parent[child] = adopted
         return self._package(round_, root, mode, None, tree_edges(order, parent), self.link_range, **debug)
 
-    def _contract(self, round_: Round, root: int, mode: str, **debug: object) -> PackPlan:
+    def _contract(self, round_: Round, root: int, mode: str, **debug: Debug) -> PackPlan:
         """The pack draws in: ``root`` stays, every other robot moves along its shortest path
         toward its parent's new position until ``CONTRACT_GAP`` short of it (or stays).
 
@@ -335,7 +338,7 @@ class PackPlanner:
                 route = round_.distances.path(child, goal, int(via[0]))
             elif round_.roadmap.segments_clear(here[child][None], goal[None])[0]:
                 # the parent stands inside an inflated obstacle: head straight for it
-                route, distance = np.stack([here[child], goal]), np.linalg.norm(goal - here[child])[None]
+                route, distance = np.stack([here[child], goal]), np.array([np.linalg.norm(goal - here[child])])
             else:
                 route, distance = here[child][None].copy(), np.zeros(1)
             target, path = point_along(route, max(float(distance[0]) - CONTRACT_GAP, 0.0))
@@ -344,17 +347,17 @@ class PackPlanner:
             # trajectory stage, which times the others past it or stops short of it
             waiting = np.flatnonzero(~round_.assigned)
             waiting = waiting[waiting != child]
-            for (target, path), strict in (((target, path), True), (stay, True), (stay, False)):
+            for (spot, spot_path), strict in (((target, path), True), (stay, True), (stay, False)):
                 # keep clear of the robots still to be placed too: they may have to stay
-                clear_of_waiting = np.all(np.linalg.norm(here[waiting] - target, axis=1) >= self.spacing)
+                clear_of_waiting = np.all(np.linalg.norm(here[waiting] - spot, axis=1) >= self.spacing)
                 if (
-                    np.linalg.norm(target - goal) <= limit
-                    and self._spaced(round_, target[None])[0]
-                    and (clear_of_waiting or path is stay[1])
-                    and self._trackable(round_, child, path, strict)
+                    np.linalg.norm(spot - goal) <= limit
+                    and self._spaced(round_, spot[None])[0]
+                    and (clear_of_waiting or spot_path is stay[1])
+                    and self._trackable(round_, child, spot_path, strict)
                 ):
-                    round_.assign(child, target, path)
-                    longest = max(longest, float(np.linalg.norm(target - goal)))
+                    round_.assign(child, spot, spot_path)
+                    longest = max(longest, float(np.linalg.norm(spot - goal)))
                     break
             else:
                 return self._hold(round_, root, mode, None)
@@ -398,8 +401,8 @@ class PackPlanner:
         ):
             round_.assign(robot, here, here[None].copy())
             return
-        rings = np.concatenate([circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
-        if self._place_among(round_, robot, rings, centre, record=False):
+        ring_points = np.concatenate([circle(centre, self.link_range * f, self.config.angles) for f in FALLBACK_RINGS])
+        if self._place_among(round_, robot, ring_points, centre, record=False):
             return
         along = samples_near_end(round_.paths[parent], self.link_range)
         if self._place_among(round_, robot, along, None, record=False):
@@ -432,7 +435,7 @@ class PackPlanner:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link
         (and, when ``strict``, its spacing from every robot already placed)."""
         parent = round_.parent.get(robot)
-        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned) if j != robot] if strict else []
+        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
         return motion_admissible(
             synchronous_samples(path),
             round_.motions[parent] if parent is not None else None,
@@ -557,7 +560,7 @@ class PackPlanner:
         return self._contract(round_, leader, "frontier", **debug)
 
     def _chain_plan(
-        self, round_: Round, leader: int, route: Points2D, debug: dict[str, object]
+        self, round_: Round, leader: int, route: Points2D, debug: dict[str, Debug]
     ) -> PackPlan | None:
         """Algorithm 3 as the paper: the leader hops (``HOP_FRACTIONS``), the DFS chains the rest."""
         self.motion = "chain"
@@ -572,7 +575,7 @@ class PackPlanner:
 
     # ---- packaging ----
 
-    def _package_move(self, round_: Round, leader: int, move: ConvoyMove, debug: dict[str, object]) -> PackPlan:
+    def _package_move(self, round_: Round, leader: int, move: ConvoyMove, debug: dict[str, Debug]) -> PackPlan:
         """A convoy, gather or retreat move as a plan; its links may be as long as the transit range
         (``link_range`` then says how long, at the start and at the targets)."""
         round_.reset()

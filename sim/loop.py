@@ -56,7 +56,7 @@ from sim.sensing import Lidar
 from sim.setup import Setup
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
-from trajopt import check_trajectory, plan_motion
+from trajopt import MotionPlan, check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
 
@@ -142,7 +142,7 @@ class Episode:
         self._nlp_ms: list[float] = []
         self._travelled = np.zeros(pack.count)
         self._mode: str | None = None
-        self._previous_motion = None
+        self._previous_motion: MotionPlan | None = None
 
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:

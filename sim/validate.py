@@ -45,7 +45,8 @@ def check_scenario(scenario: Scenario, source: str) -> None:
     # the physical minimum is refused, here, so that `check` refuses what `run` would.
     halt_slack = 2 * (run.deviation_limit + step)
     try:
-        physical_margins(scenario.planner, scenario.comm.range, halt_slack, 2 * pack.radius + scenario.planner.clearance)
+        spacing = 2 * pack.radius + scenario.planner.clearance
+        physical_margins(scenario.planner, scenario.comm.range, halt_slack, spacing)
     except ValueError as error:
         raise ScenarioError(
             f"{source}: [comm] range = {scenario.comm.range:g} with [run] deviation_limit = {run.deviation_limit:g}: "

@@ -163,7 +163,7 @@ def test_boxed_in_pack_terminates_without_spinning(outside_patch) -> None:
     belief = boxed_in_belief(outside_patch)
     positions = np.array([[90.0, 90.0], [110.0, 90.0], [100.0, 110.0]])
     planner = PackPlanner(CONFIG, SPEC)
-    for calls in range(1, 4):
+    for calls in range(1, 4):  # noqa: B007 (the count is checked after the loop)
         plan = planner.plan(belief, positions)
         positions = plan.targets
         if plan.termination is not None:

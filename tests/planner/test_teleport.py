@@ -56,7 +56,7 @@ def test_paper_sparse_reaches_ninety_percent_with_every_link_in_range() -> None:
     positions = setup.starts.copy()
     on_plan = True  # the robots stand where the previous plan put them
     modes, stopped = set(), 0
-    for iteration in range(MAX_ITERATIONS):
+    for iteration in range(MAX_ITERATIONS):  # noqa: B007 (the count is reported after the loop)
         belief.apply_scan(lidar.scan(positions))
         if coverage.of(belief) >= 0.9:
             break
