@@ -139,17 +139,22 @@ def physical_margins(config: PlannerConfig, comm_range: float, halt_slack: float
     travel), so the transit range must leave that much below R_c:
     ``transit_margin >= halt_slack / R_c``. The planned link range keeps the configured
     slack below the transit range in map units (``(margin - transit_margin) * R_c`` of the
-    default R_c 35 is 1.4 units), so detours stay timeable at any R_c. At R_c 35 and the
-    default physics the configured fractions already suffice and nothing changes; at a
-    small R_c (``--rc 25``) the fractions grow instead of the run being refused.
+    default R_c 35 is 1.4 units), so detours stay timeable at any R_c. Wherever the
+    configured fractions already cover the halt (R_c >= 28.3 with the default physics)
+    nothing changes; at a smaller R_c (``--rc 25``) the fractions grow instead of the run
+    being refused.
 
     Raises:
         ValueError: R_c is below the physical minimum ``halt_slack + detour slack +
             spacing`` (two robots could not stand apart within the link range).
     """
     detour = (config.margin - config.transit_margin) * DETOUR_SLACK_RC
-    transit_margin = max(config.transit_margin, halt_slack / comm_range)
-    margin = max(config.margin, transit_margin + detour / comm_range)
+    if config.transit_margin * comm_range >= halt_slack:
+        # the configured fractions suffice: keep them, so results at such R_c stay as before
+        margin, transit_margin = config.margin, config.transit_margin
+    else:
+        transit_margin = halt_slack / comm_range
+        margin = max(config.margin, transit_margin + detour / comm_range)
     minimum = halt_slack + detour + spacing
     if comm_range < minimum:
         raise ValueError(
