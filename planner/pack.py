@@ -30,8 +30,8 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
 
 Modes do not flap: a frontier goal is kept until it is explored, reached or failed, and
 after it the DFS resumes only when its best candidate sees ``resume_gain``. K =
-``stall_iterations``: an iteration whose known cells grew by less than ``gain_threshold``
-of a sensor disc is stalled, and K in a row hand the DFS over to Algorithm 3.
+``stall_iterations``: an iteration whose known cells did not grow is stalled, and K in a
+row hand the DFS over to Algorithm 3.
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -246,12 +246,15 @@ class PackPlanner:
         return self._roadmaps(belief)
 
     def _count_stall(self, belief: BeliefMap) -> None:
-        """Count the iterations in a row in which the known cells grew by less than
-        ``gain_threshold`` of a sensor disc: a pack that shuffles in place and sees a
-        few cells more each time is stalled too."""
+        """Count the iterations in a row in which the known cells did not grow (K =
+        ``stall_iterations`` of them hand the DFS over to Algorithm 3).
+
+        A stricter rule (growth below ``gain_threshold`` of a sensor disc counted as a
+        stall) was tried and wedged 14 robots on paper-dense at 0.765 coverage: a large
+        pack's DFS often sees only a few new cells per iteration while it still makes
+        progress, and handing it over to Algorithm 3 that early kept it from finishing."""
         known = int(np.count_nonzero(belief.known))
-        least = self.config.gain_threshold * np.pi * self.spec.sensing_range**2
-        grew = self._last_known is None or known >= self._last_known + least
+        grew = self._last_known is None or known > self._last_known
         self._stall = 0 if grew else self._stall + 1
         self._last_known = known
 

@@ -82,7 +82,6 @@ def _episode(seed: int, count: int, boxes: int):
     reachable = labels == labels[rows[0], cols[0]]
     belief = BeliefMap.empty(SIZE, SIZE)
     positions = starts.copy()
-    least = config.gain_threshold * np.pi * SENSING**2
     known_before, flat, longest_flat_dfs, termination = None, 0, 0, None
     for _iteration in range(MAX_ITERATIONS):
         belief.apply_scan(grid_scan(occupied, positions, SENSING))
@@ -91,7 +90,7 @@ def _episode(seed: int, count: int, boxes: int):
             termination = "coverage target reached"
             break
         plan = planner.plan(belief, positions)
-        flat = flat + 1 if known_before is not None and known < known_before + least else 0
+        flat = flat + 1 if known_before is not None and known <= known_before else 0
         known_before = known
         if plan.mode == "dfs":
             longest_flat_dfs = max(longest_flat_dfs, flat)
