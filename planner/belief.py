@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from planner.types import Grid, Mask, Points2D, Scan
+from core.grid import cells_of
+from core.types import Grid, Mask, Points2D, Scan
 
 UNKNOWN = np.uint8(0)
 FREE = np.uint8(1)
@@ -32,19 +33,6 @@ HIT_NUDGE = 1e-3
 """How far past the hit point the hit cell is looked up [cells]. A ray that hits the
 face ``x = 20`` of an obstacle spanning ``[10, 20)`` ends exactly on the cell
 boundary; nudging along the ray puts the lookup inside the obstacle's cell."""
-
-
-def cells_of(points: Points2D, shape: tuple[int, int]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-    """Row and column indices of the cells holding ``points``, clipped to the grid.
-
-    >>> rows, cols = cells_of(np.array([[0.5, 2.9], [9.99, 0.0]]), (4, 10))
-    >>> rows.tolist(), cols.tolist()
-    ([2, 0], [0, 9])
-    """
-    height, width = shape
-    cols = np.clip(np.floor(points[..., 0]).astype(np.intp), 0, width - 1)
-    rows = np.clip(np.floor(points[..., 1]).astype(np.intp), 0, height - 1)
-    return rows, cols
 
 
 @dataclass

@@ -15,9 +15,9 @@ import numpy as np
 import numpy.typing as npt
 import scipy.ndimage as ndimage
 
+from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.paths import Roadmap
-from planner.types import Point2D, Points2D
 
 EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 

@@ -21,8 +21,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.sparse import csr_matrix
 
+from core.types import Points2D
 from planner.belief import OCCUPIED, UNKNOWN, BeliefMap
-from planner.types import Points2D
 
 RAY_STEP = 0.5
 """Spacing of the samples along a gain ray [cells]; half a cell, as the belief's rasteriser."""

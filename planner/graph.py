@@ -13,7 +13,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order, minimum_spanning_tree
 from scipy.spatial.distance import pdist, squareform
 
-from planner.types import Edges, Points2D
+from core.types import Edges, Points2D
 
 
 def connection_graph(positions: Points2D, comm_range: float) -> csr_matrix:

@@ -16,9 +16,9 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from core.types import Edges, Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.types import Edges, Point2D, Points2D
 
 MODES = ("dfs", "frontier", "done")
 NO_REACHABLE_FRONTIER = "no reachable frontier"

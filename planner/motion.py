@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from planner.types import Points2D
+from core.types import Points2D
 
 TAU_SAMPLES = 64
 """Normalised times at which synchronous motions are compared. Between samples a robot

@@ -67,6 +67,7 @@ from dataclasses import replace
 import numpy as np
 import numpy.typing as npt
 
+from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, path_joined, retreat_move
@@ -77,7 +78,6 @@ from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan
 from planner.motion import motion_admissible, synchronous_samples
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.round import Round, Stuck, best, circle, samples_near_end, still
-from planner.types import Point2D, Points2D
 
 Debug = npt.NDArray[np.float64]
 """A plan's optional debug arrays (``frontier_goal``, ``leader_path``), passed through to :class:`PackPlan`."""

@@ -34,8 +34,8 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
-from planner.types import Point2D, Points2D
 
 VERTEX_PUSH = 0.02
 """How far graph vertices sit outside the inflated outline [map units]."""

@@ -11,12 +11,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.gain import VisibilityGain
 from planner.interface import PackPlan
 from planner.motion import synchronous_samples
 from planner.paths import Roadmap, SourceDistances, point_along
-from planner.types import Point2D, Points2D
 
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""

@@ -1,6 +1,2 @@
-"""packexplore's simulation: the ground-truth world, pymunk robots, lidar, scenarios and the CLI."""
-
-from importlib.metadata import version
-
-__version__ = version("packexplore")
-"""The installed distribution's version; pyproject.toml is the one place it is written."""
+"""packexplore's simulation: the ground-truth world, pymunk robots, lidar, the connectivity
+monitor, maps and scenarios, the episode loop and its recording."""

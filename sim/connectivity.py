@@ -18,7 +18,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial.distance import pdist, squareform
 
-from planner.types import Edges, Points2D
+from core.types import Edges, Points2D
 
 COINCIDENT = 1e-12
 """Smallest bottleneck reported for two or more robots (the value the earlier scipy

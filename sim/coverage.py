@@ -21,8 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from planner.belief import BeliefMap, cells_of
-from planner.types import Mask, Points2D
+from core.grid import cells_of
+from core.types import Mask, Points2D
+from planner.belief import BeliefMap
 from sim.world import World
 
 FOUR_CONNECTED = ndimage.generate_binary_structure(2, 1)

@@ -41,10 +41,11 @@ import numpy as np
 from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
-from planner.belief import OCCUPIED, BeliefMap, cells_of
+from core.grid import cells_of
+from core.types import Points2D
+from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, physical_margins
 from planner.interface import make_planner
-from planner.types import Points2D
 from sim import interrupt
 from sim.connectivity import links, pair_distances
 from sim.coverage import Coverage

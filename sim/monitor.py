@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.types import Points2D
+from core.types import Points2D
 from sim.connectivity import BottleneckTracker
 
 

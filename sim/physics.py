@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pymunk
 
-from planner.types import Points2D
+from core.types import Points2D
 from sim.world import World
 
 OBSTACLE_CATEGORY = 0b01

@@ -55,8 +55,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun.chunk as rrc
 
+from core.types import Edges, Points2D
 from planner.belief import BeliefMap
-from planner.types import Edges, Points2D
 from sim.outputs import OutputError
 from sim.world import World
 
@@ -272,7 +272,7 @@ class Recorder:
         else:
             # After a failed write, disconnecting, dropping the stream and rerun's own
             # exit hook would each wait forever on the dead writer thread: keep the
-            # stream alive until the process ends with os._exit (sim/cli.py).
+            # stream alive until the process ends with os._exit (packexplore/cli.py).
             _writer_failed = True
             _dead_streams.append(self.stream)
             rr.unregister_shutdown()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from planner.types import Points2D, Scan
+from core.types import Points2D, Scan
 from sim.physics import OBSTACLE_CATEGORY
 
 TINY = np.finfo(float).tiny

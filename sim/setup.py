@@ -17,8 +17,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.distance import cdist, pdist, squareform
 
-from planner.belief import cells_of
-from planner.types import Mask, Points2D
+from core.grid import cells_of
+from core.types import Mask, Points2D
 from sim.config import PackConfig, WorldConfig
 from sim.connectivity import bottleneck_edge
 from sim.coverage import FOUR_CONNECTED, Region, unreachable_regions

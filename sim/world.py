@@ -14,7 +14,7 @@ import shapely
 from shapely.geometry import Polygon, box
 from shapely.validation import explain_validity
 
-from planner.types import Mask
+from core.types import Mask
 
 CONVEX_TOLERANCE = 1e-6
 """Area by which a polygon may fall short of its hull and still count as convex [map units^2]."""

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from trajopt.types import Edges, Trajectory, TrajectoryCheck
+from core.types import Edges
+from trajopt.types import Trajectory, TrajectoryCheck
 
 DEFAULT_SAMPLES = 500
 """Uniform samples over the duration when no step is given."""

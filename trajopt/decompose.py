@@ -18,6 +18,7 @@ from collections import deque
 import casadi as ca
 import numpy as np
 
+from core.types import Edges, Points2D
 from trajopt.ipopt import Problem, solve
 from trajopt.nlp import (
     NLP_SLACK,
@@ -28,7 +29,7 @@ from trajopt.nlp import (
     speed_bound_durations,
 )
 from trajopt.paths import KnotGrid, knot_grid, path_distances
-from trajopt.types import Edges, Points2D, SolveFailure, Trajectory
+from trajopt.types import SolveFailure, Trajectory
 
 
 def solve_order(robots: int, tree_edges: Edges) -> list[tuple[int, int]]:

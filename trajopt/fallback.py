@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from core.types import Edges, Points2D
 from trajopt.paths import synchronous_trajectory
-from trajopt.types import Edges, Points2D, Trajectory
+from trajopt.types import Trajectory
 
 _CUT_BACKOFF = 1e-9
 """Fraction of an interval the cut keeps clear of the exact first violation."""

@@ -23,10 +23,11 @@ import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
+from core.types import Edges, Points2D
 from trajopt.ipopt import Problem, solve
 from trajopt.paths import KnotGrid, close_pairs, knot_grid, segment_count
 from trajopt.straight import incidence
-from trajopt.types import Edges, Points2D, SolveFailure, SolverState, Trajectory
+from trajopt.types import SolveFailure, SolverState, Trajectory
 
 NLP_SLACK = 1e-7
 """The NLPs aim this far inside link_range and min_separation [map units], so that

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from trajopt.types import Points2D, Trajectory
+from core.types import Points2D
+from trajopt.types import Trajectory
 
 _SAME_POINT = 1e-12
 """Consecutive vertices closer than this [map units] are one vertex."""

@@ -8,13 +8,14 @@ from typing import TypedDict
 
 import numpy as np
 
+from core.types import Edges, Points2D
 from trajopt.check import check_trajectory
 from trajopt.decompose import solve_decomposed
 from trajopt.fallback import connected_prefix, halt
 from trajopt.nlp import interval_count, solve_joint_state
 from trajopt.paths import ASSIGNMENTS, segment_count
 from trajopt.straight import solve_straight
-from trajopt.types import Edges, MotionPlan, Points2D, SolveFailure, SolverState, Trajectory, TrajOptConfig
+from trajopt.types import MotionPlan, SolveFailure, SolverState, Trajectory, TrajOptConfig
 
 
 def plan_motion(

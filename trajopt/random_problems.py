@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trajopt.types import Edges, Points2D
+from core.types import Edges, Points2D
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from core.types import Edges, Points2D
 from trajopt.ipopt import Problem, solve
-from trajopt.types import Edges, Points2D, SolveFailure, Trajectory
+from trajopt.types import SolveFailure, Trajectory
 
 
 def straight_closed_form(starts: Points2D, targets: Points2D, max_speed: float) -> float:

@@ -14,17 +14,11 @@ from typing import Annotated, Literal
 import numpy as np
 import numpy.typing as npt
 
-Point2D = Annotated[npt.NDArray[np.float64], Literal[2]]
-"""One point ``(x, y)`` [map units]."""
-
-Points2D = Annotated[npt.NDArray[np.float64], Literal["N", 2]]
-"""``(N, 2)`` robot positions, or one ``(K, 2)`` polyline [map units]."""
+from core.types import Points2D
 
 KnotPositions = Annotated[npt.NDArray[np.float64], Literal["S", "N", 2]]
 """``(S, N, 2)`` positions of N robots at S knot times [map units]."""
 
-Edges = Annotated[npt.NDArray[np.int64], Literal["E", 2]]
-"""``(E, 2)`` robot index pairs; in a tree, ``(parent, child)``."""
 
 METHODS = ("joint", "decomposed")
 

@@ -31,12 +31,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from core.types import Points2D
 from planner import pack
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.interface import PackPlan
 from planner.round import Stuck
-from planner.types import Points2D
 
 LINK_TOLERANCE = 1e-9
 """Float slack when the base checks its parent's distance [map units]."""

@@ -42,10 +42,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import depth_first_order, dijkstra, minimum_spanning_tree
 from scipy.spatial.distance import pdist, squareform
 
+from core.types import Edges, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.interface import PackPlan
-from planner.types import Edges, Points2D
 
 STEP = 4.0
 """s: length of one compass step [map units]."""

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from planner.types import Grid
+from core.types import Grid
 from sim.config import WorldConfig
 from sim.maps.raster import FREE, MAX_PIXELS, OCCUPIED, MapError, MapFrame, OccupancyRaster, check_size
 

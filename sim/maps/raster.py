@@ -23,7 +23,7 @@ from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import split
 
-from planner.types import Grid, Mask, Points2D
+from core.types import Grid, Mask, Points2D
 from sim.scenario import ScenarioError
 from sim.world import World
 

@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 from PIL import Image
 
-from planner.types import Grid
+from core.types import Grid
 from sim.config import WorldConfig
 from sim.maps.image import read_pixels
 from sim.maps.raster import FREE, OCCUPIED, UNKNOWN, MapError, MapFrame, OccupancyRaster

@@ -4,8 +4,9 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from planner.belief import FREE, OCCUPIED, UNKNOWN, BeliefMap, cells_of
-from planner.types import Scan
+from core.grid import cells_of
+from core.types import Scan
+from planner.belief import FREE, OCCUPIED, UNKNOWN, BeliefMap
 
 
 def _scan(origin, end, hit):

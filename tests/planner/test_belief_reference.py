@@ -4,8 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.belief import HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, _UnknownBlocks, cells_of
-from planner.types import Scan
+from core.grid import cells_of
+from core.types import Scan
+from planner.belief import HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, _UnknownBlocks
 
 
 def reference_apply_scan(cells: np.ndarray, scan: Scan) -> int:

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.types import Points2D, Scan
 from planner.belief import FREE, OCCUPIED, BeliefMap
-from planner.types import Points2D, Scan
 
 
 def boxes_world(width: int, height: int, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:

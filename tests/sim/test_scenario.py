@@ -83,7 +83,7 @@ def test_bad_starts_and_obstacles(tmp_path, text, message):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "packexplore.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 def test_cli_check_accepts_the_default_scenario():

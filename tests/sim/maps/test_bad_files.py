@@ -127,7 +127,7 @@ def test_start_positions_in_occupied_cells_are_refused(tmp_path):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, timeout=60)
+    return subprocess.run([sys.executable, "-m", "packexplore.cli", *args], capture_output=True, text=True, timeout=60)
 
 
 def test_the_cli_reports_a_bad_map_in_one_line_and_exits_2(tmp_path):

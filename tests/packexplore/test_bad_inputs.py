@@ -1,7 +1,7 @@
 """Every bad input is one clean line: exit status 2, at most two lines on stderr, no
 traceback, a message naming the key, flag or file; and no input file is changed.
 
-The cases call the CLI entry point in-process (``sim.cli.main``); none of them gets
+The cases call the CLI entry point in-process (``packexplore.cli.main``); none of them gets
 as far as running an episode. Each one runs in its own working directory holding
 the files below, and ``files`` adds or replaces some.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from sim.cli import main
+from packexplore.cli import main
 
 TINY = """name = "tiny"
 [map]
@@ -361,7 +361,7 @@ case("sweep-unknown-preset", "sweep --preset paper-slow", "invalid choice: 'pape
 @pytest.fixture(scope="module")
 def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     """Files some cases need that take a run to make: a recording, its damaged copies, results rows."""
-    from sim.sweep import COLUMNS, ResultsTable
+    from packexplore.sweep import COLUMNS, ResultsTable
 
     root = tmp_path_factory.mktemp("materials")
     (root / "s.toml").write_text(TINY, encoding="utf-8")
@@ -388,8 +388,8 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
         csv.writer(text).writerow(copy)
         return text.getvalue().strip()
 
-    from sim.experiments import Grid
-    from sim.sweep import plan_tasks
+    from packexplore.experiments import Grid
+    from packexplore.sweep import plan_tasks
 
     here = Path.cwd()
     os.chdir(root)  # keys name the scenario as the cases give it, relative to their folder

@@ -18,7 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-import sim
+import packexplore
 from sim import interrupt
 
 
@@ -33,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="packexplore", description="Multi-robot exploration as a connected pack.")
-    parser.add_argument("--version", action="version", version=f"packexplore {sim.__version__}")
+    parser.add_argument("--version", action="version", version=f"packexplore {packexplore.__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     check = commands.add_parser("check", help="validate a scenario and print its resolved values")
@@ -60,7 +60,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-record", action="store_true", help="do not write a recording")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no summary table")
 
-    from sim.experiments_cli import add_commands
+    from packexplore.experiments_cli import add_commands
 
     add_commands(commands)
     return parser
@@ -117,8 +117,8 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _map(args: argparse.Namespace) -> int:
+    from packexplore.render import render_map
     from sim.outputs import check_output, replacing
-    from sim.render import render_map
     from sim.scenario import load_scenario, resolve_path
     from sim.setup import map_file, prepare
 
@@ -136,9 +136,9 @@ def _map(args: argparse.Namespace) -> int:
 def _picture(args: argparse.Namespace) -> int:
     import tomllib
 
+    from packexplore.render import render_run
     from sim.outputs import check_output, replacing
     from sim.record import read_recording
-    from sim.render import render_run
 
     shown = f"recording {str(args.recording)!r}"
     if not args.recording.exists():
@@ -160,7 +160,7 @@ def _picture(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sim.run import run_command
+    from packexplore.run import run_command
 
     return run_command(args)
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from sim.cli import main
-from sim.figures import FIGURES, iterations_to
-from sim.sweep import ResultsTable
+from packexplore.cli import main
+from packexplore.figures import FIGURES, iterations_to
+from packexplore.sweep import ResultsTable
 
 
 def _row(planner: str, robots: int, rc: float, seed: int, reached: int | None) -> dict:

@@ -11,11 +11,12 @@ import time
 
 import pytest
 
-from .rrd import robot_positions, rrd
+from tests.sim.rrd import robot_positions, rrd
 
 
 def _cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, timeout=timeout)
+    command = [sys.executable, "-m", "packexplore.cli", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.mark.parametrize(
@@ -72,7 +73,7 @@ def test_sigint_leaves_a_verifiable_recording_up_to_the_interrupt(tmp_path):
     out = tmp_path / "interrupted.rrd"
     partial = tmp_path / "interrupted.partial.rrd"  # the stream, renamed to `out` when it is closed
     process = subprocess.Popen(
-        [sys.executable, "-m", "sim.cli", "run", "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "packexplore.cli", "run", "--out", str(out), "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )  # fmt: skip
     deadline = time.monotonic() + 120
@@ -111,7 +112,7 @@ def test_a_killed_run_leaves_a_readable_recording_of_every_flushed_step(tmp_path
     out = tmp_path / "killed.rrd"
     out.write_bytes(b"an earlier recording")
     partial = tmp_path / "killed.partial.rrd"
-    process = subprocess.Popen([sys.executable, "-m", "sim.cli", "run", "--out", str(out), "--quiet"],
+    process = subprocess.Popen([sys.executable, "-m", "packexplore.cli", "run", "--out", str(out), "--quiet"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 500_000):

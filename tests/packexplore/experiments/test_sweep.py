@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from sim.executors import make_executor
-from sim.experiments import Grid, grid_from_dict, parse_list
+from packexplore.executors import make_executor
+from packexplore.experiments import Grid, grid_from_dict, parse_list
+from packexplore.sweep import COLUMNS, DETERMINISTIC_COLUMNS, ResultsTable, read_results, sweep
 from sim.scenario import ScenarioError
-from sim.sweep import COLUMNS, DETERMINISTIC_COLUMNS, ResultsTable, read_results, sweep
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -93,7 +93,7 @@ def test_parquet_holds_the_same_rows_as_csv(tiny, tmp_path):
 
 def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_path):
     out = tmp_path / "results.csv"
-    command = [sys.executable, "-m", "sim.cli", "sweep", "--maps", str(tiny), "--planners", "pack",
+    command = [sys.executable, "-m", "packexplore.cli", "sweep", "--maps", str(tiny), "--planners", "pack",
                "--robots", "2,3", "--seeds", "0-3", "--executor", "local", "--workers", "1", "--quiet",
                "--out", str(out)]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -120,7 +120,7 @@ def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_pat
 def test_sigint_to_the_sweep_alone_stops_its_workers_and_keeps_the_rows(tiny, tmp_path):
     # kill -INT on the sweep (or Ctrl-C on one started in the background) reaches no worker
     out = tmp_path / "results.csv"
-    command = [sys.executable, "-m", "sim.cli", "sweep", "--maps", str(tiny), "--planners", "pack",
+    command = [sys.executable, "-m", "packexplore.cli", "sweep", "--maps", str(tiny), "--planners", "pack",
                "--robots", "2,3", "--seeds", "0-20", "--max-iterations", "400", "--executor", "local",
                "--workers", "2", "--quiet", "--out", str(out)]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -1,4 +1,4 @@
-"""The ``sweep`` and ``figures`` subcommands; ``sim/cli.py`` calls :func:`add_commands`.
+"""The ``sweep`` and ``figures`` subcommands; ``packexplore/cli.py`` calls :func:`add_commands`.
 
 ::
 
@@ -20,10 +20,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-from sim import interrupt
-from sim.config import MAX_ITERATIONS
-from sim.executors import EXECUTORS, make_executor
-from sim.experiments import (
+from packexplore.executors import EXECUTORS, make_executor
+from packexplore.experiments import (
     PRESETS,
     Grid,
     load_grid,
@@ -31,6 +29,8 @@ from sim.experiments import (
     preset_grids,
     with_overrides,
 )
+from sim import interrupt
+from sim.config import MAX_ITERATIONS
 from sim.scenario import ScenarioError
 
 ParserT = TypeVar("ParserT", bound=argparse.ArgumentParser)
@@ -40,7 +40,7 @@ NumberT = TypeVar("NumberT", int, float)
 def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
     """Register ``sweep`` and ``figures`` on the ``packexplore`` subparsers (``parser_class`` is kept)."""
     run = subparsers.add_parser("sweep", help="run planners x maps x N x R_c x seeds, one row per run")
-    run.add_argument("grid", nargs="?", type=Path, help="grid TOML (see sim/experiments.py)")
+    run.add_argument("grid", nargs="?", type=Path, help="grid TOML (see packexplore/experiments.py)")
     run.add_argument("--preset", choices=sorted(PRESETS), help="a named sweep; draws the figures when done")
     run.add_argument("--out", type=Path, help="results table, .csv or .parquet (default results/<preset>/results.csv)")
     run.add_argument("--planners", help="comma-separated planner names")
@@ -121,8 +121,8 @@ def sweep_command(args: argparse.Namespace) -> int:
     The whole grid is checked (every key's scenario built and validated) and the
     results table locked before the first run starts.
     """
+    from packexplore.sweep import plan_tasks, read_results, sweep
     from sim.outputs import OutputLock, check_output
-    from sim.sweep import plan_tasks, read_results, sweep
 
     grids = _grids(args)
     if args.out is None and not args.preset:
@@ -145,7 +145,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     print(f"{out}: {report.ran} runs in {time.perf_counter() - began:.0f} s ({report.failed} failed), "
           f"{report.skipped} already done, {report.total} in the sweep")  # fmt: skip
     if args.preset:
-        from sim.figures import draw_figures
+        from packexplore.figures import draw_figures
 
         for path in draw_figures(read_results(out), args.figures or out.parent):
             print(f"wrote {path}")
@@ -154,9 +154,9 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 def figures_command(args: argparse.Namespace) -> int:
     """Draw the figures and the table; return the exit status."""
-    from sim.figures import FIGURES, draw_figures
+    from packexplore.figures import FIGURES, draw_figures
+    from packexplore.sweep import read_results
     from sim.outputs import check_output
-    from sim.sweep import read_results
 
     rows = read_results(args.results)
     if args.out.exists() and not args.out.is_dir():

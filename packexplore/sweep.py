@@ -1,6 +1,6 @@
 """``packexplore sweep``: many runs, one row each, resumable, on a pool or on Ray.
 
-Each row is one :class:`~sim.experiments.RunKey` with the run's
+Each row is one :class:`~packexplore.experiments.RunKey` with the run's
 :class:`~sim.summary.Summary` flattened (``nlp.median_ms`` -> ``nlp_median_ms``,
 ``iterations_to_coverage`` -> ``it_0.5`` ... ``it_0.99``, lists as JSON strings), plus
 ``status`` (``ok`` / ``error``), ``error`` (one line), ``max_iterations``, ``stalls``
@@ -18,7 +18,7 @@ every limit). A resume whose grid would run a key with other parameters than its
 row is refused, naming the key and the parameter; it never reuses the old row.
 
 **Safety.** The whole grid is built and validated (:func:`plan_tasks`) before the
-first run. How the table is read and written safely: :mod:`sim.results`.
+first run. How the table is read and written safely: :mod:`packexplore.results`.
 
 Everything but ``wall_s`` and ``nlp_median_ms`` is a function of the key alone, so the
 same sweep on the pool and on Ray gives the same rows (``DETERMINISTIC_COLUMNS``).
@@ -40,10 +40,9 @@ from typing import Any
 
 from tqdm import tqdm
 
-from sim import interrupt
-from sim.executors import Executor
-from sim.experiments import Grid, RunKey
-from sim.results import (  # noqa: F401  (the table's names, re-exported for callers of sim.sweep)
+from packexplore.executors import Executor
+from packexplore.experiments import Grid, RunKey
+from packexplore.results import (  # noqa: F401  (the table's names, re-exported for callers of packexplore.sweep)
     COLUMNS,
     DETERMINISTIC_COLUMNS,
     KEY_COLUMNS,
@@ -52,6 +51,7 @@ from sim.results import (  # noqa: F401  (the table's names, re-exported for cal
     ResultsTable,
     read_results,
 )
+from sim import interrupt
 from sim.scenario import Scenario, ScenarioError
 
 WALL_LIMIT = "wall limit"

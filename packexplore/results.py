@@ -8,7 +8,7 @@ sweep before it appends, through a temporary file renamed into place. A CSV row 
 appended with one write and an ``fsync``, so a full disk loses at most the row being
 written (:class:`~sim.outputs.OutputError`); Parquet is rewritten whole through a
 temporary file. Two sweeps on one table are refused by the lock the ``sweep``
-command takes (:class:`~sim.outputs.OutputLock`). Columns: :mod:`sim.sweep`.
+command takes (:class:`~sim.outputs.OutputLock`). Columns: :mod:`packexplore.sweep`.
 """
 
 from __future__ import annotations

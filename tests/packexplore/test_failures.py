@@ -17,12 +17,11 @@ from pathlib import Path
 
 import pytest
 
-from sim.cli import main
+from packexplore.cli import main
+from packexplore.sweep import read_results
 from sim.outputs import OutputError, OutputLock, replacing
 from sim.record import read_recording
-from sim.sweep import read_results
-
-from .rrd import rrd
+from tests.sim.rrd import rrd
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
@@ -38,7 +37,7 @@ max_iterations = 2
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "sim.cli", *args]
+    return [sys.executable, "-m", "packexplore.cli", *args]
 
 
 def _wait_for(path: Path, size: int, process: subprocess.Popen, timeout: float = 120) -> None:
@@ -142,7 +141,7 @@ def test_sigterm_ends_a_sweep_stops_its_workers_and_a_second_sweep_is_refused(ti
 
 
 def _handles_sigterm(pid: int) -> bool:
-    """Whether the process has a handler for SIGTERM (``sim.cli.main`` installs it first thing)."""
+    """Whether the process has a handler for SIGTERM (``packexplore.cli.main`` installs it first thing)."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("SigCgt:"):
             return bool(int(line.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
@@ -232,7 +231,7 @@ def test_a_full_tmpfs_ends_a_run_and_a_sweep_cleanly(tmp_path):
 
 
 def test_a_row_that_cannot_be_written_stops_the_sweep_and_keeps_the_rows_before(tiny, capsys, monkeypatch):
-    import sim.results
+    import packexplore.results
 
     calls = {"count": 0}
     real_fsync = os.fsync
@@ -243,13 +242,13 @@ def test_a_row_that_cannot_be_written_stops_the_sweep_and_keeps_the_rows_before(
             raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(descriptor)
 
-    monkeypatch.setattr(sim.results.os, "fsync", fsync)
+    monkeypatch.setattr(packexplore.results.os, "fsync", fsync)
     code = main(["sweep", "--maps", "tiny.toml", "--planners", "pack", "--seeds", "0-4", "--executor", "serial",
                  "--quiet", "--out", "r.csv"])  # fmt: skip
     stderr = capsys.readouterr().err
     assert code == 1 and len(_lines(stderr)) == 1, stderr
     assert "could not be written (No space left on device); the 2 rows before it are kept" in stderr
-    monkeypatch.setattr(sim.results.os, "fsync", real_fsync)
+    monkeypatch.setattr(packexplore.results.os, "fsync", real_fsync)
     assert 2 <= len(read_results(Path("r.csv"))) <= 3  # the third row was written; only its fsync failed
     assert main(["sweep", "--maps", "tiny.toml", "--planners", "pack", "--seeds", "0-4", "--executor", "serial",
                  "--quiet", "--out", "r.csv"]) == 0  # fmt: skip

@@ -1,0 +1,25 @@
+"""The grid convention shared by the world, the belief map and the coverage measure.
+
+One map unit is one grid cell; cell ``(row, col)`` covers ``[col, col + 1) x [row, row + 1)``,
+so row = y and column = x.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from core.types import Points2D
+
+
+def cells_of(points: Points2D, shape: tuple[int, int]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """Row and column indices of the cells holding ``points``, clipped to the grid.
+
+    >>> rows, cols = cells_of(np.array([[0.5, 2.9], [9.99, 0.0]]), (4, 10))
+    >>> rows.tolist(), cols.tolist()
+    ([2, 0], [0, 9])
+    """
+    height, width = shape
+    cols = np.clip(np.floor(points[..., 0]).astype(np.intp), 0, width - 1)
+    rows = np.clip(np.floor(points[..., 1]).astype(np.intp), 0, height - 1)
+    return rows, cols
