@@ -183,7 +183,7 @@ class ResultsTable:
 
     def _checked(self, rows: list[dict[str, Any]], lines: list[int] | None) -> list[dict[str, Any]]:
         """Refuse rows without a key or status, and a key twice (two sweeps wrote to one table)."""
-        seen: dict[str, int] = {}
+        seen: dict[str, str] = {}
         for index, row in enumerate(rows):
             where = f"line {lines[index]}" if lines is not None else f"row {index + 1}"
             if not isinstance(row.get("key"), str) or not row["key"]:
@@ -202,7 +202,7 @@ class ResultsTable:
                     f"{self.path}: {where}: key {row['key']!r} is also in {seen[row['key']]}; "
                     "a key has one row (were two sweeps writing to this table?)"
                 )
-            seen[row["key"]] = where  # type: ignore[assignment]
+            seen[row["key"]] = where
         return rows
 
     def _rewrite(self) -> None:

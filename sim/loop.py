@@ -45,7 +45,7 @@ from core.grid import cells_of
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, physical_margins
-from planner.interface import make_planner
+from planner.interface import PackPlan, make_planner
 from sim import interrupt
 from sim.connectivity import links, pair_distances
 from sim.coverage import Coverage
@@ -57,7 +57,7 @@ from sim.sensing import Lidar
 from sim.setup import Setup
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
-from trajopt import MotionPlan, check_trajectory, plan_motion
+from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
 
@@ -198,7 +198,7 @@ class Episode:
         hit = (self.belief.cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
         return int(np.argmax(hit)) if hit.any() else None
 
-    def _execute(self, trajectory: object) -> bool:
+    def _execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.
 
         Two guards stop the whole pack on one step: a robot more than
@@ -207,8 +207,8 @@ class Episode:
         """
         dt = self.physics.dt
         positions = self.physics.positions
-        steps = int(np.ceil(trajectory.duration / dt - 1e-9))  # type: ignore[attr-defined]
-        plan_ahead = trajectory.positions_at(np.minimum((np.arange(steps) + 1) * dt, trajectory.duration))  # type: ignore[attr-defined]
+        steps = int(np.ceil(trajectory.duration / dt - 1e-9))
+        plan_ahead = trajectory.positions_at(np.minimum((np.arange(steps) + 1) * dt, trajectory.duration))
         every = self.scenario.sensing.every
         for k in range(steps):
             desired = plan_ahead[k]
@@ -225,16 +225,16 @@ class Episode:
                     return False
         return True
 
-    def _link_range(self, plan: object, positions: Points2D) -> float:
+    def _link_range(self, plan: PackPlan, positions: Points2D) -> float:
         """The range trajopt must hold every tree link within during this move.
 
         The transit range (see the module docstring), or the longest tree link at
         the start if the pack already stands further apart (then motion toward the
         targets may not stretch it further).
         """
-        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)  # type: ignore[attr-defined]
+        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)
         at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
-        return max(self.transit_range, float(plan.link_range), float(at_start) + 1e-6)  # type: ignore[attr-defined]
+        return max(self.transit_range, float(plan.link_range), float(at_start) + 1e-6)
 
     def _min_separation(self, positions: Points2D) -> float:
         """The separation trajopt must keep: ``2 * radius + clearance``, or less if the
@@ -244,12 +244,12 @@ class Episode:
         closest = float(pdist(positions).min())
         return min(self.min_separation, closest - 1e-6)
 
-    def _move(self, plan: object) -> None:
+    def _move(self, plan: PackPlan) -> None:
         positions = self.physics.positions
         link_range = self._link_range(plan, positions)
         min_separation = self._min_separation(positions)
         motion = plan_motion(
-            positions, list(plan.paths), plan.tree_edges, link_range=link_range,  # type: ignore[attr-defined]
+            positions, list(plan.paths), plan.tree_edges, link_range=link_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
@@ -268,7 +268,7 @@ class Episode:
             nlp.fallbacks += 1
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
-        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=link_range,  # type: ignore[attr-defined]
+        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=link_range,
                                    min_separation=min_separation - 1e-6)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1

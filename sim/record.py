@@ -49,6 +49,7 @@ import uuid
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import rerun as rr
@@ -57,8 +58,12 @@ import rerun.chunk as rrc
 
 from core.types import Edges, Points2D
 from planner.belief import BeliefMap
+from planner.interface import PackPlan
 from sim.outputs import OutputError
 from sim.world import World
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 APPLICATION_ID = "packexplore"
 DETERMINISTIC_BATCHING = rr.ChunkBatcherConfig(flush_tick=86400.0, flush_num_bytes=2**40, flush_num_rows=256)
@@ -197,21 +202,21 @@ class Recorder:
         self.stream.log("belief/map", rr.SegmentationImage(image, draw_order=-10.0))
         self.stream.log("metrics/coverage", rr.Scalars(coverage))
 
-    def plan(self, plan: object, trajectory_knots: np.ndarray | None) -> None:
+    def plan(self, plan: PackPlan, trajectory_knots: np.ndarray | None) -> None:
         """Log why the planner chose what it chose: candidates, targets, paths, tree, timing."""
         self._stamp()
         stream = self.stream
-        candidates = getattr(plan, "candidates", np.zeros((0, 2)))
-        visibility = getattr(plan, "candidate_visibility", np.zeros(0))
-        metric = getattr(plan, "candidate_metric", np.zeros(0))
-        labels = [f"V={v:.2f}, M={m:.3g}" for v, m in zip(visibility, metric, strict=False)]
-        stream.log("plan/candidates", rr.Points2D(candidates, radii=0.8, labels=labels, colors=(120, 160, 255)))
-        targets = plan.targets  # type: ignore[attr-defined]
+        gains = zip(plan.candidate_visibility, plan.candidate_metric, strict=False)
+        labels = [f"V={v:.2f}, M={m:.3g}" for v, m in gains]
+        stream.log("plan/candidates", rr.Points2D(plan.candidates, radii=0.8, labels=labels, colors=(120, 160, 255)))
+        targets = plan.targets
         stream.log("plan/targets", rr.Points2D(targets, radii=1.2, labels=self.labels, colors=(60, 200, 90)))
-        stream.log("plan/paths", rr.LineStrips2D(list(plan.paths), colors=(60, 200, 90)))  # type: ignore[attr-defined]
-        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)  # type: ignore[attr-defined]
-        stream.log("plan/tree", rr.LineStrips2D(targets[edges] if len(edges) else [], colors=(255, 200, 60)))
-        start_robot = getattr(plan, "start_robot", None)
+        stream.log("plan/paths", rr.LineStrips2D(list(plan.paths), colors=(60, 200, 90)))
+        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)
+        # rerun stores float32 strips; its type hint takes an (E, 2, 2) array only as float32.
+        tree = targets[edges].astype(np.float32) if len(edges) else np.empty((0, 2, 2), dtype=np.float32)
+        stream.log("plan/tree", rr.LineStrips2D(tree, colors=(255, 200, 60)))
+        start_robot = plan.start_robot
         if start_robot is not None:
             stream.log("plan/start_robot", rr.Points2D(targets[[start_robot]], radii=3.0, colors=(255, 60, 60)))
         else:
@@ -332,10 +337,11 @@ class RecordedRun:
     belief: np.ndarray | None
 
 
-def _rows(batch: object, names: list[str]) -> list[dict]:
+def _rows(batch: pa.RecordBatch, names: list[str]) -> list[dict[str, Any]]:
     """The rows of a chunk's record batch, restricted to ``names`` (log_time cannot be converted)."""
-    keep = [name for name in names if name in batch.schema.names]  # type: ignore[attr-defined]
-    return batch.select(keep).to_pylist()  # type: ignore[attr-defined]
+    keep = [name for name in names if name in batch.schema.names]
+    rows: list[dict[str, Any]] = batch.select(keep).to_pylist()
+    return rows
 
 
 def read_recording(path: Path) -> RecordedRun:
