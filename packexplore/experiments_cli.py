@@ -121,7 +121,8 @@ def sweep_command(args: argparse.Namespace) -> int:
     The whole grid is checked (every key's scenario built and validated) and the
     results table locked before the first run starts.
     """
-    from packexplore.sweep import plan_tasks, read_results, sweep
+    from packexplore.results import read_results
+    from packexplore.sweep import plan_tasks, sweep
     from sim.outputs import OutputLock, check_output
 
     grids = _grids(args)
@@ -155,7 +156,7 @@ def sweep_command(args: argparse.Namespace) -> int:
 def figures_command(args: argparse.Namespace) -> int:
     """Draw the figures and the table; return the exit status."""
     from packexplore.figures import FIGURES, draw_figures
-    from packexplore.sweep import read_results
+    from packexplore.results import read_results
     from sim.outputs import check_output
 
     rows = read_results(args.results)

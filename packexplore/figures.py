@@ -22,16 +22,20 @@ from __future__ import annotations
 import json
 import statistics
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 FIG6_ROBOTS = (2, 5, 7, 10, 14)
 FIG6_RC = 35.0
@@ -96,13 +100,13 @@ def _maps(rows: list[dict[str, Any]]) -> list[str]:
     return sorted({row["scenario"] for row in rows})
 
 
-def _panels(count: int, title: str) -> tuple[plt.Figure, list[plt.Axes]]:
+def _panels(count: int, title: str) -> tuple[Figure, list[Axes]]:
     figure, axes = plt.subplots(1, max(count, 1), figsize=(5.0 * max(count, 1), 3.8), squeeze=False)
     figure.suptitle(title, fontsize=10)
     return figure, list(axes[0])
 
 
-def _empty(axes: plt.Axes, what: str) -> None:
+def _empty(axes: Axes, what: str) -> None:
     axes.text(0.5, 0.5, f"no {what} rows", ha="center", va="center", transform=axes.transAxes)
 
 
@@ -237,7 +241,7 @@ def draw_figures(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     ok = _ok(rows)
     paths = [out / name for name in FIGURES]
-    drawings = (
+    drawings: tuple[Callable[[Path], None], ...] = (
         lambda path: _iterations_vs_robots(ok, "pack", "0.9", "pack: iterations to 90 % coverage (paper Fig. 5)", path),
         lambda path: _coverage_curves(ok, path),
         lambda path: _iterations_vs_robots(ok, "population", "0.8",
