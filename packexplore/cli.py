@@ -6,17 +6,24 @@ exit status 1. SIGINT and SIGTERM end a command cleanly with status 130 and 143.
 
 Only the standard library is imported before :func:`main` has installed the signal
 handlers, so a Ctrl-C during the (half-second) start-up is one line, not a traceback.
+
+**Logging.** Every command takes ``-v`` (INFO; ``-vv`` DEBUG) and ``--log-level LEVEL``,
+before or after the command's name; the more verbose of the two wins. The default is
+WARNING, at which a correct run logs nothing, so a command's output is the same as
+without logging. The lines go to stderr above the progress bar. This is the one place
+that configures logging (:mod:`core.log`); it is undone when :func:`main` returns.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import NoReturn, TypeVar
+from typing import NoReturn, TextIO, TypeVar
 
 import packexplore
 from sim import interrupt
@@ -34,6 +41,7 @@ class _Parser(argparse.ArgumentParser):
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="packexplore", description="Multi-robot exploration as a connected pack.")
     parser.add_argument("--version", action="version", version=f"packexplore {packexplore.__version__}")
+    _add_logging_options(parser, suppress=False)
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     check = commands.add_parser("check", help="validate a scenario and print its resolved values")
@@ -63,7 +71,51 @@ def _build_parser() -> argparse.ArgumentParser:
     from packexplore.experiments_cli import add_commands
 
     add_commands(commands)
+    for command in commands.choices.values():
+        _add_logging_options(command, suppress=True)
     return parser
+
+
+LOG_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warning": logging.WARNING, "error": logging.ERROR,
+              "critical": logging.CRITICAL}  # fmt: skip
+LOG_FORMAT = "%(levelname)s %(name)s: %(message)s"
+
+
+def _log_level(text: str) -> int:
+    level = LOG_LEVELS.get(text.strip().lower())
+    if level is None:
+        raise argparse.ArgumentTypeError(f"--log-level {text!r}: expected one of {', '.join(LOG_LEVELS)}")
+    return level
+
+
+def _add_logging_options(parser: argparse.ArgumentParser, suppress: bool) -> None:
+    # A command's parser copies all its values over the main parser's, defaults too: its
+    # defaults are SUPPRESS, so "packexplore -v run" keeps the -v given before the command.
+    parser.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS if suppress else 0,
+                        help="log what happens: -v INFO, -vv DEBUG (default: warnings only)")
+    parser.add_argument("--log-level", type=_log_level, default=argparse.SUPPRESS if suppress else None,
+                        metavar="LEVEL", help=f"log at this level: {', '.join(LOG_LEVELS)} (default warning)")
+
+
+def _chosen_level(args: argparse.Namespace) -> int:
+    """WARNING, lowered by each -v, or --log-level; the more verbose of the two."""
+    by_count = (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
+    named: int | None = args.log_level
+    return min(by_count, named) if named is not None else by_count
+
+
+class _LogHandler(logging.StreamHandler[TextIO]):
+    """Writes each record to stderr, above a progress bar when one is showing (``tqdm.write``)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        tqdm_module = sys.modules.get("tqdm")
+        if tqdm_module is None:  # no bar can be showing; tqdm is not even imported
+            super().emit(record)
+            return
+        try:
+            tqdm_module.tqdm.write(self.format(record), file=self.stream)
+        except Exception:
+            self.handleError(record)
 
 
 MAX_INT = 2**63 - 1
@@ -200,16 +252,26 @@ def _dispatch(argv: list[str] | None) -> int:
     from sim.outputs import OutputError
     from sim.scenario import ScenarioError
 
+    logger = logging.getLogger("packexplore")
+    previous_level, handler = logger.level, None
     try:
         args = _build_parser().parse_args(argv)
-        handler = COMMANDS.get(args.command) or args.handler
-        return handler(args)
+        handler = _LogHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter(LOG_FORMAT))
+        logger.addHandler(handler)
+        logger.setLevel(_chosen_level(args))
+        command = COMMANDS.get(args.command) or args.handler
+        return command(args)
     except (UsageError, ScenarioError) as error:
         print(_one_line(error), file=sys.stderr)
         return 2
     except OutputError as error:
         print(_one_line(error), file=sys.stderr)
         return 1
+    finally:
+        if handler is not None:
+            logger.removeHandler(handler)
+        logger.setLevel(previous_level)
 
 
 def _one_line(error: Exception) -> str:

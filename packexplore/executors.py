@@ -6,6 +6,7 @@ results as they finish, so the sweep has one code path whatever runs it.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 import signal
@@ -13,6 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Protocol
 
+from core.log import ROOT
 from sim import interrupt
 from sim.scenario import ScenarioError
 
@@ -42,7 +44,8 @@ class SerialExecutor:
 
 
 def _worker_start() -> None:
-    """Each worker: one core, and signals only recorded (its run polls them at every step).
+    """Each worker: one core, signals only recorded (its run polls them at every step), and
+    no INFO or DEBUG lines.
 
     A worker never dies of SIGINT or SIGTERM mid-run: the signal (from the sweep, or
     from a scheduler that signals the whole process group) ends its run at the next
@@ -50,6 +53,10 @@ def _worker_start() -> None:
     """
     os.environ.update(SINGLE_THREAD)
     interrupt.install(defer=True)
+    # A run's own lines (one per iteration) stay in the worker: the sweep logs one line per
+    # finished run. Warnings still come through the handler a forked worker inherits.
+    packexplore_logger = logging.getLogger(ROOT)
+    packexplore_logger.setLevel(max(packexplore_logger.getEffectiveLevel(), logging.WARNING))
 
 
 def _interrupt_workers(pool: ProcessPoolExecutor) -> None:

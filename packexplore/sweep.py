@@ -40,6 +40,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from core.log import get_logger
 from packexplore.executors import Executor
 from packexplore.experiments import Grid, RunKey
 from packexplore.results import (  # noqa: F401  (the table's names, re-exported for callers of packexplore.sweep)
@@ -57,6 +58,8 @@ from sim.scenario import Scenario, ScenarioError
 WALL_LIMIT = "wall limit"
 MAX_RUNS = 1_000_000
 """Most runs one sweep may hold (each key's scenario is built before the first run)."""
+
+log = get_logger(__name__)
 
 
 class _WallLimit(Exception):
@@ -230,15 +233,27 @@ def sweep(
     done = table.done_keys()
     todo = [task for name, task in tasks.items() if name not in done]
     skipped = len(tasks) - len(todo)
-    failed = 0
+    failed = finished = 0
+    log.info("sweep into %s: %d runs in the grid, %d already there, %d to run", out, len(tasks), skipped, len(todo))
     bar = tqdm(total=len(tasks), initial=skipped, unit="run", disable=quiet, file=sys.stderr, dynamic_ncols=True)
     try:
         with interrupt.deferred():  # the executor polls; a row being appended is never cut short
             for row in executor.map_unordered(run_one, todo):
                 table.append(row)
                 failed += row["status"] == "error"
+                finished += 1
+                _log_row(row, skipped + finished, len(tasks))
                 bar.set_postfix_str(f"{row['key']} {row['status']}, {failed} failed")
                 bar.update(1)
     finally:
         bar.close()
     return SweepReport(len(tasks), skipped, len(todo), failed)
+
+
+def _log_row(row: dict[str, Any], done: int, total: int) -> None:
+    if row["status"] != "ok":
+        log.info("run %d of %d, %s: error: %s", done, total, row["key"], row["error"])
+        return
+    log.info("run %d of %d, %s: %s after %d iterations, coverage %.3f, %d violations, %.1f s", done, total,
+             row["key"], row["termination"], row["iterations"], row["coverage_final"],
+             row["connectivity_violations"], row["wall_s"])  # fmt: skip

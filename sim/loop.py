@@ -32,6 +32,7 @@ has speed in hand to correct small errors without hitting the physics speed cap.
 
 from __future__ import annotations
 
+import logging
 import statistics
 import time
 from collections.abc import Callable
@@ -42,6 +43,7 @@ from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.grid import cells_of
+from core.log import get_logger
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, physical_margins
@@ -68,6 +70,12 @@ a robot keeps going toward an obstacle it will only reach later in the move."""
 
 FOOTPRINT_SLACK = 0.5
 """How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
+
+log = get_logger(__name__)
+
+EVENT_LOG_LEVELS = {"INFO": logging.INFO, "WARN": logging.INFO, "ERROR": logging.WARNING}
+"""The log level of each recording event level: a halt or a fallback ("WARN") is the guard or
+trajopt doing its job, so INFO; a trajectory the checker rejects ("ERROR") should never happen."""
 
 
 def _disc_offsets(radius: float) -> Points2D:
@@ -169,6 +177,7 @@ class Episode:
         return positions
 
     def _event(self, text: str, level: str = "INFO") -> None:
+        log.log(EVENT_LOG_LEVELS[level], "%s", text)
         if self.recorder is not None:
             self.recorder.event(text, level)
 
@@ -254,6 +263,8 @@ class Episode:
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
         self._previous_motion = motion
+        log.debug("trajectory: %s, T %.2f s, solved in %.1f ms; links within %.2f, separation %.2f",
+                  motion.method, motion.trajectory.duration, motion.solve_ms, link_range, min_separation)  # fmt: skip
         if interrupt.requested():  # ipopt caught the Ctrl-C and reported a failed solve
             raise KeyboardInterrupt
         nlp = self.summary.nlp
@@ -276,6 +287,16 @@ class Episode:
             return
         self._execute(motion.trajectory)
 
+    def _log_plan(self, iteration: int, coverage: float, plan: PackPlan) -> None:
+        start = f"r{plan.start_robot}" if plan.start_robot is not None else "-"
+        log.info("iteration %d: coverage %.3f, mode %s, start robot %s", iteration, coverage, plan.mode, start)
+        if log.isEnabledFor(logging.DEBUG):
+            moving = sum(len(path) > 1 for path in plan.paths)
+            goal = "-" if plan.frontier_goal is None else f"({plan.frontier_goal[0]:.1f}, {plan.frontier_goal[1]:.1f})"
+            log.debug("iteration %d: %d of %d robots move; %d candidates, %d admissible; frontier goal %s",
+                      iteration, moving, len(plan.paths), len(plan.candidates),
+                      int(plan.candidate_admissible.sum()), goal)  # fmt: skip
+
     # ---- the loop ----
     def run(self) -> Summary:
         """Run to the coverage target, the planner's end, or the iteration limit."""
@@ -283,6 +304,9 @@ class Episode:
         summary = self.summary
         run = self.scenario.run
         positions = self.physics.positions
+        log.info("episode: %s, planner %s, N=%d, R_c=%g, R_s=%g, seed %d, to coverage %g or %d iterations",
+                 summary.scenario, summary.planner, summary.robots, summary.rc, summary.rs, summary.seed,
+                 run.coverage_target, run.max_iterations)  # fmt: skip
         if self.recorder is not None:
             self.recorder.start(self.scenario.to_toml(), self.setup.world, len(positions))
             self.recorder.physics_step(0, 0.0, positions, links(positions, self.scenario.comm.range),
@@ -305,6 +329,7 @@ class Episode:
                 if iteration == run.max_iterations:
                     break
                 plan = self.planner.plan(self.belief, self.physics.positions)
+                self._log_plan(iteration, coverage, plan)
                 if plan.mode != self._mode:
                     self._event(f"iteration {iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode

@@ -32,6 +32,7 @@ from typing import Any
 
 import tomli_w
 
+from core.log import get_logger
 from planner.config import PlannerConfig
 from sim.config import CommConfig, ExpectConfig, PackConfig, RunConfig, SensingConfig, WorldConfig
 from trajopt.types import TrajOptConfig
@@ -238,4 +239,6 @@ def load_scenario(spec: str | Path | None = None) -> Scenario:
         raise ScenarioError(f"{path}: not valid TOML ({error})") from None
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot be read ({error})") from None
-    return parse_scenario(data, str(path))
+    scenario = parse_scenario(data, str(path))
+    get_logger(__name__).debug("scenario %s read from %s", scenario.name, path)
+    return scenario

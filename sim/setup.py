@@ -18,6 +18,7 @@ from scipy import ndimage
 from scipy.spatial.distance import cdist, pdist, squareform
 
 from core.grid import cells_of
+from core.log import get_logger
 from core.types import Mask, Points2D
 from sim.config import PackConfig, WorldConfig
 from sim.connectivity import bottleneck_edge
@@ -52,6 +53,9 @@ class Setup:
     unreachable: list[Region]
     frame: MapFrame | None = None
     """For a map file: its coordinates <-> world coordinates; None for a generated map."""
+
+
+log = get_logger(__name__)
 
 
 def map_file(config: WorldConfig, source: str = "<scenario>") -> Path:
@@ -204,7 +208,11 @@ def prepare(scenario: Scenario, source: str = "<scenario>") -> Setup:
         starts = default_formation(scenario.pack, scenario.world.start_point)
     check_starts(starts, world, scenario, source)
     frame = file_map.frame if file_map is not None else None
-    return Setup(scenario, world, starts, unreachable_regions(world, starts), frame)
+    unreachable = unreachable_regions(world, starts)
+    log.info("world of %s: %dx%d, %d obstacles (%s), %d robots; %d unreachable free pockets", source, world.width,
+             world.height, len(world.obstacles), scenario.world.path or f"generator {scenario.world.generator}",
+             len(starts), len(unreachable))  # fmt: skip
+    return Setup(scenario, world, starts, unreachable, frame)
 
 
 def _file_map_formation(scenario: Scenario, world: World, source: str) -> Points2D:

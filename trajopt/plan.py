@@ -8,6 +8,7 @@ from typing import TypedDict
 
 import numpy as np
 
+from core.log import get_logger
 from core.types import Edges, Points2D
 from trajopt.check import check_trajectory
 from trajopt.decompose import solve_decomposed
@@ -16,6 +17,8 @@ from trajopt.nlp import interval_count, solve_joint_state
 from trajopt.paths import ASSIGNMENTS, segment_count
 from trajopt.straight import solve_straight
 from trajopt.types import MotionPlan, SolveFailure, SolverState, Trajectory, TrajOptConfig
+
+log = get_logger(__name__)
 
 
 def plan_motion(
@@ -87,6 +90,7 @@ def plan_motion(
                                     max_iterations=config.max_iterations)
             if isinstance(result, Trajectory) and check(result).ok:
                 return finish(result, "straight")
+            log.debug("straight-line solve not usable (%s); solving the %s NLP", _why(result), config.method)
         state = warm_start.solver_state if (warm_start is not None and config.warm_start) else None
         solved = _solve(paths, edges, link_range, max_speed, min_separation, config, state)
         if isinstance(solved, SolveFailure):
@@ -101,11 +105,16 @@ def plan_motion(
                 stage=config.method,
             )
 
+    log.debug("no NLP trajectory (%s: %s); trying the synchronous fallback", failure.stage, failure.reason)
     prefix = connected_prefix(paths, edges, link_range=link_range, max_speed=max_speed, min_separation=min_separation)
     if prefix.duration > 0.0 and check(prefix).ok:
         reached = np.allclose(prefix.positions[-1], targets)
         return finish(prefix, "fallback:synchronous" if reached else "fallback:prefix", failure)
     return finish(halt(starts), "fallback:halt", failure)
+
+
+def _why(result: Trajectory | SolveFailure) -> str:
+    return f"{result.stage}: {result.reason}" if isinstance(result, SolveFailure) else "it failed the check"
 
 
 class _GridArguments(TypedDict):
@@ -144,6 +153,7 @@ def _solve(
         if not isinstance(solved, SolveFailure):
             return solved
         reasons.append(f"{assignment}: {solved.reason} ({solved.stage})")
+        log.debug("%s NLP failed with corner assignment %s: %s", config.method, assignment, solved.reason)
     return SolveFailure(reason="; ".join(reasons), stage=config.method)
 
 

@@ -9,9 +9,11 @@ choosing the loader by the file's suffix. Every failure is a one-line
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Protocol
 
+from core.log import get_logger
 from sim.config import WorldConfig
 from sim.maps.houseexpo import load_houseexpo
 from sim.maps.image import load_image
@@ -39,6 +41,8 @@ LOADERS: dict[str, MapLoader] = {
 }
 """File suffix -> loader."""
 
+log = get_logger(__name__)
+
 
 def load_raster(path: Path, config: WorldConfig, source: str | None = None) -> OccupancyRaster:
     """The raster of the map file at ``path``, read by the loader for its suffix."""
@@ -50,4 +54,11 @@ def load_raster(path: Path, config: WorldConfig, source: str | None = None) -> O
 
 def load_map(path: Path, config: WorldConfig, source: str | None = None) -> FileMap:
     """Load the map file at ``path`` and build its world at ``config.scale`` map units per pixel."""
-    return world_from_raster(load_raster(path, config, source), config.scale)
+    began = time.perf_counter()
+    raster = load_raster(path, config, source)
+    read = time.perf_counter()
+    loaded = world_from_raster(raster, config.scale)
+    log.info("map %s: %dx%d pixels read in %.0f ms; %dx%d world, %d obstacles traced in %.0f ms", path,
+             raster.cells.shape[1], raster.cells.shape[0], (read - began) * 1e3, loaded.world.width,
+             loaded.world.height, len(loaded.world.obstacles), (time.perf_counter() - read) * 1e3)  # fmt: skip
+    return loaded

@@ -23,6 +23,7 @@ from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import split
 
+from core.log import get_logger
 from core.types import Grid, Mask, Points2D
 from sim.scenario import ScenarioError
 from sim.world import World
@@ -41,6 +42,8 @@ the diagonal) becomes a straight wall, and no outline moves by a whole cell."""
 
 SLIVER_AREA = 0.05
 """Pieces smaller than this after simplification are dropped [raster cells^2]."""
+
+log = get_logger(__name__)
 
 
 class MapError(ScenarioError):
@@ -197,18 +200,24 @@ def obstacle_polygons(mask: Mask, tolerance: float = SIMPLIFY_TOLERANCE) -> list
     height, width = mask.shape
     bounds = box(0, 0, width, height)
     pieces: list[Polygon] = []
-    for traced in trace_cells(mask):
+    outlines = trace_cells(mask)
+    kept = {"simplified": 0, "simplified as rings": 0, "as traced": 0}
+    for traced in outlines:
         simple: BaseGeometry = _simplified(traced, tolerance)
+        how = "simplified"
         if not (_keeps_tolerance(traced, simple, tolerance) or _reaches(traced, simple)):
-            simple = _simplified_rings(traced, tolerance)
+            simple, how = _simplified_rings(traced, tolerance), "simplified as rings"
             if not _keeps_tolerance(traced, simple, tolerance):
-                simple = traced
+                simple, how = traced, "as traced"
+        kept[how] += 1
         # Douglas-Peucker bounds the error along the outline; GEOS's dropped ring start (see
         # _simplified_rings) need not, so clipping makes "no part beyond one cell" hold exactly.
         simple = simple.intersection(traced.buffer(MAX_ERROR))
         for part in _polygons(simple.intersection(bounds)):
             if part.area > SLIVER_AREA:
                 pieces.extend(p for p in without_holes(part) if p.area > SLIVER_AREA)
+    log.debug("traced %d outlines in a %dx%d mask (%s) into %d hole-free pieces", len(outlines), width, height,
+              ", ".join(f"{count} {how}" for how, count in kept.items()), len(pieces))  # fmt: skip
     return [shapely.normalize(piece) for piece in pieces]
 
 
