@@ -1,21 +1,24 @@
 """The planner seam: what every planner (the paper's pack planner, later baselines)
 takes and returns, and the registry the run loop picks them from.
 
-The run loop calls ``plan`` once per iteration with the current belief and robot
-positions, hands ``paths`` and ``tree_edges`` to the trajectory stage (which times the
-paths so that every tree link stays within ``link_range``), tracks them, senses, and
-repeats. The debug fields say why each choice was made; only the recorder logs them.
+The run loop calls ``plan`` once per iteration with the current belief, the robot
+positions and the network's external nodes (``core.nodes.ExternalNode``: a base station,
+fixed or on a known schedule; none in an ordinary run), hands ``paths`` and
+``tree_edges`` to the trajectory stage (which times the paths so that every tree link
+stays within ``link_range``), tracks them, senses, and repeats. The debug fields say
+why each choice was made; only the recorder logs them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from core.nodes import ExternalNode, node_positions
 from core.types import Edges, Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
@@ -37,7 +40,8 @@ class PackPlan:
         paths: one ``(K_i, 2)`` polyline per robot from its current position to its
             target, clear of the inflated known obstacles; a robot that stays has a
             one-row path [map units].
-        tree_edges: ``(E, 2)`` parent -> child robot indices; a spanning tree of the pack.
+        tree_edges: ``(E, 2)`` parent -> child robot indices; a spanning tree of the pack,
+            or with external nodes, the pack's part of the tree that spans pack and nodes.
         mode: ``"dfs"`` (Algorithms 1-2), ``"frontier"`` (Algorithm 3) or ``"done"``.
         termination: why the planner has nothing left to do (``NO_REACHABLE_FRONTIER`` or
             ``FRONTIER_FAILED``), else None.
@@ -57,6 +61,11 @@ class PackPlan:
         frontier_goal: ``(2,)`` Algorithm 3's goal, or None [map units].
         leader_path: ``(K, 2)`` the leader's whole shortest path to the frontier goal,
             or None [map units].
+        external_edges: ``(F, 2)`` parent -> child links of the tree that touch an
+            external node, as vertex indices (robots ``0..N-1``, then node ``k`` as ``N + k``);
+            with ``tree_edges`` they span the robots and every node, each link within
+            ``link_range`` at the targets (a node stands at its given position). Empty
+            without external nodes.
     """
 
     targets: Points2D
@@ -73,6 +82,7 @@ class PackPlan:
     candidate_admissible: npt.NDArray[np.bool_] = field(default_factory=lambda: np.empty(0, dtype=bool))
     frontier_goal: Point2D | None = None
     leader_path: Points2D | None = None
+    external_edges: Edges = field(default_factory=lambda: np.empty((0, 2), dtype=np.int64))
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -83,13 +93,33 @@ class Planner(Protocol):
     """Anything that turns a belief and the robots' positions into a ``PackPlan``.
 
     Planners may keep state between calls (a blacklist, a stall counter, a mode).
+
+    External nodes (``external_nodes``) are vertices of the network that the pack must
+    stay connected to but that no planner moves: a planner that keeps links (every one
+    but ``frontier``) keeps each node in its tree, linked within ``link_range`` at the
+    targets, and reports those links in ``PackPlan.external_edges``.
     """
 
     name: str
 
-    def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
-        """Plan one iteration from ``(N, 2)`` current positions."""
+    def plan(
+        self, belief: BeliefMap, positions: Points2D, external_nodes: Sequence[ExternalNode] = ()
+    ) -> PackPlan:
+        """Plan one iteration from ``(N, 2)`` current positions, keeping linked to ``external_nodes``."""
         ...
+
+
+def fixed_node_positions(external_nodes: Sequence[ExternalNode], planner: str) -> Points2D:
+    """``(K, 2)`` where each external node stands, for a planner that keeps fixed nodes only.
+
+    Raises:
+        ValueError: a node moves; keeping a link to a moving node along each move needs
+            its schedule in the plan's timing, which is issue #16.
+    """
+    for node in external_nodes:
+        if not node.fixed:
+            raise ValueError(f"external node {node.name!r} moves: planner {planner!r} keeps fixed nodes only")
+    return node_positions(external_nodes)
 
 
 PlannerFactory = Callable[[PlannerConfig, PackSpec, np.random.Generator], Planner]
@@ -131,6 +161,7 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner
+
 
 
 register_planner("pack", _make_pack)

@@ -2,6 +2,10 @@
 
 ``Round`` is what one ``PackPlanner.plan`` call shares between Algorithms 1-3: its
 inputs, the maps derived from them, and the answer as it grows robot by robot.
+
+The round's vertices are the robots followed by the network's external nodes
+(``node_count`` of them, ``core.nodes``): a node is a vertex of the tree like a robot,
+but its target is always where it stands.
 """
 
 from __future__ import annotations
@@ -14,12 +18,16 @@ import numpy.typing as npt
 from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.gain import VisibilityGain
+from planner.graph import edge_lengths
 from planner.interface import PackPlan
 from planner.motion import synchronous_samples
 from planner.paths import Roadmap, SourceDistances, point_along
 
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""
+
+LINK_TOLERANCE = 1e-6
+"""Float slack of the tree-link assertion [map units]."""
 
 
 class Stuck(Exception):
@@ -28,7 +36,11 @@ class Stuck(Exception):
 
 @dataclass
 class Round:
-    """What one ``plan`` call shares: the inputs, their derived maps, and the growing answer."""
+    """What one ``plan`` call shares: the inputs, their derived maps, and the growing answer.
+
+    ``positions`` (and every per-vertex array) holds the robots, then ``node_count``
+    external nodes.
+    """
 
     belief: BeliefMap
     positions: Points2D
@@ -46,9 +58,24 @@ class Round:
     parent: dict[int, int] = field(default_factory=dict)
     motions: dict[int, Points2D] = field(default_factory=dict)
     following: bool = False
+    node_count: int = 0
 
     def __post_init__(self) -> None:
         self.reset()
+
+    @property
+    def robot_count(self) -> int:
+        """How many vertices are robots (the first ones)."""
+        return len(self.positions) - self.node_count
+
+    @property
+    def first_node(self) -> int | None:
+        """The vertex index of the first external node, or None without nodes."""
+        return self.robot_count if self.node_count else None
+
+    def is_node(self, vertex: int) -> bool:
+        """True when ``vertex`` is an external node (given, never planned)."""
+        return vertex >= self.robot_count
 
     def reset(self) -> None:
         """Forget every assignment and candidate (before another attempt)."""
@@ -79,6 +106,39 @@ class Round:
         self.paths[robot] = path
         self.assigned[robot] = True
         self.motions[robot] = synchronous_samples(path)
+
+
+def package(
+    round_: Round,
+    root: int,
+    mode: str,
+    termination: str | None,
+    edges: np.ndarray,
+    link_range: float,
+    frontier_goal: Point2D | None = None,
+    leader_path: Points2D | None = None,
+) -> PackPlan:
+    """The round's answer as a plan over all its vertices; asserts every tree link is within ``link_range``."""
+    lengths = edge_lengths(round_.targets, edges)
+    if np.any(lengths > link_range + LINK_TOLERANCE):
+        raise AssertionError(f"tree link of {lengths.max():.6g} exceeds the link range {link_range:.6g}")
+    has_candidates = bool(round_.candidates)
+    return PackPlan(
+        targets=round_.targets.copy(),
+        paths=list(round_.paths),
+        tree_edges=np.asarray(edges, dtype=np.int64).reshape(-1, 2),
+        mode=mode,
+        termination=termination,
+        link_range=float(link_range),
+        start_robot=root,
+        candidates=np.concatenate(round_.candidates) if has_candidates else np.empty((0, 2)),
+        candidate_visibility=np.concatenate(round_.visibility) if has_candidates else np.empty(0),
+        candidate_metric=np.concatenate(round_.metric) if has_candidates else np.empty(0),
+        candidate_robot=np.concatenate(round_.robot) if has_candidates else np.empty(0, dtype=np.int64),
+        candidate_admissible=np.concatenate(round_.admissible) if has_candidates else np.empty(0, dtype=bool),
+        frontier_goal=frontier_goal,
+        leader_path=leader_path,
+    )
 
 
 def still(plan: PackPlan, positions: Points2D) -> bool:

@@ -42,6 +42,7 @@ from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.grid import cells_of
+from core.nodes import ExternalNode
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, physical_margins
@@ -129,6 +130,9 @@ class Episode:
             self.planner = make_planner(run.planner, self.planner_config, spec, np.random.default_rng(run.seed))
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
+        self.external_nodes: tuple[ExternalNode, ...] = ()
+        """The network's nodes outside the pack, passed to every ``plan`` call: none in an
+        ordinary run (the moving base station of issue #16 will be one)."""
         self.monitor = ConnectivityMonitor(scenario.comm.range)
         self.min_separation = 2 * pack.radius + scenario.planner.clearance
         self._footprint = _disc_offsets(pack.radius + FOOTPRINT_SLACK)
@@ -304,7 +308,7 @@ class Episode:
                     break
                 if iteration == run.max_iterations:
                     break
-                plan = self.planner.plan(self.belief, self.physics.positions)
+                plan = self.planner.plan(self.belief, self.physics.positions, self.external_nodes)
                 if plan.mode != self._mode:
                     self._event(f"iteration {iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode

@@ -20,8 +20,11 @@ without coverage growing count as failed attempts and are blacklisted after
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
+from core.nodes import ExternalNode
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
@@ -76,8 +79,13 @@ class FrontierPlanner:
         """The roadmap of the known obstacles, rebuilt only when they change."""
         return self._roadmaps(belief)
 
-    def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
-        """Assign goals greedily and hop every robot toward its own."""
+    def plan(
+        self, belief: BeliefMap, positions: Points2D, external_nodes: Sequence[ExternalNode] = ()
+    ) -> PackPlan:
+        """Assign goals greedily and hop every robot toward its own.
+
+        ``external_nodes`` are ignored: this baseline keeps no link, to a node or a robot.
+        """
         positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
         count = len(positions)
         roadmap = self.roadmap(belief)

@@ -36,16 +36,19 @@ free, as in the pack planner.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import numpy.typing as npt
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import depth_first_order, dijkstra, minimum_spanning_tree
 from scipy.spatial.distance import pdist, squareform
 
+from core.nodes import ExternalNode
 from core.types import Edges, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.interface import PackPlan
+from planner.interface import PackPlan, fixed_node_positions
 
 STEP = 4.0
 """s: length of one compass step [map units]."""
@@ -118,9 +121,16 @@ class PopulationPlanner:
         """Closest two robots may end a step: 2 radius + clearance + cushion [map units]."""
         return 2 * self.spec.robot_radius + self.config.clearance + SEPARATION_CUSHION
 
-    def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
-        """Draw, score and pick one joint move from ``(N, 2)`` positions."""
+    def plan(
+        self, belief: BeliefMap, positions: Points2D, external_nodes: Sequence[ExternalNode] = ()
+    ) -> PackPlan:
+        """Draw, score and pick one joint move from ``(N, 2)`` positions.
+
+        External nodes count as vertices that always stay: a member is connected when
+        the robots and the nodes are, and the tree spans both.
+        """
         positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
+        nodes = fixed_node_positions(external_nodes, self.name)
         count = len(positions)
         moves = self.rng.integers(0, len(COMPASS), size=(self.members, count))
         moves[0] = STAY
@@ -134,7 +144,7 @@ class PopulationPlanner:
         effective = np.where(blocked[np.arange(count)[None, :], moves], STAY, moves)  # blocked robots stay
         utility = -cost[np.arange(count)[None, :], moves].sum(axis=1)  # (k,)
         targets = options[np.arange(count)[None, :], effective]  # (k, N, 2)
-        valid = self._valid(positions, targets)
+        valid = self._valid(np.vstack([positions, nodes]), _with_nodes(targets, nodes))
         self.invalid_members += int(np.count_nonzero(~valid))
         score = np.where(valid, utility, -INVALID_PENALTY_PER_ROBOT * count)
         best = int(np.argmax(score))  # ties go to the earliest member, so "everyone stays" wins them
@@ -142,12 +152,13 @@ class PopulationPlanner:
         moving = np.any(chosen != positions, axis=1)
         if not moving.any():
             self.stalls += 1
-        edges, link_range = self._tree(positions, chosen)
+        edges, link_range = self._tree(np.vstack([positions, nodes]), np.vstack([chosen, nodes]))
+        inside = np.all(edges < count, axis=1)
         paths = [np.array([positions[i], chosen[i]]) if moving[i] else positions[i][None].copy() for i in range(count)]
         return PackPlan(
             targets=chosen.copy(),
             paths=paths,
-            tree_edges=edges,
+            tree_edges=edges[inside],
             mode="frontier",
             termination=None,
             link_range=link_range,
@@ -156,6 +167,7 @@ class PopulationPlanner:
             candidate_metric=-cost.ravel(),
             candidate_robot=np.repeat(np.arange(count, dtype=np.int64), len(COMPASS)),
             candidate_admissible=~blocked.ravel(),  # a step clear of the known obstacles
+            external_edges=edges[~inside],
         )
 
     # ---- validity and the tree ----
@@ -166,7 +178,8 @@ class PopulationPlanner:
         return (new <= self.link_range) | ((new <= now) & (now <= self.spec.comm_range))
 
     def _valid(self, positions: Points2D, targets: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """``(k,)`` True where a member keeps the pack connected and its robots apart."""
+        """``(k,)`` True where a member keeps the pack (with its external nodes, the last
+        vertices of ``(V, 2)`` positions and ``(k, V, 2)`` targets) connected and its robots apart."""
         count = len(positions)
         if count == 1:
             return np.ones(len(targets), dtype=bool)
@@ -181,7 +194,8 @@ class PopulationPlanner:
         return apart & np.all(closure[:, 0, :] > 0, axis=1)
 
     def _tree(self, positions: Points2D, targets: Points2D) -> tuple[Edges, float]:
-        """Parent -> child links of a spanning tree kept at both ends, and the plan's link range."""
+        """Parent -> child links of a spanning tree kept at both ends (over the robots and then
+        the external nodes), and the plan's link range."""
         count = len(positions)
         if count == 1:
             return np.empty((0, 2), dtype=np.int64), self.link_range
@@ -272,6 +286,13 @@ def _grid_graph(blocked: npt.NDArray[np.bool_], cell: float) -> csr_matrix:
     return csr_matrix(
         (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(height * width,) * 2
     )
+
+
+def _with_nodes(targets: npt.NDArray[np.float64], nodes: Points2D) -> npt.NDArray[np.float64]:
+    """``(k, N + K, 2)`` every member's targets followed by the ``(K, 2)`` nodes, which stay."""
+    if not len(nodes):
+        return targets
+    return np.concatenate([targets, np.broadcast_to(nodes, (len(targets), *nodes.shape))], axis=1)
 
 
 def _step_clear(

@@ -14,8 +14,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 import planner.baselines  # noqa: F401  (registers the baselines)
+from core.nodes import ExternalNode, Fixed, Waypoints
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig
+from planner.graph import edge_lengths
 from planner.interface import MODES, PackPlan, known_planners, make_planner
 from tests.planner.test_pack import pack_positions
 from tests.planner.test_paths import distance_to_cells
@@ -29,10 +31,9 @@ SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 UNCONSTRAINED = {"frontier"}
 """Planners that keep no link by design (the cost-of-the-constraint baseline): no tree."""
 
-OTHER_NODES = {"fixed-base": lambda planner: planner.base[None]}
-"""The network's nodes outside the pack that a planner's tree leans on: fixed-base plans
-for the pack plus its base station and hands back the pack's links only, so its tree
-edges span the pack only together with the links to the base."""
+OWN_NODES = {"fixed-base": lambda planner: planner.base.position[None]}
+"""External nodes a planner adds itself, before the ones it is given: fixed-base keeps its
+base station (node 0 of its ``external_edges``) in the tree."""
 
 TOLERANCE = 1e-6
 
@@ -74,25 +75,25 @@ def check_contract(
             # A robot that a new scan finds too close to an obstacle may only move away.
             clearance = distance_to_cells(_samples(path), occupied)
             assert clearance.min() >= min(SPEC.robot_radius, clearance[0]) - TOLERANCE
-    # ---- the connection tree: spans the pack, every link within the link range ----
-    edges = plan.tree_edges
+    # ---- the connection tree: spans the pack and the nodes, every link within the link range ----
+    edges, external = plan.tree_edges, plan.external_edges
+    size = count + len(others)
+    assert external.ndim == 2 and external.shape[1] == 2
     if name in UNCONSTRAINED:
-        assert edges.shape == (0, 2)
+        assert edges.shape == (0, 2) and external.shape == (0, 2)
     else:
-        assert len(edges) <= count - 1 and np.all((edges >= 0) & (edges < count))
-        assert 0 < plan.link_range <= SPEC.comm_range
-        assert np.all(new[edges[:, 0], edges[:, 1]] <= plan.link_range + TOLERANCE)
-        # The tree's edges, with the links to the other nodes, connect the whole network.
-        to_others = np.linalg.norm(plan.targets[:, None] - others[None], axis=2) <= plan.link_range + TOLERANCE
-        robots, nodes = np.nonzero(to_others)
-        tails = np.concatenate([edges[:, 0], robots])
-        heads = np.concatenate([edges[:, 1], count + nodes])
-        size = count + len(others)
-        graph = csr_matrix((np.ones(len(tails)), (tails, heads)), shape=(size, size))
+        assert np.all((edges >= 0) & (edges < count))
+        # every link to a node touches a node; both lists together are one spanning tree
+        assert np.all((external >= 0) & (external < size)) and np.all(np.any(external >= count, axis=1))
+        network = np.vstack([edges, external])
+        assert len(network) == size - 1
+        graph = csr_matrix((np.ones(len(network)), (network[:, 0], network[:, 1])), shape=(size, size))
         assert connected_components(graph, directed=False)[0] == 1
-        if not len(others):
-            assert len(edges) == count - 1
-        assert np.all(now[edges[:, 0], edges[:, 1]] <= SPEC.comm_range + TOLERANCE)
+        assert 0 < plan.link_range <= SPEC.comm_range
+        # a node stands where it is given: its links are measured from there, now and at the targets
+        at_targets, at_start = np.vstack([plan.targets, others]), np.vstack([positions, others])
+        assert np.all(edge_lengths(at_targets, network) <= plan.link_range + TOLERANCE)
+        assert np.all(edge_lengths(at_start, network) <= SPEC.comm_range + TOLERANCE)
     # ---- the debug fields: one entry per candidate, or not reported ----
     m = len(plan.candidates)
     assert plan.candidates.shape == (m, 2)
@@ -125,6 +126,37 @@ def test_every_plan_keeps_the_contract(name: str, seed: int, count: int, known_s
         plan = planner.plan(belief, positions)
         np.testing.assert_array_equal(positions, before)  # a planner never changes its inputs
         np.testing.assert_array_equal(belief.cells, cells)
-        others = OTHER_NODES[name](planner) if name in OTHER_NODES else np.empty((0, 2))
+        others = OWN_NODES[name](planner) if name in OWN_NODES else np.empty((0, 2))
         check_contract(name, plan, positions, belief, others)
         positions = plan.targets.copy()
+
+
+@pytest.mark.parametrize("name", known_planners())
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10**6), count=st.integers(1, 5), known_share=st.floats(0.0, 1.0))
+def test_every_plan_keeps_a_fixed_external_node_in_its_tree(name: str, seed: int, count: int, known_share: float):
+    """A base station handed to ``plan`` is a vertex of every tree, linked within the link
+    range at the targets with the node where it stands (the pack planner also asserts on
+    every plan that its round left the node where it was)."""
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, 160, 160, 6, size=30)
+    vertices = pack_positions(rng, occupied, count + 1, SPEC.link_range(CONFIG.margin))
+    assume(vertices is not None)
+    positions, station = vertices[:-1], vertices[-1]  # the node: one more member of a connected pack
+    base = ExternalNode("base", Fixed((float(station[0]), float(station[1]))))
+    belief = known_belief(occupied, rng.random(occupied.shape) < known_share)
+    planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(seed))
+    for _ in range(3):
+        belief.apply_scan(grid_scan(occupied, positions, SPEC.sensing_range))
+        plan = planner.plan(belief, positions, (base,))
+        own = OWN_NODES[name](planner) if name in OWN_NODES else np.empty((0, 2))
+        check_contract(name, plan, positions, belief, np.vstack([own, station]))
+        positions = plan.targets.copy()
+
+
+@pytest.mark.parametrize("name", sorted(set(known_planners()) - UNCONSTRAINED))
+def test_a_moving_node_is_refused_by_name_until_planners_follow_schedules(name: str) -> None:
+    truck = ExternalNode("truck", Waypoints([(10.0, 10.0), (90.0, 10.0)], speed=2.0))
+    planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="'truck' moves"):
+        planner.plan(BeliefMap.empty(100, 100), np.array([[20.0, 20.0]]), (truck,))

@@ -31,8 +31,8 @@ def _watch(episode: Episode) -> list[tuple[np.ndarray, object]]:
     seen: list[tuple[np.ndarray, object]] = []
     plan = episode.planner.plan
 
-    def watched(belief: BeliefMap, positions: np.ndarray) -> object:
-        result = plan(belief, positions)
+    def watched(belief: BeliefMap, positions: np.ndarray, external_nodes: tuple = ()) -> object:
+        result = plan(belief, positions, external_nodes)
         seen.append((np.array(positions), result))
         return result
 
@@ -103,27 +103,15 @@ def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
     plans = _watch(episode)
     summary = episode.run()
     base = episode.planner.base
-    np.testing.assert_allclose(base, episode.setup.starts.mean(axis=0))
-    for _, plan in plans:
-        # The base is a node of the network: the pack with it is connected at every plan
-        # (any connected pack of N meets "each robot within N link ranges of the base").
-        assert is_connected(np.vstack([plan.targets, base]), plan.link_range + 1e-9)
+    assert base is not None and base.fixed
+    np.testing.assert_allclose(base.position, episode.setup.starts.mean(axis=0))
+    for positions, plan in plans:
+        # The base is a node of the network: the plan's tree spans the pack and the base,
+        # every link to it within the link range at the targets.
+        count = len(positions)
+        network = np.vstack([plan.targets, base.position])
+        edges = np.vstack([plan.tree_edges, plan.external_edges])
+        assert len(edges) == count and np.all(np.any(plan.external_edges == count, axis=1))
+        assert np.all(edge_lengths(network, edges) <= plan.link_range + 1e-9)
+        assert is_connected(network, plan.link_range + 1e-9)
     assert summary.coverage_final < 0.9  # the 200x200 map reaches past what a tethered pack can see
-
-
-def test_fixed_base_draws_in_toward_its_base_whatever_root_the_pack_planner_asks_for():
-    from planner.baselines.fixed_base import FixedBasePlanner
-    from planner.gain import VisibilityGain
-    from planner.round import Round
-
-    planner = FixedBasePlanner(PlannerConfig(), PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0))
-    inner = planner.inner
-    belief = BeliefMap.empty(200, 200)
-    # a stretched chain ending at the base (last): drawing in toward robot 0 would pull the base along
-    positions = np.array([[50.0, 50.0], [75.0, 50.0], [100.0, 50.0], [125.0, 50.0]])
-    inner.pinned = 3
-    roadmap = inner.roadmap(belief)
-    round_ = Round(belief, positions, roadmap, VisibilityGain(belief, 20.0), roadmap.distances_from(positions))
-    plan = inner._contract(round_, 0, "frontier")
-    np.testing.assert_array_equal(plan.targets[3], positions[3])
-    assert np.any(plan.targets[:3] != positions[:3])  # the others still draw in

@@ -1,0 +1,117 @@
+"""Algorithm 3's frontier goal (paper section II-E): choosing it, keeping it, dropping it.
+
+Decision: the goal and its robot are the (robot, frontier goal) pair with the largest
+metric gain over all robots, not a fixed "robot 1". An external node (a base station)
+is never chosen as the leader: it cannot move toward a goal.
+
+A goal is kept until it is explored, reached or failed. It is dropped when its
+neighbourhood stops being frontier (explored on the way), and counted as a failed
+attempt when the leader reaches it and the frontier is still there, when it becomes
+unreachable, or when the leader's remaining distance has not shrunk for
+``stall_iterations`` iterations. ``blacklist_after`` failures blacklist it. When every
+reachable goal is blacklisted the blacklist is cleared once per change of the map;
+failing again on an unchanged map exhausts the goals (``"every reachable frontier failed"``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.types import Point2D
+from planner.config import PackSpec, PlannerConfig
+from planner.frontier import Blacklist, frontier_goals
+from planner.gain import metric_gain
+from planner.round import Round, best
+
+GOAL_REACHED = 1.0
+"""The leader has reached its frontier goal within this distance [map units]."""
+
+GOAL_FRONTIER_RADIUS = 2
+"""A goal still counts as frontier while a frontier cell lies this close [cells]."""
+
+PROGRESS = 0.5
+"""The leader progresses when its remaining distance shrinks by this much [map units]."""
+
+
+class FrontierGoal:
+    """The pack's current frontier goal and its leader, kept between planning calls.
+
+    Args:
+        config: tuning (``blacklist_after``, ``stall_iterations``, ``min_frontier_cells``).
+        spec: the pack's sensing range (the goals' spacing and the blacklist radius).
+
+    Attributes:
+        point: ``(2,)`` the goal, or None when the pack has none [map units].
+        leader: the robot that leads the pack to it.
+        best: the leader's shortest remaining distance so far [map units].
+        stall: iterations since that distance last shrank by ``PROGRESS``.
+        exhausted: every reachable goal failed again on an unchanged map.
+    """
+
+    def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
+        self.config = config
+        self.spec = spec
+        self.blacklist = Blacklist(radius=spec.sensing_range / 4, limit=config.blacklist_after)
+        self.point: Point2D | None = None
+        self.leader = 0
+        self.best = np.inf
+        self.stall = 0
+        self.exhausted = False
+        self._forgiven_at: int | None = None  # known cells when the blacklist was last cleared
+
+    def choose(self, round_: Round, known: int | None) -> bool:
+        """Pick the (robot, frontier goal) pair with the largest metric gain; False if none is reachable.
+
+        Args:
+            round_: this call's round; the choice is recorded as its candidates.
+            known: how many cells the belief knows now (when the blacklist may be cleared).
+        """
+        goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
+        points = goals.points
+        if len(points) == 0:
+            return False
+        visibility = round_.gain(points)
+        distance, _ = round_.distances.to_all(points)  # (N, G)
+        if round_.node_count:
+            distance[round_.robot_count :] = np.inf  # an external node never leads
+        metric = metric_gain(visibility[None, :], distance)
+        reachable = np.isfinite(distance)
+        if not reachable.any():
+            return False  # the one honest "no reachable frontier": none is reachable at all
+        allowed = reachable & self.blacklist.allowed(points)[None, :]
+        if allowed.any():
+            reachable = allowed
+        elif known != self._forgiven_at:
+            # every reachable goal failed before; the map has changed since, so try them again
+            self.blacklist = Blacklist(radius=self.blacklist.radius, limit=self.blacklist.limit)
+            self._forgiven_at = known
+        else:
+            self.exhausted = True  # failed again on an unchanged map: say so, not "no reachable"
+            return False
+        flat = best(metric.ravel(), distance.ravel(), reachable.ravel())
+        leader, goal = np.unravel_index(flat, distance.shape)
+        self.leader, self.point = int(leader), points[goal].copy()
+        self.best, self.stall = float(distance[leader, goal]), 0
+        round_.record(self.leader, points, visibility, metric[leader], reachable[leader])
+        return True
+
+    def review(self, round_: Round) -> None:
+        """Drop the goal when it is explored, reached, unreachable or stalled."""
+        assert self.point is not None
+        remaining = float(round_.distances.to(self.leader, self.point)[0][0])
+        rows, cols = np.floor(self.point[::-1]).astype(int)
+        near = round_.belief.frontier_mask()[
+            max(rows - GOAL_FRONTIER_RADIUS, 0) : rows + GOAL_FRONTIER_RADIUS + 1,
+            max(cols - GOAL_FRONTIER_RADIUS, 0) : cols + GOAL_FRONTIER_RADIUS + 1,
+        ]
+        if not near.any():
+            self.point = None  # explored on the way: a success
+            return
+        if remaining < self.best - PROGRESS:
+            self.best, self.stall = remaining, 0
+        else:
+            self.stall += 1
+        failed = remaining <= GOAL_REACHED or not np.isfinite(remaining) or self.stall >= self.config.stall_iterations
+        if failed:
+            self.blacklist.fail(self.point)
+            self.point = None
