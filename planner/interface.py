@@ -51,7 +51,8 @@ class PackPlan:
             too when the robots stand where the previous plan put them, and within R_c
             whenever the pack is connected, so straight synchronous moves keep every link
             within max(link at start, link_range) by convexity.
-        start_robot: the DFS root: Algorithm 1's start robot, or Algorithm 3's leader.
+        start_robot: the DFS root: Algorithm 1's start robot, or Algorithm 3's leader; None
+            when the tree was rooted at an external node.
         candidates: ``(M, 2)`` every candidate point evaluated [map units].
         candidate_visibility: ``(M,)`` visibility gain V of each candidate.
         candidate_metric: ``(M,)`` metric gain M = V / d of each (V for the start robot's).

@@ -50,6 +50,10 @@ join the round as vertices after the robots whose targets are where they stand
 leader, and the convoy, gather and retreat moves (which move every vertex) are not used
 while there are any: the pack follows its leader by the paper's chain. The plan handed
 back holds the robots only; its links to the nodes are ``PackPlan.external_edges``.
+Safety: every link to a node passes the same link-range check as the others, with the
+node where it stands, and a plan in which a node moved raises. Liveness is argued as
+without nodes: a pack that cannot move holds (keeping every link, the nodes' too), and
+the stall counter and the blacklist move it on to another goal or to "done".
 """
 
 from __future__ import annotations
