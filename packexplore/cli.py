@@ -249,10 +249,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dispatch(argv: list[str] | None) -> int:
+    from core.log import ROOT
     from sim.outputs import OutputError
     from sim.scenario import ScenarioError
 
-    logger = logging.getLogger("packexplore")
+    logger = logging.getLogger(ROOT)
     previous_level, handler = logger.level, None
     try:
         args = _build_parser().parse_args(argv)

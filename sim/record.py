@@ -62,8 +62,10 @@ from planner.interface import PackPlan
 from sim.outputs import OutputError
 from sim.world import World
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # pyarrow comes with rerun; trajopt's package would import casadi
     import pyarrow as pa
+
+    from trajopt.types import KnotPositions
 
 APPLICATION_ID = "packexplore"
 DETERMINISTIC_BATCHING = rr.ChunkBatcherConfig(flush_tick=86400.0, flush_num_bytes=2**40, flush_num_rows=256)
@@ -202,7 +204,7 @@ class Recorder:
         self.stream.log("belief/map", rr.SegmentationImage(image, draw_order=-10.0))
         self.stream.log("metrics/coverage", rr.Scalars(coverage))
 
-    def plan(self, plan: PackPlan, trajectory_knots: np.ndarray | None) -> None:
+    def plan(self, plan: PackPlan, trajectory_knots: KnotPositions | None) -> None:
         """Log why the planner chose what it chose: candidates, targets, paths, tree, timing."""
         self._stamp()
         stream = self.stream

@@ -79,7 +79,7 @@ def solve(
     A ``warm_start`` of the same builder and shape replaces ``x0`` (clipped to the
     new bounds) and supplies the multipliers.
     """
-    key = (builder.__name__, *shape)
+    key: tuple[str | int, ...] = (builder.__name__, *shape)
     warm = warm_start is not None and warm_start.shape == key
     problem = _problem(builder, shape)
     solver = _solver(builder, shape, max_iterations, warm)

@@ -148,7 +148,7 @@ class SolverState:
         assignment: the knot grid's corner assignment (joint NLP).
     """
 
-    shape: tuple[object, ...]
+    shape: tuple[str | int, ...]
     x: npt.NDArray[np.float64]
     lam_x: npt.NDArray[np.float64]
     lam_g: npt.NDArray[np.float64]
