@@ -23,6 +23,14 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
                           timeout=300)  # fmt: skip
 
 
+def _main(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """``packexplore ARGS`` in this process: the status, stdout and stderr."""
+    capsys.readouterr()
+    status = cli.main(list(args))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
 def _levels(stderr: str) -> set[str]:
     """The levels of the log lines in ``stderr`` (``LEVEL packexplore...: message``)."""
     return {line.split()[0] for line in stderr.splitlines() if line.split()[:1] and line.split()[0] in LEVEL_NAMES
@@ -36,35 +44,33 @@ def tiny(tmp_path: Path) -> Path:
     return path
 
 
-def test_verbose_shows_info_lines_of_every_iteration_and_no_debug(tiny):
-    result = _cli("run", str(tiny), "--no-record", "--quiet", "-v")
-    assert result.returncode == 0, result.stderr
-    assert _levels(result.stderr) == {"INFO"}
+def test_verbose_shows_info_lines_of_every_iteration_and_no_debug(tiny, capsys):
+    status, _, err = _main(capsys, "run", str(tiny), "--no-record", "--quiet", "-v")
+    assert status == 0, err
+    assert _levels(err) == {"INFO"}
     for iteration in range(3):
-        assert f"INFO packexplore.sim.loop: iteration {iteration}: coverage " in result.stderr
-    assert "INFO packexplore.sim.loop: end: max iterations at iteration 3" in result.stderr
-    assert "INFO packexplore.sim.setup: world of " in result.stderr
+        assert f"INFO packexplore.sim.loop: iteration {iteration}: coverage " in err
+    assert "INFO packexplore.sim.loop: end: max iterations at iteration 3" in err
+    assert "INFO packexplore.sim.setup: world of " in err
 
 
 @pytest.mark.parametrize("flags", [("--log-level", "debug"), ("--log-level", "DEBUG"), ("-vv",)])
-def test_log_level_debug_and_vv_show_debug_lines(tiny, flags):
-    result = _cli("run", str(tiny), "--no-record", "--quiet", *flags)
-    assert result.returncode == 0, result.stderr
-    assert _levels(result.stderr) == {"DEBUG", "INFO"}
-    assert "DEBUG packexplore.sim.loop: trajectory: " in result.stderr
-    assert "DEBUG packexplore.sim.scenario: scenario tiny read from " in result.stderr
+def test_log_level_debug_and_vv_show_debug_lines(tiny, flags, capsys):
+    status, _, err = _main(capsys, "run", str(tiny), "--no-record", "--quiet", *flags)
+    assert status == 0, err
+    assert _levels(err) == {"DEBUG", "INFO"}
+    assert "DEBUG packexplore.sim.loop: trajectory: " in err
+    assert "DEBUG packexplore.sim.scenario: scenario tiny read from " in err
 
 
-def test_the_options_work_before_the_command_too(tiny):
-    result = _cli("-v", "run", str(tiny), "--no-record", "--quiet")
-    assert result.returncode == 0, result.stderr
-    assert _levels(result.stderr) == {"INFO"}
-
-
-def test_log_level_error_is_quieter_than_the_default(tiny):
-    result = _cli("run", str(tiny), "--no-record", "--quiet", "--log-level", "error")
-    assert result.returncode == 0, result.stderr
-    assert result.stderr == ""
+@pytest.mark.parametrize(("flags", "levels"), [(("-v", "check"), {"INFO"}), (("--log-level", "debug", "check"),
+                         {"DEBUG", "INFO"}), (("--log-level", "info", "check", "-vv"), {"DEBUG", "INFO"}),
+                         (("-vv", "check", "--log-level", "error"), {"DEBUG", "INFO"}),
+                         (("check", "--log-level", "error"), set())])  # fmt: skip
+def test_the_options_work_before_and_after_the_command_and_the_more_verbose_wins(tiny, capsys, flags, levels):
+    status, _, err = _main(capsys, *flags, str(tiny))
+    assert status == 0, err
+    assert _levels(err) == levels
 
 
 @pytest.mark.parametrize("command", [("check", "paper-sparse"), ("run", "--no-record"), ("sweep", "--maps", "x")])
@@ -72,7 +78,8 @@ def test_a_bad_level_is_one_line_naming_the_option_the_value_and_the_levels(comm
     result = _cli(*command, "--log-level", "loud")
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr, result.stderr
-    assert "--log-level 'loud': expected one of debug, info, warning, error, critical" in result.stderr
+    assert "argument --log-level: --log-level 'loud': expected one of debug, info, warning, error, critical" \
+        in result.stderr
 
 
 def test_the_default_output_has_no_log_lines(tiny):
@@ -103,16 +110,16 @@ def test_main_leaves_the_logging_configuration_as_it_found_it(tiny, capsys):
     capsys.readouterr()
 
 
-def test_a_map_file_logs_its_loading_and_tracing(tmp_path):
+def test_a_map_file_logs_its_loading_and_tracing(tmp_path, capsys):
     cells = np.full((40, 60), FREE, dtype=np.uint8)
     cells[15:25, 25:35] = OCCUPIED
     write_map_saver(cells, tmp_path / "room.yaml", resolution=1.0)
     scenario = tmp_path / "room.toml"
     scenario.write_text('name = "room"\n[map]\npath = "room.yaml"\n[pack]\ncount = 2\n', encoding="utf-8")
-    result = _cli("check", str(scenario), "-vv")
-    assert result.returncode == 0, result.stderr
-    assert "INFO packexplore.sim.maps: map " in result.stderr and "60x40 pixels" in result.stderr
-    assert "DEBUG packexplore.sim.maps.raster: traced " in result.stderr
+    status, _, err = _main(capsys, "check", str(scenario), "-vv")
+    assert status == 0, err
+    assert "INFO packexplore.sim.maps: map " in err and "60x40 pixels" in err
+    assert "DEBUG packexplore.sim.maps.raster: traced " in err
 
 
 def test_a_sweep_logs_one_line_per_run_and_not_the_runs_own_lines(tiny, tmp_path):
