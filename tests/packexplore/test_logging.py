@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -169,3 +170,12 @@ def test_the_library_logs_each_iteration_to_a_configured_logger(tiny, caplog):
             and r.getMessage().startswith("iteration")] == ["iteration 0", "iteration 1", "iteration 2"]  # fmt: skip
     assert any(r.levelno == logging.DEBUG and r.getMessage().startswith("trajectory: ") for r in loop)
     assert all(record.levelno < logging.WARNING for record in caplog.records)  # a correct run warns of nothing
+
+
+def test_no_library_module_configures_logging_or_prints():
+    root = Path(__file__).resolve().parents[2]
+    configuring = re.compile(r"\b(basicConfig|addHandler|setLevel|dictConfig|fileConfig|print)\(|sys\.std(err|out)")
+    found = [f"{path.relative_to(root)}: {match.group(0)}" for package in ("core", "sim", "planner", "trajopt")
+             for path in sorted((root / package).rglob("*.py"))
+             for match in configuring.finditer(path.read_text(encoding="utf-8"))]  # fmt: skip
+    assert found == ["core/log.py: addHandler("]  # the NullHandler, the standard library's recipe for libraries
