@@ -43,7 +43,10 @@ class VisibilityGain:
     Build it once per belief (it pads a copy of the grid) and call it for every batch
     of candidates. The rays are traced from the centre of the cell holding ``p``, so
     each ray's sequence of cells is the same for every point and is precomputed once;
-    a call is then one gather, one running OR along the rays and one scatter.
+    a call is then one gather, a first-blocking-cell search along the rays and one
+    scatter. V depends only on the cell holding ``p``, so each cell's gain is
+    computed once per belief and remembered: the DFS asks for the same cells again
+    and again (fallback rings, other parents, other start robots).
 
     Args:
         belief: the pack's map; it is copied, later changes are not seen.
@@ -63,13 +66,15 @@ class VisibilityGain:
         ray_cells = _ray_cells(self.sensing_range)  # (rays, S, 2) cell offsets (dx, dy)
         self._flat_offsets = ray_cells[..., 1] * self._padded_width + ray_cells[..., 0]
         window_index = (ray_cells[..., 1] + reach) * side + (ray_cells[..., 0] + reach)
-        # (rays * S, cells) one-hot: which window cell each ray sample lies in.
         samples = window_index.size
-        self._sample_cell = csr_matrix(
-            (np.ones(samples, dtype=np.float32), (np.arange(samples), window_index.ravel())),
-            shape=(samples, side * side),
+        # (cells, rays * S) one-hot: which window cell each ray sample lies in.
+        self._cell_samples = csr_matrix(
+            (np.ones(samples, dtype=np.float32), (window_index.ravel(), np.arange(samples))),
+            shape=(side * side, samples),
         )
+        self._steps = np.arange(ray_cells.shape[1])
         self._disc_cells = float(len(np.unique(window_index)))
+        self._known: dict[int, float] = {}  # padded flat index of a cell -> its V
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
         """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
@@ -84,14 +89,23 @@ class VisibilityGain:
             return gains
         cells = np.floor(points[inside]).astype(np.intp)
         origin = (cells[:, 1] + self._pad) * self._padded_width + (cells[:, 0] + self._pad)
+        known = self._known
+        missing = np.unique([o for o in origin.tolist() if o not in known])
+        if len(missing):
+            known.update(zip(missing.tolist(), self._trace(missing).tolist(), strict=True))
+        gains[inside] = [known[o] for o in origin.tolist()]
+        return gains
+
+    def _trace(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float64]:
+        """``(M,)`` V of the cells at padded flat indices ``origin``, traced now."""
         codes = self._codes[origin[:, None, None] + self._flat_offsets[None]]  # (M, rays, S)
         # A ray sees everything before its first blocking cell.
-        clear = ~np.logical_or.accumulate(codes == _BLOCKED, axis=2)
-        seen = clear & (codes == _UNKNOWN)
+        blocked = codes == _BLOCKED
+        first = np.where(blocked.any(axis=2), blocked.argmax(axis=2), codes.shape[2])
+        seen = (self._steps < first[..., None]) & (codes == _UNKNOWN)
         # Many rays cross the same cell near the origin: count each cell once.
-        per_cell = self._sample_cell.T @ seen.reshape(len(cells), -1).T.astype(np.float32)  # (cells, M)
-        gains[inside] = np.count_nonzero(per_cell, axis=0) / self._disc_cells
-        return gains
+        per_cell = self._cell_samples @ seen.reshape(len(origin), -1).T.astype(np.float32)  # (cells, M)
+        return np.count_nonzero(per_cell, axis=0) / self._disc_cells
 
 
 @functools.lru_cache(maxsize=8)

@@ -25,7 +25,7 @@ not cut through the obstacle it stands in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -68,6 +68,11 @@ class Roadmap:
     _parts: npt.NDArray[np.object_]
     _part_tree: shapely.STRtree
     _neighbours: npt.NDArray[np.float64]  # (V, 2, 2) ring neighbours of each vertex
+    # Answers already computed on this roadmap, which a planning call asks for again and
+    # again (the same candidates for other parents, fallback rings, other start robots)
+    # and which the next iterations reuse while the known obstacles stay the same.
+    _clear: dict[bytes, bool] = field(default_factory=dict, repr=False, compare=False)
+    _visible: dict[bytes, npt.NDArray[np.bool_]] = field(default_factory=dict, repr=False, compare=False)
 
     # ---- point and segment tests ----
 
@@ -125,9 +130,20 @@ class Roadmap:
         """
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
         ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
-        clear = np.ones(len(starts), dtype=bool)
         if len(starts) == 0 or len(self._parts) == 0:
-            return clear
+            return np.ones(len(starts), dtype=bool)
+        keys = _row_keys(np.concatenate([starts, ends], axis=1))
+        cache = self._clear
+        known = np.array([cache.get(key, -1) for key in keys], dtype=np.int8)
+        todo = np.flatnonzero(known < 0)
+        if len(todo):
+            answer = self._segments_miss(starts[todo], ends[todo])
+            known[todo] = answer
+            cache.update(zip([keys[i] for i in todo.tolist()], answer.tolist(), strict=True))
+        return known.astype(bool)
+
+    def _segments_miss(self, starts: Points2D, ends: Points2D) -> npt.NDArray[np.bool_]:
+        """:meth:`segments_clear` without the remembered answers, for ``(E, 2)`` arrays, E >= 1."""
         # GEOS refuses a zero-length line; a segment to itself becomes a tiny one.
         same = np.all(starts == ends, axis=1)
         ends = np.where(same[:, None], starts + np.array([1e-9, 0.0]), ends)
@@ -146,12 +162,17 @@ class Roadmap:
         count, vertex_count = len(points), len(self.vertices)
         if vertex_count == 0 or count == 0:
             return np.zeros((count, vertex_count), dtype=bool)
-        tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])
-        rows, cols = np.nonzero(tangent)
-        clear = self.segments_clear(points[rows], self.vertices[cols])
-        visible = np.zeros((count, vertex_count), dtype=bool)
-        visible[rows[clear], cols[clear]] = True
-        return visible
+        keys = _row_keys(points)
+        todo = [i for i, key in enumerate(keys) if key not in self._visible]
+        if todo:
+            fresh = points[todo]
+            tangent = _tangent_at(self.vertices[None, :, :], fresh[:, None, :], self._neighbours[None])
+            rows, cols = np.nonzero(tangent)
+            clear = self.segments_clear(fresh[rows], self.vertices[cols])
+            visible = np.zeros((len(todo), vertex_count), dtype=bool)
+            visible[rows[clear], cols[clear]] = True
+            self._visible.update(zip([keys[i] for i in todo], visible, strict=True))
+        return np.stack([self._visible[key] for key in keys])
 
 
 class SourceDistances:
@@ -240,6 +261,13 @@ class SourceDistances:
         return points[keep]
 
 
+def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:
+    """One ``bytes`` key per row of a float array: its exact bit pattern."""
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    keys: list[bytes] = rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel().tolist()  # type: ignore[assignment]
+    return keys
+
+
 def _tangent_at(
     vertex: npt.NDArray[np.float64], other: npt.NDArray[np.float64], neighbours: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.bool_]:
@@ -288,7 +316,7 @@ def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_t
         vertices[second], vertices[first], neighbours[second]
     )
     first, second = first[tangent], second[tangent]
-    clear = roadmap.segments_clear(vertices[first], vertices[second])
+    clear = roadmap._segments_miss(vertices[first], vertices[second]) if len(first) else np.ones(0, dtype=bool)
     first, second = first[clear], second[clear]
     lengths = np.linalg.norm(vertices[first] - vertices[second], axis=1)
     size = len(vertices)

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner.belief import FREE, OCCUPIED, BeliefMap
 from planner.gain import MIN_TRAVEL, VisibilityGain, metric_gain
@@ -61,3 +63,47 @@ def test_metric_gain_handles_zero_and_unreachable() -> None:
     assert metric[1] == pytest.approx(0.05)
     assert metric[2] == 0.0 and metric[3] == 0.0
     assert np.all(np.isfinite(metric))
+
+
+def _reference_gain(belief: BeliefMap, sensing_range: float, points: np.ndarray) -> np.ndarray:
+    """The gain as first written: a running OR along each ray, every point traced afresh."""
+    from planner.gain import _ray_cells
+
+    reach = int(math.ceil(sensing_range)) + 1
+    pad = reach + 1
+    codes = np.where(belief.cells == 0, 1, 0).astype(np.uint8)  # UNKNOWN -> 1
+    codes[belief.cells == OCCUPIED] = 2
+    padded = np.pad(codes, pad, constant_values=2)
+    ray_cells = _ray_cells(sensing_range)
+    height, width = belief.cells.shape
+    gains = np.zeros(len(points))
+    for index, point in enumerate(points):
+        if not (0 <= point[0] < width and 0 <= point[1] < height):
+            continue
+        x, y = np.floor(point).astype(int)
+        ray_codes = padded[ray_cells[..., 1] + y + pad, ray_cells[..., 0] + x + pad]
+        clear = ~np.logical_or.accumulate(ray_codes == 2, axis=1)
+        seen = clear & (ray_codes == 1)
+        gains[index] = len({(int(dx), int(dy)) for dx, dy in ray_cells[seen]}) / len(
+            {(int(dx), int(dy)) for dx, dy in ray_cells.reshape(-1, 2)}
+        )
+    return gains
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.4), st.floats(0.0, 0.1))
+def test_gain_equals_the_reference_on_speckled_maps(seed: int, free: float, occupied: float) -> None:
+    from planner.belief import UNKNOWN
+
+    assert UNKNOWN == 0
+    rng = np.random.default_rng(seed)
+    belief = BeliefMap.empty(80, 60)
+    belief.cells[rng.random(belief.cells.shape) < free] = FREE
+    belief.cells[rng.random(belief.cells.shape) < occupied] = OCCUPIED
+    gain = VisibilityGain(belief, 12.0)
+    points = rng.uniform(-3, 83, size=(20, 2))
+    # the same cells asked again, in later calls and twice in one call, come from the memo
+    points = np.concatenate([points, points[:5] + 0.01, points[:3]])
+    expected = _reference_gain(belief, 12.0, points)
+    assert np.array_equal(gain(points[:10]), expected[:10])
+    assert np.array_equal(gain(points), expected)

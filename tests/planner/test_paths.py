@@ -155,3 +155,27 @@ def test_point_along() -> None:
     assert np.allclose(head, [[0, 0], [10, 0], [10, 5]])
     point, head = point_along(path, 100.0)
     assert np.allclose(point, [10.0, 10.0]) and len(head) == 3
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes, st.integers(0, 2**32 - 1))
+def test_remembered_answers_equal_fresh_ones(spec, seed) -> None:
+    """The roadmap remembers segment and visibility answers; asked again, in any mix of
+    old and new queries, it gives what a fresh roadmap and a direct GEOS test give."""
+    occupied = world_from(spec)
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0, SIZE, size=(30, 2))
+    starts, ends = points[:15], points[15:]
+    ends[0] = starts[0]  # a segment to itself
+    first = roadmap.segments_clear(starts[:8], ends[:8])
+    mixed = roadmap.segments_clear(starts[::-1], ends[::-1])
+    direct = [
+        not shapely.LineString([a, b if np.any(a != b) else a + [1e-9, 0.0]]).intersects(roadmap.obstacles)
+        for a, b in zip(starts, ends, strict=True)
+    ]
+    assert np.array_equal(first, direct[:8]) and np.array_equal(mixed, direct[::-1])
+    fresh = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    seen = roadmap._visible_vertices(points[:10])
+    assert np.array_equal(roadmap._visible_vertices(points[::-1]), fresh._visible_vertices(points[::-1]))
+    assert np.array_equal(seen, fresh._visible_vertices(points[:10]))
