@@ -168,11 +168,48 @@ class Roadmap:
             fresh = points[todo]
             tangent = _tangent_at(self.vertices[None, :, :], fresh[:, None, :], self._neighbours[None])
             rows, cols = np.nonzero(tangent)
-            clear = self.segments_clear(fresh[rows], self.vertices[cols])
+            clear = self._segments_miss(fresh[rows], self.vertices[cols]) if len(rows) else np.ones(0, dtype=bool)
             visible = np.zeros((len(todo), vertex_count), dtype=bool)
             visible[rows[clear], cols[clear]] = True
             self._visible.update(zip([keys[i] for i in todo], visible, strict=True))
         return np.stack([self._visible[key] for key in keys])
+
+    def _last_vertices(
+        self, points: Points2D, to_vertex: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
+        """``(S, Q)`` least ``to_vertex[s, v] + |points[q] - v|`` over the vertices v visible
+        from ``points[q]`` (inf if none), and the ``(S, Q)`` vertex that gives it.
+
+        Equal to the minimum over the full ``_visible_vertices`` matrix, ties to the lowest
+        vertex index, but lazy: each pair's vertices are tried in ascending order of that
+        sum, in chunks that double, and the first visible one is the answer. A few
+        segment tests per point instead of one for every tangent vertex.
+        """
+        sources, count = len(to_vertex), len(points)
+        tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])  # (Q, V)
+        leg = np.linalg.norm(points[:, None, :] - self.vertices[None], axis=2)
+        total = to_vertex[:, None, :] + np.where(tangent, leg, np.inf)[None]  # (S, Q, V)
+        total = total.reshape(sources * count, -1)
+        order = np.argsort(total, axis=1, kind="stable")
+        best_total = np.full(sources * count, np.inf)
+        best = np.zeros(sources * count, dtype=np.intp)
+        point_of = np.tile(np.arange(count), sources)
+        pending, rank, chunk = np.arange(sources * count), 0, 8
+        while len(pending) and rank < total.shape[1]:
+            columns = order[pending, rank : rank + chunk]
+            sums = np.take_along_axis(total[pending], columns, axis=1)
+            rows, slots = np.nonzero(np.isfinite(sums))
+            clear = self.segments_clear(points[point_of[pending[rows]]], self.vertices[columns[rows, slots]])
+            hit = np.zeros(columns.shape, dtype=bool)
+            hit[rows[clear], slots[clear]] = True
+            found = hit.any(axis=1)
+            first = hit.argmax(axis=1)[found]
+            best[pending[found]] = columns[found, first]
+            best_total[pending[found]] = sums[found, first]
+            # sorted ascending: after an inf every later sum is inf too
+            pending = pending[~found & np.isfinite(sums).all(axis=1)]
+            rank, chunk = rank + chunk, 2 * chunk
+        return best_total.reshape(sources, count), best.reshape(sources, count)
 
 
 class SourceDistances:
@@ -232,13 +269,8 @@ class SourceDistances:
         blocked = ~direct.reshape(len(chosen), count)
         need = np.nonzero(blocked.any(axis=0))[0]
         if len(need) and self._vertex_count:
-            visible = roadmap._visible_vertices(targets[need])  # (Q, V)
-            leg = np.linalg.norm(targets[need][:, None, :] - roadmap.vertices[None], axis=2)
-            leg = np.where(visible, leg, np.inf)
             to_vertex = self._distance[chosen][:, : self._vertex_count]  # (S, V)
-            total = to_vertex[:, :, None] + leg.T[None, :, :]  # (S, V, Q)
-            best = np.argmin(total, axis=1)  # (S, Q)
-            best_total = np.take_along_axis(total, best[:, None, :], axis=1)[:, 0, :]
+            best_total, best = roadmap._last_vertices(targets[need], to_vertex)  # (S, Q) each
             sub_blocked = blocked[:, need]
             distance[:, need] = np.where(sub_blocked, best_total, distance[:, need])
             via[:, need] = np.where(sub_blocked & np.isfinite(best_total), best, -1)

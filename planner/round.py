@@ -16,7 +16,7 @@ from planner.belief import BeliefMap
 from planner.gain import VisibilityGain
 from planner.interface import PackPlan
 from planner.motion import synchronous_samples
-from planner.paths import Roadmap, SourceDistances, point_along
+from planner.paths import Roadmap, SourceDistances
 
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""
@@ -103,7 +103,14 @@ def samples_near_end(path: Points2D, reach: float) -> Points2D:
     """Points along ``path``, every ``PATH_SAMPLE_STEP``, within ``reach`` of its end, nearest the end last."""
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     reversed_path = path[::-1]
-    total = float(np.linalg.norm(np.diff(reversed_path, axis=0), axis=1).sum())
-    arcs = np.arange(PATH_SAMPLE_STEP, min(total, reach) + 1e-9, PATH_SAMPLE_STEP)
-    points = np.array([point_along(reversed_path, arc)[0] for arc in arcs]).reshape(-1, 2)
+    lengths = np.linalg.norm(np.diff(reversed_path, axis=0), axis=1)
+    arcs = np.arange(PATH_SAMPLE_STEP, min(float(lengths.sum()), reach) + 1e-9, PATH_SAMPLE_STEP)
+    if len(arcs) == 0:
+        return np.empty((0, 2))
+    # point_along for every arc at once, with the same float operations
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    segment = np.minimum(np.searchsorted(cumulative, arcs, side="right") - 1, len(lengths) - 1)
+    fraction = (arcs - cumulative[segment]) / np.maximum(lengths[segment], 1e-12)
+    points = reversed_path[segment] + fraction[:, None] * (reversed_path[segment + 1] - reversed_path[segment])
+    points[arcs >= cumulative[-1]] = reversed_path[-1]
     return points[np.linalg.norm(points - path[-1], axis=1) <= reach]

@@ -179,3 +179,35 @@ def test_remembered_answers_equal_fresh_ones(spec, seed) -> None:
     seen = roadmap._visible_vertices(points[:10])
     assert np.array_equal(roadmap._visible_vertices(points[::-1]), fresh._visible_vertices(points[::-1]))
     assert np.array_equal(seen, fresh._visible_vertices(points[:10]))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes, st.integers(0, 2**32 - 1))
+def test_lazy_last_vertex_equals_the_full_minimum(spec, seed) -> None:
+    """``to_all`` tries each target's vertices lazily; it must give exactly the minimum
+    over the full visibility matrix, ties to the lowest vertex index."""
+    occupied = world_from(spec)
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    rng = np.random.default_rng(seed)
+    sources = rng.uniform(2, SIZE - 2, size=(3, 2))
+    targets = np.concatenate([rng.uniform(2, SIZE - 2, size=(25, 2)), roadmap.vertices[:3]])
+    distances = roadmap.distances_from(sources)
+    distance, via = distances.to_all(targets)
+    vertex_count = len(roadmap.vertices)
+    direct = np.array([[roadmap.segments_clear(s[None], t[None])[0] for t in targets] for s in distances._launch])
+    straight = distances._escape_length[:, None] + np.linalg.norm(targets[None] - distances._launch[:, None], axis=2)
+    expected_distance = np.where(direct, straight, np.inf)
+    expected_via = np.full(expected_distance.shape, -1)
+    if vertex_count:
+        visible = build_roadmap(known_belief(occupied), INFLATION, border=2.0)._visible_vertices(targets)
+        leg = np.where(visible, np.linalg.norm(targets[:, None, :] - roadmap.vertices[None], axis=2), np.inf)
+        total = distances._distance[:, :vertex_count, None] + leg.T[None]  # (S, V, Q)
+        best = np.argmin(total, axis=1)
+        best_total = np.take_along_axis(total, best[:, None, :], axis=1)[:, 0, :]
+        blocked = ~direct & np.any(~direct, axis=0)[None]
+        expected_distance = np.where(blocked, best_total, expected_distance)
+        expected_via = np.where(blocked & np.isfinite(best_total), best, expected_via)
+    assert np.array_equal(distance, expected_distance)
+    assert np.array_equal(via, expected_via)
+    single, single_via = distances.to(1, targets)
+    assert np.array_equal(single, distance[1]) and np.array_equal(single_via, via[1])
