@@ -22,7 +22,7 @@ import numpy.typing as npt
 from scipy.sparse import csr_matrix
 
 from core.types import Points2D
-from planner.belief import OCCUPIED, UNKNOWN, BeliefMap
+from planner.belief import FREE, OCCUPIED, UNKNOWN, BeliefMap
 
 RAY_STEP = 0.5
 """Spacing of the samples along a gain ray [cells]; half a cell, as the belief's rasteriser."""
@@ -35,6 +35,8 @@ MIN_TRAVEL = 1.0
 cell is priced as one cell away: V / 0 would make staying put infinitely attractive."""
 
 _TRANSPARENT, _UNKNOWN, _BLOCKED = np.uint8(0), np.uint8(1), np.uint8(2)
+_CODE_OF = np.zeros(3, dtype=np.uint8)  # belief cell state -> ray code
+_CODE_OF[[UNKNOWN, FREE, OCCUPIED]] = _UNKNOWN, _TRANSPARENT, _BLOCKED
 
 
 class VisibilityGain:
@@ -57,23 +59,17 @@ class VisibilityGain:
         self.sensing_range = float(sensing_range)
         reach = int(math.ceil(self.sensing_range)) + 1
         self._pad = reach + 1
-        codes = np.where(belief.cells == UNKNOWN, _UNKNOWN, _TRANSPARENT).astype(np.uint8)
-        codes[belief.cells == OCCUPIED] = _BLOCKED
-        self._codes = np.pad(codes, self._pad, constant_values=_BLOCKED).ravel()
+        height, width = belief.cells.shape
+        # the map's outside blocks rays: a frame of BLOCKED around the cells' codes
+        codes = np.full((height + 2 * self._pad, width + 2 * self._pad), _BLOCKED, dtype=np.uint8)
+        np.take(_CODE_OF, belief.cells, out=codes[self._pad : -self._pad, self._pad : -self._pad])
+        self._codes = codes.ravel()
         self._shape = belief.cells.shape
         self._padded_width = belief.cells.shape[1] + 2 * self._pad
-        side = 2 * reach + 1
         ray_cells = _ray_cells(self.sensing_range)  # (rays, S, 2) cell offsets (dx, dy)
         self._flat_offsets = ray_cells[..., 1] * self._padded_width + ray_cells[..., 0]
-        window_index = (ray_cells[..., 1] + reach) * side + (ray_cells[..., 0] + reach)
-        samples = window_index.size
-        # (cells, rays * S) one-hot: which window cell each ray sample lies in.
-        self._cell_samples = csr_matrix(
-            (np.ones(samples, dtype=np.float32), (window_index.ravel(), np.arange(samples))),
-            shape=(side * side, samples),
-        )
+        self._cell_samples, self._disc_cells = _window(self.sensing_range)
         self._steps = np.arange(ray_cells.shape[1])
-        self._disc_cells = float(len(np.unique(window_index)))
         self._known: dict[int, float] = {}  # padded flat index of a cell -> its V
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
@@ -106,6 +102,22 @@ class VisibilityGain:
         # Many rays cross the same cell near the origin: count each cell once.
         per_cell = self._cell_samples @ seen.reshape(len(origin), -1).T.astype(np.float32)  # (cells, M)
         return np.count_nonzero(per_cell, axis=0) / self._disc_cells
+
+
+@functools.lru_cache(maxsize=8)
+def _window(sensing_range: float) -> tuple[csr_matrix, float]:
+    """``(cells, rays * S)`` one-hot: which cell of the sensor's window each ray sample lies
+    in; and how many cells of the window the rays reach (the disc, V's denominator)."""
+    reach = int(math.ceil(sensing_range)) + 1
+    side = 2 * reach + 1
+    ray_cells = _ray_cells(sensing_range)
+    window_index = (ray_cells[..., 1] + reach) * side + (ray_cells[..., 0] + reach)
+    samples = window_index.size
+    one_hot = csr_matrix(
+        (np.ones(samples, dtype=np.float32), (window_index.ravel(), np.arange(samples))),
+        shape=(side * side, samples),
+    )
+    return one_hot, float(len(np.unique(window_index)))
 
 
 @functools.lru_cache(maxsize=8)

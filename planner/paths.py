@@ -45,6 +45,10 @@ ESCAPE_PUSH = 0.05
 
 _NO_PART = -1
 
+REMEMBERED = 200_000
+"""Most answers a roadmap keeps of each kind (segments, vertex visibility rows); a full
+store is emptied, which costs only recomputation. About 30 MB of segments."""
+
 
 @dataclass(frozen=True)
 class Roadmap:
@@ -134,6 +138,8 @@ class Roadmap:
             return np.ones(len(starts), dtype=bool)
         keys = _row_keys(np.concatenate([starts, ends], axis=1))
         cache = self._clear
+        if len(cache) > REMEMBERED:
+            cache.clear()
         known = np.array([cache.get(key, -1) for key in keys], dtype=np.int8)
         todo = np.flatnonzero(known < 0)
         if len(todo):
@@ -163,6 +169,8 @@ class Roadmap:
         if vertex_count == 0 or count == 0:
             return np.zeros((count, vertex_count), dtype=bool)
         keys = _row_keys(points)
+        if len(self._visible) * vertex_count > 8 * REMEMBERED:  # rows of V bools
+            self._visible.clear()
         todo = [i for i, key in enumerate(keys) if key not in self._visible]
         if todo:
             fresh = points[todo]
