@@ -59,9 +59,11 @@ def main(argv: list[str]) -> int:
     summary, wall, cpu = _run("paper-dense", robots=14, coverage=0.9)
     print(f"14 robots on paper-dense to 90 %: {wall:.1f} s wall ({cpu:.1f} s CPU), {summary.iterations} iterations, "
           f"coverage {summary.coverage_final:.3f}, {summary.connectivity_violations} violations (target <= 40 s)")
-    times = plan_times("paper-dense", 14, 40)
-    print(f"planning iteration, 14 robots on paper-dense: {np.median(times):.1f} ms median, "
-          f"p90 {np.percentile(times, 90):.1f} ms, {len(times)} calls (target <= 40 ms)")
+    cpu_times: list[float] = []
+    times = plan_times("paper-dense", 14, 40, cpu_times)
+    print(f"planning iteration, 14 robots on paper-dense: {np.median(times):.1f} ms median "
+          f"({np.median(cpu_times):.1f} ms CPU), p90 {np.percentile(times, 90):.1f} ms, {len(times)} calls "
+          f"(target <= 40 ms)")
     print("\niterations to 90 % coverage (R_c 35, R_s 20)")
     print(f"{'map':<14}" + "".join(f"{f'N={n}':>8}" for n in (3, 5, 10)))
     for name in ("paper-sparse", "paper-dense"):

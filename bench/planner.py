@@ -5,7 +5,8 @@
 Each pack size runs the real episode loop (physics, trajectories, sensing on the way)
 for ``--iterations`` planning rounds, and every ``plan`` call is timed. The belief
 then holds what a run really holds: thin, scattered lidar outlines, robots stopped by
-the execution guard. The median and the 90th percentile are printed. The issue's
+the execution guard. The median and the 90th percentile are printed, and the median
+CPU time of the process per call, which a loaded machine inflates less. The issue's
 budget is 100 ms median for 14 robots.
 """
 
@@ -24,8 +25,9 @@ from sim.scenario import load_scenario
 from sim.setup import prepare
 
 
-def plan_times(scenario_name: str, count: int, iterations: int) -> list[float]:
-    """Wall milliseconds of every ``plan`` call in ``iterations`` rounds of a real run."""
+def plan_times(scenario_name: str, count: int, iterations: int, cpu: list[float] | None = None) -> list[float]:
+    """Wall milliseconds of every ``plan`` call in ``iterations`` rounds of a real run
+    (and, into ``cpu`` if given, the CPU milliseconds of this process for each call)."""
     scenario = load_scenario(scenario_name).replace(pack={"count": count}, run={"max_iterations": iterations})
     episode = Episode(prepare(scenario))
     planner = episode.planner
@@ -33,9 +35,11 @@ def plan_times(scenario_name: str, count: int, iterations: int) -> list[float]:
     times: list[float] = []
 
     def timed(belief, positions):  # type: ignore[no-untyped-def]
-        began = time.perf_counter()
+        began, cpu_began = time.perf_counter(), time.process_time()
         result = plan(belief, positions)
         times.append((time.perf_counter() - began) * 1e3)
+        if cpu is not None:
+            cpu.append((time.process_time() - cpu_began) * 1e3)
         return result
 
     planner.plan = timed  # type: ignore[method-assign]
@@ -50,10 +54,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--iterations", type=int, default=40)
     args = parser.parse_args(argv)
     print(f"plan() inside {args.iterations} iterations of a real run on {args.scenario}")
-    print(f"{'N':>3} {'median [ms]':>12} {'p90 [ms]':>9} {'calls':>6}")
+    print(f"{'N':>3} {'median [ms]':>12} {'p90 [ms]':>9} {'CPU median [ms]':>16} {'calls':>6}")
     for count in (int(c) for c in args.counts.split(",")):
-        times = plan_times(args.scenario, count, args.iterations)
-        print(f"{count:>3} {np.median(times):>12.1f} {np.percentile(times, 90):>9.1f} {len(times):>6}")
+        cpu: list[float] = []
+        times = plan_times(args.scenario, count, args.iterations, cpu)
+        print(f"{count:>3} {np.median(times):>12.1f} {np.percentile(times, 90):>9.1f} {np.median(cpu):>16.1f} "
+              f"{len(times):>6}")  # fmt: skip
     belief = BeliefMap.empty(512, 512)
     rng = np.random.default_rng(0)
     gain = VisibilityGain(belief, 20.0)
