@@ -25,7 +25,7 @@ not cut through the obstacle it stands in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -44,6 +44,10 @@ ESCAPE_PUSH = 0.05
 """How far past the inflated outline a source inside it starts planning [map units]."""
 
 _NO_PART = -1
+
+REMEMBERED = 200_000
+"""Most answers a roadmap keeps of each kind (segments, vertex visibility rows); a full
+store is emptied, which costs only recomputation. About 30 MB of segments."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,11 @@ class Roadmap:
     _parts: npt.NDArray[np.object_]
     _part_tree: shapely.STRtree
     _neighbours: npt.NDArray[np.float64]  # (V, 2, 2) ring neighbours of each vertex
+    # Answers already computed on this roadmap, which a planning call asks for again and
+    # again (the same candidates for other parents, fallback rings, other start robots)
+    # and which the next iterations reuse while the known obstacles stay the same.
+    _clear: dict[bytes, bool] = field(default_factory=dict, repr=False, compare=False)
+    _visible: dict[bytes, npt.NDArray[np.bool_]] = field(default_factory=dict, repr=False, compare=False)
 
     # ---- point and segment tests ----
 
@@ -125,9 +134,22 @@ class Roadmap:
         """
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
         ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
-        clear = np.ones(len(starts), dtype=bool)
         if len(starts) == 0 or len(self._parts) == 0:
-            return clear
+            return np.ones(len(starts), dtype=bool)
+        keys = _row_keys(np.concatenate([starts, ends], axis=1))
+        cache = self._clear
+        if len(cache) > REMEMBERED:
+            cache.clear()
+        known = np.array([cache.get(key, -1) for key in keys], dtype=np.int8)
+        todo = np.flatnonzero(known < 0)
+        if len(todo):
+            answer = self._segments_miss(starts[todo], ends[todo])
+            known[todo] = answer
+            cache.update(zip([keys[i] for i in todo.tolist()], answer.tolist(), strict=True))
+        return known.astype(bool)
+
+    def _segments_miss(self, starts: Points2D, ends: Points2D) -> npt.NDArray[np.bool_]:
+        """:meth:`segments_clear` without the remembered answers, for ``(E, 2)`` arrays, E >= 1."""
         # GEOS refuses a zero-length line; a segment to itself becomes a tiny one.
         same = np.all(starts == ends, axis=1)
         ends = np.where(same[:, None], starts + np.array([1e-9, 0.0]), ends)
@@ -146,12 +168,56 @@ class Roadmap:
         count, vertex_count = len(points), len(self.vertices)
         if vertex_count == 0 or count == 0:
             return np.zeros((count, vertex_count), dtype=bool)
-        tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])
-        rows, cols = np.nonzero(tangent)
-        clear = self.segments_clear(points[rows], self.vertices[cols])
-        visible = np.zeros((count, vertex_count), dtype=bool)
-        visible[rows[clear], cols[clear]] = True
-        return visible
+        keys = _row_keys(points)
+        if len(self._visible) * vertex_count > 8 * REMEMBERED:  # rows of V bools
+            self._visible.clear()
+        todo = [i for i, key in enumerate(keys) if key not in self._visible]
+        if todo:
+            fresh = points[todo]
+            tangent = _tangent_at(self.vertices[None, :, :], fresh[:, None, :], self._neighbours[None])
+            rows, cols = np.nonzero(tangent)
+            clear = self._segments_miss(fresh[rows], self.vertices[cols]) if len(rows) else np.ones(0, dtype=bool)
+            visible = np.zeros((len(todo), vertex_count), dtype=bool)
+            visible[rows[clear], cols[clear]] = True
+            self._visible.update(zip([keys[i] for i in todo], visible, strict=True))
+        return np.stack([self._visible[key] for key in keys])
+
+    def _last_vertices(
+        self, points: Points2D, to_vertex: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
+        """``(S, Q)`` least ``to_vertex[s, v] + |points[q] - v|`` over the vertices v visible
+        from ``points[q]`` (inf if none), and the ``(S, Q)`` vertex that gives it.
+
+        Equal to the minimum over the full ``_visible_vertices`` matrix, ties to the lowest
+        vertex index, but lazy: each pair's vertices are tried in ascending order of that
+        sum, in chunks that double, and the first visible one is the answer. A few
+        segment tests per point instead of one for every tangent vertex.
+        """
+        sources, count = len(to_vertex), len(points)
+        tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])  # (Q, V)
+        leg = np.linalg.norm(points[:, None, :] - self.vertices[None], axis=2)
+        total = to_vertex[:, None, :] + np.where(tangent, leg, np.inf)[None]  # (S, Q, V)
+        total = total.reshape(sources * count, -1)
+        order = np.argsort(total, axis=1, kind="stable")
+        best_total = np.full(sources * count, np.inf)
+        best = np.zeros(sources * count, dtype=np.intp)
+        point_of = np.tile(np.arange(count), sources)
+        pending, rank, chunk = np.arange(sources * count), 0, 8
+        while len(pending) and rank < total.shape[1]:
+            columns = order[pending, rank : rank + chunk]
+            sums = np.take_along_axis(total[pending], columns, axis=1)
+            rows, slots = np.nonzero(np.isfinite(sums))
+            clear = self.segments_clear(points[point_of[pending[rows]]], self.vertices[columns[rows, slots]])
+            hit = np.zeros(columns.shape, dtype=bool)
+            hit[rows[clear], slots[clear]] = True
+            found = hit.any(axis=1)
+            first = hit.argmax(axis=1)[found]
+            best[pending[found]] = columns[found, first]
+            best_total[pending[found]] = sums[found, first]
+            # sorted ascending: after an inf every later sum is inf too
+            pending = pending[~found & np.isfinite(sums).all(axis=1)]
+            rank, chunk = rank + chunk, 2 * chunk
+        return best_total.reshape(sources, count), best.reshape(sources, count)
 
 
 class SourceDistances:
@@ -211,13 +277,8 @@ class SourceDistances:
         blocked = ~direct.reshape(len(chosen), count)
         need = np.nonzero(blocked.any(axis=0))[0]
         if len(need) and self._vertex_count:
-            visible = roadmap._visible_vertices(targets[need])  # (Q, V)
-            leg = np.linalg.norm(targets[need][:, None, :] - roadmap.vertices[None], axis=2)
-            leg = np.where(visible, leg, np.inf)
             to_vertex = self._distance[chosen][:, : self._vertex_count]  # (S, V)
-            total = to_vertex[:, :, None] + leg.T[None, :, :]  # (S, V, Q)
-            best = np.argmin(total, axis=1)  # (S, Q)
-            best_total = np.take_along_axis(total, best[:, None, :], axis=1)[:, 0, :]
+            best_total, best = roadmap._last_vertices(targets[need], to_vertex)  # (S, Q) each
             sub_blocked = blocked[:, need]
             distance[:, need] = np.where(sub_blocked, best_total, distance[:, need])
             via[:, need] = np.where(sub_blocked & np.isfinite(best_total), best, -1)
@@ -238,6 +299,13 @@ class SourceDistances:
         keep = np.ones(len(points), dtype=bool)
         keep[1:] = np.any(points[1:] != points[:-1], axis=1)  # a robot that stays has a one-row path
         return points[keep]
+
+
+def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:
+    """One ``bytes`` key per row of a float array: its exact bit pattern."""
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    keys: list[bytes] = rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel().tolist()  # type: ignore[assignment]
+    return keys
 
 
 def _tangent_at(
@@ -288,7 +356,7 @@ def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_t
         vertices[second], vertices[first], neighbours[second]
     )
     first, second = first[tangent], second[tangent]
-    clear = roadmap.segments_clear(vertices[first], vertices[second])
+    clear = roadmap._segments_miss(vertices[first], vertices[second]) if len(first) else np.ones(0, dtype=bool)
     first, second = first[clear], second[clear]
     lengths = np.linalg.norm(vertices[first] - vertices[second], axis=1)
     size = len(vertices)
