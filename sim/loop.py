@@ -263,8 +263,8 @@ class Episode:
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
         self._previous_motion = motion
-        log.debug("trajectory: %s, T %.2f s, solved in %.1f ms; links within %.2f, separation %.2f",
-                  motion.method, motion.trajectory.duration, motion.solve_ms, link_range, min_separation)  # fmt: skip
+        log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
+                  motion.solve_ms)  # fmt: skip
         if interrupt.requested():  # ipopt caught the Ctrl-C and reported a failed solve
             raise KeyboardInterrupt
         nlp = self.summary.nlp
@@ -329,13 +329,13 @@ class Episode:
                 if iteration == run.max_iterations:
                     break
                 plan = self.planner.plan(self.belief, self.physics.positions)
-                self._log_plan(iteration, coverage, plan)
                 if plan.mode != self._mode:
                     self._event(f"iteration {iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode
                 if plan.termination is not None:
                     termination = plan.termination
                     break
+                self._log_plan(iteration, coverage, plan)
                 self._move(plan)
         except KeyboardInterrupt:
             termination = "interrupted"

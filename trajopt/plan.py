@@ -105,7 +105,6 @@ def plan_motion(
                 stage=config.method,
             )
 
-    log.debug("no NLP trajectory (%s: %s); trying the synchronous fallback", failure.stage, failure.reason)
     prefix = connected_prefix(paths, edges, link_range=link_range, max_speed=max_speed, min_separation=min_separation)
     if prefix.duration > 0.0 and check(prefix).ok:
         reached = np.allclose(prefix.positions[-1], targets)
