@@ -26,6 +26,7 @@ not cut through the obstacle it stands in.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -304,8 +305,8 @@ class SourceDistances:
 def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:
     """One ``bytes`` key per row of a float array: its exact bit pattern."""
     rows = np.ascontiguousarray(rows, dtype=np.float64)
-    keys: list[bytes] = rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel().tolist()  # type: ignore[assignment]
-    return keys
+    # numpy types tolist() of a void array as a scalar; it is one bytes object per row.
+    return cast(list[bytes], rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel().tolist())
 
 
 def _tangent_at(
