@@ -211,3 +211,15 @@ def test_lazy_last_vertex_equals_the_full_minimum(spec, seed) -> None:
     assert np.array_equal(via, expected_via)
     single, single_via = distances.to(1, targets)
     assert np.array_equal(single, distance[1]) and np.array_equal(single_via, via[1])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(1, 40), st.floats(0.0, 0.5))
+def test_grown_by_one_is_the_3x3_dilation(seed, height, width, density) -> None:
+    from scipy import ndimage
+
+    from planner.paths import _grown_by_one
+
+    mask = np.random.default_rng(seed).random((height, width)) < density
+    expected = ndimage.binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))
+    assert np.array_equal(_grown_by_one(mask), expected)
