@@ -218,7 +218,7 @@ def test_lazy_last_vertex_equals_the_full_minimum(spec, seed) -> None:
 def test_grown_by_one_is_the_3x3_dilation(seed, height, width, density) -> None:
     from scipy import ndimage
 
-    from planner.paths import _grown_by_one
+    from planner.outline import _grown_by_one
 
     mask = np.random.default_rng(seed).random((height, width)) < density
     expected = ndimage.binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))

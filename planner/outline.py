@@ -1,0 +1,102 @@
+"""Known obstacles as polygons: the occupied cells grown, joined, simplified and
+inflated, and the convex corners of the result (the roadmap's vertices; see
+``planner.paths`` for why each step is there).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+
+from core.types import Points2D
+
+VERTEX_PUSH = 0.02
+"""How far graph vertices sit outside the inflated outline [map units]."""
+
+
+def inflated_obstacles(occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float) -> shapely.Geometry:
+    """The occupied cells grown by ``inflation`` (mitre joins), as one geometry."""
+    if not occupied.any():
+        return shapely.Polygon()
+    # One cell of grid dilation joins scattered hits; it counts toward the inflation.
+    grow = 1.0 if inflation >= 1.0 else 0.0
+    if grow:
+        occupied = _grown_by_one(occupied)
+    cells = shapely.union_all(_run_boxes(occupied))
+    if tolerance > 0:
+        cells = shapely.simplify(cells, tolerance)
+    distance = inflation - grow + tolerance
+    if distance <= 0:
+        return cells
+    return shapely.buffer(cells, distance, join_style="mitre", mitre_limit=2.0)
+
+
+def _grown_by_one(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """``(H, W)`` True where a cell or one of its 8 neighbours is True.
+
+    ``scipy.ndimage.binary_dilation`` with a 3 x 3 square, as two passes of three
+    shifted ORs: the same cells, about 15 times faster on a 512 x 512 map (every
+    roadmap build grows the whole map).
+    """
+    padded = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=bool)
+    padded[1:-1, 1:-1] = mask
+    across = padded[:, :-2] | padded[:, 1:-1] | padded[:, 2:]
+    return across[:-2] | across[1:-1] | across[2:]
+
+
+def _run_boxes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.object_]:
+    """Boxes covering ``mask``: horizontal runs, stacked where rows repeat the same run.
+
+    A wall seen by a lidar is a band of identical runs; stacking them first makes
+    the union that follows an order of magnitude cheaper.
+    """
+    padded = np.pad(mask, ((0, 0), (1, 1))).astype(np.int8)
+    change = np.diff(padded, axis=1)
+    rows, starts = np.nonzero(change == 1)
+    _, ends = np.nonzero(change == -1)  # row-major order pairs each end with its start
+    order = np.lexsort((rows, ends, starts))
+    rows, starts, ends = rows[order], starts[order], ends[order]
+    new_box = np.ones(len(rows), dtype=bool)
+    new_box[1:] = (starts[1:] != starts[:-1]) | (ends[1:] != ends[:-1]) | (rows[1:] != rows[:-1] + 1)
+    first = np.flatnonzero(new_box)
+    last = np.append(first[1:], len(rows)) - 1
+    return shapely.box(starts[first], rows[first], ends[first], rows[last] + 1)
+
+
+def convex_corners(parts: npt.NDArray[np.object_]) -> tuple[Points2D, npt.NDArray[np.float64]]:
+    """Convex corners of the obstacle pieces, pushed outward, with their ring neighbours.
+
+    Each ring of an oriented polygon has the obstacle on its left, so a left turn is a
+    convex corner of the obstacle (a reflex one of free space).
+    """
+    if len(parts) == 0:
+        return np.empty((0, 2)), np.empty((0, 2, 2))
+    rings = np.concatenate([shapely.get_exterior_ring(parts), *(_interiors(parts))])
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    corners, neighbour_list = [], []
+    starts = np.searchsorted(ring_of, np.arange(len(rings)))
+    ends = np.append(starts[1:], len(coords))
+    for start, end in zip(starts, ends, strict=True):  # one iteration per ring, vectorised inside
+        ring = coords[start : end - 1]  # drop the closing repeat
+        if len(ring) < 3:
+            continue
+        previous, following = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+        incoming, outgoing = ring - previous, following - ring
+        turn = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
+        convex = turn > 1e-9
+        unit_in = incoming / np.linalg.norm(incoming, axis=1, keepdims=True)
+        unit_out = outgoing / np.linalg.norm(outgoing, axis=1, keepdims=True)
+        # Outward normals are the right-hand normals of edges that have the obstacle on the left.
+        outward = np.stack([unit_in[:, 1] + unit_out[:, 1], -(unit_in[:, 0] + unit_out[:, 0])], axis=1)
+        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+        corners.append(ring[convex] + VERTEX_PUSH * outward[convex])
+        neighbour_list.append(np.stack([previous[convex], following[convex]], axis=1))
+    if not corners:
+        return np.empty((0, 2)), np.empty((0, 2, 2))
+    return np.concatenate(corners), np.concatenate(neighbour_list)
+
+
+def _interiors(parts: npt.NDArray[np.object_]) -> list[npt.NDArray[np.object_]]:
+    counts = shapely.get_num_interior_rings(parts)
+    return [shapely.get_interior_ring(parts[counts > k], k) for k in range(int(counts.max(initial=0)))]
