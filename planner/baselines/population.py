@@ -19,7 +19,8 @@ the method's fixed penalties keep their meaning whatever the map size: a blocked
 step (-3) is worse than any legal one, and a disconnected or colliding member
 (-3 N) is worse than "everyone stays" (at least -N), so it is never executed.
 
-"Connected" uses the plan's link range R_c (1 - margin), like the pack planner; a
+"Connected" uses the plan's link range R_c (1 - margin), like the pack planner: a
+member keeps the links that hold now (under the comm model) and end within it; a
 link already longer than that but within R_c (tracking drift) may be kept if it
 does not grow. "The same place"
 means closer than ``2 radius + clearance + SEPARATION_CUSHION``: the trajectory stage
@@ -161,9 +162,10 @@ class PopulationPlanner:
     # ---- validity and the tree ----
 
     def _admissible_links(self, now: npt.NDArray[np.float64], new: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """Links a move may keep: within the link range at the end, or a drifted link (still
-        within R_c) that does not grow."""
-        return (new <= self.link_range) | ((new <= now) & (now <= self.spec.comm_range))
+        """Links a move may keep: pairs linked now (within R_c) that end within the link range,
+        or that do not grow (a drifted link). A pair not linked at the start is no link to keep,
+        even if the move brings it within range: a tree holding it would be broken at its start."""
+        return ((new <= self.link_range) | (new <= now)) & (now <= self.spec.comm_range)
 
     def _valid(self, positions: Points2D, targets: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """``(k,)`` True where a member keeps the pack connected and its robots apart."""
