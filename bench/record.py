@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.loop import links
+from core.comm import DiscModel
 from sim.record import Recorder
 from sim.world import World
 
@@ -54,7 +54,7 @@ def main(argv: list[str]) -> int:
     positions = [np.full((ROBOTS, 2), 40.0)]
     for _ in range(STEPS - 1):
         positions.append(np.clip(positions[-1] + rng.normal(0.0, 0.3, (ROBOTS, 2)), 25.0, 55.0))
-    edges = [links(at, COMM_RANGE) for at in positions]
+    edges = [DiscModel(COMM_RANGE).links(at) for at in positions]
     rows = []
     for _ in range(args.repeats):
         with tempfile.TemporaryDirectory() as folder:

@@ -17,6 +17,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from bench._timing import median_ms
+from core.comm import DiscModel
 from planner.belief import UNKNOWN, BeliefMap
 from sim.config import PackConfig, SensingConfig, WorldConfig
 from sim.connectivity import pair_distances
@@ -48,7 +49,7 @@ def main(argv: list[str]) -> int:
     belief.cells[:] = UNKNOWN
     belief.cells_changed()
     velocities = np.tile([1.0, 0.5], (14, 1))
-    monitor = ConnectivityMonitor(35.0)
+    monitor = ConnectivityMonitor(DiscModel(35.0))
     spread = starts + np.random.default_rng(0).uniform(-15, 15, size=starts.shape)
     distances = pair_distances(spread)
 
@@ -65,7 +66,7 @@ def main(argv: list[str]) -> int:
     # A pack drifting 0.05 per step (one physics step at 1 unit/s): the tree is reused until it changes.
     walk = [spread + offset for offset in np.cumsum(np.random.default_rng(1).uniform(-0.05, 0.05, (2000, 14, 2)), 0)]
     walk_distances = [pair_distances(at) for at in walk]
-    drifting = ConnectivityMonitor(35.0)
+    drifting = ConnectivityMonitor(DiscModel(35.0))
     began = time.perf_counter()
     for at, between in zip(walk, walk_distances, strict=True):
         drifting.observe(at, between)

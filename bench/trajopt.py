@@ -19,7 +19,7 @@ from bench._timing import median_ms
 from trajopt import MotionPlan, TrajOptConfig, plan_motion
 from trajopt.random_problems import PackMove, random_move
 
-LIMITS = dict(link_range=35.0, max_speed=1.0, min_separation=2.0)
+LIMITS = dict(transit_range=35.0, max_speed=1.0, min_separation=2.0)
 METHODS = {
     "straight (eqs. 1-4)": TrajOptConfig(),
     "joint": TrajOptConfig(method="joint", use_straight=False),

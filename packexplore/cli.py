@@ -136,6 +136,7 @@ def _map(args: argparse.Namespace) -> int:
 def _picture(args: argparse.Namespace) -> int:
     import tomllib
 
+    from core.comm import COMM_MODELS, DiscModel, make_comm_model
     from packexplore.render import render_run
     from sim.outputs import check_output, replacing
     from sim.record import read_recording
@@ -152,9 +153,14 @@ def _picture(args: argparse.Namespace) -> int:
     except (OSError, ValueError, IndexError, KeyError, TypeError, AttributeError) as error:
         # TOMLDecodeError is a ValueError; the others: chunks of an unexpected layout
         raise UsageError(f"packexplore: {shown}: not a readable packexplore recording ({error})") from None
-    comm_range = config.get("comm", {}).get("range") if isinstance(config.get("comm"), dict) else None
+    comm = config.get("comm")
+    comm_range = comm.get("range") if isinstance(comm, dict) else None
+    model = comm.get("model", DiscModel.name) if isinstance(comm, dict) else None
+    drawn = None  # the links are drawn only for a recording whose comm model is known
+    if isinstance(comm_range, int | float) and comm_range > 0 and model in COMM_MODELS:
+        drawn = make_comm_model(model, float(comm_range))
     with replacing(args.out) as temporary:
-        render_run(run, temporary, comm_range if isinstance(comm_range, int | float) else None)
+        render_run(run, temporary, drawn)
     print(f"wrote {args.out}")
     return 0
 

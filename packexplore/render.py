@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 from matplotlib.patches import Circle
 from matplotlib.patches import Polygon as PolygonPatch
 
+from core.comm import CommModel
 from sim.record import RecordedRun
 from sim.setup import Setup
 
@@ -40,8 +41,9 @@ def render_map(setup: Setup, out: Path, dpi: int = 120) -> None:
     plt.close(figure)
 
 
-def render_run(run: RecordedRun, out: Path, comm_range: float | None = None, dpi: int = 130) -> None:
-    """Draw a recorded run: the final belief map, each robot's track, the final pack and its links."""
+def render_run(run: RecordedRun, out: Path, comm_model: CommModel | None = None, dpi: int = 130) -> None:
+    """Draw a recorded run: the final belief map, each robot's track, the final pack and the
+    links ``comm_model`` finds between the robots at the end (none without a model)."""
     from matplotlib.colors import ListedColormap
 
     figure, axes = plt.subplots(figsize=(6.4, 6.4))
@@ -59,11 +61,9 @@ def render_run(run: RecordedRun, out: Path, comm_range: float | None = None, dpi
             track = run.positions[:, robot]
             axes.plot(track[:, 0], track[:, 1], lw=0.7, color=colours[robot], alpha=0.85)
         final = run.positions[-1]
-        if comm_range is not None:
-            for i in range(len(final)):
-                for j in range(i + 1, len(final)):
-                    if np.linalg.norm(final[i] - final[j]) <= comm_range:
-                        axes.plot(*zip(final[i], final[j], strict=True), color="tab:cyan", lw=1.0)
+        if comm_model is not None:
+            for i, j in comm_model.links(final).tolist():
+                axes.plot(*zip(final[i], final[j], strict=True), color="tab:cyan", lw=1.0)
         axes.scatter(final[:, 0], final[:, 1], s=14, c=colours, edgecolors="white", linewidths=0.6, zorder=3)
     axes.set_aspect("equal")
     axes.set_title(f"{len(run.steps)} physics steps: belief map, robot tracks, final pack and links", fontsize=9)

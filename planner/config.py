@@ -3,13 +3,18 @@
 ``PlannerConfig`` is read field by field from a scenario's ``[planner]`` table, so
 every field is a plain ``int``/``float``/``bool``/``str`` (or ``None``-able).
 ``PackSpec`` is what every planner, the paper's and the baselines, knows about the
-robots: their radio and sensor ranges and their size.
+robots: their radio (R_c and the comm model), their sensor range and their size.
+``Ranges`` derives every length the pack keeps from those and the margins, in one place.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+
+import shapely
+
+from core.comm import COMM_MODELS, CommModel, make_comm_model
 
 FOLLOW_MODES = ("convoy", "dfs")
 START_ROBOTS = ("max-gain", "max-degree")
@@ -131,8 +136,8 @@ class PlannerConfig:
         )
 
 
-def physical_margins(config: PlannerConfig, comm_range: float, halt_slack: float, spacing: float) -> PlannerConfig:
-    """``config`` with its margins raised to what the physics needs at ``comm_range``.
+def physical_margins(config: PlannerConfig, spec: PackSpec, halt_slack: float) -> PlannerConfig:
+    """``config`` with its margins raised to what the physics needs at ``spec.comm_range``.
 
     A halted robot may stand ``halt_slack`` = 2 (delta + max_speed * dt) further from its
     parent than the trajectory said (both ends of a link off by delta plus one step of
@@ -146,8 +151,9 @@ def physical_margins(config: PlannerConfig, comm_range: float, halt_slack: float
 
     Raises:
         ValueError: R_c is below the physical minimum ``halt_slack + detour slack +
-            spacing`` (two robots could not stand apart within the link range).
+            min_separation`` (two robots could not stand apart within the link range).
     """
+    comm_range = spec.comm_range
     detour = (config.margin - config.transit_margin) * DETOUR_SLACK_RC
     if config.transit_margin * comm_range >= halt_slack:
         # the configured fractions suffice: keep them, so results at such R_c stay as before
@@ -155,7 +161,7 @@ def physical_margins(config: PlannerConfig, comm_range: float, halt_slack: float
     else:
         transit_margin = halt_slack / comm_range
         margin = max(config.margin, transit_margin + detour / comm_range)
-    minimum = halt_slack + detour + spacing
+    minimum = halt_slack + detour + min_separation(spec, config)
     if comm_range < minimum:
         raise ValueError(
             f"range={comm_range:g}: R_c must be >= 2*(deviation_limit + max_speed*physics_dt) + "
@@ -174,14 +180,17 @@ class PackSpec:
     """What every planner knows about the pack.
 
     Attributes:
-        comm_range: R_c in the paper: two robots are connected within this distance [map units].
+        comm_range: R_c in the paper: no two robots further apart are ever linked [map units].
         sensing_range: R_s in the paper: the lidar's range [map units].
         robot_radius: radius of each (circular) robot [map units].
+        comm_model: the ``[comm] model`` (``core.comm.COMM_MODELS``) that decides which
+            robots within R_c are linked; the planner builds it on what it knows.
     """
 
     comm_range: float
     sensing_range: float
     robot_radius: float
+    comm_model: str = "disc"
 
     def __post_init__(self) -> None:
         _require(_finite(self.comm_range) and self.comm_range > 0, "comm_range", self.comm_range, "a number > 0")
@@ -191,7 +200,64 @@ class PackSpec:
         _require(
             _finite(self.robot_radius) and self.robot_radius >= 0, "robot_radius", self.robot_radius, "a number >= 0"
         )
+        _require(
+            self.comm_model in COMM_MODELS, "comm_model", self.comm_model, f"one of {', '.join(sorted(COMM_MODELS))}"
+        )
 
-    def link_range(self, margin: float) -> float:
-        """R_c * (1 - margin): the longest link a plan may contain [map units]."""
-        return self.comm_range * (1.0 - margin)
+    def model(self, obstacles: shapely.Geometry | None = None) -> CommModel:
+        """The comm model at R_c, judging links among ``obstacles`` (None: none known)."""
+        return make_comm_model(self.comm_model, self.comm_range, obstacles)
+
+
+def min_separation(spec: PackSpec, config: PlannerConfig) -> float:
+    """2 * radius + clearance: the least distance between two robots' centres, at the
+    targets and while moving [map units]."""
+    return 2 * spec.robot_radius + config.clearance
+
+
+@dataclass(frozen=True)
+class Ranges:
+    """Every length the pack keeps, derived once from R_c, the margins and the robots' size.
+
+    One name per quantity in every layer: the planner reads these, and the run loop hands
+    ``transit_range`` and ``min_separation`` to the trajectory stage as plain floats.
+    They live here, not in ``core.comm``, because they are derived from the planner's
+    margins, which :func:`physical_margins` raises to what the physics needs; build them
+    from the raised config (:meth:`of`). ``[pack] spacing``, the start-grid gap, is not
+    one of them: only the scenario's default formation uses it.
+
+    Attributes:
+        comm_range: R_c: no link is longer [map units].
+        sensing_range: R_s [map units].
+        link_range: R_c * (1 - margin): the longest tree link a plan places at its
+            targets, and the radius of Algorithm 2's candidate circles [map units].
+        transit_range: R_c * (1 - transit_margin): the longest a tree link may get while
+            the pack moves; trajopt's smooth constraint (``core.comm``) [map units].
+        step_radius: the start robot's candidate circle and the leader's hop:
+            ``[planner] step_radius``, or R_c [map units].
+        min_separation: 2 * radius + clearance: the least distance between two robots,
+            at the targets and in transit [map units].
+        inflation: radius + clearance: how far robot centres keep from known obstacles
+            (the roadmap's obstacle growth) [map units].
+    """
+
+    comm_range: float
+    sensing_range: float
+    link_range: float
+    transit_range: float
+    step_radius: float
+    min_separation: float
+    inflation: float
+
+    @classmethod
+    def of(cls, config: PlannerConfig, spec: PackSpec) -> Ranges:
+        """The ranges of ``spec`` under ``config`` (already through :func:`physical_margins`)."""
+        return cls(
+            comm_range=spec.comm_range,
+            sensing_range=spec.sensing_range,
+            link_range=spec.comm_range * (1.0 - config.margin),
+            transit_range=spec.comm_range * (1.0 - config.transit_margin),
+            step_radius=config.step_radius if config.step_radius is not None else spec.comm_range,
+            min_separation=min_separation(spec, config),
+            inflation=spec.robot_radius + config.clearance,
+        )

@@ -33,7 +33,7 @@ obstacle), so it is checked on the synchronous samples and the step is shortened
 
 **Guarantee (progress), and where it stops.** If the goal is reachable by the head's
 footprint and the chain holds every robot, the head's remaining route shrinks by
-``s >= MIN_STEP`` each iteration unless spacing forbids even a quarter step, and a chain
+``s >= MIN_STEP`` each iteration unless the minimum separation forbids even a quarter step, and a chain
 stays a chain while it moves (the gaps do not change) until a newly seen obstacle
 lengthens a path. When no chain holds everyone, ``gather_move`` walks the leaves of the
 shortest-path spanning tree in to their parents; each walk shortens the tree, so repeated
@@ -54,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
 
+from core.comm import CommModel
 from core.types import Points2D
 from planner.graph import spanning_tree, tree_edges
 from planner.motion import motion_admissible, synchronous_samples
@@ -101,7 +102,7 @@ class ConvoyMove:
 
 
 def best_chain(
-    positions: Points2D, distances: SourceDistances, leader: int, goal: Points2D, link_range: float
+    positions: Points2D, distances: SourceDistances, leader: int, goal: Points2D, transit_range: float
 ) -> Chain:
     """The chain headed by ``leader`` if it holds every robot, else the first full chain
     headed by another robot (nearest the goal first), else ``leader``'s partial chain.
@@ -116,7 +117,7 @@ def best_chain(
         if not np.isfinite(to_goal[head, 0]):
             continue
         route = distances.path(head, goal, int(via[head, 0]))
-        chain = build_chain(positions, distances, head, route, link_range)
+        chain = build_chain(positions, distances, head, route, transit_range)
         if not chain.left_out:
             return chain
         first = chain if first is None else first
@@ -153,9 +154,9 @@ def robot_path(
 
 
 def build_chain(
-    positions: Points2D, distances: SourceDistances, leader: int, route: Points2D, link_range: float
+    positions: Points2D, distances: SourceDistances, leader: int, route: Points2D, transit_range: float
 ) -> Chain:
-    """String the robots behind ``leader`` by shortest paths of at most ``link_range``.
+    """String the robots behind ``leader`` by shortest paths of at most ``transit_range``.
 
     A robot joins at the tail when its path to the tail is short enough (nearest first),
     else between two consecutive robots when its paths to both are (cheapest first), so a
@@ -166,10 +167,10 @@ def build_chain(
         distances: shortest paths from each robot (sources in the order of ``positions``).
         leader: the robot at the head.
         route: ``(K, 2)`` the leader's path to the goal [map units].
-        link_range: the longest path a robot may have to its predecessor [map units].
+        transit_range: the longest path a robot may have to its predecessor [map units].
     """
     distance, via, launch = robot_distances(positions, distances)  # (N, N): robot i to robot j
-    reach = distance <= link_range + LINK_SLACK
+    reach = distance <= transit_range + LINK_SLACK
     order = [leader]
     left = [i for i in range(len(positions)) if i != leader]
     while left:
@@ -200,23 +201,23 @@ def build_chain(
     return Chain(order, trails, gaps, left)
 
 
-def path_joined(positions: Points2D, distances: SourceDistances, link_range: float) -> bool:
+def path_joined(positions: Points2D, distances: SourceDistances, max_gap: float) -> bool:
     """False if the pack is *tethered*: its robots split into groups that no known path of at
-    most ``link_range`` joins. A pair with no path at all (both robots stand inside inflated
+    most ``max_gap`` joins. A pair with no path at all (both robots stand inside inflated
     obstacles, where the roadmap cannot plan) counts as joined when the two are within
-    ``link_range``: that is no evidence of a wall between them, and walking back would not help."""
+    ``max_gap``: that is no evidence of a wall between them, and walking back would not help."""
     distance, _, _ = robot_distances(positions, distances)
     symmetric = np.minimum(distance, distance.T)
     straight = np.linalg.norm(positions[:, None] - positions[None], axis=2)
-    joined = (symmetric <= link_range + LINK_SLACK) | (np.isinf(symmetric) & (straight <= link_range + LINK_SLACK))
+    joined = (symmetric <= max_gap + LINK_SLACK) | (np.isinf(symmetric) & (straight <= max_gap + LINK_SLACK))
     return bool(connected_components(joined, directed=False)[0] == 1)
 
 
-def convoy_move(chain: Chain, step: float, spacing: float, positions: Points2D) -> ConvoyMove | None:
+def convoy_move(chain: Chain, step: float, min_separation: float, positions: Points2D) -> ConvoyMove | None:
     """Advance the whole chain ``step`` (or less) along its trails; None if it cannot.
 
     None when a robot was left out of the chain, when the leader has no route left, or
-    when even the shortest step would bring two robots closer than ``spacing`` (or closer
+    when even the shortest step would bring two robots closer than ``min_separation`` (or closer
     than they already stand).
     """
     if chain.left_out:
@@ -229,7 +230,7 @@ def convoy_move(chain: Chain, step: float, spacing: float, positions: Points2D) 
         paths = [point_along(trail, advance)[1] for trail in chain.trails]
         samples = [synchronous_samples(path) for path in paths]
         if all(
-            motion_admissible(samples[k], None, samples[:k], np.inf, spacing) for k in range(1, len(samples))
+            motion_admissible(samples[k], None, samples[:k], np.inf, min_separation) for k in range(1, len(samples))
         ):
             targets = np.array(positions, dtype=np.float64, copy=True)
             for robot, path in zip(chain.order, paths, strict=True):
@@ -244,17 +245,17 @@ def convoy_move(chain: Chain, step: float, spacing: float, positions: Points2D) 
 
 
 def gather_move(
-    positions: Points2D, distances: SourceDistances, root: int, link_range: float, spacing: float
+    positions: Points2D, distances: SourceDistances, root: int, transit_range: float, min_separation: float
 ) -> ConvoyMove | None:
     """The gather step: the leaves of the shortest-path spanning tree walk in to their parents.
 
-    The tree spans the robots with shortest-path links of at most ``link_range``
+    The tree spans the robots with shortest-path links of at most ``transit_range``
     (None if there is none). Every leaf moves along its shortest path toward its parent,
-    which stays, and stops ``spacing`` of arc length short of it; a leaf that would come
-    closer than ``spacing`` to another robot stays. **Safety:** a leaf's only link is to
+    which stays, and stops ``min_separation`` of arc length short of it; a leaf that would come
+    closer than ``min_separation`` to another robot stays. **Safety:** a leaf's only link is to
     its parent, which does not move, and the straight distance to the parent is at most
-    the arc length left on the path, which only shrinks from the path gap (<= ``link_range``);
-    every other link keeps both ends still. So every link stays within ``link_range`` at
+    the arc length left on the path, which only shrinks from the path gap (<= ``transit_range``);
+    every other link keeps both ends still. So every link stays within ``transit_range`` at
     any timing. **Progress:**
     each leaf that moves shortens the tree by the arc it walks, so repeated gathers pack the
     robots until a chain (``build_chain``) holds them all.
@@ -262,7 +263,8 @@ def gather_move(
     count = len(positions)
     distance, via, launch = robot_distances(positions, distances)
     symmetric = np.minimum(distance, distance.T)
-    usable = np.where(np.isfinite(symmetric) & (symmetric <= link_range + LINK_SLACK), np.maximum(symmetric, 1e-9), 0.0)
+    within = np.isfinite(symmetric) & (symmetric <= transit_range + LINK_SLACK)
+    usable = np.where(within, np.maximum(symmetric, 1e-9), 0.0)
     np.fill_diagonal(usable, 0.0)
     tree = minimum_spanning_tree(usable)
     order, parent = breadth_first_order(tree + tree.T, root, directed=False)
@@ -279,12 +281,12 @@ def gather_move(
         if not np.isfinite(distance[robot, up]):
             continue
         toward = robot_path(distances, robot, positions, launch, via, up)
-        walk = path_length(toward) - spacing
+        walk = path_length(toward) - min_separation
         if walk < MIN_STEP:
             continue
         path = point_along(toward, walk)[1]
         others = [synchronous_samples(p) for i, p in enumerate(paths) if i != robot]
-        if motion_admissible(synchronous_samples(path), None, others, np.inf, spacing):
+        if motion_admissible(synchronous_samples(path), None, others, np.inf, min_separation):
             paths[robot], moved = path, True
     if not moved:
         return None
@@ -298,8 +300,8 @@ def retreat_move(
     earlier: Points2D,
     earlier_paths: list[Points2D],
     transit_range: float,
-    comm_range: float,
-    spacing: float,
+    model: CommModel,
+    min_separation: float,
     edges: np.ndarray | None = None,
 ) -> ConvoyMove | None:
     """Undo the previous iteration's motion: every robot walks its last path back to where it started.
@@ -310,7 +312,7 @@ def retreat_move(
     configurations the pack has stood in were all connected, so walking back along the
     paths that brought it is the one motion known to lead out. The reversed synchronous
     schedule is *checked* (every link of the spanning tree within ``max(transit_range,
-    its length now)``, the spacing kept) rather than assumed, since the forward motion was
+    its length now)``, the minimum separation kept) rather than assumed, since the forward motion was
     timed by the trajectory stage and may have been cut short by a halt. Successive calls
     walk further back, one recorded move each, until the pack is joined again. None if the check
     fails or nobody would move.
@@ -320,8 +322,8 @@ def retreat_move(
         earlier: ``(N, 2)`` where they stood when the previous plan was made [map units].
         earlier_paths: that plan's path of each robot, from ``earlier[i]`` [map units].
         transit_range: the longest a link may get while moving [map units].
-        comm_range: R_c, for the spanning tree when the pack stands further apart [map units].
-        spacing: least distance between two robots [map units].
+        model: the comm model, for the spanning tree when the pack stands further apart.
+        min_separation: least distance between two robots [map units].
         edges: ``(E, 2)`` the tree the previous move kept (None: a spanning tree of ``positions``).
     """
     paths = []
@@ -337,13 +339,13 @@ def retreat_move(
     if all(path_length(p) < MIN_STEP for p in paths):
         return None
     if edges is None:
-        order, parent = spanning_tree(positions, 0, transit_range, comm_range)
+        order, parent = spanning_tree(positions, 0, transit_range, model)
         edges = tree_edges(order, parent)
     samples = np.stack([synchronous_samples(p) for p in paths])  # (N, S, 2)
     # going back to where the pack stood may restore a link or a gap it had there
     gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
     np.einsum("iis->is", gaps)[:] = np.inf
-    allowed = np.minimum(spacing, np.minimum(gaps[..., 0], gaps[..., -1]))
+    allowed = np.minimum(min_separation, np.minimum(gaps[..., 0], gaps[..., -1]))
     if np.any(gaps.min(axis=2) < allowed - 1e-9):
         return None
     for up, down in edges:

@@ -1,4 +1,4 @@
-"""Will the pack's synchronous motion keep its links and its spacing?
+"""Will the pack's synchronous motion keep its links and its separation?
 
 The trajectory stage always has one schedule to fall back on: every robot moves
 along its path at a constant speed so that all arrive together ("synchronous";
@@ -6,9 +6,9 @@ at normalised time tau each robot has covered the fraction tau of its path). For
 straight paths the paper's convexity argument makes that schedule keep every tree
 link. Detours around obstacles break the argument, and crossing paths can bring
 two robots together. The DFS therefore admits a candidate only if, under this
-schedule, the robot stays within the link range of its parent and keeps the
-spacing from every robot already placed; the trajectory optimiser can then only
-do better.
+schedule, the robot stays within the transit range of its parent (and, given a
+comm model, stays linked to it under that model) and keeps the minimum separation
+from every robot already placed; the trajectory optimiser can then only do better.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from core.comm import CommModel
 from core.types import Points2D
 
 TAU_SAMPLES = 64
@@ -39,36 +40,55 @@ def synchronous_samples(path: Points2D) -> Points2D:
 
 
 def motion_admissible(
-    motion: Points2D, parent: Points2D | None, others: list[Points2D], link_range: float, spacing: float
+    motion: Points2D,
+    parent: Points2D | None,
+    others: list[Points2D],
+    transit_range: float,
+    min_separation: float,
+    model: CommModel | None = None,
 ) -> bool:
-    """True if ``motion`` (samples of one robot) keeps its link to ``parent`` and its spacing.
+    """True if ``motion`` (samples of one robot) keeps its link to ``parent`` and its separation.
 
     Args:
         motion: ``(S, 2)`` the robot's synchronous samples.
         parent: ``(S, 2)`` its tree parent's, or None for the root.
         others: ``(S, 2)`` samples of every robot already placed (the parent included).
-        link_range: the longest the parent link may get, or its length at the start
-            if that is longer [map units].
-        spacing: the least distance to any placed robot, or their distance at the
+        transit_range: the longest the parent link may get (trajopt's smooth bound), or its
+            length at the start if that is longer [map units].
+        min_separation: the least distance to any placed robot, or their distance at the
             start if that is smaller [map units].
+        model: when given, the parent link must also hold under the comm model at every
+            sample, if it holds at the start (the disc's holds whenever the distance bound
+            does: ``transit_range < R_c``).
     """
     if parent is not None:
         link = np.linalg.norm(motion - parent, axis=1)
         # A link that already starts longer (tracking error) may not grow, but may stay.
-        if link.max() > max(link_range, link[0]) + 1e-9:
+        if link.max() > max(transit_range, link[0]) + 1e-9:
             return False
+        if model is not None:
+            linked = model.linked(motion, parent)
+            if linked[0] and not linked.all():
+                return False
     if others:
         gaps = np.linalg.norm(np.stack(others) - motion[None], axis=2)  # (J, S)
-        # Likewise two robots that already stand closer than the spacing may not close in.
-        if np.any(gaps.min(axis=1) < np.minimum(spacing, gaps[:, 0]) - 1e-9):
+        # Likewise two robots that already stand closer than the minimum separation may not close in.
+        if np.any(gaps.min(axis=1) < np.minimum(min_separation, gaps[:, 0]) - 1e-9):
             return False
     return True
 
 
 def admissible_motions(
-    paths: list[Points2D], parent: Points2D | None, others: list[Points2D], link_range: float, spacing: float
+    paths: list[Points2D],
+    parent: Points2D | None,
+    others: list[Points2D],
+    transit_range: float,
+    min_separation: float,
+    model: CommModel | None = None,
 ) -> npt.NDArray[np.bool_]:
     """``(M,)`` :func:`motion_admissible` for each candidate path."""
     return np.array(
-        [motion_admissible(synchronous_samples(p), parent, others, link_range, spacing) for p in paths], dtype=bool
+        [motion_admissible(synchronous_samples(p), parent, others, transit_range, min_separation, model)
+         for p in paths],
+        dtype=bool,
     )

@@ -69,7 +69,7 @@ import numpy.typing as npt
 
 from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, path_joined, retreat_move
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import VisibilityGain, metric_gain
@@ -127,6 +127,8 @@ class PackPlanner:
     def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
         self.config = config
         self.spec = spec
+        self.ranges = Ranges.of(config, spec)
+        self.comm_model = spec.model()  # the disc needs no obstacles; issue 15's models will get the known ones
         self.blacklist = Blacklist(radius=spec.sensing_range / 4, limit=config.blacklist_after)
         self._stall = 0
         self._last_known: int | None = None
@@ -141,29 +143,27 @@ class PackPlanner:
         self._forgiven_at: int | None = None  # known cells when the blacklist was last cleared
         self._exhausted = False
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
-        self._roadmaps = RoadmapCache(
-            spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
-        )
+        self._roadmaps = RoadmapCache(self.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
 
     @property
     def link_range(self) -> float:
         """R_c * (1 - margin): the longest link a plan contains [map units]."""
-        return self.spec.link_range(self.config.margin)
+        return self.ranges.link_range
 
     @property
     def transit_range(self) -> float:
         """R_c * (1 - transit_margin): the longest a link may get while the pack moves [map units]."""
-        return self.spec.comm_range * (1.0 - self.config.transit_margin)
+        return self.ranges.transit_range
 
     @property
     def step_radius(self) -> float:
         """Radius of the start robot's candidate circle and the leader's hop [map units]."""
-        return self.config.step_radius if self.config.step_radius is not None else self.spec.comm_range
+        return self.ranges.step_radius
 
     @property
     def spacing(self) -> float:
-        """Least distance between two targets: 2 * radius + clearance [map units]."""
-        return 2 * self.spec.robot_radius + self.config.clearance
+        """Least distance between two targets: ``Ranges.min_separation`` [map units]."""
+        return self.ranges.min_separation
 
     # ---- one iteration ----
 
@@ -194,7 +194,7 @@ class PackPlanner:
             return None
         earlier, paths, edges = self._history.pop()
         move = retreat_move(
-            round_.positions, earlier, paths, self.transit_range, self.spec.comm_range, self.spacing, edges
+            round_.positions, earlier, paths, self.transit_range, self.comm_model, self.spacing, edges
         )
         if move is None:
             self._history.clear()  # an older move does not start where the pack stands now
@@ -309,7 +309,7 @@ class PackPlanner:
 
         Returns None when some robot has no position that keeps the tree connected.
         """
-        order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
+        order, parent = spanning_tree(round_.positions, root, self.link_range, self.comm_model)
         round_.following = mode == "frontier"
         parent = parent.copy()
         for child in order[1:]:
@@ -329,7 +329,7 @@ class PackPlanner:
         round_.reset()
         here = round_.positions
         round_.assign(root, here[root], here[root][None].copy())
-        order, parent = spanning_tree(here, root, self.link_range, self.spec.comm_range)
+        order, parent = spanning_tree(here, root, self.link_range, self.comm_model)
         longest = self.link_range
         for child in (int(c) for c in order[1:]):
             round_.parent[child] = int(parent[child])
@@ -445,6 +445,7 @@ class PackPlanner:
             placed,
             self.transit_range,
             self.spacing,
+            self.comm_model,
         )
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
@@ -601,7 +602,7 @@ class PackPlanner:
     ) -> PackPlan:
         """Every robot stays where it is; the tree's links stay as long as they are."""
         if order is None or parent is None:
-            order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
+            order, parent = spanning_tree(round_.positions, root, self.link_range, self.comm_model)
         edges = tree_edges(order, parent)
         round_.targets = round_.positions.copy()
         round_.paths = [position[None].copy() for position in round_.positions]

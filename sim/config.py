@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from core.comm import COMM_MODELS, DiscModel
+
 MAP_GENERATORS = ("sparse", "dense", "office", "maze", "empty")
 
 MAX_ROBOTS = 256
@@ -114,7 +116,8 @@ class PackConfig:
         max_speed: speed cap [map units/s].
         starts: explicit start positions, N pairs ``[x, y]`` [map units]; None for the
             default formation, a compact grid around the map's start point.
-        spacing: distance between neighbours in the default formation [map units].
+        spacing: the start grid's gap: distance between neighbours in the default
+            formation [map units]; not the minimum separation (``planner.config.Ranges``).
     """
 
     count: int = 5
@@ -173,14 +176,17 @@ class CommConfig:
     """Communication.
 
     Attributes:
-        range: communication range R_c [map units]; two robots are linked when their
-            distance is at most this.
+        range: communication range R_c [map units]; no two robots further apart are linked.
+        model: the comm model that decides which robots within R_c are linked, one of
+            ``core.comm.COMM_MODELS``: ``"disc"`` (the paper's: every pair within R_c).
     """
 
     range: float = 35.0
+    model: str = DiscModel.name
 
     def __post_init__(self) -> None:
         require(0 < self.range <= MAX_LENGTH, "range", self.range, f"a number in (0, {MAX_LENGTH:g}]")
+        require(self.model in COMM_MODELS, "model", self.model, f"one of {', '.join(sorted(COMM_MODELS))}")
 
 
 @dataclass(frozen=True)

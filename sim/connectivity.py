@@ -1,49 +1,28 @@
-"""Connectivity of the pack under R_c, computed on any set of positions.
+"""Connectivity of the pack under a comm model, computed on any set of positions.
 
-The pack is connected iff the largest edge of a Euclidean minimum spanning tree of
-the robots is at most R_c; that edge is also the smallest range that would keep
-the pack connected, so ``R_c - edge`` is the pack's link margin.
+The pack is connected iff the largest edge of a minimum spanning tree of the robots'
+link costs (``core.comm``; for the disc, their distances) is linked; that edge is also
+the smallest R_c that would keep a disc-linked pack connected, so the model's
+``margin_of(edge)`` (the disc: ``R_c - edge``) is the pack's link margin.
 
-Both functions take the condensed pairwise distances (``scipy.spatial.distance.pdist``)
-so that a caller checking every physics step computes them once. The monitor calls
-:func:`bottleneck_edge` at every physics step, so it runs Prim's algorithm on the dense
-distance matrix in plain Python lists (about 15 us for 14 robots); a scipy sparse
+Both functions take condensed pairwise costs (``scipy.spatial.distance.pdist`` order,
+the disc's are the distances) so that a caller checking every physics step computes
+them once. The monitor runs :class:`BottleneckTracker` at every physics step; its
+Prim's algorithm works on the dense cost matrix in plain Python lists (about 15 us for 14 robots); a scipy sparse
 matrix and ``minimum_spanning_tree`` cost ten times that at this size.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 from scipy.spatial.distance import pdist, squareform
 
-from core.types import Edges, Points2D
+from core.comm import pair_distances, pair_indices
+from core.types import Points2D
 
 COINCIDENT = 1e-12
 """Smallest bottleneck reported for two or more robots (the value the earlier scipy
 version gave for coincident robots, whose zero distance csgraph reads as "no edge")."""
-
-
-@lru_cache(maxsize=64)
-def pair_indices(count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column of each entry of a condensed distance vector for ``count`` robots (read-only)."""
-    rows, cols = np.triu_indices(count, k=1)
-    rows.flags.writeable = cols.flags.writeable = False
-    return rows, cols
-
-
-def pair_distances(positions: Points2D) -> np.ndarray:
-    """Condensed pairwise distances of ``(N, 2)`` positions, equal to ``pdist(positions)``.
-
-    The same float operations as scipy's euclidean kernel (``sqrt(dx*dx + dy*dy)``),
-    without its per-call array-API dispatch, which costs more than the arithmetic for 14 robots.
-    """
-    positions = np.asarray(positions, dtype=float)
-    rows, cols = pair_indices(len(positions))
-    dx = positions[rows, 0] - positions[cols, 0]
-    dy = positions[rows, 1] - positions[cols, 1]
-    return np.sqrt(dx * dx + dy * dy)
 
 
 def bottleneck_edge(positions: Points2D, distances: np.ndarray | None = None) -> float:
@@ -51,7 +30,8 @@ def bottleneck_edge(positions: Points2D, distances: np.ndarray | None = None) ->
 
     Args:
         positions: robot centres [map units].
-        distances: their condensed pairwise distances, if already computed.
+        distances: their condensed pairwise link costs (the disc's: distances), if
+            already computed; None for the distances.
     """
     count = len(positions)
     if count < 2:
@@ -70,17 +50,6 @@ def bottleneck_edge(positions: Points2D, distances: np.ndarray | None = None) ->
         best.pop(index)
         best = [old if old < row[k] else row[k] for old, k in zip(best, remaining, strict=True)]
     return max(bottleneck, COINCIDENT)
-
-
-def links(positions: Points2D, comm_range: float, distances: np.ndarray | None = None) -> Edges:
-    """``(E, 2)`` index pairs ``i < j`` of robots within ``comm_range`` of each other."""
-    count = len(positions)
-    if count < 2:
-        return np.zeros((0, 2), dtype=np.int64)
-    distances = pdist(positions) if distances is None else distances
-    rows, cols = pair_indices(count)
-    linked = distances <= comm_range
-    return np.column_stack([rows[linked], cols[linked]]).astype(np.int64)
 
 
 class BottleneckTracker:

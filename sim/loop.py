@@ -41,13 +41,14 @@ import numpy as np
 from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
+from core.comm import make_comm_model
 from core.grid import cells_of
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, physical_margins
+from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import make_planner
 from sim import interrupt
-from sim.connectivity import links, pair_distances
+from sim.connectivity import pair_distances
 from sim.coverage import Coverage
 from sim.monitor import ConnectivityMonitor
 from sim.physics import Physics
@@ -115,22 +116,21 @@ class Episode:
         run, pack = scenario.run, scenario.pack
         check_scenario(scenario, "scenario")  # parsing checked it; a Scenario built in code may not be
         halt_slack = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
-        self.planner_config = physical_margins(
-            scenario.planner, scenario.comm.range, halt_slack, 2 * pack.radius + scenario.planner.clearance
-        )
-        self.transit_range = scenario.comm.range * (1 - self.planner_config.transit_margin)
+        spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
+        self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
+        self.ranges = Ranges.of(self.planner_config, spec)
+        # the ground truth judges links among the true obstacles (the disc ignores them)
+        self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
-        spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius)
         try:
             self.planner = make_planner(run.planner, self.planner_config, spec, np.random.default_rng(run.seed))
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
-        self.monitor = ConnectivityMonitor(scenario.comm.range)
-        self.min_separation = 2 * pack.radius + scenario.planner.clearance
+        self.monitor = ConnectivityMonitor(self.comm_model)
         self._footprint = _disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self.summary = Summary(
             scenario=scenario.name, planner=run.planner, robots=pack.count, rc=scenario.comm.range,
@@ -163,7 +163,7 @@ class Episode:
         if self.recorder is not None:
             sim_time = self.physics.steps * self.physics.dt
             self.recorder.physics_step(self.physics.steps, sim_time, positions,
-                                       links(positions, self.scenario.comm.range, distances), margin)  # fmt: skip
+                                       self.comm_model.links(positions, distances), margin)  # fmt: skip
         if self.physics.steps % self.scenario.sensing.every == 0:
             self._sense(positions)
         return positions
@@ -225,7 +225,7 @@ class Episode:
                     return False
         return True
 
-    def _link_range(self, plan: object, positions: Points2D) -> float:
+    def _transit_range(self, plan: object, positions: Points2D) -> float:
         """The range trajopt must hold every tree link within during this move.
 
         The transit range (see the module docstring), or the longest tree link at
@@ -234,22 +234,22 @@ class Episode:
         """
         edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)  # type: ignore[attr-defined]
         at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
-        return max(self.transit_range, float(plan.link_range), float(at_start) + 1e-6)  # type: ignore[attr-defined]
+        return max(self.ranges.transit_range, float(plan.link_range), float(at_start) + 1e-6)  # type: ignore[attr-defined]
 
     def _min_separation(self, positions: Points2D) -> float:
-        """The separation trajopt must keep: ``2 * radius + clearance``, or less if the
+        """The separation trajopt must keep: ``Ranges.min_separation``, or less if the
         robots already stand closer (tracking error); a motion cannot undo that instantly."""
         if len(positions) < 2:
-            return self.min_separation
+            return self.ranges.min_separation
         closest = float(pdist(positions).min())
-        return min(self.min_separation, closest - 1e-6)
+        return min(self.ranges.min_separation, closest - 1e-6)
 
     def _move(self, plan: object) -> None:
         positions = self.physics.positions
-        link_range = self._link_range(plan, positions)
+        transit_range = self._transit_range(plan, positions)
         min_separation = self._min_separation(positions)
         motion = plan_motion(
-            positions, list(plan.paths), plan.tree_edges, link_range=link_range,  # type: ignore[attr-defined]
+            positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,  # type: ignore[attr-defined]
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
         )  # fmt: skip
@@ -268,11 +268,13 @@ class Episode:
             nlp.fallbacks += 1
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
-        verdict = check_trajectory(motion.trajectory, plan.tree_edges, link_range=link_range,  # type: ignore[attr-defined]
-                                   min_separation=min_separation - 1e-6)  # fmt: skip
+        verdict = check_trajectory(motion.trajectory, plan.tree_edges, transit_range=transit_range,  # type: ignore[attr-defined]
+                                   min_separation=min_separation - 1e-6, model=self.comm_model)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1
-            self._event(f"trajectory rejected by the checker (max edge {verdict.max_edge:.2f}); halting", "ERROR")
+            dropped = "" if verdict.broken_link is None else f", comm model drops link {verdict.broken_link}"
+            why = f"max edge {verdict.max_edge:.2f}{dropped}"
+            self._event(f"trajectory rejected by the checker ({why}); halting", "ERROR")
             return
         self._execute(motion.trajectory)
 
@@ -285,7 +287,7 @@ class Episode:
         positions = self.physics.positions
         if self.recorder is not None:
             self.recorder.start(self.scenario.to_toml(), self.setup.world, len(positions))
-            self.recorder.physics_step(0, 0.0, positions, links(positions, self.scenario.comm.range),
+            self.recorder.physics_step(0, 0.0, positions, self.comm_model.links(positions),
                                        self.monitor.observe(positions))  # fmt: skip
         termination = "max iterations"
         try:

@@ -6,22 +6,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from core.comm import CommModel
 from core.types import Points2D
 from sim.connectivity import BottleneckTracker
 
 
 @dataclass
 class ConnectivityMonitor:
-    """Counts the physics steps at which the pack is not connected under ``comm_range``.
+    """Counts the physics steps at which the pack is not connected under ``model``.
+
+    The pack's margin is the model's margin of the largest edge of a minimum spanning
+    tree of the link costs (``sim/connectivity.py``); for the disc that is ``R_c -`` the
+    largest distance of a Euclidean minimum spanning tree, tracked incrementally.
 
     Attributes:
-        comm_range: R_c [map units].
-        violations: steps whose minimum-spanning-tree bottleneck exceeded R_c.
-        min_margin: smallest ``R_c - bottleneck`` seen [map units]; negative after a violation.
+        model: the comm model, built for the true obstacles.
+        violations: steps whose pack margin was negative (the pack was split).
+        min_margin: smallest pack margin seen, in ``model.margin_unit``; negative after a violation.
         steps: how many steps were observed.
     """
 
-    comm_range: float
+    model: CommModel
     violations: int = 0
     min_margin: float = field(default=float("inf"))
     steps: int = 0
@@ -29,8 +34,9 @@ class ConnectivityMonitor:
 
     def observe(self, positions: Points2D, distances: np.ndarray | None = None) -> float:
         """Check one step's ``(N, 2)`` positions (and their condensed pairwise
-        ``distances``, if known); return this step's margin ``R_c - bottleneck``."""
-        margin = self.comm_range - self._bottleneck(positions, distances)
+        ``distances``, if known); return this step's pack margin."""
+        costs = self.model.pair_costs(positions, distances)
+        margin = float(self.model.margin_of(self._bottleneck(positions, costs)))
         self.steps += 1
         self.min_margin = min(self.min_margin, margin)
         if margin < 0:

@@ -7,7 +7,7 @@ built-in scenario, ``paper-sparse`` (512x512 sparse map, R_s 20, R_c 35, 5 robot
     [map]       # WorldConfig:   width, height, generator, seed, obstacles, start, polygons
     [pack]      # PackConfig:    count, radius, max_speed, starts, spacing
     [sensing]   # SensingConfig: range, rays, every
-    [comm]      # CommConfig:    range
+    [comm]      # CommConfig:    range, model
     [planner]   # PlannerConfig  (planner/config.py)
     [trajopt]   # TrajOptConfig  (trajopt/)
     [run]       # RunConfig:     coverage_target, max_iterations, planner, seed, physics_dt, deviation_limit
@@ -65,11 +65,15 @@ class Scenario:
     expect: ExpectConfig = field(default_factory=ExpectConfig)
 
     def to_dict(self) -> dict[str, Any]:
-        """The resolved scenario as plain TOML-ready data (None values left out)."""
+        """The resolved scenario as plain TOML-ready data (None values and ``HIDDEN_DEFAULTS`` left out)."""
         data: dict[str, Any] = {"name": self.name}
         for table, attribute in TABLES.items():
             values = dataclasses.asdict(getattr(self, attribute))
-            data[table] = {key: _plain(value) for key, value in values.items() if value is not None}
+            data[table] = {
+                key: _plain(value)
+                for key, value in values.items()
+                if value is not None and ((table, key) not in HIDDEN_DEFAULTS or HIDDEN_DEFAULTS[table, key] != value)
+            }
         return data
 
     def to_toml(self) -> str:
@@ -95,6 +99,11 @@ TABLES: dict[str, str] = {
     "expect": "expect",
 }
 """TOML table name -> Scenario attribute."""
+
+HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {("comm", "model"): "disc"}
+"""``(table, key)`` -> default of keys added after results were published: the resolved
+scenario leaves them out while they hold that default, so an unchanged scenario keeps its
+text, hence its recording id and its sweep ``scenario_hash``."""
 
 
 def _plain(value: Any) -> Any:

@@ -17,6 +17,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.distance import cdist, pdist, squareform
 
+from core.comm import make_comm_model
 from core.grid import cells_of
 from core.types import Mask, Points2D
 from sim.config import PackConfig, WorldConfig
@@ -121,8 +122,9 @@ def check_starts(starts: Points2D, world: World, scenario: Scenario, source: str
                 f"{source}: {key}[{min(i, j)}] and [{max(i, j)}]: robots overlap "
                 f"({distances[i, j]:.3g} apart, need >= 2*radius = {2 * radius:g})"
             )
-    edge = bottleneck_edge(starts)
-    if edge > scenario.comm.range:
+    model = make_comm_model(scenario.comm.model, scenario.comm.range, world.obstacle_union)
+    edge = bottleneck_edge(starts, model.pair_costs(starts))  # the disc's cost: the R_c the pack needs
+    if model.margin_of(edge) < 0:
         raise ScenarioError(
             f"{source}: {key}: starting pack is not connected under [comm] range = {scenario.comm.range:g} "
             f"(it needs {edge:.3g})"

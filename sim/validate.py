@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from planner.config import physical_margins
+from planner.config import PackSpec, physical_margins
 from sim.scenario import Scenario, ScenarioError
 
 
@@ -45,8 +45,8 @@ def check_scenario(scenario: Scenario, source: str) -> None:
     # the physical minimum is refused, here, so that `check` refuses what `run` would.
     halt_slack = 2 * (run.deviation_limit + step)
     try:
-        spacing = 2 * pack.radius + scenario.planner.clearance
-        physical_margins(scenario.planner, scenario.comm.range, halt_slack, spacing)
+        spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
+        physical_margins(scenario.planner, spec, halt_slack)
     except ValueError as error:
         raise ScenarioError(
             f"{source}: [comm] range = {scenario.comm.range:g} with [run] deviation_limit = {run.deviation_limit:g}: "

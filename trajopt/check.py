@@ -5,12 +5,17 @@ largest edge distance exact for piecewise-linear motion (the distance is convex
 between knots). Between two samples, two robots at most max_speed each change
 their distance by at most ``2 * max_speed * step / 2``, so the smallest separation
 is at most ``max_speed * step`` below the sampled one.
+
+Given a comm model (``core.comm``), the check also asks the model itself, at every
+sample, whether each tree link still holds: the NLPs keep only the smooth distance
+bound, which every model needs but which proves a link only for the disc.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from core.comm import CommModel
 from core.types import Edges
 from trajopt.types import Trajectory, TrajectoryCheck
 
@@ -22,22 +27,26 @@ def check_trajectory(
     trajectory: Trajectory,
     tree_edges: Edges,
     *,
-    link_range: float,
+    transit_range: float,
     min_separation: float,
     step: float | None = None,
     max_speed: float | None = None,
     tolerance: float = 1e-6,
+    model: CommModel | None = None,
 ) -> TrajectoryCheck:
     """Sample ``trajectory`` finely and report its worst link, separation and speed.
 
     Args:
         trajectory: the motion to check.
-        tree_edges: ``(E, 2)`` robot pairs that must stay within link_range.
-        link_range: largest allowed edge distance [map units].
+        tree_edges: ``(E, 2)`` robot pairs that must stay within transit_range.
+        transit_range: largest allowed edge distance [map units].
         min_separation: smallest allowed distance of any two robots [map units].
         step: sample spacing [s]; None means duration / 500.
         max_speed: when given, ok also needs every robot speed <= max_speed [map units/s].
         tolerance: slack on distances [map units] and speeds [map units/s].
+        model: when given, ok also needs every tree link that holds under the model at
+            the start to hold at every sample; a link that starts broken (tracking
+            error) is left to the distance bound, which keeps it from growing.
 
     Returns:
         The worst values seen and where they happened.
@@ -58,6 +67,15 @@ def check_trajectory(
     else:
         max_edge, worst_edge, worst_edge_time = 0.0, None, 0.0
 
+    # ---- every tree link that holds at the start holds throughout, under the model itself ----
+    broken_link = None
+    if model is not None and len(edges):
+        linked = model.linked(positions[:, edges[:, 0]].reshape(-1, 2), positions[:, edges[:, 1]].reshape(-1, 2))
+        linked = linked.reshape(len(times), len(edges))
+        dropped = np.flatnonzero(linked[0] & ~linked.all(axis=0))
+        if len(dropped):
+            broken_link = (int(edges[dropped[0], 0]), int(edges[dropped[0], 1]))
+
     # ---- separation of every pair ----
     first, second = np.triu_indices(trajectory.robots, k=1)
     if len(first):
@@ -75,18 +93,20 @@ def check_trajectory(
     speed = float(np.max(moved[moving] / span[moving, None])) if np.any(moving) else 0.0
     jumps = bool(np.any(moved[~moving] > tolerance))  # a zero-time interval must not move
 
-    ok = max_edge <= link_range + tolerance and closest >= min_separation - tolerance and not jumps
+    ok = max_edge <= transit_range + tolerance and closest >= min_separation - tolerance and not jumps
+    ok = ok and broken_link is None
     if max_speed is not None:
         ok = ok and speed <= max_speed * (1.0 + tolerance) + tolerance
     return TrajectoryCheck(
         max_edge=max_edge,
-        min_separation=closest,
+        closest_distance=closest,
         max_speed=float("inf") if jumps else speed,
         ok=bool(ok),
         worst_edge=worst_edge,
         worst_edge_time=worst_edge_time,
         closest_pair=closest_pair,
         closest_time=closest_time,
+        broken_link=broken_link,
     )
 
 

@@ -76,7 +76,7 @@ def _child_problem(shape: tuple[int, ...]) -> Problem:
     parent_x, parent_y = ca.SX.sym("parent_x", knots), ca.SX.sym("parent_y", knots)
     other_x, other_y = ca.SX.sym("other_x", slots, knots), ca.SX.sym("other_y", slots, knots)
     radius = ca.SX.sym("radius", slots)
-    link_range, max_speed = ca.SX.sym("link_range"), ca.SX.sym("max_speed")
+    transit_range, max_speed = ca.SX.sym("transit_range"), ca.SX.sym("max_speed")
     # ---- decision variables ----
     progress = ca.SX.sym("s", knots)
     duration = ca.SX.sym("h", intervals)
@@ -89,7 +89,7 @@ def _child_problem(shape: tuple[int, ...]) -> Problem:
     # the robot moves forward along its path within its speed limit
     constraints = [step, max_speed * duration - step]
     # its link to the solved parent stays within range at the inner knots
-    constraints += [(link_range**2 - (position_x - parent_x) ** 2 - (position_y - parent_y) ** 2)[1:-1]]
+    constraints += [(transit_range**2 - (position_x - parent_x) ** 2 - (position_y - parent_y) ** 2)[1:-1]]
     # it stays apart from nearby solved robots (separating line per interval)
     gap_x = ca.repmat(position_x.T, slots, 1) - other_x
     gap_y = ca.repmat(position_y.T, slots, 1) - other_y
@@ -104,7 +104,7 @@ def _child_problem(shape: tuple[int, ...]) -> Problem:
         x=ca.vertcat(progress, duration, ca.vec(normal_x), ca.vec(normal_y)),
         p=ca.vertcat(
             offset_x, offset_y, direction_x, direction_y, parent_x, parent_y,
-            ca.vec(other_x), ca.vec(other_y), radius, link_range, max_speed,
+            ca.vec(other_x), ca.vec(other_y), radius, transit_range, max_speed,
         ),
         f=ca.sum1(duration),
         g=g,
@@ -117,7 +117,7 @@ def solve_decomposed(
     paths: list[Points2D],
     tree_edges: Edges,
     *,
-    link_range: float,
+    transit_range: float,
     max_speed: float,
     min_separation: float,
     intervals: int,
@@ -147,7 +147,7 @@ def solve_decomposed(
         if parent not in solved:  # the first pair: the joint NLP on two robots
             pair = [parent, robot]
             result = solve_joint_state(
-                [paths[parent], paths[robot]], np.array([[0, 1]]), link_range=link_range,
+                [paths[parent], paths[robot]], np.array([[0, 1]]), transit_range=transit_range,
                 max_speed=max_speed, min_separation=min_separation, intervals=intervals,
                 assignment=assignment, max_iterations=max_iterations,
             )
@@ -162,7 +162,7 @@ def solve_decomposed(
             continue
         failure = _solve_child(
             grid, robot, parent, solved, near, progress, durations, position,
-            link_range=link_range, max_speed=max_speed, min_separation=min_separation,
+            transit_range=transit_range, max_speed=max_speed, min_separation=min_separation,
             max_iterations=max_iterations,
         )
         if failure is not None:
@@ -189,7 +189,7 @@ def _solve_child(
     durations: np.ndarray,
     position: np.ndarray,
     *,
-    link_range: float, max_speed: float, min_separation: float, max_iterations: int,
+    transit_range: float, max_speed: float, min_separation: float, max_iterations: int,
 ) -> SolveFailure | None:
     """Solve one robot against its solved parent; updates progress and durations in place."""
     intervals = grid.intervals
@@ -213,7 +213,7 @@ def _solve_child(
     parameters = np.concatenate([
         grid.offset[robot, :, 0], grid.offset[robot, :, 1], grid.direction[robot, :, 0], grid.direction[robot, :, 1],
         position[:, parent, 0], position[:, parent, 1], other_x.ravel(order="F"), other_y.ravel(order="F"),
-        radius, [link_range - NLP_SLACK, max_speed],
+        radius, [transit_range - NLP_SLACK, max_speed],
     ])
     solution = solve(
         _child_problem, (intervals, slots), x0=x0, parameters=parameters,

@@ -53,7 +53,7 @@ def _first_entry(start: npt.NDArray[np.float64], end: npt.NDArray[np.float64], l
 
 
 def connected_prefix(
-    paths: list[Points2D], tree_edges: Edges, *, link_range: float, max_speed: float, min_separation: float
+    paths: list[Points2D], tree_edges: Edges, *, transit_range: float, max_speed: float, min_separation: float
 ) -> Trajectory:
     """The longest prefix of the synchronous schedule that stays connected and separated.
 
@@ -67,7 +67,7 @@ def connected_prefix(
         here, there = schedule.positions[interval], schedule.positions[interval + 1]
         cut = min(
             np.min(_first_exit(here[edges[:, 0]] - here[edges[:, 1]], there[edges[:, 0]] - there[edges[:, 1]],
-                               link_range), initial=np.inf),
+                               transit_range), initial=np.inf),
             np.min(_first_entry(here[first] - here[second], there[first] - there[second], min_separation),
                    initial=np.inf),
         )

@@ -6,11 +6,13 @@ s_ik at knot k lies on the path segment assigned to it for that interval
 
     min  T = sum_k h_k
     s.t. 0 <= s_i,k+1 - s_ik <= max_speed * h_k           forward, within speed
-         |p_i(t_k) - p_j(t_k)|^2 <= link_range^2          every tree edge, inner knots
+         |p_i(t_k) - p_j(t_k)|^2 <= transit_range^2       every tree edge, inner knots
          n_qk . d_q(t_k) >= r,  n_qk . d_q(t_k+1) >= r,  |n_qk| <= 1
                                                           separation of close pairs
 Between knots both robots of an edge move linearly, so their distance is convex
-and the knot constraints hold exactly on all of [0, T]. The separation uses a
+and the knot constraints hold exactly on all of [0, T]. The link bound is the comm
+models' one smooth constraint (``core.comm``): for the disc it is the link itself,
+for any other model the checker asks the model. The separation uses a
 separating direction n per pair and interval: the relative motion d_q stays in the
 half plane ``n . d >= r``, which excludes the disc of radius r, so it is exact too.
 Only pairs whose paths come within r (``paths.close_pairs``) get a slot; the slot
@@ -30,7 +32,7 @@ from trajopt.straight import incidence
 from trajopt.types import SolveFailure, SolverState, Trajectory
 
 NLP_SLACK = 1e-7
-"""The NLPs aim this far inside link_range and min_separation [map units], so that
+"""The NLPs aim this far inside transit_range and min_separation [map units], so that
 ipopt's constraint tolerance never shows as a violation in the check."""
 
 
@@ -82,7 +84,7 @@ def _joint_problem(shape: tuple[int, ...]) -> Problem:
     edge_matrix = ca.SX.sym("incidence", edges, robots)
     selection = ca.SX.sym("selection", slots, robots)
     radius = ca.SX.sym("radius", slots)
-    link_range, max_speed = ca.SX.sym("link_range"), ca.SX.sym("max_speed")
+    transit_range, max_speed = ca.SX.sym("transit_range"), ca.SX.sym("max_speed")
     # ---- decision variables ----
     progress = ca.SX.sym("s", robots, knots)  # arc length along each path [map units]
     duration = ca.SX.sym("h", intervals)  # length of each knot interval [s]
@@ -98,7 +100,7 @@ def _joint_problem(shape: tuple[int, ...]) -> Problem:
     # every tree link stays within range (knots 0 and M are data, checked before)
     edge_x = ca.mtimes(edge_matrix, position_x)[:, 1:-1]
     edge_y = ca.mtimes(edge_matrix, position_y)[:, 1:-1]
-    constraints += [ca.vec(link_range**2 - edge_x**2 - edge_y**2)]
+    constraints += [ca.vec(transit_range**2 - edge_x**2 - edge_y**2)]
     # close pairs stay apart: both ends of each interval beyond a separating line
     gap_x, gap_y = ca.mtimes(selection, position_x), ca.mtimes(selection, position_y)
     radii = ca.repmat(radius, 1, intervals)
@@ -112,7 +114,7 @@ def _joint_problem(shape: tuple[int, ...]) -> Problem:
         x=ca.vertcat(ca.vec(progress), duration, ca.vec(normal_x), ca.vec(normal_y)),
         p=ca.vertcat(
             ca.vec(offset_x), ca.vec(offset_y), ca.vec(direction_x), ca.vec(direction_y),
-            ca.vec(edge_matrix), ca.vec(selection), radius, link_range, max_speed,
+            ca.vec(edge_matrix), ca.vec(selection), radius, transit_range, max_speed,
         ),
         f=ca.sum1(duration),
         g=g,
@@ -153,7 +155,7 @@ def solve_joint_state(
     paths: list[Points2D],
     tree_edges: Edges,
     *,
-    link_range: float,
+    transit_range: float,
     max_speed: float,
     min_separation: float,
     intervals: int,
@@ -175,7 +177,7 @@ def solve_joint_state(
     progress, durations = grid.guess, speed_bound_durations(grid.guess, max_speed)
     for round_index in range(SEPARATION_ROUNDS):
         result = _solve_once(
-            grid, paths, tree_edges, active, progress, durations, link_range=link_range, max_speed=max_speed,
+            grid, paths, tree_edges, active, progress, durations, transit_range=transit_range, max_speed=max_speed,
             min_separation=min_separation, max_iterations=max_iterations, assignment=assignment,
             warm_start=warm_start if same_grid and round_index == 0 else None,
         )
@@ -198,7 +200,7 @@ def _solve_once(
     progress: npt.NDArray[np.float64],
     durations: npt.NDArray[np.float64],
     *,
-    link_range: float,
+    transit_range: float,
     max_speed: float,
     min_separation: float,
     max_iterations: int,
@@ -225,7 +227,7 @@ def _solve_once(
         grid.offset[..., 0].ravel(order="F"), grid.offset[..., 1].ravel(order="F"),
         grid.direction[..., 0].ravel(order="F"), grid.direction[..., 1].ravel(order="F"),
         incidence(edges, robots).ravel(order="F"), selection.ravel(order="F"), radius,
-        [link_range - NLP_SLACK, max_speed],
+        [transit_range - NLP_SLACK, max_speed],
     ])
     solution = solve(
         _joint_problem, (robots, intervals, len(edges), slots), x0=x0, parameters=parameters,
@@ -245,7 +247,7 @@ def solve_joint(
     paths: list[Points2D],
     tree_edges: Edges,
     *,
-    link_range: float,
+    transit_range: float,
     max_speed: float,
     min_separation: float,
     intervals: int,
@@ -257,7 +259,7 @@ def solve_joint(
     Args:
         paths: N polylines ``(K_i, 2)``, each from its robot's start to its target.
         tree_edges: ``(E, 2)`` parent -> child robot indices of the spanning tree.
-        link_range: largest allowed tree-edge distance [map units].
+        transit_range: largest allowed tree-edge distance [map units].
         max_speed: speed limit of every robot [map units/s].
         min_separation: smallest allowed distance of two robots [map units].
         intervals: M, the number of common knot intervals (>= segments of any path).
@@ -265,7 +267,7 @@ def solve_joint(
         max_iterations: ipopt iteration limit.
     """
     result = solve_joint_state(
-        paths, tree_edges, link_range=link_range, max_speed=max_speed, min_separation=min_separation,
+        paths, tree_edges, transit_range=transit_range, max_speed=max_speed, min_separation=min_separation,
         intervals=intervals, assignment=assignment, max_iterations=max_iterations,
     )
     return result if isinstance(result, SolveFailure) else result[0]

@@ -23,7 +23,7 @@ def plan_motion(
     paths: list[Points2D],
     tree_edges: Edges,
     *,
-    link_range: float,
+    transit_range: float,
     max_speed: float,
     min_separation: float,
     config: TrajOptConfig = TrajOptConfig(),
@@ -50,8 +50,9 @@ def plan_motion(
         paths: N polylines ``(K_i, 2)`` with ``paths[i][0] == starts[i]`` and
             ``paths[i][-1]`` the target; ``K_i == 1`` for a robot that stays put.
         tree_edges: ``(E, 2)`` parent -> child robot indices of the spanning tree.
-        link_range: R_c * (1 - margin), the largest tree-edge distance at any
-            time [map units].
+        transit_range: the largest tree-edge distance at any time: R_c * (1 -
+            transit_margin), the comm models' shared smooth constraint (``core.comm``),
+            or longer when a link already starts longer [map units].
         max_speed: speed limit of every robot [map units/s].
         min_separation: 2 * radius + clearance [map units].
         config: solver settings.
@@ -64,10 +65,10 @@ def plan_motion(
         ValueError: malformed input (shapes, indices, paths not starting at starts).
     """
     begin = time.perf_counter()
-    starts, paths, edges = _validated(starts, paths, tree_edges, link_range, max_speed, min_separation)
+    starts, paths, edges = _validated(starts, paths, tree_edges, transit_range, max_speed, min_separation)
     targets = np.stack([path[-1] for path in paths])
     check = partial(
-        check_trajectory, tree_edges=edges, link_range=link_range, min_separation=min_separation,
+        check_trajectory, tree_edges=edges, transit_range=transit_range, min_separation=min_separation,
         step=config.check_step, max_speed=max_speed, tolerance=config.tolerance,
     )
 
@@ -75,20 +76,20 @@ def plan_motion(
                state: SolverState | None = None) -> MotionPlan:
         return MotionPlan(trajectory, method, (time.perf_counter() - begin) * 1e3, failure, state)
 
-    start_failure = _configuration_failure(starts, edges, link_range, min_separation, config.tolerance, "starts")
+    start_failure = _configuration_failure(starts, edges, transit_range, min_separation, config.tolerance, "starts")
     if start_failure is not None:
         return finish(halt(starts), "fallback:halt", start_failure)
-    failure = _configuration_failure(targets, edges, link_range, min_separation, config.tolerance, "targets")
+    failure = _configuration_failure(targets, edges, transit_range, min_separation, config.tolerance, "targets")
 
     if failure is None:
         straight = config.use_straight and all(segment_count(path) <= 1 for path in paths)
         if straight:
-            result = solve_straight(starts, targets, edges, link_range=link_range, max_speed=max_speed,
+            result = solve_straight(starts, targets, edges, transit_range=transit_range, max_speed=max_speed,
                                     max_iterations=config.max_iterations)
             if isinstance(result, Trajectory) and check(result).ok:
                 return finish(result, "straight")
         state = warm_start.solver_state if (warm_start is not None and config.warm_start) else None
-        solved = _solve(paths, edges, link_range, max_speed, min_separation, config, state)
+        solved = _solve(paths, edges, transit_range, max_speed, min_separation, config, state)
         if isinstance(solved, SolveFailure):
             failure = solved
         else:
@@ -97,11 +98,13 @@ def plan_motion(
             if verdict.ok:
                 return finish(trajectory, config.method, state=state)
             failure = SolveFailure(
-                reason=f"check failed: max edge {verdict.max_edge:.6g}, min separation {verdict.min_separation:.6g}",
+                reason=f"check failed: max edge {verdict.max_edge:.6g}, min separation {verdict.closest_distance:.6g}",
                 stage=config.method,
             )
 
-    prefix = connected_prefix(paths, edges, link_range=link_range, max_speed=max_speed, min_separation=min_separation)
+    prefix = connected_prefix(
+        paths, edges, transit_range=transit_range, max_speed=max_speed, min_separation=min_separation
+    )
     if prefix.duration > 0.0 and check(prefix).ok:
         reached = np.allclose(prefix.positions[-1], targets)
         return finish(prefix, "fallback:synchronous" if reached else "fallback:prefix", failure)
@@ -111,7 +114,7 @@ def plan_motion(
 class _GridArguments(TypedDict):
     """The keywords that both multi-segment solvers take."""
 
-    link_range: float
+    transit_range: float
     max_speed: float
     min_separation: float
     intervals: int
@@ -120,7 +123,7 @@ class _GridArguments(TypedDict):
 
 
 def _solve(
-    paths: list[Points2D], edges: Edges, link_range: float, max_speed: float, min_separation: float,
+    paths: list[Points2D], edges: Edges, transit_range: float, max_speed: float, min_separation: float,
     config: TrajOptConfig, state: SolverState | None,
 ) -> tuple[Trajectory, SolverState | None] | SolveFailure:
     """The configured multi-segment NLP, on each corner assignment of the knot grid in turn."""
@@ -132,7 +135,7 @@ def _solve(
     reasons = []
     for assignment in assignments:
         arguments: _GridArguments = {
-            "link_range": link_range, "max_speed": max_speed, "min_separation": min_separation,
+            "transit_range": transit_range, "max_speed": max_speed, "min_separation": min_separation,
             "intervals": intervals, "assignment": assignment, "max_iterations": config.max_iterations,
         }
         solved: tuple[Trajectory, SolverState | None] | SolveFailure
@@ -148,16 +151,16 @@ def _solve(
 
 
 def _configuration_failure(
-    positions: Points2D, edges: Edges, link_range: float, min_separation: float, tolerance: float, name: str
+    positions: Points2D, edges: Edges, transit_range: float, min_separation: float, tolerance: float, name: str
 ) -> SolveFailure | None:
     """Why ``positions`` violate a tree link or the separation, or None."""
     if len(edges):
         distance = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1)
-        if distance.max() > link_range + tolerance:
+        if distance.max() > transit_range + tolerance:
             worst = int(np.argmax(distance))
             return SolveFailure(
                 reason=f"{name} not connected: edge {tuple(edges[worst].tolist())} is {distance[worst]:.6g} "
-                f"> link_range {link_range:.6g}",
+                f"> transit_range {transit_range:.6g}",
                 stage="input",
             )
     first, second = np.triu_indices(len(positions), k=1)
@@ -174,7 +177,7 @@ def _configuration_failure(
 
 
 def _validated(
-    starts: Points2D, paths: list[Points2D], tree_edges: Edges, link_range: float, max_speed: float,
+    starts: Points2D, paths: list[Points2D], tree_edges: Edges, transit_range: float, max_speed: float,
     min_separation: float,
 ) -> tuple[Points2D, list[Points2D], Edges]:
     """Arrays of the right shapes, or ValueError naming the argument and the value."""
@@ -195,7 +198,7 @@ def _validated(
     edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
     if len(edges) and (edges.min() < 0 or edges.max() >= len(starts)):
         raise ValueError(f"plan_motion: tree_edges hold indices outside [0, {len(starts) - 1}]")
-    for name, value in (("link_range", link_range), ("max_speed", max_speed)):
+    for name, value in (("transit_range", transit_range), ("max_speed", max_speed)):
         if not value > 0.0:
             raise ValueError(f"plan_motion: {name} = {value}; expected > 0")
     if not min_separation >= 0.0:

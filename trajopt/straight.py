@@ -5,7 +5,7 @@ free time T. The NLP is
 
     min T  s.t.  p_i(0) + v_i T = target_i          (2)
                  |v_i| <= max_speed
-                 |p_i(t) - p_j(t)| <= link_range     (3), every tree edge
+                 |p_i(t) - p_j(t)| <= transit_range     (3), every tree edge
 
 Both robots of an edge move linearly, so their distance is convex in t and (3)
 holds on all of [0, T] when it holds at 0 and T (and we add T/2). The optimum is
@@ -44,7 +44,7 @@ def _straight_problem(shape: tuple[int, ...]) -> Problem:
     start_x, start_y = ca.SX.sym("start_x", robots), ca.SX.sym("start_y", robots)
     target_x, target_y = ca.SX.sym("target_x", robots), ca.SX.sym("target_y", robots)
     edge_matrix = ca.SX.sym("incidence", edges, robots)
-    link_range, max_speed = ca.SX.sym("link_range"), ca.SX.sym("max_speed")
+    transit_range, max_speed = ca.SX.sym("transit_range"), ca.SX.sym("max_speed")
     # ---- decision variables: eq. (1) slopes (a_i, b_i) and the free time t ----
     slope_x, slope_y = ca.SX.sym("a", robots), ca.SX.sym("b", robots)
     duration = ca.SX.sym("T")
@@ -63,13 +63,13 @@ def _straight_problem(shape: tuple[int, ...]) -> Problem:
     for fraction in (0.5, 1.0):
         gap_x = ca.mtimes(edge_matrix, start_x + slope_x * fraction * duration)
         gap_y = ca.mtimes(edge_matrix, start_y + slope_y * fraction * duration)
-        constraints += [link_range**2 - gap_x**2 - gap_y**2]
+        constraints += [transit_range**2 - gap_x**2 - gap_y**2]
         lower += [0.0] * edges
         upper += [ca.inf] * edges
 
     return Problem(
         x=ca.vertcat(slope_x, slope_y, duration),
-        p=ca.vertcat(start_x, start_y, target_x, target_y, ca.vec(edge_matrix), link_range, max_speed),
+        p=ca.vertcat(start_x, start_y, target_x, target_y, ca.vec(edge_matrix), transit_range, max_speed),
         f=duration,  # eq. (4)
         g=ca.vertcat(*constraints),
         lower_g=np.array(lower, dtype=float),
@@ -82,7 +82,7 @@ def solve_straight(
     targets: Points2D,
     tree_edges: Edges,
     *,
-    link_range: float,
+    transit_range: float,
     max_speed: float,
     max_iterations: int = 200,
 ) -> Trajectory | SolveFailure:
@@ -98,7 +98,7 @@ def solve_straight(
     x0 = np.concatenate([displacement[:, 0] / guess_duration, displacement[:, 1] / guess_duration, [guess_duration]])
     parameters = np.concatenate([
         starts[:, 0], starts[:, 1], targets[:, 0], targets[:, 1],
-        incidence(edges, robots).ravel(order="F"), [link_range, max_speed],
+        incidence(edges, robots).ravel(order="F"), [transit_range, max_speed],
     ])
     lower_x = np.concatenate([np.full(2 * robots, -np.inf), [0.0]])
     solution = solve(

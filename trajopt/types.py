@@ -182,21 +182,25 @@ class TrajectoryCheck:
 
     Attributes:
         max_edge: largest tree-edge distance seen [map units].
-        min_separation: smallest distance between any two robots [map units].
+        closest_distance: smallest distance between any two robots [map units].
         max_speed: largest robot speed [map units/s].
-        ok: every edge within link_range, every pair at least min_separation apart
-            (both up to the tolerance), and max_speed respected when given.
+        ok: every edge within transit_range, every pair at least the min_separation asked for apart
+            (both up to the tolerance), max_speed respected when given, and no tree
+            link dropped by the comm model when one was given.
         worst_edge: ``(parent, child)`` of max_edge, or None without edges.
         worst_edge_time: when max_edge happened [s].
-        closest_pair: the robots of min_separation, or None for one robot.
-        closest_time: when min_separation happened [s].
+        closest_pair: the robots of closest_distance, or None for one robot.
+        closest_time: when closest_distance happened [s].
+        broken_link: ``(parent, child)`` of a tree link that held at the start and that the
+            comm model drops at some sample, or None.
     """
 
     max_edge: float
-    min_separation: float
+    closest_distance: float
     max_speed: float
     ok: bool
     worst_edge: tuple[int, int] | None
     worst_edge_time: float
     closest_pair: tuple[int, int] | None
     closest_time: float
+    broken_link: tuple[int, int] | None = None

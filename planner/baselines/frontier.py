@@ -7,7 +7,7 @@ distance being the shortest path on the known map. After each pick, the utility 
 the goals near the picked one is discounted by ``1 - d / R_s`` (Burgard's P(d)), so
 the next robot prefers a goal the first one will not already see.
 
-Decision: each robot moves at most ``hop`` (R_c by default, the pack planner's step)
+Decision: each robot moves at most ``step_radius`` (R_c by default, the pack planner's step)
 along its path per iteration, so iterations stay comparable with the pack planner's
 and goals are re-assigned as the map grows, as explore_lite re-plans every cycle.
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from core.types import Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.frontier import Blacklist, frontier_goals
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
 from planner.paths import Roadmap, RoadmapCache, point_along
@@ -56,21 +56,10 @@ class FrontierPlanner:
         self.spec = spec
         self.distance_weight = float(distance_weight)
         self.blacklist = Blacklist(radius=spec.sensing_range / 4, limit=config.blacklist_after)
-        self._roadmaps = RoadmapCache(
-            spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
-        )
+        self.ranges = Ranges.of(config, spec)
+        self._roadmaps = RoadmapCache(self.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
         self._last_known: int | None = None
         self._stall = 0
-
-    @property
-    def hop(self) -> float:
-        """Longest move of one robot in one iteration [map units]."""
-        return self.config.step_radius if self.config.step_radius is not None else self.spec.comm_range
-
-    @property
-    def spacing(self) -> float:
-        """Least distance between two targets: 2 * radius + clearance [map units]."""
-        return 2 * self.spec.robot_radius + self.config.clearance
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of the known obstacles, rebuilt only when they change."""
@@ -119,10 +108,10 @@ class FrontierPlanner:
         return assignment
 
     def _spaced_hop(self, route: Points2D, taken: list[np.ndarray]) -> tuple[np.ndarray, Points2D]:
-        """The hop along ``route``, shortened until it keeps ``spacing`` from the targets taken."""
+        """The hop along ``route``, shortened until it keeps the minimum separation from the targets taken."""
         for fraction in (1.0, *SHORTER_HOPS):
-            point, path = point_along(route, self.hop * fraction)
-            if all(np.linalg.norm(point - other) >= self.spacing for other in taken) or fraction == 0.0:
+            point, path = point_along(route, self.ranges.step_radius * fraction)
+            if all(np.linalg.norm(point - other) >= self.ranges.min_separation for other in taken) or fraction == 0.0:
                 return point, path if len(path) > 1 and np.any(path[-1] != path[0]) else path[:1].copy()
         raise AssertionError("unreachable")
 

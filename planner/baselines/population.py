@@ -45,7 +45,7 @@ from scipy.spatial.distance import pdist, squareform
 
 from core.types import Edges, Points2D
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.interface import PackPlan
 
 STEP = 4.0
@@ -108,16 +108,18 @@ class PopulationPlanner:
         self.members = int(members)
         self.stalls = 0
         self.invalid_members = 0
+        self.ranges = Ranges.of(config, spec)
+        self.comm_model = spec.model()
 
     @property
     def link_range(self) -> float:
         """R_c * (1 - margin): the longest link a move may create [map units]."""
-        return self.spec.link_range(self.config.margin)
+        return self.ranges.link_range
 
     @property
-    def spacing(self) -> float:
-        """Closest two robots may end a step: 2 radius + clearance + cushion [map units]."""
-        return 2 * self.spec.robot_radius + self.config.clearance + SEPARATION_CUSHION
+    def cushioned_separation(self) -> float:
+        """Closest two robots may end a step: the minimum separation + cushion [map units]."""
+        return self.ranges.min_separation + SEPARATION_CUSHION
 
     def plan(self, belief: BeliefMap, positions: Points2D) -> PackPlan:
         """Draw, score and pick one joint move from ``(N, 2)`` positions."""
@@ -126,7 +128,7 @@ class PopulationPlanner:
         moves = self.rng.integers(0, len(COMPASS), size=(self.members, count))
         moves[0] = STAY
         options = positions[:, None, :] + self.step * _UNIT[None]  # (N, 9, 2)
-        blocked = ~_step_clear(belief, positions, options, self.spec.robot_radius + self.config.clearance)
+        blocked = ~_step_clear(belief, positions, options, self.ranges.inflation)
         blocked[:, STAY] = False
         field = FrontierField(belief, self.spec.robot_radius)
         scale = float(belief.width + belief.height)
@@ -161,11 +163,15 @@ class PopulationPlanner:
 
     # ---- validity and the tree ----
 
-    def _admissible_links(self, now: npt.NDArray[np.float64], new: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """Links a move may keep: pairs linked now (within R_c) that end within the link range,
-        or that do not grow (a drifted link). A pair not linked at the start is no link to keep,
-        even if the move brings it within range: a tree holding it would be broken at its start."""
-        return ((new <= self.link_range) | (new <= now)) & (now <= self.spec.comm_range)
+    def _admissible_links(
+        self, positions: Points2D, now: npt.NDArray[np.float64], new: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.bool_]:
+        """Links a move may keep: pairs linked now (under the comm model) that end within the
+        link range, or that do not grow (a drifted link). A pair not linked at the start is no
+        link to keep, even if the move brings it within range: a tree holding it would be
+        broken at its start."""
+        linked = squareform(np.asarray(self.comm_model.margin_of(self.comm_model.pair_costs(positions))) >= 0.0)
+        return ((new <= self.link_range) | (new <= now)) & linked
 
     def _valid(self, positions: Points2D, targets: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """``(k,)`` True where a member keeps the pack connected and its robots apart."""
@@ -175,8 +181,8 @@ class PopulationPlanner:
         now = squareform(pdist(positions))
         new = np.linalg.norm(targets[:, :, None, :] - targets[:, None, :, :], axis=3)  # (k, N, N)
         eye = np.eye(count, dtype=bool)
-        apart = np.all((new >= self.spacing) | (new >= now) | eye, axis=(1, 2))
-        reach = self._admissible_links(now, new) | eye
+        apart = np.all((new >= self.cushioned_separation) | (new >= now) | eye, axis=(1, 2))
+        reach = self._admissible_links(positions, now, new) | eye
         closure = reach.astype(np.int32)
         for _ in range(int(np.ceil(np.log2(count))) + 1):  # transitive closure by squaring
             closure = np.minimum(closure @ closure, 1)
@@ -190,7 +196,7 @@ class PopulationPlanner:
         now = squareform(pdist(positions))
         new = squareform(pdist(targets))
         weight = np.maximum(np.maximum(now, new), 1e-12)
-        kept = self._admissible_links(now, new) & ~np.eye(count, dtype=bool)
+        kept = self._admissible_links(positions, now, new) & ~np.eye(count, dtype=bool)
         tree = minimum_spanning_tree(csr_matrix(np.where(kept, weight, 0.0)))
         order, parent = depth_first_order(tree, 0, directed=False, return_predecessors=True)
         if len(order) < count:  # cannot happen for a valid member; keep the loop safe anyway

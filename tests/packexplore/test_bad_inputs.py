@@ -108,6 +108,8 @@ SCENARIO_KEYS = {
     "comm-range-string": ("[comm]\nrange = '35'", "[comm] range = '35': expected a finite number"),
     "comm-range-huge": ("[comm]\nrange = 1e308", "[comm] range=1e+308"),
     "comm-unknown-key": ("[comm]\nrnage = 30", "unknown key 'rnage'; did you mean 'range'"),
+    "comm-model-unknown": ("[comm]\nmodel = 'line-of-sight'", "[comm] model='line-of-sight': one of disc"),
+    "comm-model-number": ("[comm]\nmodel = 3", "[comm] model = 3: expected a string"),
     "planner-angles": ("[planner]\nangles = 2", "[planner] angles=2"),
     "planner-margin": ("[planner]\nmargin = 1", "[planner] margin=1"),
     "planner-transit": ("[planner]\ntransit_margin = 0.5", "[planner] transit_margin=0.5"),

@@ -15,7 +15,7 @@ from scipy.sparse.csgraph import connected_components
 
 import planner.baselines  # noqa: F401  (registers the baselines)
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.interface import MODES, PackPlan, known_planners, make_planner
 from tests.planner.test_pack import pack_positions
 from tests.planner.test_paths import distance_to_cells
@@ -115,7 +115,7 @@ def test_every_registered_planner_is_checked() -> None:
 def test_every_plan_keeps_the_contract(name: str, seed: int, count: int, known_share: float) -> None:
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
-    positions = pack_positions(rng, occupied, count, SPEC.link_range(CONFIG.margin))
+    positions = pack_positions(rng, occupied, count, Ranges.of(CONFIG, SPEC).link_range)
     assume(positions is not None)
     belief = known_belief(occupied, rng.random(occupied.shape) < known_share)
     planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(seed))

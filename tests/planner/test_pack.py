@@ -10,7 +10,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from planner.belief import FREE, OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, Planner, known_planners, make_planner
 from planner.pack import PackPlanner
 from planner.paths import path_length
@@ -75,7 +75,7 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
 def test_random_configurations_keep_every_promise(seed, count, known_share, tight) -> None:
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
-    link = SPEC.link_range(CONFIG.margin) if tight else SPEC.comm_range
+    link = Ranges.of(CONFIG, SPEC).link_range if tight else SPEC.comm_range
     positions = pack_positions(rng, occupied, count, link)
     assume(positions is not None)
     belief = known_belief(occupied, rng.random(occupied.shape) < known_share)

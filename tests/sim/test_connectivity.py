@@ -8,7 +8,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial.distance import pdist
 
-from sim.connectivity import COINCIDENT, BottleneckTracker, bottleneck_edge, links, pair_distances
+from core.comm import DiscModel
+from sim.connectivity import COINCIDENT, BottleneckTracker, bottleneck_edge, pair_distances
 
 
 def scipy_bottleneck(positions: np.ndarray) -> float:
@@ -33,10 +34,10 @@ def test_bottleneck_equals_scipy_minimum_spanning_tree(positions):
 
 
 @settings(max_examples=50, deadline=None)
-@given(packs, st.floats(0, 150))
+@given(packs, st.floats(1e-9, 150))
 def test_the_pack_is_connected_under_exactly_the_ranges_above_the_bottleneck(positions, comm_range):
     """The bottleneck is the smallest range that connects the pack (checked with the links)."""
-    edges = links(positions, comm_range)
+    edges = DiscModel(comm_range).links(positions)
     parent = list(range(len(positions)))
 
     def root(node: int) -> int:
@@ -72,3 +73,26 @@ def test_the_tracker_equals_scipy_at_every_step_of_a_random_walk(start, seed, st
         positions = positions + rng.uniform(-step, step, size=positions.shape)
         if rng.random() < 0.1:  # now and then two robots meet exactly
             positions[0] = positions[-1]
+
+
+walks = st.integers(2, 14).flatmap(
+    lambda count: arrays(np.float64, (8, count, 2), elements=st.floats(-3, 3, allow_nan=False))
+)
+
+
+@settings(max_examples=50, deadline=None)
+@given(walks, st.floats(5, 60))
+def test_the_monitor_on_the_disc_gives_the_old_margin_float_for_float(steps, comm_range):
+    """``ConnectivityMonitor(DiscModel(R_c))`` reports ``R_c - bottleneck`` exactly as before the
+    seam, step by step along a drifting pack, and counts the same violations."""
+    from sim.monitor import ConnectivityMonitor
+
+    start = np.random.default_rng(len(steps[0])).uniform(0, 60, (len(steps[0]), 2))
+    monitor = ConnectivityMonitor(DiscModel(comm_range))
+    violations = 0
+    for drift in np.cumsum(steps, axis=0):
+        positions = start + drift
+        expected = comm_range - bottleneck_edge(positions)
+        assert monitor.observe(positions, pair_distances(positions)) == expected
+        violations += expected < 0
+    assert monitor.violations == violations and monitor.steps == len(steps)

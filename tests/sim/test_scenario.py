@@ -113,3 +113,19 @@ def test_cli_map_writes_a_png(tmp_path):
     result = _cli("map", "paper-sparse", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_comm_model_disc_is_accepted_and_leaves_the_resolved_scenario_as_before():
+    """``[comm] model = "disc"`` is the default: the resolved text (hence the recording id
+    and a sweep's ``scenario_hash``) is the same with the key as without it."""
+    explicit = parse_scenario({"comm": {"model": "disc", "range": 30.0}})
+    implicit = parse_scenario({"comm": {"range": 30.0}})
+    assert explicit == implicit and explicit.comm.model == "disc"
+    assert explicit.to_toml() == implicit.to_toml()
+    assert "model" not in explicit.to_dict()["comm"]
+    assert parse_scenario(explicit.to_dict()) == explicit
+
+
+def test_an_unknown_comm_model_is_refused_naming_key_value_and_the_accepted_ones():
+    with pytest.raises(ScenarioError, match=r"\[comm\] model='path-loss': one of disc"):
+        parse_scenario({"comm": {"model": "path-loss"}}, "x.toml")

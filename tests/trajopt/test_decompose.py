@@ -11,8 +11,8 @@ from trajopt import SolveFailure, Trajectory, check_trajectory, path_deviation, 
 from trajopt.nlp import solve_joint_state
 from trajopt.random_problems import random_move, random_tree
 
-LINK_RANGE, MAX_SPEED, SEPARATION = 35.0, 1.0, 2.0
-LIMITS = dict(link_range=LINK_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
+TRANSIT_RANGE, MAX_SPEED, SEPARATION = 35.0, 1.0, 2.0
+LIMITS = dict(transit_range=TRANSIT_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
 
 
 # ---- the order (paper section II-D) ----
@@ -88,7 +88,7 @@ def test_random_moves_keep_links_separation_and_paths(seed: int, robots: int, se
     trajectory = solve_decomposed(move.paths, move.tree_edges, **LIMITS, intervals=2 * segments)
     assert isinstance(trajectory, Trajectory)
     verdict = check_trajectory(
-        trajectory, move.tree_edges, link_range=LINK_RANGE, min_separation=SEPARATION, max_speed=MAX_SPEED
+        trajectory, move.tree_edges, transit_range=TRANSIT_RANGE, min_separation=SEPARATION, max_speed=MAX_SPEED
     )
     assert verdict.ok
     assert path_deviation(trajectory, move.paths) < 1e-6

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from trajopt import check_trajectory, connected_prefix, halt, synchronous_trajectory
 from trajopt.random_problems import embed_tree, random_tree
 
-LINK_RANGE, MAX_SPEED, SEPARATION = 12.0, 1.0, 2.0
-LIMITS = dict(link_range=LINK_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
+TRANSIT_RANGE, MAX_SPEED, SEPARATION = 12.0, 1.0, 2.0
+LIMITS = dict(transit_range=TRANSIT_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
 ONE_EDGE = np.array([[0, 1]])
 
 
@@ -36,17 +36,17 @@ def test_a_schedule_that_keeps_everything_is_returned_whole() -> None:
 def test_robots_closing_in_stop_at_the_separation() -> None:
     # Head on: the gap shrinks from 20 to 0.5 at 1.95 per second; it reaches 2 at t = 18 / 1.95.
     paths = [np.array([[0.0, 0.0], [10.0, 0.0]]), np.array([[20.0, 0.0], [10.5, 0.0]])]
-    prefix = connected_prefix(paths, ONE_EDGE, link_range=30.0, max_speed=MAX_SPEED, min_separation=SEPARATION)
+    prefix = connected_prefix(paths, ONE_EDGE, transit_range=30.0, max_speed=MAX_SPEED, min_separation=SEPARATION)
     assert prefix.duration == pytest.approx(18.0 / 1.95, abs=1e-6)
     gap = np.linalg.norm(prefix.positions[-1, 0] - prefix.positions[-1, 1])
     assert SEPARATION <= gap <= SEPARATION + 1e-6
 
 
 def test_a_first_motion_that_breaks_the_link_gives_a_standstill() -> None:
-    paths = [np.array([[0.0, 0.0], [-5.0, 0.0]]), np.array([[LINK_RANGE, 0.0], [LINK_RANGE + 5.0, 0.0]])]
+    paths = [np.array([[0.0, 0.0], [-5.0, 0.0]]), np.array([[TRANSIT_RANGE, 0.0], [TRANSIT_RANGE + 5.0, 0.0]])]
     prefix = connected_prefix(paths, ONE_EDGE, **LIMITS)
     assert prefix.duration == pytest.approx(0.0, abs=1e-6)
-    np.testing.assert_allclose(prefix.positions[-1], [[0.0, 0.0], [LINK_RANGE, 0.0]], atol=1e-6)
+    np.testing.assert_allclose(prefix.positions[-1], [[0.0, 0.0], [TRANSIT_RANGE, 0.0]], atol=1e-6)
 
 
 @settings(max_examples=60, deadline=None)
@@ -54,7 +54,7 @@ def test_a_first_motion_that_breaks_the_link_gives_a_standstill() -> None:
 def test_the_prefix_keeps_everything_and_is_the_longest_that_does(seed: int, robots: int, corners: int) -> None:
     rng = np.random.default_rng(seed)
     edges = random_tree(robots, rng)
-    starts = embed_tree(edges, np.zeros(2), LINK_RANGE, SEPARATION, rng)
+    starts = embed_tree(edges, np.zeros(2), TRANSIT_RANGE, SEPARATION, rng)
     # Paths with random corners and targets: most schedules break a link or a separation.
     paths = [
         np.vstack([start, start + np.cumsum(rng.uniform(-8.0, 8.0, (corners + 1, 2)), axis=0)]) for start in starts
@@ -71,4 +71,4 @@ def test_the_prefix_keeps_everything_and_is_the_longest_that_does(seed: int, rob
         later = schedule.position(min(prefix.duration + 1e-4, schedule.duration))
         links = np.linalg.norm(later[edges[:, 0]] - later[edges[:, 1]], axis=1)
         gaps = np.linalg.norm(later[:, None] - later[None], axis=2)[np.triu_indices(robots, k=1)]
-        assert links.max() > LINK_RANGE or gaps.min() < SEPARATION
+        assert links.max() > TRANSIT_RANGE or gaps.min() < SEPARATION

@@ -21,12 +21,14 @@ from trajopt.nlp import (
 from trajopt.random_problems import random_move
 from trajopt.types import SolverState
 
-LINK_RANGE, MAX_SPEED, SEPARATION = 35.0, 1.0, 2.0
-LIMITS = dict(link_range=LINK_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
+TRANSIT_RANGE, MAX_SPEED, SEPARATION = 35.0, 1.0, 2.0
+LIMITS = dict(transit_range=TRANSIT_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
 
 
 def check(trajectory: Trajectory, edges: np.ndarray):
-    return check_trajectory(trajectory, edges, link_range=LINK_RANGE, min_separation=SEPARATION, max_speed=MAX_SPEED)
+    return check_trajectory(
+        trajectory, edges, transit_range=TRANSIT_RANGE, min_separation=SEPARATION, max_speed=MAX_SPEED
+    )
 
 
 def path_length(path: np.ndarray) -> float:

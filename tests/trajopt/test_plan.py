@@ -25,13 +25,15 @@ from trajopt import (
 )
 from trajopt.random_problems import random_move
 
-LINK_RANGE, MAX_SPEED, SEPARATION = 35.0, 1.0, 2.0
-LIMITS = dict(link_range=LINK_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
+TRANSIT_RANGE, MAX_SPEED, SEPARATION = 35.0, 1.0, 2.0
+LIMITS = dict(transit_range=TRANSIT_RANGE, max_speed=MAX_SPEED, min_separation=SEPARATION)
 ONE_EDGE = np.array([[0, 1]])
 
 
-def check(trajectory: Trajectory, edges: np.ndarray, link_range: float = LINK_RANGE):
-    return check_trajectory(trajectory, edges, link_range=link_range, min_separation=SEPARATION, max_speed=MAX_SPEED)
+def check(trajectory: Trajectory, edges: np.ndarray, transit_range: float = TRANSIT_RANGE):
+    return check_trajectory(
+        trajectory, edges, transit_range=transit_range, min_separation=SEPARATION, max_speed=MAX_SPEED
+    )
 
 
 def straight_paths(starts: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
@@ -44,12 +46,12 @@ def straight_paths(starts: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
 def test_two_robots_straight_meets_closed_form_and_stays_linked() -> None:
     starts = np.array([[0.0, 0.0], [30.0, 0.0]])
     targets = np.array([[20.0, 10.0], [45.0, 25.0]])
-    result = solve_straight(starts, targets, ONE_EDGE, link_range=LINK_RANGE, max_speed=MAX_SPEED)
+    result = solve_straight(starts, targets, ONE_EDGE, transit_range=TRANSIT_RANGE, max_speed=MAX_SPEED)
     assert isinstance(result, Trajectory)
     assert result.duration == pytest.approx(straight_closed_form(starts, targets, MAX_SPEED), rel=1e-6)
     assert result.duration == pytest.approx(np.hypot(15.0, 25.0), rel=1e-6)
     verdict = check(result, ONE_EDGE)
-    assert verdict.ok and verdict.max_edge <= LINK_RANGE
+    assert verdict.ok and verdict.max_edge <= TRANSIT_RANGE
 
     plan = plan_motion(starts, straight_paths(starts, targets), ONE_EDGE, **LIMITS)
     assert plan.method == "straight" and plan.failure is None
@@ -82,7 +84,7 @@ DETOUR_PATHS = [
 
 def test_detour_naive_synchronous_motion_breaks_the_link() -> None:
     naive = synchronous_trajectory(DETOUR_PATHS, MAX_SPEED)
-    verdict = check(naive, ONE_EDGE, link_range=DETOUR_RANGE)
+    verdict = check(naive, ONE_EDGE, transit_range=DETOUR_RANGE)
     assert not verdict.ok and verdict.max_edge > DETOUR_RANGE
 
 
@@ -90,11 +92,11 @@ def test_detour_naive_synchronous_motion_breaks_the_link() -> None:
 def test_detour_optimised_timing_keeps_the_link(method: str) -> None:
     starts = np.array([path[0] for path in DETOUR_PATHS])
     plan = plan_motion(
-        starts, DETOUR_PATHS, ONE_EDGE, link_range=DETOUR_RANGE, max_speed=MAX_SPEED,
+        starts, DETOUR_PATHS, ONE_EDGE, transit_range=DETOUR_RANGE, max_speed=MAX_SPEED,
         min_separation=SEPARATION, config=TrajOptConfig(method=method),
     )
     assert plan.method == method and plan.failure is None
-    verdict = check(plan.trajectory, ONE_EDGE, link_range=DETOUR_RANGE)
+    verdict = check(plan.trajectory, ONE_EDGE, transit_range=DETOUR_RANGE)
     assert verdict.ok and verdict.max_edge <= DETOUR_RANGE + 1e-6
     assert path_deviation(plan.trajectory, DETOUR_PATHS) < 1e-6
     # the long way round (90 units) at full speed is the best any timing can do
@@ -112,7 +114,7 @@ def test_unconnected_targets_give_a_typed_failure_and_a_connected_prefix() -> No
     assert plan.failure.stage == "input" and "targets not connected" in plan.failure.reason
     assert plan.method == "fallback:prefix"
     verdict = check(plan.trajectory, ONE_EDGE)
-    assert verdict.ok and verdict.max_edge == pytest.approx(LINK_RANGE, abs=1e-6)  # went as far as the link allows
+    assert verdict.ok and verdict.max_edge == pytest.approx(TRANSIT_RANGE, abs=1e-6)  # went as far as the link allows
 
 
 def test_impossible_transit_fails_in_the_nlp_then_falls_back_connected() -> None:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import planner.baselines  # noqa: F401  (registers the baselines)
+from core.comm import DiscModel
 from planner.baselines.population import PopulationPlanner
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
@@ -67,7 +68,7 @@ def test_population_never_executes_a_disconnected_member():
     assert summary.connectivity_violations == 0
     assert episode.planner.invalid_members > 0  # the population did contain broken members
     for positions, plan in plans:
-        assert is_connected(plan.targets, plan.link_range)
+        assert is_connected(plan.targets, DiscModel(plan.link_range))
         assert len(plan.tree_edges) == len(positions) - 1
         assert np.all(edge_lengths(plan.targets, plan.tree_edges) <= plan.link_range + 1e-9)
         assert np.all(edge_lengths(positions, plan.tree_edges) <= plan.link_range + 1e-9)
@@ -85,7 +86,7 @@ def test_population_picks_a_connected_member_even_when_most_are_not(seed):
     positions = np.array([[50.0, 64.0], [50.0 + planner.link_range, 64.0], [50.0 + 2 * planner.link_range, 64.0]])
     plan = planner.plan(belief, positions)
     assert planner.invalid_members > 0
-    assert is_connected(plan.targets, planner.link_range + 1e-9)
+    assert is_connected(plan.targets, DiscModel(planner.link_range + 1e-9))
 
 
 def test_frontier_disconnects_on_a_map_built_to_make_it():
@@ -107,7 +108,7 @@ def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
     for _, plan in plans:
         # The base is a node of the network: the pack with it is connected at every plan
         # (any connected pack of N meets "each robot within N link ranges of the base").
-        assert is_connected(np.vstack([plan.targets, base]), plan.link_range + 1e-9)
+        assert is_connected(np.vstack([plan.targets, base]), DiscModel(plan.link_range + 1e-9))
     assert summary.coverage_final < 0.9  # the 200x200 map reaches past what a tethered pack can see
 
 
