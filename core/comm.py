@@ -27,8 +27,9 @@ them.
 model links no pair further apart than its ``comm_range``, so the one constraint all
 models share is the distance bound ``|p - q| <= transit_range`` with ``transit_range <
 comm_range`` (``planner.config.Ranges``): necessary for every model, sufficient for the
-disc. The planner's admission (``planner.motion``) and the checker (``trajopt.check``)
-then ask the model itself whether each tree link holds at every sample.
+disc. The planner's admission (``planner.motion``), the checker (``trajopt.check``) and
+the prefix fallback (``trajopt.fallback``) then ask the model itself whether each tree
+link holds at every sample.
 
 **Adding a model** is one class and one line: subclass :class:`CostModel` (implement
 ``costs`` and ``margin_of``; override ``pair_costs`` or ``linked`` only for speed), give

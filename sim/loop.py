@@ -252,6 +252,7 @@ class Episode:
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,  # type: ignore[attr-defined]
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
+            model=self.comm_model,
         )  # fmt: skip
         self._previous_motion = motion
         if interrupt.requested():  # ipopt caught the Ctrl-C and reported a failed solve

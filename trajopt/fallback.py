@@ -5,7 +5,9 @@ along its own path, all arriving at once), cut at the first instant a tree link
 would leave range or two robots would come too close. Between the schedule's
 knots every robot moves linearly, so each edge distance and each pair distance is
 a quadratic in time there; the cut is the exact first root, found in closed form,
-not by sampling. The pack stops part way, connected, and the caller replans.
+not by sampling. The pack stops part way, connected, and the caller replans. Given
+a comm model, the prefix also ends before the first sampled instant at which the
+model drops a tree link (only a model stricter than the distance bound ever does).
 
 ``halt``: every robot stays at its start; connected whenever the starts are.
 """
@@ -15,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from core.comm import CommModel
 from core.types import Edges, Points2D
 from trajopt.paths import synchronous_trajectory
 from trajopt.types import Trajectory
@@ -53,13 +56,51 @@ def _first_entry(start: npt.NDArray[np.float64], end: npt.NDArray[np.float64], l
 
 
 def connected_prefix(
-    paths: list[Points2D], tree_edges: Edges, *, transit_range: float, max_speed: float, min_separation: float
+    paths: list[Points2D],
+    tree_edges: Edges,
+    *,
+    transit_range: float,
+    max_speed: float,
+    min_separation: float,
+    model: CommModel | None = None,
 ) -> Trajectory:
     """The longest prefix of the synchronous schedule that stays connected and separated.
 
     Assumes the starts are connected and separated; returns a duration-0 trajectory
-    when the very first motion would break that.
+    when the very first motion would break that. Given a comm model, the prefix is also
+    cut before the first of ``MODEL_SAMPLES`` sampled instants at which the model drops a
+    tree link that held at the start (the disc never does below R_c: its cut is the
+    exact one above).
     """
+    prefix = _distance_prefix(paths, tree_edges, transit_range, max_speed, min_separation)
+    return prefix if model is None else _model_prefix(prefix, tree_edges, model)
+
+
+MODEL_SAMPLES = 500
+"""Instants at which a prefix is checked under the comm model (as ``check.DEFAULT_SAMPLES``)."""
+
+
+def _model_prefix(trajectory: Trajectory, tree_edges: Edges, model: CommModel) -> Trajectory:
+    """``trajectory`` cut at the last sample before the model drops a tree link that held at the start."""
+    edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
+    if trajectory.duration <= 0.0 or len(edges) == 0:
+        return trajectory
+    times = np.unique(np.concatenate([trajectory.times, np.linspace(0.0, trajectory.duration, MODEL_SAMPLES)]))
+    positions = trajectory.positions_at(times)
+    linked = model.linked(positions[:, edges[:, 0]].reshape(-1, 2), positions[:, edges[:, 1]].reshape(-1, 2))
+    dropped = np.flatnonzero((~linked.reshape(len(times), len(edges)) & linked[: len(edges)]).any(axis=1))
+    if len(dropped) == 0:
+        return trajectory
+    stop = times[dropped[0] - 1]  # the sample before; sample 0 holds every link it is asked about
+    kept = trajectory.times[trajectory.times < stop]
+    cut = np.concatenate([kept, [stop]])
+    return Trajectory(cut, trajectory.positions_at(cut))
+
+
+def _distance_prefix(
+    paths: list[Points2D], tree_edges: Edges, transit_range: float, max_speed: float, min_separation: float
+) -> Trajectory:
+    """The synchronous schedule cut exactly before its first link beyond ``transit_range`` or near miss."""
     schedule = synchronous_trajectory(paths, max_speed)
     edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
     first, second = np.triu_indices(schedule.robots, k=1)

@@ -8,6 +8,7 @@ from typing import TypedDict
 
 import numpy as np
 
+from core.comm import CommModel
 from core.types import Edges, Points2D
 from trajopt.check import check_trajectory
 from trajopt.decompose import solve_decomposed
@@ -28,6 +29,7 @@ def plan_motion(
     min_separation: float,
     config: TrajOptConfig = TrajOptConfig(),
     warm_start: MotionPlan | None = None,
+    model: CommModel | None = None,
 ) -> MotionPlan:
     """Time the pack's motion along its paths so every tree link stays in range.
 
@@ -57,6 +59,9 @@ def plan_motion(
         min_separation: 2 * radius + clearance [map units].
         config: solver settings.
         warm_start: a previous plan whose NLP solution seeds this solve.
+        model: the comm model; when given, every check also asks it whether each tree link
+            that holds at the start holds throughout (``check_trajectory``), and the prefix
+            fallback is cut before the model drops one. The NLPs keep the distance bound only.
 
     Returns:
         The plan; ``failure`` is set whenever a fallback was used.
@@ -69,7 +74,7 @@ def plan_motion(
     targets = np.stack([path[-1] for path in paths])
     check = partial(
         check_trajectory, tree_edges=edges, transit_range=transit_range, min_separation=min_separation,
-        step=config.check_step, max_speed=max_speed, tolerance=config.tolerance,
+        step=config.check_step, max_speed=max_speed, tolerance=config.tolerance, model=model,
     )
 
     def finish(trajectory: Trajectory, method: str, failure: SolveFailure | None = None,
@@ -103,7 +108,7 @@ def plan_motion(
             )
 
     prefix = connected_prefix(
-        paths, edges, transit_range=transit_range, max_speed=max_speed, min_separation=min_separation
+        paths, edges, transit_range=transit_range, max_speed=max_speed, min_separation=min_separation, model=model
     )
     if prefix.duration > 0.0 and check(prefix).ok:
         reached = np.allclose(prefix.positions[-1], targets)

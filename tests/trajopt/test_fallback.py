@@ -72,3 +72,21 @@ def test_the_prefix_keeps_everything_and_is_the_longest_that_does(seed: int, rob
         links = np.linalg.norm(later[edges[:, 0]] - later[edges[:, 1]], axis=1)
         gaps = np.linalg.norm(later[:, None] - later[None], axis=2)[np.triu_indices(robots, k=1)]
         assert links.max() > TRANSIT_RANGE or gaps.min() < SEPARATION
+
+
+def test_the_prefix_stops_before_the_comm_model_drops_a_link_it_started_with():
+    """Within a distance bound the model does not honour (as no run uses), the prefix is cut
+    at the last sample the model still links; with the disc below R_c nothing changes."""
+    from core.comm import DiscModel
+
+    paths = [np.array([[0.0, 0.0]]), np.array([[10.0, 0.0], [30.0, 0.0]])]
+    edges = np.array([[0, 1]])
+    plain = connected_prefix(paths, edges, transit_range=40.0, max_speed=1.0, min_separation=1.0)
+    cut = connected_prefix(paths, edges, transit_range=40.0, max_speed=1.0, min_separation=1.0, model=DiscModel(25.0))
+    assert plain.duration == pytest.approx(20.0)
+    assert 14.9 < cut.duration <= 15.0 and cut.position(cut.duration)[1, 0] <= 25.0
+    samples = cut.positions_at(np.linspace(0.0, cut.duration, 200))
+    assert np.all(DiscModel(25.0).linked(samples[:, 0], samples[:, 1]))
+    same = connected_prefix(paths, edges, transit_range=40.0, max_speed=1.0, min_separation=1.0, model=DiscModel(41.0))
+    np.testing.assert_array_equal(same.times, plain.times)
+    np.testing.assert_array_equal(same.positions, plain.positions)
