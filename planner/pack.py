@@ -64,6 +64,7 @@ from dataclasses import replace
 import numpy as np
 import numpy.typing as npt
 
+from core.comm import CommModel
 from core.nodes import ExternalNode
 from core.types import Points2D
 from planner.belief import BeliefMap
@@ -107,9 +108,7 @@ class PackPlanner:
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
-        self._roadmaps = RoadmapCache(
-            spec.robot_radius + config.clearance, spec.robot_radius, config.simplify_tolerance
-        )
+        self._roadmaps = RoadmapCache(self.placement.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
 
     @property
     def link_range(self) -> float:
@@ -127,9 +126,14 @@ class PackPlanner:
         return self.placement.step_radius
 
     @property
-    def spacing(self) -> float:
-        """Least distance between two targets: 2 * radius + clearance [map units]."""
-        return self.placement.spacing
+    def min_separation(self) -> float:
+        """``Ranges.min_separation``: the least distance between two targets [map units]."""
+        return self.placement.min_separation
+
+    @property
+    def comm_model(self) -> CommModel:
+        """The comm model the plan's links are judged by."""
+        return self.placement.comm_model
 
     @property
     def blacklist(self) -> Blacklist:
@@ -175,7 +179,7 @@ class PackPlanner:
             return None
         earlier, paths, edges = self._history.pop()
         move = retreat_move(
-            round_.positions, earlier, paths, self.transit_range, self.spec.comm_range, self.spacing, edges
+            round_.positions, earlier, paths, self.transit_range, self.comm_model, self.min_separation, edges
         )
         if move is None:
             self._history.clear()  # an older move does not start where the pack stands now
@@ -265,14 +269,14 @@ class PackPlanner:
         if convoy:
             # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
             chain = best_chain(round_.positions, round_.distances, leader, goal.point, self.transit_range)
-            move = convoy_move(chain, self.step_radius, self.spacing, round_.positions)
+            move = convoy_move(chain, self.step_radius, self.min_separation, round_.positions)
             if move is not None and chain.order[0] != leader:  # another head strings them all
                 goal.leader = leader = chain.order[0]
                 goal.best, goal.stall = path_length(chain.trails[0]), 0
                 debug["leader_path"] = chain.trails[0]
             self.motion = "convoy"
             if move is None:
-                move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.spacing)
+                move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
                 self.motion = "gather"
             if move is not None:
                 return self.placement.package_move(round_, leader, move, debug)

@@ -46,7 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.types import Point2D, Points2D
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.gain import metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
@@ -85,26 +85,28 @@ class Placement:
     def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
         self.config = config
         self.spec = spec
+        self.ranges = Ranges.of(config, spec)
+        self.comm_model = spec.model()  # the disc needs no obstacles; issue 15's models will get the known ones
 
     @property
     def link_range(self) -> float:
-        """R_c * (1 - margin): the longest link a plan contains [map units]."""
-        return self.spec.link_range(self.config.margin)
+        """``Ranges.link_range``: the longest link a plan contains [map units]."""
+        return self.ranges.link_range
 
     @property
     def transit_range(self) -> float:
-        """R_c * (1 - transit_margin): the longest a link may get while the pack moves [map units]."""
-        return self.spec.comm_range * (1.0 - self.config.transit_margin)
+        """``Ranges.transit_range``: the longest a link may get while the pack moves [map units]."""
+        return self.ranges.transit_range
 
     @property
     def step_radius(self) -> float:
-        """Radius of the start robot's candidate circle and the leader's hop [map units]."""
-        return self.config.step_radius if self.config.step_radius is not None else self.spec.comm_range
+        """``Ranges.step_radius``: the start robot's candidate circle and the leader's hop [map units]."""
+        return self.ranges.step_radius
 
     @property
-    def spacing(self) -> float:
-        """Least distance between two targets: 2 * radius + clearance [map units]."""
-        return 2 * self.spec.robot_radius + self.config.clearance
+    def min_separation(self) -> float:
+        """``Ranges.min_separation``: the least distance between two targets [map units]."""
+        return self.ranges.min_separation
 
     # ---- Algorithms 1 and 2 ----
 
@@ -175,7 +177,7 @@ class Placement:
 
     def _walk(self, round_: Round, root: int, mode: str, **debug: Debug) -> PackPlan | None:
         """Algorithm 2: the DFS from ``root`` (already assigned) places every other vertex."""
-        order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
+        order, parent = spanning_tree(round_.positions, root, self.link_range, self.comm_model)
         round_.following = mode == "frontier"
         parent = parent.copy()
         for child in order[1:]:
@@ -198,7 +200,7 @@ class Placement:
         round_.reset()
         here = round_.positions
         round_.assign(root, here[root], here[root][None].copy())
-        order, parent = spanning_tree(here, root, self.link_range, self.spec.comm_range)
+        order, parent = spanning_tree(here, root, self.link_range, self.comm_model)
         longest = self.link_range
         for child in (int(c) for c in order[1:]):
             round_.parent[child] = int(parent[child])
@@ -227,7 +229,7 @@ class Placement:
             waiting = waiting[waiting != child]
             for (spot, spot_path), strict in (((target, path), True), (stay, True), (stay, False)):
                 # keep clear of the robots still to be placed too: they may have to stay
-                clear_of_waiting = np.all(np.linalg.norm(here[waiting] - spot, axis=1) >= self.spacing)
+                clear_of_waiting = np.all(np.linalg.norm(here[waiting] - spot, axis=1) >= self.min_separation)
                 if (
                     np.linalg.norm(spot - goal) <= limit
                     and self._spaced(round_, spot[None])[0]
@@ -326,7 +328,8 @@ class Placement:
             round_.motions[parent] if parent is not None else None,
             placed,
             self.transit_range,
-            self.spacing,
+            self.min_separation,
+            self.comm_model,
         )
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
@@ -335,12 +338,12 @@ class Placement:
         return round_.roadmap.segments_clear(np.repeat(start, len(points), axis=0), points)
 
     def _spaced(self, round_: Round, points: Points2D) -> npt.NDArray[np.bool_]:
-        """``(M,)`` True where a point keeps ``spacing`` from every target assigned so far."""
+        """``(M,)`` True where a point keeps ``min_separation`` from every target assigned so far."""
         taken = round_.targets[round_.assigned]
         if len(taken) == 0:
             return np.ones(len(points), dtype=bool)
         gaps = np.linalg.norm(points[:, None, :] - taken[None], axis=2)
-        return np.all(gaps >= self.spacing, axis=1)
+        return np.all(gaps >= self.min_separation, axis=1)
 
     # ---- packaging ----
 
@@ -367,7 +370,7 @@ class Placement:
     ) -> PackPlan:
         """Every robot stays where it is; the tree's links stay as long as they are."""
         if order is None or parent is None:
-            order, parent = spanning_tree(round_.positions, root, self.link_range, self.spec.comm_range)
+            order, parent = spanning_tree(round_.positions, root, self.link_range, self.comm_model)
         edges = tree_edges(order, parent)
         round_.targets = round_.positions.copy()
         round_.paths = [position[None].copy() for position in round_.positions]

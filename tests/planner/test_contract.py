@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import connected_components
 import planner.baselines  # noqa: F401  (registers the baselines)
 from core.nodes import ExternalNode, Fixed, Waypoints
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.graph import edge_lengths
 from planner.interface import MODES, PackPlan, known_planners, make_planner
 from tests.planner.test_pack import pack_positions
@@ -116,7 +116,7 @@ def test_every_registered_planner_is_checked() -> None:
 def test_every_plan_keeps_the_contract(name: str, seed: int, count: int, known_share: float) -> None:
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
-    positions = pack_positions(rng, occupied, count, SPEC.link_range(CONFIG.margin))
+    positions = pack_positions(rng, occupied, count, Ranges.of(CONFIG, SPEC).link_range)
     assume(positions is not None)
     belief = known_belief(occupied, rng.random(occupied.shape) < known_share)
     planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(seed))
@@ -140,7 +140,7 @@ def test_every_plan_keeps_a_fixed_external_node_in_its_tree(name: str, seed: int
     every plan that its round left the node where it was)."""
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
-    vertices = pack_positions(rng, occupied, count + 1, SPEC.link_range(CONFIG.margin))
+    vertices = pack_positions(rng, occupied, count + 1, Ranges.of(CONFIG, SPEC).link_range)
     assume(vertices is not None)
     positions, station = vertices[:-1], vertices[-1]  # the node: one more member of a connected pack
     base = ExternalNode("base", Fixed((float(station[0]), float(station[1]))))

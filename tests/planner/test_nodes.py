@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from core.nodes import ExternalNode, Fixed
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.gain import VisibilityGain
 from planner.graph import edge_lengths
 from planner.pack import PackPlanner
@@ -25,7 +25,7 @@ from tests.planner.worlds import grid_scan, known_belief, random_boxes
 
 SPEC = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0)
 CONFIG = PlannerConfig()
-LINK = SPEC.link_range(CONFIG.margin)
+LINK = Ranges.of(CONFIG, SPEC).link_range
 
 
 def _round(belief: BeliefMap, vertices: np.ndarray, node_count: int) -> Round:
