@@ -340,10 +340,11 @@ def retreat_move(
         order, parent = spanning_tree(positions, 0, transit_range, comm_range)
         edges = tree_edges(order, parent)
     samples = np.stack([synchronous_samples(p) for p in paths])  # (N, S, 2)
-    # going back to where the pack stood may restore a link or a gap it had there
+    # going back to where the pack stood may restore a link it had there, but never a gap
+    # below the spacing (the trajectory stage refuses targets closer than the robots stand now)
     gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
     np.einsum("iis->is", gaps)[:] = np.inf
-    allowed = np.minimum(spacing, np.minimum(gaps[..., 0], gaps[..., -1]))
+    allowed = np.minimum(spacing, gaps[..., 0])
     if np.any(gaps.min(axis=2) < allowed - 1e-9):
         return None
     for up, down in edges:

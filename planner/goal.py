@@ -46,6 +46,8 @@ class FrontierGoal:
         best: the leader's shortest remaining distance so far [map units].
         stall: iterations since that distance last shrank by ``PROGRESS``.
         exhausted: every reachable goal failed again on an unchanged map.
+        failed: the last goal given up was failed (not explored); the DFS then does not
+            take over again before another goal was tried (no dfs/frontier flapping).
     """
 
     def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
@@ -57,6 +59,7 @@ class FrontierGoal:
         self.best = np.inf
         self.stall = 0
         self.exhausted = False
+        self.failed = False
         self._forgiven_at: int | None = None  # known cells when the blacklist was last cleared
 
     def choose(self, round_: Round, known: int | None) -> bool:
@@ -92,6 +95,7 @@ class FrontierGoal:
         leader, goal = np.unravel_index(flat, distance.shape)
         self.leader, self.point = int(leader), points[goal].copy()
         self.best, self.stall = float(distance[leader, goal]), 0
+        self.failed = False
         round_.record(self.leader, points, visibility, metric[leader], reachable[leader])
         return True
 
@@ -105,7 +109,7 @@ class FrontierGoal:
             max(cols - GOAL_FRONTIER_RADIUS, 0) : cols + GOAL_FRONTIER_RADIUS + 1,
         ]
         if not near.any():
-            self.point = None  # explored on the way: a success
+            self.point, self.failed = None, False  # explored on the way: a success
             return
         if remaining < self.best - PROGRESS:
             self.best, self.stall = remaining, 0
@@ -113,5 +117,10 @@ class FrontierGoal:
             self.stall += 1
         failed = remaining <= GOAL_REACHED or not np.isfinite(remaining) or self.stall >= self.config.stall_iterations
         if failed:
-            self.blacklist.fail(self.point)
-            self.point = None
+            self.fail()
+
+    def fail(self) -> None:
+        """Count one failed attempt at the goal and give it up (the planner then chooses again)."""
+        assert self.point is not None
+        self.blacklist.fail(self.point)
+        self.point, self.failed = None, True

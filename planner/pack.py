@@ -80,6 +80,13 @@ groups: a wall between two linked robots, not a corner the path goes round."""
 HISTORY = 40
 """How many past moves the pack remembers to walk back out of a tether [iterations]."""
 
+REPEAT = 1.0
+"""Two moves are the same when every robot's start and target are this close [map units]
+(a few times the tracking error of a robot that followed its trajectory)."""
+
+REPLANS = 8
+"""How many times one call plans again after proposing a repeated move, before it holds."""
+
 
 class PackPlanner:
     """The paper's planner; keeps its mode, stall counter and frontier goal between calls.
@@ -100,6 +107,7 @@ class PackPlanner:
         self._last_known: int | None = None
         self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
         self._retreated = False
+        self._moves: list[tuple[Points2D, Points2D]] = []  # (starts, targets) since the known cells grew
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
@@ -156,14 +164,56 @@ class PackPlanner:
             roadmap.distances_from(vertices),
             node_count=len(nodes),
         )
-        self._retreated = False
-        self.motion = "dfs"
-        plan = self._plan(round_)
-        if plan.termination is None and still(plan, vertices):
-            plan = self._unstick(round_, plan)
+        plan = self._plan_once(round_)
+        for _ in range(REPLANS):
+            if plan.termination is not None or not self._repeats(vertices, plan):
+                break
+            self._escalate()
+            plan = self._plan_once(round_)
+        else:
+            if plan.termination is None and self._repeats(vertices, plan):
+                self.motion = "hold"
+                plan = self.placement.hold(round_, 0, plan.mode, None)
+        if plan.termination is None and not _separated(plan.targets, vertices, self.spacing):
+            self.motion = "hold"  # never hand the trajectory stage targets it would refuse
+            plan = self.placement.hold(round_, 0, plan.mode, None)
+        if not still(plan, vertices):
+            self._moves.append((vertices.copy(), plan.targets.copy()))
         if not len(nodes) and not self._retreated and not still(plan, positions):  # a hold has nothing to undo
             self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
         return _robots_only(plan, vertices, len(positions)) if len(nodes) else plan
+
+    def _plan_once(self, round_: Round) -> PackPlan:
+        """One attempt: Algorithms 1-3, then ``_unstick`` if nobody would move."""
+        self._retreated = False
+        self.motion = "dfs"
+        plan = self._plan(round_)
+        if plan.termination is None and still(plan, round_.positions):
+            plan = self._unstick(round_, plan)
+        return plan
+
+    def _repeats(self, vertices: Points2D, plan: PackPlan) -> bool:
+        """True when ``plan`` is a move already made from here since the known cells last grew.
+
+        **Liveness.** The belief has not changed since then and the pack stands where it stood,
+        so the move can only lead where it led before, and the pack would cycle (a move the
+        trajectory stage refused, a chain hop and the retreat that undoes it, ...).
+        """
+        if still(plan, vertices):
+            return False
+        return any(
+            np.abs(start - vertices).max() <= REPEAT and np.abs(end - plan.targets).max() <= REPEAT
+            for start, end in self._moves
+        )
+
+    def _escalate(self) -> None:
+        """The next plan must differ: the frontier goal counts one failure and is given up (the
+        next attempt chooses another, or the same one until it is blacklisted, and the
+        blacklist ends in "done"); in DFS mode the stall rule hands over to Algorithm 3."""
+        if self.goal.point is not None:
+            self.goal.fail()
+        else:
+            self._stall = self.config.stall_iterations
 
     def _retreat(self, round_: Round) -> ConvoyMove | None:
         """Undo the latest move still on record (``convoy.retreat_move``), forgetting it."""
@@ -183,12 +233,15 @@ class PackPlanner:
         if self.goal.point is not None:
             self.goal.review(round_)
         if self.goal.point is None:
-            plan, best_visibility = self.placement.dfs_plan(round_)
-            # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
-            enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
-            if best_visibility >= enough and self._stall < self.config.stall_iterations:
-                self._travelling = False
-                return plan
+            # after a failed goal the next goal is chosen at once: the DFS that led to the
+            # frontier mode would only lead back to it (no dfs/frontier flapping)
+            if not self.goal.failed or not self._travelling:
+                plan, best_visibility = self.placement.dfs_plan(round_)
+                # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
+                enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
+                if best_visibility >= enough and self._stall < self.config.stall_iterations:
+                    self._travelling = False
+                    return plan
             self._travelling = True
             self._stall = 0
             round_.reset()
@@ -234,6 +287,8 @@ class PackPlanner:
         grew = self._last_known is None or known > self._last_known
         self._stall = 0 if grew else self._stall + 1
         self._last_known = known
+        if grew:
+            self._moves.clear()  # a changed map may make an old move lead somewhere new
 
     # ---- Algorithm 3 ----
 
@@ -272,17 +327,20 @@ class PackPlanner:
                 self.motion = "gather"
             if move is not None:
                 return self.placement.package_move(round_, leader, move, debug)
-            # No chain and no gather. If a robot is linked through a wall it cannot walk round
-            # (no path within TETHER times the transit range), walk the last moves back.
+        if convoy_first:
+            plan = self._chain_plan(round_, leader, route, debug)
+            if plan is not None:
+                return plan
+        if convoy:
+            # Nothing moves the pack forward. If a robot is linked through a wall it cannot walk
+            # round (no path within TETHER times the transit range), walk the last moves back.
+            # Only now: a retreat from where the chain can still hop would be undone by that hop
+            # on the next iteration (a two-iteration cycle that wedged the office of issue #11).
             joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
             move = None if joined else self._retreat(round_)
             if move is not None:
                 self.motion = "retreat"
                 return self.placement.package_move(round_, leader, move, debug)
-        if convoy_first:
-            plan = self._chain_plan(round_, leader, route, debug)
-            if plan is not None:
-                return plan
         return self.placement.contract(round_, leader, "frontier", **debug)
 
     def _chain_plan(
@@ -298,6 +356,17 @@ class PackPlanner:
             if plan is not None:
                 return plan
         return None
+
+
+def _separated(targets: Points2D, starts: Points2D, spacing: float) -> bool:
+    """True when every two targets are at least ``spacing`` apart, or as far as they start if
+    that is less (the trajectory stage's own test, which allows 1e-6 of float slack, is laxer)."""
+    if len(targets) < 2:
+        return True
+    first, second = np.triu_indices(len(targets), k=1)
+    gap = np.linalg.norm(targets[first] - targets[second], axis=1)
+    start = np.linalg.norm(starts[first] - starts[second], axis=1)
+    return bool(np.all(gap >= np.minimum(spacing, start) - 1e-9))
 
 
 def _robots_only(plan: PackPlan, vertices: Points2D, count: int) -> PackPlan:

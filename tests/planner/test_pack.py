@@ -144,9 +144,26 @@ def test_frontier_mode_when_coverage_stalls() -> None:
     belief = BeliefMap.empty(200, 200)
     positions = np.array([[100.0, 100.0], [120.0, 100.0]])
     planner = PackPlanner(CONFIG, SPEC)
-    modes = [planner.plan(belief, positions).mode for _ in range(CONFIG.stall_iterations + 1)]
+    modes = []
+    for _ in range(CONFIG.stall_iterations + 1):  # the robots follow every plan; the map never grows
+        plan = planner.plan(belief, positions)
+        modes.append(plan.mode)
+        positions = plan.targets
     assert modes[:-1] == ["dfs"] * CONFIG.stall_iterations  # V is high everywhere...
     assert modes[-1] in ("frontier", "done")  # ...but nothing new was learnt for K iterations
+
+
+def test_a_refused_move_is_not_proposed_again() -> None:
+    """The robots did not move (the trajectory stage refused the plan) and the map did not
+    grow: the next plan is another one, here Algorithm 3 at once instead of after K iterations."""
+    belief = BeliefMap.empty(200, 200)
+    positions = np.array([[100.0, 100.0], [120.0, 100.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    first = planner.plan(belief, positions)
+    second = planner.plan(belief, positions)
+    assert first.mode == "dfs" and not np.allclose(first.targets, positions)
+    assert not np.allclose(second.targets, first.targets, atol=1.0)
+    assert second.mode in ("frontier", "done")
 
 
 def boxed_in_belief(outside_patch: bool) -> BeliefMap:
