@@ -84,8 +84,8 @@ REPEAT = 1.0
 """Two moves are the same when every robot's start and target are this close [map units]
 (a few times the tracking error of a robot that followed its trajectory)."""
 
-REPLANS = 8
-"""How many times one call plans again after proposing a repeated move, before it holds."""
+REPLANS = 4
+"""How many times one call plans again after a futile plan (``_futile``), before it holds."""
 
 
 class PackPlanner:
@@ -166,12 +166,12 @@ class PackPlanner:
         )
         plan = self._plan_once(round_)
         for _ in range(REPLANS):
-            if plan.termination is not None or not self._repeats(vertices, plan):
+            if not self._futile(vertices, plan):
                 break
             self._escalate()
             plan = self._plan_once(round_)
         else:
-            if plan.termination is None and self._repeats(vertices, plan):
+            if self._futile(vertices, plan) and not still(plan, vertices):
                 self.motion = "hold"
                 plan = self.placement.hold(round_, 0, plan.mode, None)
         if plan.termination is None and not _separated(plan.targets, vertices, self.spacing):
@@ -191,6 +191,19 @@ class PackPlanner:
         if plan.termination is None and still(plan, round_.positions):
             plan = self._unstick(round_, plan)
         return plan
+
+    def _futile(self, vertices: Points2D, plan: PackPlan) -> bool:
+        """True when ``plan`` cannot help: a repeated move (``_repeats``), or no motion at all.
+
+        A hold scans nothing new, so the next call would see the same map and positions and
+        hold again: with a frontier goal the goal fails at once (not after K held iterations)
+        and the next goal is tried; in DFS mode the stall rule hands over to Algorithm 3 at once.
+        """
+        if plan.termination is not None:
+            return False
+        if still(plan, vertices):
+            return self.goal.point is not None or self._stall < self.config.stall_iterations
+        return self._repeats(vertices, plan)
 
     def _repeats(self, vertices: Points2D, plan: PackPlan) -> bool:
         """True when ``plan`` is a move already made from here since the known cells last grew.
@@ -331,17 +344,23 @@ class PackPlanner:
             plan = self._chain_plan(round_, leader, route, debug)
             if plan is not None:
                 return plan
-        if convoy:
-            # Nothing moves the pack forward. If a robot is linked through a wall it cannot walk
-            # round (no path within TETHER times the transit range), walk the last moves back.
-            # Only now: a retreat from where the chain can still hop would be undone by that hop
-            # on the next iteration (a two-iteration cycle that wedged the office of issue #11).
-            joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
-            move = None if joined else self._retreat(round_)
-            if move is not None:
-                self.motion = "retreat"
-                return self.placement.package_move(round_, leader, move, debug)
-        return self.placement.contract(round_, leader, "frontier", **debug)
+        # Nothing moves the pack forward. If a robot is linked through a wall it cannot walk
+        # round (no path within TETHER times the transit range), walk the last moves back;
+        # otherwise draw in, and walk back only if that moves nobody either. Only now: a
+        # retreat from where the chain can still hop would be undone by that hop on the next
+        # iteration (a two-iteration cycle that wedged the office of issue #11). A retreat
+        # that leads back to a place the pack already moved on from is refused as a repeat
+        # (``_repeats``), so walking back and forth cannot cycle either.
+        joined = not convoy or path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
+        if not joined and (move := self._retreat(round_)) is not None:
+            self.motion = "retreat"
+            return self.placement.package_move(round_, leader, move, debug)
+        plan = self.placement.contract(round_, leader, "frontier", **debug)
+        if convoy and joined and still(plan, round_.positions) and (move := self._retreat(round_)) is not None:
+            self.motion = "retreat"
+            return self.placement.package_move(round_, leader, move, debug)
+        self.motion = "contract"
+        return plan
 
     def _chain_plan(
         self, round_: Round, leader: int, route: Points2D, debug: dict[str, Debug]
