@@ -119,3 +119,37 @@ def test_no_reachable_frontier_is_said_only_when_true_and_a_flat_dfs_hands_over_
         assert not unknown.any(), f"{np.count_nonzero(unknown)} footprint-reachable cells never seen"
     # K: the DFS never goes on for more than K iterations in which the known cells stay flat
     assert longest_flat_dfs <= config.stall_iterations
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9))
+def test_a_refused_plan_is_never_proposed_again_unchanged(seed, count, boxes):
+    """Every other plan is refused (the robots stay where they are, as after the trajectory
+    stage's halt); the plan after a refused one is never the same move again, and no plan
+    ever has two targets closer than the spacing (or than the two robots already stand)."""
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, SIZE, SIZE, boxes, size=36)
+    clearance = _clearance(occupied)
+    starts = _starts(clearance, count, rng)
+    if starts is None:
+        return
+    planner = PackPlanner(PlannerConfig(), PackSpec(COMM, SENSING, RADIUS))
+    belief = BeliefMap.empty(SIZE, SIZE)
+    positions = starts.copy()
+    for _iteration in range(12):
+        belief.apply_scan(grid_scan(occupied, positions, SENSING))
+        refused = planner.plan(belief, positions)
+        if refused.termination is not None:
+            break
+        again = planner.plan(belief, positions)  # same map, same positions: the move was refused
+        for plan in (refused, again):
+            gaps = np.linalg.norm(plan.targets[:, None] - plan.targets[None], axis=2)
+            now = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+            off = ~np.eye(count, dtype=bool)
+            assert np.all(gaps[off] >= np.minimum(planner.spacing, now[off]) - 1e-9)
+        moved = np.abs(refused.targets - positions).max() > 1e-9
+        if moved and again.termination is None:
+            assert np.abs(again.targets - refused.targets).max() > 1e-9, "a refused move proposed again"
+        if again.termination is not None:
+            break
+        positions = _jump(clearance, again.paths)
