@@ -28,10 +28,25 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   reachable one failed again after the blacklist was cleared on a map that has not changed
   since (``"every reachable frontier failed"``); the plan holds every robot.
 
-Modes do not flap: a frontier goal is kept until it is explored, reached or failed, and
-after it the DFS resumes only when its best candidate sees ``resume_gain``. K =
-``stall_iterations``: an iteration whose known cells did not grow is stalled, and K in a
-row hand the DFS over to Algorithm 3.
+Modes do not flap: a frontier goal is kept until it is explored, reached or failed; after
+an explored one the DFS resumes only when its best candidate sees ``resume_gain``, and after
+a failed one the next goal is chosen at once. K = ``stall_iterations``: an iteration whose
+known cells did not grow is stalled, and K in a row hand the DFS over to Algorithm 3.
+
+**No futile plan (issue #11).** Since the known cells last grew, the planner never proposes
+a move it already made from the same place (``REPEAT``), nor a plan that moves nobody: it
+escalates instead (``_escalate``: the frontier goal counts a failure and another is chosen,
+or the DFS hands over to Algorithm 3 at once) and plans again, up to ``REPLANS`` times,
+then holds. *Why this is live:* with the map and the positions unchanged the planner's
+inputs are the same, so a repeated move can only lead where it led before; a refused
+plan (the trajectory stage halted, nobody moved) is the one-step case, and a move and the
+retreat that undoes it the two-step one. Each escalation spends one failed attempt of a
+goal, goals are finite and blacklisted after ``blacklist_after`` failures, and a blacklist
+that holds every reachable goal ends the run honestly (``"every reachable frontier
+failed"``) unless the map grows meanwhile, which clears the memory of moves. So a pack
+either learns something new or ends, instead of cycling. What it does not prove: that a
+reachable frontier is always *reached* (a goal may be given up when only a longer detour,
+which no move of this planner proposes, would get the pack through).
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -71,7 +86,7 @@ from planner.goal import FrontierGoal
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, fixed_node_positions
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
-from planner.round import Round, still
+from planner.round import Round, separated, still
 
 TETHER = 2.0
 """A pack counts as tethered when no path shorter than this many transit ranges joins its
@@ -174,7 +189,7 @@ class PackPlanner:
             if self._futile(vertices, plan) and not still(plan, vertices):
                 self.motion = "hold"
                 plan = self.placement.hold(round_, 0, plan.mode, None)
-        if plan.termination is None and not _separated(plan.targets, vertices, self.spacing):
+        if plan.termination is None and not separated(plan.targets, vertices, self.spacing):
             self.motion = "hold"  # never hand the trajectory stage targets it would refuse
             plan = self.placement.hold(round_, 0, plan.mode, None)
         if not still(plan, vertices):
@@ -375,17 +390,6 @@ class PackPlanner:
             if plan is not None:
                 return plan
         return None
-
-
-def _separated(targets: Points2D, starts: Points2D, spacing: float) -> bool:
-    """True when every two targets are at least ``spacing`` apart, or as far as they start if
-    that is less (the trajectory stage's own test, which allows 1e-6 of float slack, is laxer)."""
-    if len(targets) < 2:
-        return True
-    first, second = np.triu_indices(len(targets), k=1)
-    gap = np.linalg.norm(targets[first] - targets[second], axis=1)
-    start = np.linalg.norm(starts[first] - starts[second], axis=1)
-    return bool(np.all(gap >= np.minimum(spacing, start) - 1e-9))
 
 
 def _robots_only(plan: PackPlan, vertices: Points2D, count: int) -> PackPlan:

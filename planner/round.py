@@ -146,6 +146,17 @@ def still(plan: PackPlan, positions: Points2D) -> bool:
     return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < 1e-9))
 
 
+def separated(targets: Points2D, starts: Points2D, spacing: float) -> bool:
+    """True when every two targets are at least ``spacing`` apart, or as far as they start if
+    that is less (the trajectory stage's own test, which allows 1e-6 of float slack, is laxer)."""
+    if len(targets) < 2:
+        return True
+    first, second = np.triu_indices(len(targets), k=1)
+    gap = np.linalg.norm(targets[first] - targets[second], axis=1)
+    start = np.linalg.norm(starts[first] - starts[second], axis=1)
+    return bool(np.all(gap >= np.minimum(spacing, start) - 1e-9))
+
+
 def circle(centre: Point2D, radius: float, angles: int) -> Points2D:
     """``(angles, 2)`` points on a circle, the first at 0 deg (the paper's 0, 30, ..., 330 deg)."""
     theta = np.arange(angles) * (2 * np.pi / angles)
