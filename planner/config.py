@@ -70,6 +70,12 @@ class PlannerConfig:
             best candidate sees at least this visibility gain, else the next frontier
             goal is chosen at once (no dfs/frontier flapping on scraps) [fraction of the
             sensor disc, 0..1].
+        refuse_futile: issue #11's no-futile-plan rule (``planner/pack.py``), opt-in: since
+            the known cells last grew, never propose a move already made from the same place
+            nor a plan that moves nobody; escalate (fail the goal, hand the DFS over) and plan
+            again instead. It un-wedges the ``dense-wedge`` and ``office-wedge`` scenarios but
+            makes 14 robots on paper-dense slower and ends some office runs early with
+            "every reachable frontier failed" (README, "Liveness"), so it is off by default.
     """
 
     angles: int = 12
@@ -85,8 +91,10 @@ class PlannerConfig:
     follow: str = "convoy"
     start_robot: str = "max-gain"
     resume_gain: float = 0.05
+    refuse_futile: bool = False
 
     def __post_init__(self) -> None:
+        _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -303,6 +303,7 @@ def retreat_move(
     model: CommModel,
     min_separation: float,
     edges: np.ndarray | None = None,
+    restore_gaps: bool = True,
 ) -> ConvoyMove | None:
     """Undo the previous iteration's motion: every robot walks its last path back to where it started.
 
@@ -342,10 +343,13 @@ def retreat_move(
         order, parent = spanning_tree(positions, 0, transit_range, model)
         edges = tree_edges(order, parent)
     samples = np.stack([synchronous_samples(p) for p in paths])  # (N, S, 2)
-    # going back to where the pack stood may restore a link or a gap it had there
+    # going back to where the pack stood may restore a link it had there; with restore_gaps
+    # also a gap below min_separation it had there, which the trajectory stage (measuring
+    # from where the robots stand now) may refuse, so refuse_futile planners pass False
     gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
     np.einsum("iis->is", gaps)[:] = np.inf
-    allowed = np.minimum(min_separation, np.minimum(gaps[..., 0], gaps[..., -1]))
+    kept = np.minimum(gaps[..., 0], gaps[..., -1]) if restore_gaps else gaps[..., 0]
+    allowed = np.minimum(min_separation, kept)
     if np.any(gaps.min(axis=2) < allowed - 1e-9):
         return None
     for up, down in edges:

@@ -28,10 +28,25 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   reachable one failed again after the blacklist was cleared on a map that has not changed
   since (``"every reachable frontier failed"``); the plan holds every robot.
 
-Modes do not flap: a frontier goal is kept until it is explored, reached or failed, and
-after it the DFS resumes only when its best candidate sees ``resume_gain``. K =
-``stall_iterations``: an iteration whose known cells did not grow is stalled, and K in a
-row hand the DFS over to Algorithm 3.
+Modes do not flap: a frontier goal is kept until it is explored, reached or failed; after
+an explored one the DFS resumes only when its best candidate sees ``resume_gain``, and after
+a failed one the next goal is chosen at once. K = ``stall_iterations``: an iteration whose
+known cells did not grow is stalled, and K in a row hand the DFS over to Algorithm 3.
+
+**No futile plan (issue #11).** Since the known cells last grew, the planner never proposes
+a move it already made from the same place (``REPEAT``), nor a plan that moves nobody: it
+escalates instead (``_escalate``: the frontier goal counts a failure and another is chosen,
+or the DFS hands over to Algorithm 3 at once) and plans again, up to ``REPLANS`` times,
+then holds. *Why this is live:* with the map and the positions unchanged the planner's
+inputs are the same, so a repeated move can only lead where it led before; a refused
+plan (the trajectory stage halted, nobody moved) is the one-step case, and a move and the
+retreat that undoes it the two-step one. Each escalation spends one failed attempt of a
+goal, goals are finite and blacklisted after ``blacklist_after`` failures, and a blacklist
+that holds every reachable goal ends the run honestly (``"every reachable frontier
+failed"``) unless the map grows meanwhile, which clears the memory of moves. So a pack
+either learns something new or ends, instead of cycling. What it does not prove: that a
+reachable frontier is always *reached* (a goal may be given up when only a longer detour,
+which no move of this planner proposes, would get the pack through).
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -76,7 +91,7 @@ from planner.goal import FrontierGoal
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, fixed_node_positions
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
-from planner.round import Round, still
+from planner.round import Round, separated, still
 
 TETHER = 2.0
 """A pack counts as tethered when no path shorter than this many transit ranges joins its
@@ -84,6 +99,13 @@ groups: a wall between two linked robots, not a corner the path goes round."""
 
 HISTORY = 40
 """How many past moves the pack remembers to walk back out of a tether [iterations]."""
+
+REPEAT = 1.0
+"""Two moves are the same when every robot's start and target are this close [map units]
+(a few times the tracking error of a robot that followed its trajectory)."""
+
+REPLANS = 4
+"""How many times one call plans again after a futile plan (``_futile``), before it holds."""
 
 
 class PackPlanner:
@@ -105,6 +127,7 @@ class PackPlanner:
         self._last_known: int | None = None
         self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
         self._retreated = False
+        self._moves: list[tuple[Points2D, Points2D]] = []  # (starts, targets) since the known cells grew
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
@@ -164,14 +187,70 @@ class PackPlanner:
             roadmap.distances_from(vertices),
             node_count=len(nodes),
         )
-        self._retreated = False
-        self.motion = "dfs"
-        plan = self._plan(round_)
-        if plan.termination is None and still(plan, vertices):
-            plan = self._unstick(round_, plan)
+        plan = self._plan_once(round_)
+        for _ in range(REPLANS if self.config.refuse_futile else 0):
+            if not self._futile(vertices, plan):
+                break
+            self._escalate()
+            plan = self._plan_once(round_)
+        else:
+            if self.config.refuse_futile and self._futile(vertices, plan) and not still(plan, vertices):
+                self.motion = "hold"
+                plan = self.placement.hold(round_, 0, plan.mode, None)
+        close = plan.termination is None and not separated(plan.targets, vertices, self.min_separation)
+        if self.config.refuse_futile and close:
+            self.motion = "hold"  # never hand the trajectory stage targets it would refuse
+            plan = self.placement.hold(round_, 0, plan.mode, None)
+        if not still(plan, vertices):
+            self._moves.append((vertices.copy(), plan.targets.copy()))
         if not len(nodes) and not self._retreated and not still(plan, positions):  # a hold has nothing to undo
             self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
         return _robots_only(plan, vertices, len(positions)) if len(nodes) else plan
+
+    def _plan_once(self, round_: Round) -> PackPlan:
+        """One attempt: Algorithms 1-3, then ``_unstick`` if nobody would move."""
+        self._retreated = False
+        self.motion = "dfs"
+        plan = self._plan(round_)
+        if plan.termination is None and still(plan, round_.positions):
+            plan = self._unstick(round_, plan)
+        return plan
+
+    def _futile(self, vertices: Points2D, plan: PackPlan) -> bool:
+        """True when ``plan`` cannot help: a repeated move (``_repeats``), or no motion at all.
+
+        A hold scans nothing new, so the next call would see the same map and positions and
+        hold again: with a frontier goal the goal fails at once (not after K held iterations)
+        and the next goal is tried; in DFS mode the stall rule hands over to Algorithm 3 at once.
+        """
+        if plan.termination is not None:
+            return False
+        if still(plan, vertices):
+            return self.goal.point is not None or self._stall < self.config.stall_iterations
+        return self._repeats(vertices, plan)
+
+    def _repeats(self, vertices: Points2D, plan: PackPlan) -> bool:
+        """True when ``plan`` is a move already made from here since the known cells last grew.
+
+        **Liveness.** The belief has not changed since then and the pack stands where it stood,
+        so the move can only lead where it led before, and the pack would cycle (a move the
+        trajectory stage refused, a chain hop and the retreat that undoes it, ...).
+        """
+        if still(plan, vertices):
+            return False
+        return any(
+            np.abs(start - vertices).max() <= REPEAT and np.abs(end - plan.targets).max() <= REPEAT
+            for start, end in self._moves
+        )
+
+    def _escalate(self) -> None:
+        """The next plan must differ: the frontier goal counts one failure and is given up (the
+        next attempt chooses another, or the same one until it is blacklisted, and the
+        blacklist ends in "done"); in DFS mode the stall rule hands over to Algorithm 3."""
+        if self.goal.point is not None:
+            self.goal.fail()
+        else:
+            self._stall = self.config.stall_iterations
 
     def _retreat(self, round_: Round) -> ConvoyMove | None:
         """Undo the latest move still on record (``convoy.retreat_move``), forgetting it."""
@@ -179,7 +258,8 @@ class PackPlanner:
             return None
         earlier, paths, edges = self._history.pop()
         move = retreat_move(
-            round_.positions, earlier, paths, self.transit_range, self.comm_model, self.min_separation, edges
+            round_.positions, earlier, paths, self.transit_range, self.comm_model, self.min_separation, edges,
+            restore_gaps=not self.config.refuse_futile,
         )
         if move is None:
             self._history.clear()  # an older move does not start where the pack stands now
@@ -191,12 +271,15 @@ class PackPlanner:
         if self.goal.point is not None:
             self.goal.review(round_)
         if self.goal.point is None:
-            plan, best_visibility = self.placement.dfs_plan(round_)
-            # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
-            enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
-            if best_visibility >= enough and self._stall < self.config.stall_iterations:
-                self._travelling = False
-                return plan
+            # after a failed goal the next goal is chosen at once: the DFS that led to the
+            # frontier mode would only lead back to it (no dfs/frontier flapping)
+            if not (self.config.refuse_futile and self.goal.failed and self._travelling):
+                plan, best_visibility = self.placement.dfs_plan(round_)
+                # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
+                enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
+                if best_visibility >= enough and self._stall < self.config.stall_iterations:
+                    self._travelling = False
+                    return plan
             self._travelling = True
             self._stall = 0
             round_.reset()
@@ -242,6 +325,8 @@ class PackPlanner:
         grew = self._last_known is None or known > self._last_known
         self._stall = 0 if grew else self._stall + 1
         self._last_known = known
+        if grew:
+            self._moves.clear()  # a changed map may make an old move lead somewhere new
 
     # ---- Algorithm 3 ----
 
@@ -280,18 +365,37 @@ class PackPlanner:
                 self.motion = "gather"
             if move is not None:
                 return self.placement.package_move(round_, leader, move, debug)
-            # No chain and no gather. If a robot is linked through a wall it cannot walk round
-            # (no path within TETHER times the transit range), walk the last moves back.
-            joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
-            move = None if joined else self._retreat(round_)
-            if move is not None:
-                self.motion = "retreat"
-                return self.placement.package_move(round_, leader, move, debug)
+            if not self.config.refuse_futile:
+                # No chain and no gather. If a robot is linked through a wall it cannot walk round
+                # (no path within TETHER times the transit range), walk the last moves back.
+                joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
+                move = None if joined else self._retreat(round_)
+                if move is not None:
+                    self.motion = "retreat"
+                    return self.placement.package_move(round_, leader, move, debug)
         if convoy_first:
             plan = self._chain_plan(round_, leader, route, debug)
             if plan is not None:
                 return plan
-        return self.placement.contract(round_, leader, "frontier", **debug)
+        if not self.config.refuse_futile:
+            return self.placement.contract(round_, leader, "frontier", **debug)
+        # refuse_futile: nothing moves the pack forward. If a robot is linked through a wall it cannot walk
+        # round (no path within TETHER times the transit range), walk the last moves back;
+        # otherwise draw in, and walk back only if that moves nobody either. Only now: a
+        # retreat from where the chain can still hop would be undone by that hop on the next
+        # iteration (a two-iteration cycle that wedged the office of issue #11). A retreat
+        # that leads back to a place the pack already moved on from is refused as a repeat
+        # (``_repeats``), so walking back and forth cannot cycle either.
+        joined = not convoy or path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
+        if not joined and (move := self._retreat(round_)) is not None:
+            self.motion = "retreat"
+            return self.placement.package_move(round_, leader, move, debug)
+        plan = self.placement.contract(round_, leader, "frontier", **debug)
+        if convoy and joined and still(plan, round_.positions) and (move := self._retreat(round_)) is not None:
+            self.motion = "retreat"
+            return self.placement.package_move(round_, leader, move, debug)
+        self.motion = "contract"
+        return plan
 
     def _chain_plan(
         self, round_: Round, leader: int, route: Points2D, debug: dict[str, Debug]
