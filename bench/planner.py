@@ -34,9 +34,9 @@ def plan_times(scenario_name: str, count: int, iterations: int, cpu: list[float]
     plan = planner.plan
     times: list[float] = []
 
-    def timed(belief, positions):  # type: ignore[no-untyped-def]
+    def timed(belief, positions, *nodes):  # type: ignore[no-untyped-def]
         began, cpu_began = time.perf_counter(), time.process_time()
-        result = plan(belief, positions)
+        result = plan(belief, positions, *nodes)
         times.append((time.perf_counter() - began) * 1e3)
         if cpu is not None:
             cpu.append((time.process_time() - cpu_began) * 1e3)
