@@ -197,11 +197,11 @@ class PackPlanner:
             if self.config.refuse_futile and self._futile(vertices, plan) and not still(plan, vertices):
                 self.motion = "hold"
                 plan = self.placement.hold(round_, 0, plan.mode, None)
-        close = plan.termination is None and not separated(plan.targets, vertices, self.min_separation)
-        if self.config.refuse_futile and close:
+        refuse = self.config.refuse_futile
+        if refuse and plan.termination is None and not separated(plan.targets, vertices, self.min_separation):
             self.motion = "hold"  # never hand the trajectory stage targets it would refuse
             plan = self.placement.hold(round_, 0, plan.mode, None)
-        if not still(plan, vertices):
+        if refuse and not still(plan, vertices):  # only the refuse_futile rule reads the moves
             self._moves.append((vertices.copy(), plan.targets.copy()))
         if not len(nodes) and not self._retreated and not still(plan, positions):  # a hold has nothing to undo
             self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
