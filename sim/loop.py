@@ -27,7 +27,13 @@ margins are raised where needed to ``2 (delta + max_speed * dt) <= transit_margi
 physical minimum is refused when the episode is built.
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
-has speed in hand to correct small errors without hitting the physics speed cap.
+has speed in hand to correct small errors without hitting the physics speed cap
+(``sim/guard.py`` holds the guard's constants and each move's bounds).
+
+**Stepping.** :meth:`Episode.reset` senses from the starts (iteration 0) and
+:meth:`Episode.step` runs one iteration: steps 3-6 with the scenario's planner, or with a
+plan given by the caller (a learning environment's shielded action), then step 1-2 of
+the next iteration. :meth:`Episode.run` is ``reset`` followed by ``step`` until done.
 """
 
 from __future__ import annotations
@@ -36,41 +42,40 @@ import logging
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.comm import make_comm_model, pair_distances
-from core.grid import cells_of
 from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
-from planner.belief import OCCUPIED, BeliefMap
+from planner.belief import BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
 from sim.coverage import Coverage
+from sim.guard import (
+    FOOTPRINT_SLACK,
+    LOOKAHEAD_STEPS,
+    TRACKING_SPEED_FRACTION,
+    blocked_robot,
+    disc_offsets,
+    move_min_separation,
+    move_transit_range,
+)
 from sim.monitor import ConnectivityMonitor
 from sim.physics import Physics
 from sim.record import Recorder
 from sim.scenario import ScenarioError
 from sim.sensing import Lidar
 from sim.setup import Setup
+from sim.step import Progress, Step
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
 from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
 
-TRACKING_SPEED_FRACTION = 0.95
-
-LOOKAHEAD_STEPS = 12
-"""How many physics steps of the upcoming trajectory the obstacle guard checks (0.6 s,
-about 6 map units at full speed): far enough to stop before contact, near enough that
-a robot keeps going toward an obstacle it will only reach later in the move."""
-
-FOOTPRINT_SLACK = 0.5
-"""How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
+__all__ = ["Disturbance", "Episode", "Progress", "Step"]
 
 log = get_logger(__name__)
 
@@ -79,23 +84,8 @@ EVENT_LOG_LEVELS = {"INFO": logging.INFO, "WARN": logging.INFO, "ERROR": logging
 trajopt doing its job, so INFO; a trajectory the checker rejects ("ERROR") should never happen."""
 
 
-def _disc_offsets(radius: float) -> Points2D:
-    """``(F, 2)`` offsets sampling a disc of ``radius`` at half-cell spacing."""
-    axis = np.arange(-radius, radius + 1e-9, 0.5)
-    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
-    return grid[np.linalg.norm(grid, axis=1) <= radius]
-
-
 Disturbance = Callable[[int, Physics], None]
 """Called before every physics step with the step number; tests use it to push robots."""
-
-
-@dataclass(frozen=True)
-class Progress:
-    """What the progress bar shows after each iteration."""
-
-    iteration: int
-    coverage: float
 
 
 class Episode:
@@ -129,23 +119,30 @@ class Episode:
         self.ranges = Ranges.of(self.planner_config, spec)
         # the ground truth judges links among the true obstacles (the disc ignores them)
         self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
+        self.spec = spec
+        self.external_nodes: tuple[ExternalNode, ...] = ()
+        """The network's nodes outside the pack, passed to every ``plan`` call: none in an
+        ordinary run (the moving base station of issue #16 will be one)."""
+        self._footprint = disc_offsets(pack.radius + FOOTPRINT_SLACK)
+        self._build(run.seed)
+
+    def _build(self, seed: int) -> None:
+        """Fresh per-episode state: physics at the starts, an empty belief, a planner seeded with ``seed``."""
+        setup, scenario = self.setup, self.scenario
+        run, pack = scenario.run, scenario.pack
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
         try:
-            self.planner = make_planner(run.planner, self.planner_config, spec, np.random.default_rng(run.seed))
+            self.planner = make_planner(run.planner, self.planner_config, self.spec, np.random.default_rng(seed))
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
-        self.external_nodes: tuple[ExternalNode, ...] = ()
-        """The network's nodes outside the pack, passed to every ``plan`` call: none in an
-        ordinary run (the moving base station of issue #16 will be one)."""
         self.monitor = ConnectivityMonitor(self.comm_model)
-        self._footprint = _disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self.summary = Summary(
             scenario=scenario.name, planner=run.planner, robots=pack.count, rc=scenario.comm.range,
-            rs=scenario.sensing.range, robot_radius=pack.radius, seed=run.seed,
+            rs=scenario.sensing.range, robot_radius=pack.radius, seed=seed,
             path_length_per_robot=[0.0] * pack.count,
         )  # fmt: skip
         self.summary.swath_bound_s = swath_bound(
@@ -155,6 +152,12 @@ class Episode:
         self._travelled = np.zeros(pack.count)
         self._mode: str | None = None
         self._previous_motion: MotionPlan | None = None
+        self._seed = seed
+        self._began = time.perf_counter()
+        self.iteration = 0
+        """The iteration last sensed."""
+        self.done = False
+        self._used = False  # reset() builds afresh once this episode has begun
 
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:
@@ -203,12 +206,7 @@ class Episode:
 
     def _blocked_robot(self, ahead: np.ndarray) -> int | None:
         """The first robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle."""
-        if len(ahead) == 0:
-            return None
-        points = ahead[:, :, None, :] + self._footprint[None, None, :, :]  # (K, N, F, 2)
-        rows, cols = cells_of(points, self.belief.cells.shape)
-        hit = (self.belief.cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
-        return int(np.argmax(hit)) if hit.any() else None
+        return blocked_robot(ahead, self._footprint, self.belief)
 
     def _execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.
@@ -237,29 +235,11 @@ class Episode:
                     return False
         return True
 
-    def _transit_range(self, plan: PackPlan, positions: Points2D) -> float:
-        """The range trajopt must hold every tree link within during this move.
-
-        The transit range (see the module docstring), or the longest tree link at
-        the start if the pack already stands further apart (then motion toward the
-        targets may not stretch it further).
-        """
-        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)
-        at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
-        return max(self.ranges.transit_range, float(plan.link_range), float(at_start) + 1e-6)
-
-    def _min_separation(self, positions: Points2D) -> float:
-        """The separation trajopt must keep: ``Ranges.min_separation``, or less if the
-        robots already stand closer (tracking error); a motion cannot undo that instantly."""
-        if len(positions) < 2:
-            return self.ranges.min_separation
-        closest = float(pdist(positions).min())
-        return min(self.ranges.min_separation, closest - 1e-6)
-
-    def _move(self, plan: PackPlan) -> None:
+    def _move(self, plan: PackPlan) -> MotionPlan:
+        """Time ``plan``'s paths, check the trajectory and track it (or halt); return the motion."""
         positions = self.physics.positions
-        transit_range = self._transit_range(plan, positions)
-        min_separation = self._min_separation(positions)
+        transit_range = move_transit_range(plan, positions, self.ranges)
+        min_separation = move_min_separation(positions, self.ranges)
         motion = plan_motion(
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
@@ -290,8 +270,9 @@ class Episode:
             dropped = "" if verdict.broken_link is None else f", comm model drops link {verdict.broken_link}"
             why = f"max edge {verdict.max_edge:.2f}{dropped}"
             self._event(f"trajectory rejected by the checker ({why}); halting", "ERROR")
-            return
+            return motion
         self._execute(motion.trajectory)
+        return motion
 
     def _log_plan(self, iteration: int, coverage: float, plan: PackPlan) -> None:
         start = f"r{plan.start_robot}" if plan.start_robot is not None else "-"
@@ -304,11 +285,24 @@ class Episode:
                       int(plan.candidate_admissible.sum()), goal)  # fmt: skip
 
     # ---- the loop ----
-    def run(self) -> Summary:
-        """Run to the coverage target, the planner's end, or the iteration limit."""
-        began = time.perf_counter()
-        summary = self.summary
-        run = self.scenario.run
+    def reset(self, seed: int | None = None) -> Step:
+        """Start the episode afresh and sense from the starts (iteration 0).
+
+        Args:
+            seed: seeds the planner's random generator (the world is the setup's); None for
+                the scenario's ``[run] seed``.
+
+        Raises:
+            RuntimeError: a second episode on a recorder (a recording holds one episode).
+        """
+        seed = self.scenario.run.seed if seed is None else seed
+        if self._used or seed != self._seed:
+            if self._used and self.recorder is not None:
+                raise RuntimeError("Episode.reset: a recording holds one episode; make a new Episode")
+            self._build(seed)
+        self._used = True
+        self._began = time.perf_counter()
+        summary, run = self.summary, self.scenario.run
         positions = self.physics.positions
         log.info("episode: %s, planner %s, N=%d, R_c=%g, R_s=%g, seed %d, to coverage %g or %d iterations",
                  summary.scenario, summary.planner, summary.robots, summary.rc, summary.rs, summary.seed,
@@ -317,46 +311,90 @@ class Episode:
             self.recorder.start(self.scenario.to_toml(), self.setup.world, len(positions))
             self.recorder.physics_step(0, 0.0, positions, self.comm_model.links(positions),
                                        self.monitor.observe(positions))  # fmt: skip
-        termination = "max iterations"
+        return self._observe(None, None)
+
+    def step(self, plan: PackPlan | None = None) -> Step:
+        """One iteration: plan (or take ``plan``), time and track the motion, sense.
+
+        Args:
+            plan: the plan to execute, over the robots and from where they stand now; None
+                asks the scenario's planner. A given plan's ``tree_edges`` must span the pack:
+                the trajectory stage keeps exactly those links (``trajopt.plan_motion``).
+
+        Raises:
+            RuntimeError: the episode has not been reset, or is done.
+        """
+        if not self._used or self.done:
+            raise RuntimeError(f"Episode.step: the episode is {'done' if self.done else 'not reset'}; call reset()")
         try:
-            for iteration in range(run.max_iterations + 1):
-                self._sense(self.physics.positions)
-                coverage = self._note_coverage(iteration)
-                summary.iterations = iteration
-                summary.coverage_final = coverage
-                if self.recorder is not None:
-                    self.recorder.iteration(iteration, self.belief, coverage)
-                    self.recorder.flush()
-                if self.on_progress is not None:
-                    self.on_progress(Progress(iteration, coverage))
-                if coverage >= run.coverage_target:
-                    termination = "coverage target reached"
-                    break
-                if iteration == run.max_iterations:
-                    break
+            if plan is None:
                 plan = self.planner.plan(self.belief, self.physics.positions, self.external_nodes)
                 if plan.mode != self._mode:
-                    self._event(f"iteration {iteration}: mode {self._mode} -> {plan.mode}")
+                    self._event(f"iteration {self.iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode
                 if plan.termination is not None:
-                    termination = plan.termination
-                    break
-                self._log_plan(iteration, coverage, plan)
-                self._move(plan)
+                    self._finish(plan.termination)
+                    return Step(self.iteration, self.summary.coverage_final, True, plan.termination, plan)
+            self._log_plan(self.iteration, self.summary.coverage_final, plan)
+            motion = self._move(plan)
+            self.iteration += 1
+            return self._observe(plan, motion)
         except KeyboardInterrupt:
-            termination = "interrupted"
+            if not self.done:
+                self._finish("interrupted")
             raise
-        finally:
-            summary.termination = termination
-            summary.sim_time = self.physics.steps * self.physics.dt
-            summary.path_length_per_robot = self._travelled.tolist()
-            summary.path_length_total = float(self._travelled.sum())
-            summary.connectivity_violations = self.monitor.violations
-            summary.min_link_margin = self.monitor.min_margin
-            summary.collisions = self.physics.obstacle_contacts
-            summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
-            summary.wall_s = time.perf_counter() - began
-            self._event(f"end: {termination} at iteration {summary.iterations}, coverage {summary.coverage_final:.3f}")
-            if self.recorder is not None:
-                self.recorder.flush()
-        return summary
+
+    def _observe(self, plan: PackPlan | None, motion: MotionPlan | None) -> Step:
+        """Steps 1-2 of an iteration: sense where the robots stand, note the coverage, end if due."""
+        iteration, summary, run = self.iteration, self.summary, self.scenario.run
+        self._sense(self.physics.positions)
+        coverage = self._note_coverage(iteration)
+        summary.iterations = iteration
+        summary.coverage_final = coverage
+        if self.recorder is not None:
+            self.recorder.iteration(iteration, self.belief, coverage)
+            self.recorder.flush()
+        if self.on_progress is not None:
+            self.on_progress(Progress(iteration, coverage))
+        if coverage >= run.coverage_target:
+            self._finish("coverage target reached")
+        elif iteration == run.max_iterations:
+            self._finish("max iterations")
+        return Step(iteration, coverage, self.done, summary.termination if self.done else None, plan, motion)
+
+    def _finish(self, termination: str) -> None:
+        """End the episode: fill in the summary, log the end, flush the recording."""
+        self.done = True
+        summary = self.summary
+        summary.termination = termination
+        self._fill_summary()
+        self._event(f"end: {termination} at iteration {summary.iterations}, coverage {summary.coverage_final:.3f}")
+        if self.recorder is not None:
+            self.recorder.flush()
+
+    def _fill_summary(self) -> None:
+        summary = self.summary
+        summary.sim_time = self.physics.steps * self.physics.dt
+        summary.path_length_per_robot = self._travelled.tolist()
+        summary.path_length_total = float(self._travelled.sum())
+        summary.connectivity_violations = self.monitor.violations
+        summary.min_link_margin = self.monitor.min_margin
+        summary.collisions = self.physics.obstacle_contacts
+        summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
+        summary.wall_s = time.perf_counter() - self._began
+
+    def run(self) -> Summary:
+        """Run to the coverage target, the planner's end, or the iteration limit: ``reset`` and ``step``."""
+        try:
+            step = self.reset()
+            while not step.done:
+                step = self.step()
+        except KeyboardInterrupt:
+            if not self.done:
+                self._finish("interrupted")
+            raise
+        except BaseException:
+            if not self.done:  # e.g. the recording failed: the summary still says how far the run got
+                self._finish("max iterations")
+            raise
+        return self.summary

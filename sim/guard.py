@@ -1,0 +1,68 @@
+"""The bounds of one move and the execution guard's obstacle check (``sim/loop.py``).
+
+The run loop hands the trajectory stage the transit range and the separation of each
+move (:func:`move_transit_range`, :func:`move_min_separation`) and, while it tracks the
+move, asks :func:`blocked_robot` whether a scan on the way shows a path running into an
+obstacle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.distance import pdist
+
+from core.grid import cells_of
+from core.types import Points2D
+from planner.belief import OCCUPIED, BeliefMap
+from planner.config import Ranges
+from planner.interface import PackPlan
+
+TRACKING_SPEED_FRACTION = 0.95
+"""Trajectories are timed for this fraction of ``max_speed``: the tracker keeps speed in hand."""
+
+LOOKAHEAD_STEPS = 12
+"""How many physics steps of the upcoming trajectory the obstacle guard checks (0.6 s,
+about 6 map units at full speed): far enough to stop before contact, near enough that
+a robot keeps going toward an obstacle it will only reach later in the move."""
+
+FOOTPRINT_SLACK = 0.5
+"""How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
+
+
+def disc_offsets(radius: float) -> Points2D:
+    """``(F, 2)`` offsets sampling a disc of ``radius`` at half-cell spacing."""
+    axis = np.arange(-radius, radius + 1e-9, 0.5)
+    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    return grid[np.linalg.norm(grid, axis=1) <= radius]
+
+
+def blocked_robot(ahead: np.ndarray, footprint: Points2D, belief: BeliefMap) -> int | None:
+    """The first robot whose ``(K, N, 2)`` upcoming positions, each grown by the ``(F, 2)``
+    ``footprint``, run into a known obstacle of ``belief``; None if none does."""
+    if len(ahead) == 0:
+        return None
+    points = ahead[:, :, None, :] + footprint[None, None, :, :]  # (K, N, F, 2)
+    rows, cols = cells_of(points, belief.cells.shape)
+    hit = (belief.cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
+    return int(np.argmax(hit)) if hit.any() else None
+
+
+def move_transit_range(plan: PackPlan, positions: Points2D, ranges: Ranges) -> float:
+    """The range trajopt must hold every tree link within during this move.
+
+    The transit range (``sim/loop.py``'s module docstring), or the longest tree link at
+    the start if the pack already stands further apart (then motion toward the
+    targets may not stretch it further).
+    """
+    edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)
+    at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
+    return max(ranges.transit_range, float(plan.link_range), float(at_start) + 1e-6)
+
+
+def move_min_separation(positions: Points2D, ranges: Ranges) -> float:
+    """The separation trajopt must keep: ``Ranges.min_separation``, or less if the
+    robots already stand closer (tracking error); a motion cannot undo that instantly."""
+    if len(positions) < 2:
+        return ranges.min_separation
+    closest = float(pdist(positions).min())
+    return min(ranges.min_separation, closest - 1e-6)
