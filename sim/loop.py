@@ -149,7 +149,8 @@ class Episode:
             self.coverage.total, pack.count, scenario.comm.range, scenario.sensing.range, pack.max_speed
         )
         self._nlp_ms: list[float] = []
-        self._travelled = np.zeros(pack.count)
+        self.travelled = np.zeros(pack.count)
+        """``(N,)`` how far each robot has moved in this episode [map units]."""
         self._mode: str | None = None
         self._previous_motion: MotionPlan | None = None
         self._seed = seed
@@ -171,7 +172,7 @@ class Episode:
             self.disturbance(step, self.physics)
         positions = self.physics.step(velocities)
         travelled = np.linalg.norm(positions - previous, axis=1)
-        self._travelled += travelled
+        self.travelled += travelled
         distances = pair_distances(positions)
         margin = self.monitor.observe(positions, distances)
         if self.recorder is not None:
@@ -375,8 +376,8 @@ class Episode:
     def _fill_summary(self) -> None:
         summary = self.summary
         summary.sim_time = self.physics.steps * self.physics.dt
-        summary.path_length_per_robot = self._travelled.tolist()
-        summary.path_length_total = float(self._travelled.sum())
+        summary.path_length_per_robot = self.travelled.tolist()
+        summary.path_length_total = float(self.travelled.sum())
         summary.connectivity_violations = self.monitor.violations
         summary.min_link_margin = self.monitor.min_margin
         summary.collisions = self.physics.obstacle_contacts
