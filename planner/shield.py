@@ -100,12 +100,13 @@ class Shield:
         Args:
             belief: what the pack knows.
             positions: ``(N, 2)`` where the robots stand [map units].
-            requested: ``(N, 2)`` one target per robot [map units]; non-finite values are
-                read as "stay".
+            requested: ``(N, 2)`` one target per robot [map units]; a row with a non-finite
+                value asks its robot to stay.
         """
         positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
         requested = np.array(requested, dtype=np.float64).reshape(positions.shape)
-        requested = np.where(np.isfinite(requested), requested, positions)
+        stay = ~np.isfinite(requested).all(axis=1)
+        requested[stay] = positions[stay]
         roadmap = self._roadmaps(belief)
         distances = roadmap.distances_from(positions)
         best: PackPlan | None = None

@@ -8,7 +8,8 @@ from types import ModuleType
 
 import pytest
 
-SMALL = {"map": {"width": 96, "height": 96, "obstacles": 3, "start": [20, 20]}, "pack": {"count": 3}}
+SMALL = {"map": {"width": 96, "height": 96, "generator": "dense", "obstacles": 4, "start": [20, 20]},
+         "pack": {"count": 3}}  # fmt: skip
 """A small world: the tests stay fast."""
 
 

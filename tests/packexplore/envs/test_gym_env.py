@@ -104,3 +104,13 @@ def test_a_target_met_at_reset_terminates_the_first_step_without_motion():
     _, info = env.reset(seed=0)
     _, reward, terminated, _, info = env.step(np.float32([[0.9, 0.9]] * 3))
     assert terminated and reward == 0.0 and info["shield_held"] and info["distance"] == 0.0
+
+
+def test_the_speed_benchmark_runs_the_readme_loop_on_both_envs():
+    from tests.test_bench import _bench
+
+    done = _bench("env", "--size", "64", "--robots", "2", "--steps", "2", "--episodes", "1")
+    assert done.returncode == 0, done.stderr
+    rows = {line.split()[0]: line.split() for line in done.stdout.splitlines()[2:]}
+    assert set(rows) == {"gymnasium", "pettingzoo"}
+    assert all(float(row[1]) > 0 and row[-1] == "2" for row in rows.values())
