@@ -156,7 +156,9 @@ class ShieldedPack:
         ``shield_shift`` ``(N,)`` and ``shield_shift_total``: how far the shield moved each
         requested target [map units]; ``shield_held``: no projection was found, the pack
         held; ``motion``: how the trajectory stage timed the move (``"fallback:prefix"``
-        or ``"fallback:halt"``: cut short, so the pack stopped before the targets).
+        or ``"fallback:halt"``: cut short, so the pack stopped before the targets);
+        ``reached``: every robot ended within ``[run] deviation_limit`` of its admitted
+        target (False also when the execution guard halted the pack on the way).
         """
         episode = self.episode
         info: dict[str, Any] = {
@@ -169,10 +171,15 @@ class ShieldedPack:
             motion = outcome.step.motion
             info.update(
                 shield_shift=shift, shield_shift_total=float(shift.sum()), shield_held=outcome.shielded.held,
-                motion="" if motion is None else motion.method, new_cells=outcome.new_cells,
+                motion="" if motion is None else motion.method, reached=self._reached(outcome),
+                new_cells=outcome.new_cells,
                 distance=float(outcome.distance.sum()), termination=outcome.step.termination or "",
             )  # fmt: skip
         return info
+
+    def _reached(self, outcome: Outcome) -> bool:
+        gap = np.linalg.norm(self.episode.physics.positions - outcome.shielded.plan.targets, axis=1)
+        return bool(gap.max(initial=0.0) <= self.scenario.run.deviation_limit)
 
     def _explored(self) -> int:
         return int(np.count_nonzero(self.episode.belief.known & self.episode.coverage.reachable))

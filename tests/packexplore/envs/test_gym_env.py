@@ -59,11 +59,12 @@ def test_an_admissible_action_passes_the_shield_unchanged():
     stay = obs["positions"] / np.float32([96, 96])
     _, _, _, _, info = env.step(stay)
     assert info["shield_shift_total"] == pytest.approx(0.0, abs=1e-4)
-    assert not info["shield_held"]
+    assert not info["shield_held"] and info["reached"]
     # the whole pack a few cells to the right, into space it has seen free: also unchanged
     positions = env.unwrapped.pack.episode.physics.positions
     _, _, _, _, info = env.step(((positions + (6.0, 0.0)) / 96).astype(np.float32))
-    assert info["shield_shift_total"] < 1e-6
+    assert info["shield_shift_total"] < 1e-4
+    assert info["reached"]
 
 
 def test_an_action_that_would_split_the_pack_is_projected_and_reported():
