@@ -112,7 +112,7 @@ class Shield:
         best: PackPlan | None = None
         best_shift = np.inf
         for root in range(len(positions)):
-            plan = self._walk(roadmap, distances, positions, requested, root)
+            plan = self._walk(roadmap, distances, positions, requested, root, best_shift)
             if plan is None:
                 continue
             shift = float(np.linalg.norm(plan.targets - requested, axis=1).sum())
@@ -137,14 +137,21 @@ class Shield:
     # ---- one walk ----
 
     def _walk(
-        self, roadmap: Roadmap, distances: SourceDistances, positions: Points2D, requested: Points2D, root: int
+        self, roadmap: Roadmap, distances: SourceDistances, positions: Points2D, requested: Points2D, root: int,
+        bound: float = np.inf,
     ) -> PackPlan | None:
-        """Place every robot, depth first from ``root``, at its nearest admissible candidate."""
+        """Place every robot, depth first from ``root``, at its nearest admissible candidate.
+
+        Returns None when a robot has no admissible candidate, or as soon as the shift so far
+        reaches ``bound`` (a better walk is known; each robot's choice does not depend on
+        the bound, and the shift only grows, so this changes no answer).
+        """
         link_range = self.ranges.link_range
         order, parent = spanning_tree(positions, root, link_range, self.comm_model)
         targets = positions.copy()
         paths = [p[None].copy() for p in positions]
         motions: dict[int, Points2D] = {}
+        shift = 0.0
         for robot in (int(r) for r in order):
             up = int(parent[robot])
             centre = targets[up] if up >= 0 else None
@@ -155,6 +162,9 @@ class Shield:
                 return None
             targets[robot], paths[robot] = chosen[-1], chosen
             motions[robot] = synchronous_samples(chosen)
+            shift += float(np.linalg.norm(chosen[-1] - requested[robot]))
+            if shift >= bound - 1e-9:
+                return None
         return PackPlan(
             targets=targets, paths=paths, tree_edges=tree_edges(order, parent), mode="dfs", termination=None,
             link_range=link_range, start_robot=root,
