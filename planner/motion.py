@@ -78,17 +78,76 @@ def motion_admissible(
     return True
 
 
+def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
+    """``(M, TAU_SAMPLES, 2)``: :func:`synchronous_samples` of each path, bit for bit, in one pass.
+
+    Each path is padded to the longest by repeating its end, which adds zero-length
+    segments past its arc length: they change no cumulative length, and a sample at the
+    full length lands on the end either way. The interpolation does ``np.interp``'s float
+    operations (its segment is the last vertex at or before the arc, a sample on a vertex
+    takes the vertex, else ``slope * (arc - start) + value``).
+    """
+    count = len(paths)
+    if count == 0:
+        return np.empty((0, TAU_SAMPLES, 2))
+    rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
+    sizes = np.array([len(r) for r in rows])
+    longest = int(sizes.max())
+    padded = np.empty((count, longest, 2))
+    for k, row in enumerate(rows):
+        padded[k, : len(row)] = row
+        padded[k, len(row) :] = row[-1]
+    if longest == 1:
+        return np.repeat(padded, TAU_SAMPLES, axis=1)
+    cumulative = np.zeros((count, longest))
+    cumulative[:, 1:] = np.cumsum(np.linalg.norm(np.diff(padded, axis=1), axis=2), axis=1)
+    total = cumulative[:, -1]
+    arc = TAUS[None, :] * total[:, None]  # (M, S)
+    # the segment of each sample: the last vertex whose cumulative length is <= the arc
+    vertex = np.count_nonzero(cumulative[:, None, :] <= arc[:, :, None], axis=2) - 1  # (M, S)
+    segment = np.minimum(vertex, longest - 2)  # a sample past the last vertex's start is on it
+    rows_of = np.arange(count)[:, None]
+    low, high = cumulative[rows_of, segment], cumulative[rows_of, segment + 1]
+    start, end = padded[rows_of, segment], padded[rows_of, segment + 1]  # (M, S, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = (end - start) / (high - low)[..., None]
+        samples = slope * (arc - low)[..., None] + start
+    # a sample on a vertex (the end included) takes the vertex, as np.interp does
+    on_vertex = cumulative[rows_of, vertex] == arc
+    samples = np.where(on_vertex[..., None], padded[rows_of, vertex], samples)
+    still = total <= 0.0
+    samples[still] = padded[still, :1]
+    return samples
+
+
 def admissible_motions(
-    paths: list[Points2D],
+    motions: npt.NDArray[np.float64],
     parent: Points2D | None,
     others: list[Points2D],
     transit_range: float,
     min_separation: float,
     model: CommModel | None = None,
 ) -> npt.NDArray[np.bool_]:
-    """``(M,)`` :func:`motion_admissible` for each candidate path."""
-    return np.array(
-        [motion_admissible(synchronous_samples(p), parent, others, transit_range, min_separation, model)
-         for p in paths],
-        dtype=bool,
-    )
+    """``(M,)`` :func:`motion_admissible` for each of ``(M, S, 2)`` motions, in a few numpy passes.
+
+    The same float operations and comparisons as the one-motion test (which stays its
+    reference; a test compares the two on random inputs).
+    """
+    motions = np.asarray(motions, dtype=np.float64)
+    ok = np.ones(len(motions), dtype=bool)
+    if len(motions) == 0:
+        return ok
+    if parent is not None:
+        link = np.linalg.norm(motions - parent[None], axis=2)  # (M, S)
+        start = link[:, 0]
+        # Python's max(transit_range, start): the start only when it is larger
+        bound = np.where(start > transit_range, start, transit_range)
+        ok &= ~(link.max(axis=1) > bound + 1e-9)
+        if model is not None:
+            count, samples = link.shape
+            linked = model.linked(motions.reshape(-1, 2), np.tile(parent, (count, 1))).reshape(count, samples)
+            ok &= ~(linked[:, 0] & ~linked.all(axis=1))
+    if others:
+        gaps = np.linalg.norm(np.stack(others)[None] - motions[:, None], axis=3)  # (M, J, S)
+        ok &= ~np.any(gaps.min(axis=2) < np.minimum(min_separation, gaps[:, :, 0]) - 1e-9, axis=1)
+    return ok

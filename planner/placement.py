@@ -51,7 +51,7 @@ from planner.convoy import ConvoyMove
 from planner.gain import metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import motion_admissible, synchronous_samples
+from planner.motion import admissible_motions, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 
@@ -306,10 +306,9 @@ class Placement:
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
-        paths: dict[int, Points2D] = {}
-        for index in np.flatnonzero(admissible):
-            paths[int(index)] = round_.distances.path(robot, candidates[index], via[index])
-            admissible[index] = self._trackable(round_, robot, paths[int(index)])
+        reachable = np.flatnonzero(admissible)
+        paths = {int(i): round_.distances.path(robot, candidates[i], via[i]) for i in reachable}
+        admissible[reachable] = self._trackable_all(round_, robot, list(paths.values()))
         if record:
             round_.record(robot, candidates, visibility, metric, admissible)
         if not admissible.any():
@@ -321,10 +320,16 @@ class Placement:
     def _trackable(self, round_: Round, robot: int, path: Points2D, strict: bool = True) -> bool:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link
         (and, when ``strict``, its spacing from every robot already placed)."""
+        return bool(self._trackable_all(round_, robot, [path], strict)[0])
+
+    def _trackable_all(
+        self, round_: Round, robot: int, paths: list[Points2D], strict: bool = True
+    ) -> npt.NDArray[np.bool_]:
+        """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
         placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
-        return motion_admissible(
-            synchronous_samples(path),
+        return admissible_motions(
+            synchronous_samples_of(paths),
             round_.motions[parent] if parent is not None else None,
             placed,
             self.transit_range,
