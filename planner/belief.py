@@ -18,8 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from core.grid import cells_of
-from core.types import Grid, Mask, Points2D, Scan
+from core.types import Grid, Mask, Scan
 
 UNKNOWN = np.uint8(0)
 FREE = np.uint8(1)
@@ -71,6 +70,26 @@ def _distinct(values: np.ndarray) -> np.ndarray:
 BLOCK = 8
 """Side of the blocks in which :class:`_UnknownBlocks` counts unknown cells [cells]."""
 
+FINE = 2
+"""Side of the fine blocks of :attr:`_UnknownBlocks.pairs` [cells]."""
+
+STRIDE = 3
+"""Samples from one anchor to the next along a ray (:meth:`BeliefMap._mark_free`). Fewer
+than ``2 * FINE`` samples of half a cell apart, the cells between two anchors span at
+most ``FINE + 1`` columns and rows, so at most two fine blocks of each."""
+
+
+def _pair_counts(cells: Grid) -> npt.NDArray[np.int32]:
+    """``(R + 1, C + 1)`` for R x C fine blocks: entry ``[i, j]`` counts the UNKNOWN cells in
+    the 2 x 2 fine blocks ``i - 1, i`` by ``j - 1, j`` (those outside the grid hold none)."""
+    height, width = cells.shape
+    rows, cols = -(-height // FINE), -(-width // FINE)
+    unknown = np.zeros((rows * FINE, cols * FINE), dtype=bool)
+    unknown[:height, :width] = cells == UNKNOWN
+    fine = np.zeros((rows + 2, cols + 2), dtype=np.int32)
+    fine[1:-1, 1:-1] = unknown.reshape(rows, FINE, cols, FINE).sum(axis=(1, 3))
+    return fine[:-1, :-1] + fine[1:, :-1] + fine[:-1, 1:] + fine[1:, 1:]
+
 
 @dataclass
 class _UnknownBlocks:
@@ -85,6 +104,7 @@ class _UnknownBlocks:
 
     cells: Grid
     counts: npt.NDArray[np.int64]
+    pairs: npt.NDArray[np.int32]
     table: np.ndarray | None = None
 
     @classmethod
@@ -93,25 +113,31 @@ class _UnknownBlocks:
         padded = np.zeros((-(-height // BLOCK) * BLOCK, -(-width // BLOCK) * BLOCK), dtype=bool)
         padded[:height, :width] = cells == UNKNOWN
         rows, cols = padded.shape[0] // BLOCK, padded.shape[1] // BLOCK
-        return cls(cells, padded.reshape(rows, BLOCK, cols, BLOCK).sum(axis=(1, 3), dtype=np.int64))
+        counts = padded.reshape(rows, BLOCK, cols, BLOCK).sum(axis=(1, 3), dtype=np.int64)
+        return cls(cells, counts, _pair_counts(cells))
 
-    def may_hold_unknown(self, origins: Points2D, endpoints: Points2D) -> npt.NDArray[np.bool_]:
-        """``(R,)`` True for each ray whose bounding box touches a block with UNKNOWN cells."""
+    def copy_for(self, cells: Grid) -> _UnknownBlocks:
+        """The same counts, for a copy of the cells."""
+        return _UnknownBlocks(cells, self.counts.copy(), self.pairs.copy())
+
+    def may_hold_unknown(self, low: np.ndarray, high: np.ndarray) -> npt.NDArray[np.bool_]:
+        """``(R,)`` True for each box, corners ``(2, R)`` low and high (x, then y), that touches
+        a block with UNKNOWN cells once grown by a cell (a ray's box: its end points')."""
         rows, cols = self.counts.shape
+        last = np.array([[cols - 1], [rows - 1]], dtype=np.float64)
         # Block of a clipped cell = the clipped block of the point: floor(v / BLOCK) is exact.
-        low = np.floor((np.minimum(origins, endpoints).T - 1.0) * (1.0 / BLOCK))
-        high = np.floor((np.maximum(origins, endpoints).T + 1.0) * (1.0 / BLOCK))
-        col_low = np.clip(low[0], 0, cols - 1).astype(np.intp)
-        row_low = np.clip(low[1], 0, rows - 1).astype(np.intp)
-        col_high = np.clip(high[0], 0, cols - 1).astype(np.intp) + 1
-        row_high = np.clip(high[1], 0, rows - 1).astype(np.intp) + 1
-        flat = self._table()
+        first_block = np.clip(np.floor((low - 1.0) * (1.0 / BLOCK)), 0.0, last).astype(np.intp)
+        last_block = np.clip(np.floor((high + 1.0) * (1.0 / BLOCK)), 0.0, last).astype(np.intp)
+        last_block += 1
         stride = cols + 1
-        row_low *= stride
-        row_high *= stride
+        first_block[1] *= stride
+        last_block[1] *= stride
+        col_low, row_low = first_block
+        col_high, row_high = last_block
+        flat = self._table()
         # Unknown-holding blocks in the box, from the summed-area table's four corners.
-        inside = flat[row_high + col_high] - flat[row_low + col_high] - flat[row_high + col_low]
-        return inside + flat[row_low + col_low] > 0
+        inside = flat.take(row_high + col_high) - flat.take(row_low + col_high) - flat.take(row_high + col_low)
+        return inside + flat.take(row_low + col_low) > 0
 
     def _table(self) -> np.ndarray:
         """The flat summed-area table of "block holds UNKNOWN cells", rebuilt when a block empties."""
@@ -129,6 +155,12 @@ class _UnknownBlocks:
             blocks = (fresh // width) // BLOCK * self.counts.shape[1] + (fresh % width) // BLOCK
             counts = self.counts.reshape(-1)
             np.subtract.at(counts, blocks, 1)
+            # a cell of fine block (r, c) counts in the pairs [r, c], [r + 1, c], [r, c + 1], [r + 1, c + 1]
+            stride = self.pairs.shape[1]
+            fine = fresh // width // FINE * stride + fresh % width // FINE
+            np.subtract.at(
+                self.pairs.reshape(-1), (fine[:, None] + np.array([0, 1, stride, stride + 1])).reshape(-1), 1
+            )
             emptied = blocks[counts[blocks] == 0]
             if len(emptied) and self.table is not None:
                 # A block that just lost its last unknown cell leaves every sum below and right of it.
@@ -175,7 +207,7 @@ class BeliefMap:
         twin = BeliefMap(self.cells.copy())
         twin._buffers = self._buffers  # scratch space only, never state
         if self._blocks is not None and self._blocks.cells is self.cells:
-            twin._blocks = _UnknownBlocks(twin.cells, self._blocks.counts.copy())
+            twin._blocks = self._blocks.copy_for(twin.cells)
         return twin
 
     def apply_scan(self, scan: Scan) -> int:
@@ -183,9 +215,10 @@ class BeliefMap:
 
         Samples every ``RAY_SAMPLE_STEP`` along each ray, vectorised over all rays and
         samples at once. Rays whose cells are all known already are skipped (see
-        :class:`_UnknownBlocks`); for the others the samples are computed with the same
-        float operations as always, so the cells come out identical. ``cells`` must change
-        only through this method once it has been called (or call :meth:`cells_changed`).
+        :class:`_UnknownBlocks`), and so are stretches of a ray whose cells are
+        (:meth:`_mark_free`); the samples left are computed with the same float operations
+        as always, so the cells come out identical. ``cells`` must change only through
+        this method once it has been called (or call :meth:`cells_changed`).
 
         Returns:
             How many cells went from UNKNOWN to known.
@@ -193,25 +226,29 @@ class BeliefMap:
         if not self.cells.flags.c_contiguous:
             self.cells = np.ascontiguousarray(self.cells)
         blocks = self._unknown_blocks()
-        active = blocks.may_hold_unknown(scan.origins, scan.endpoints)
-        fresh = self._mark_free(scan.origins[active], scan.endpoints[active], scan.hits[active])
+        height, width = self.cells.shape
+        flat_cells = self.cells.reshape(-1)
+        # (2, R) arrays, x then y: numpy is slow on a last axis of two
+        origins, endpoints = np.ascontiguousarray(scan.origins.T), np.ascontiguousarray(scan.endpoints.T)
+        delta = endpoints - origins
+        lengths = np.sqrt(delta[0] * delta[0] + delta[1] * delta[1])  # np.linalg.norm's float operations
+        safe = np.where(lengths > 0, lengths, 1.0)
+        active = np.flatnonzero(blocks.may_hold_unknown(np.minimum(origins, endpoints), np.maximum(origins, endpoints)))
+        fresh = self._mark_free(
+            origins.take(active, axis=1), delta.take(active, axis=1), endpoints.take(active, axis=1),
+            lengths.take(active), scan.hits.take(active),
+        )  # fmt: skip
         newly_known = len(fresh)
         blocks.forget(fresh)
-        if scan.hits.any():
-            height, width = self.cells.shape
-            hit = scan.hits
-            # Per axis, the float operations of endpoint + HIT_NUDGE * delta / length.
-            origin, end = scan.origins[hit].T, scan.endpoints[hit].T  # (2, K)
-            delta = end - origin
-            lengths = np.sqrt(delta[0] * delta[0] + delta[1] * delta[1])
-            safe = np.where(lengths > 0, lengths, 1.0)
-            nudged_x = end[0] + HIT_NUDGE * (delta[0] / safe)
-            nudged_y = end[1] + HIT_NUDGE * (delta[1] / safe)
+        hit = np.flatnonzero(scan.hits)
+        if len(hit):
+            # the float operations of endpoint + HIT_NUDGE * delta / length, per axis
+            nudged = endpoints.take(hit, axis=1) + HIT_NUDGE * (delta.take(hit, axis=1) / safe.take(hit))
             # A hit on the map's boundary wall lands outside the grid: nothing to mark.
-            on_map = (nudged_x >= 0) & (nudged_x < width) & (nudged_y >= 0) & (nudged_y < height)
-            hit_cells = np.floor(nudged_y[on_map]).astype(np.intp) * width + np.floor(nudged_x[on_map]).astype(np.intp)
-            flat_cells = self.cells.reshape(-1)
-            fresh = _distinct(hit_cells[flat_cells[hit_cells] == UNKNOWN])
+            on_map = (nudged[0] >= 0) & (nudged[0] < width) & (nudged[1] >= 0) & (nudged[1] < height)
+            hit_cell = np.floor(nudged[:, on_map]).astype(np.intp)
+            hit_cells = hit_cell[1] * width + hit_cell[0]
+            fresh = _distinct(hit_cells[flat_cells.take(hit_cells) == UNKNOWN])
             newly_known += len(fresh)
             blocks.forget(fresh)
             flat_cells[hit_cells] = OCCUPIED
@@ -221,69 +258,85 @@ class BeliefMap:
         """Say that ``cells`` was written directly: the next scan recounts the unknown cells."""
         self._blocks = None
 
-    def _mark_free(self, origins: Points2D, endpoints: Points2D, hits: np.ndarray) -> np.ndarray:
-        """Mark every UNKNOWN cell along the rays FREE; return those cells' flat indices (unique)."""
-        cells = self.cells
-        height, width = cells.shape
-        flat_cells = cells.reshape(-1)
-        if len(origins) == 0:
+    def _mark_free(
+        self, origins: np.ndarray, delta: np.ndarray, endpoints: np.ndarray, lengths: np.ndarray, hits: np.ndarray
+    ) -> np.ndarray:
+        """Mark every UNKNOWN cell along the rays FREE; return those cells' flat indices (unique).
+
+        Args:
+            origins: ``(2, R)`` ray origins, x then y.
+            delta: ``(2, R)`` endpoint minus origin.
+            endpoints: ``(2, R)`` ray endpoints.
+            lengths: ``(R,)`` the rays' lengths.
+            hits: ``(R,)`` True where the ray stopped at an obstacle.
+
+        Sample k of a ray is ``origin + fraction * delta`` with ``fraction = k *
+        RAY_SAMPLE_STEP / length`` (per axis, rounded after each operation), in the cell of
+        the clipped floor. Rounding is monotone, so each coordinate is monotone in the
+        fraction, and the samples between two anchors (every ``STRIDE``-th sample, the
+        last capped at fraction 1, the ray's end) lie in the cells between the anchors'
+        cells: at most two fine blocks across and down from the lesser corner. Where that
+        2 x 2 of fine blocks holds no UNKNOWN cell (``_UnknownBlocks.pairs``) the stretch is
+        skipped; the samples of the others are computed with exactly those float
+        operations, so the cells come out identical.
+        """
+        height, width = self.cells.shape
+        flat_cells = self.cells.reshape(-1)
+        rays = len(lengths)
+        if rays == 0:
             return np.zeros(0, dtype=np.intp)
-        delta = endpoints - origins
-        lengths = np.linalg.norm(delta, axis=1)
         longest = float(lengths.max())
-        samples = int(np.ceil(longest / RAY_SAMPLE_STEP)) + 1
-        distance = np.arange(samples) * RAY_SAMPLE_STEP  # (S,) along the ray
         safe = np.where(lengths > 0, lengths, 1.0)
-        work = self._workspace(samples, len(origins))
-        fraction = np.divide(distance[:, None], safe[None, :], out=work.fraction)  # (S, R)
+        samples = int(np.ceil(longest / RAY_SAMPLE_STEP)) + 1
         # A ray that hit stops just short of the hit point; one that did not reaches its end.
         limit = np.where(hits, 1.0 - 1e-9, 1.0)
-        inside = np.less(fraction, limit[None, :], out=work.inside)
+        last = np.array([[width - 1], [height - 1]])
         # Rays that stay more than a cell inside the map need no clipping.
-        along_x, along_y = origins.reshape(-1)[0::2], origins.reshape(-1)[1::2]
-        clip = bool(
-            along_x.min() - longest < 1 or along_y.min() - longest < 1
-            or along_x.max() + longest > width - 1 or along_y.max() + longest > height - 1
-        )  # fmt: skip
-        cols = self._axis_cells(fraction, delta[:, 0], origins[:, 0], width, clip, work.x, work.cols)
-        rows = self._axis_cells(fraction, delta[:, 1], origins[:, 1], height, clip, work.y, work.rows)
-        rows *= width
-        rows += cols
-        # Sample 0 (the origin) is inside every ray; samples past a ray's end repeat it, which
-        # marks nothing new and is cheaper than compacting the (S, R) array.
-        np.copyto(rows, rows[:1], where=~inside)
-        misses = ~hits
-        fresh = []
-        for flat in (rows.reshape(-1), self._flat_cells(endpoints[misses, 0], endpoints[misses, 1])):
-            fresh.append(flat[np.flatnonzero(flat_cells[flat] == UNKNOWN)])
-            flat_cells[fresh[-1]] = FREE
-        return _distinct(np.concatenate(fresh))
+        low, high = origins.min(axis=1).tolist(), origins.max(axis=1).tolist()
+        clip = bool(low[0] - longest < 1 or low[1] - longest < 1
+                    or high[0] + longest > width - 1 or high[1] + longest > height - 1)  # fmt: skip
+        # ---- anchors, and the stretches between them that may reach an UNKNOWN cell ----
+        anchor = np.arange(0, samples + STRIDE, STRIDE)  # (A,), one past the last sample
+        at = np.minimum((anchor * RAY_SAMPLE_STEP)[:, None] / safe, 1.0)  # (A, R)
+        spot = (at * delta[:, None] + origins[:, None]).astype(np.intp)  # (2, A, R)
+        if clip:
+            np.clip(spot, 0, last[..., None], out=spot)
+        spot >>= FINE.bit_length() - 1
+        corner = np.minimum(spot[:, :-1], spot[:, 1:])  # (2, A - 1, R) each stretch's lesser fine block
+        pairs = self._unknown_blocks().pairs
+        corner[1] += 1
+        corner[1] *= pairs.shape[1]
+        corner[0] += 1
+        wanted = pairs.reshape(-1).take(corner[1] + corner[0]) > 0
+        wanted &= at[:-1] < limit  # a stretch whose first sample is past the ray's end holds none
+        stretch, ray = np.divmod(np.flatnonzero(wanted), rays)
+        # ---- their samples ----
+        k = anchor.take(stretch) + np.arange(STRIDE)[:, None]  # (STRIDE, K)
+        fraction = (k * RAY_SAMPLE_STEP) / safe.take(ray)
+        inside = fraction < limit.take(ray)
+        point = fraction * delta.take(ray, axis=1)[:, None]  # (2, STRIDE, K)
+        point += origins.take(ray, axis=1)[:, None]
+        # truncation equals floor once clipped (they differ only on (-1, 0), which clips to 0)
+        cell = point.astype(np.intp)
+        if clip:
+            np.clip(cell, 0, last[..., None], out=cell)
+        flat = cell[1] * width
+        flat += cell[0]
+        flat = flat[inside]
+        fresh = flat[flat_cells.take(flat) == UNKNOWN]
+        flat_cells[fresh] = FREE
+        # a ray that did not hit also marks the cell of its end point
+        end = np.floor(endpoints[:, ~hits]).astype(np.intp)
+        np.clip(end, 0, last, out=end)
+        end_cells = end[1] * width + end[0]
+        fresh_ends = end_cells[flat_cells.take(end_cells) == UNKNOWN]
+        flat_cells[fresh_ends] = FREE
+        return _distinct(np.concatenate([fresh, fresh_ends]))
 
     def _unknown_blocks(self) -> _UnknownBlocks:
         if self._blocks is None or self._blocks.cells is not self.cells:
             self._blocks = _UnknownBlocks.count(self.cells)
         return self._blocks
-
-    @staticmethod
-    def _axis_cells(fraction: np.ndarray, delta: np.ndarray, origin: np.ndarray, size: int, clip: bool,
-                    coordinate: np.ndarray, index: np.ndarray) -> np.ndarray:  # fmt: skip
-        """``clip(floor(origin + fraction * delta))`` along one axis, into the given buffers.
-
-        The same float operations as :func:`cells_of` on ``origin + fraction * delta``;
-        truncation equals ``floor`` once clipped (they differ only on ``(-1, 0)``, which clips to 0).
-        ``clip`` False says every point is known to lie on the grid.
-        """
-        np.multiply(fraction, delta[None, :], out=coordinate)
-        coordinate += origin[None, :]
-        np.copyto(index, coordinate, casting="unsafe")
-        if clip:
-            np.clip(index, 0, size - 1, out=index)
-        return index
-
-    def _flat_cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Flat indices of the cells holding points ``(x, y)``, clipped to the grid as :func:`cells_of`."""
-        rows, cols = cells_of(np.column_stack([x, y]), self.cells.shape)
-        return rows * self.cells.shape[1] + cols
 
     def _workspace(self, samples: int, rays: int) -> _Workspace:
         """Buffers for a scan of ``rays`` rays x ``samples`` samples, kept between scans:

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from core.grid import cells_of
 from core.types import Scan
-from planner.belief import HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, _UnknownBlocks
+from planner.belief import FREE, HIT_NUDGE, OCCUPIED, RAY_SAMPLE_STEP, UNKNOWN, BeliefMap, _UnknownBlocks
 
 
 def reference_apply_scan(cells: np.ndarray, scan: Scan) -> int:
@@ -62,6 +62,7 @@ def test_apply_scan_matches_the_reference_rasteriser(sweeps, shape):
         blocks, recount = belief._unknown_blocks(), _UnknownBlocks.count(belief.cells)
         assert np.array_equal(blocks.counts, recount.counts)
         assert np.array_equal(blocks._table(), recount._table())
+        assert np.array_equal(blocks.pairs, recount.pairs)
 
 
 def test_a_direct_write_announced_by_cells_changed_is_seen_by_the_next_scan():
@@ -85,3 +86,31 @@ def test_apply_scan_matches_the_reference_on_a_lidar_sweep():
         scan = Scan(origins, endpoints, reach < 15.0)
         assert belief.apply_scan(scan) == reference_apply_scan(cells, scan)
         assert np.array_equal(belief.cells, cells)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([(96, 96), (70, 101)]), st.floats(0.0, 0.9))
+def test_apply_scan_matches_the_reference_along_a_walk_over_a_patchy_map(seed, shape, known):
+    """A robot walking in small steps over a map already known in patches: most stretches
+    of most rays lie in known cells and are skipped, the rest must mark exactly what the
+    reference marks (also rays leaving the map, and the unknown counts stay exact)."""
+    rng = np.random.default_rng(seed)
+    height, width = shape
+    belief = BeliefMap.empty(width, height)
+    patches = (rng.random((height // 6 + 1, width // 6 + 1)) < known).repeat(6, axis=0).repeat(6, axis=1)
+    patches = patches[:height, :width]
+    belief.cells[patches] = rng.choice([FREE, OCCUPIED], size=int(patches.sum()), p=[0.9, 0.1])
+    belief.cells_changed()
+    cells = belief.cells.copy()
+    position = rng.uniform(0, [width, height])
+    angles = np.arange(126) * 2 * np.pi / 126
+    for _ in range(12):
+        position = np.clip(position + rng.normal(0, 1.5, 2), -2.0, [width + 2.0, height + 2.0])
+        reach = np.where(rng.random(126) < 0.4, rng.uniform(0.0, 20.0, 126), 20.0)
+        origins = np.repeat(position[None], 126, axis=0)
+        endpoints = origins + reach[:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+        scan = Scan(origins, endpoints, reach < 20.0)
+        assert belief.apply_scan(scan) == reference_apply_scan(cells, scan)
+        assert np.array_equal(belief.cells, cells)
+    blocks, recount = belief._unknown_blocks(), _UnknownBlocks.count(belief.cells)
+    assert np.array_equal(blocks.pairs, recount.pairs) and np.array_equal(blocks.counts, recount.counts)
