@@ -234,13 +234,18 @@ class ExpectConfig:
         coverage: coverage to reach; None for no expectation.
         by_iteration: ... no later than this iteration; None for any.
         max_violations: connectivity violations allowed.
+        max_reconnect_s: longest ``time_to_reconnect_s`` of any scripted event [s]; None for
+            no expectation.
     """
 
     coverage: float | None = None
     by_iteration: int | None = None
     max_violations: int = 0
+    max_reconnect_s: float | None = None
 
     def __post_init__(self) -> None:
         require(self.coverage is None or 0 < self.coverage <= 1, "coverage", self.coverage, "a fraction in (0, 1]")
         require(self.by_iteration is None or self.by_iteration >= 1, "by_iteration", self.by_iteration, ">= 1")
         require(self.max_violations >= 0, "max_violations", self.max_violations, "an integer >= 0")
+        require(self.max_reconnect_s is None or self.max_reconnect_s >= 0, "max_reconnect_s", self.max_reconnect_s,
+                "seconds >= 0")  # fmt: skip

@@ -62,6 +62,8 @@ class Physics:
         self.obstacle_contacts = 0
         self.space.on_collision(ROBOT_TYPE, OBSTACLE_TYPE, begin=self._count_contact)
         self.steps = 0
+        self.base: pymunk.Body | None = None
+        """The base station's kinematic body (``sim/base.py``), or None."""
 
     def _add_obstacles(self, world: World) -> None:
         static = self.space.static_body
@@ -111,8 +113,15 @@ class Physics:
         """``(N, 2)`` robot centres now [map units]."""
         return np.array([body.position for body in self.bodies], dtype=float)  # Vec2d is a tuple
 
-    def step(self, velocities: Points2D) -> Points2D:
-        """Advance one ``dt`` with the ``(N, 2)`` commanded velocities; return the new positions."""
+    def step(self, velocities: Points2D, base_to: Points2D | None = None) -> Points2D:
+        """Advance one ``dt`` with the ``(N, 2)`` commanded velocities; return the new positions.
+
+        ``base_to``: ``(2,)`` where the base's kinematic body is at the end of the step (its
+        schedule); the body moves there at constant velocity during the step.
+        """
+        if self.base is not None and base_to is not None:
+            here = self.base.position
+            self.base.velocity = (float(base_to[0]) - here.x) / self.dt, (float(base_to[1]) - here.y) / self.dt
         cap = self.max_speed
         for index, (vx, vy) in enumerate(np.asarray(velocities, dtype=float).tolist()):
             speed = math.hypot(vx, vy)
@@ -120,5 +129,8 @@ class Physics:
             self._commands[index] = (vx * scale, vy * scale)
         for _ in range(self.substeps):
             self.space.step(self.dt / self.substeps)
+        if self.base is not None and base_to is not None:  # exactly on schedule, no integration drift
+            self.base.position = float(base_to[0]), float(base_to[1])
+            self.base.velocity = 0.0, 0.0
         self.steps += 1
         return self.positions

@@ -11,7 +11,9 @@ built-in scenario, ``paper-sparse`` (512x512 sparse map, R_s 20, R_c 35, 5 robot
     [planner]   # PlannerConfig  (planner/config.py)
     [trajopt]   # TrajOptConfig  (trajopt/)
     [run]       # RunConfig:     coverage_target, max_iterations, planner, seed, physics_dt, deviation_limit
-    [expect]    # ExpectConfig:  coverage, by_iteration, max_violations
+    [expect]    # ExpectConfig:  coverage, by_iteration, max_violations, max_reconnect_s
+    [base]      # BaseConfig:    route, speed, start_time, loop, radius (sim/base.py; none by default)
+    [[events]]  # EventConfig:   kind, at | at_iteration, robot | range | position (sim/events.py)
 
 Unknown keys are rejected with a "did you mean" hint, and every bad value gets a
 one-line :class:`ScenarioError` naming the file, the key and the value.
@@ -34,7 +36,9 @@ import tomli_w
 
 from core.log import get_logger
 from planner.config import PlannerConfig
+from sim.base import BaseConfig
 from sim.config import CommConfig, ExpectConfig, PackConfig, RunConfig, SensingConfig, WorldConfig
+from sim.events import EventConfig
 from trajopt.types import TrajOptConfig
 
 # A wheel or an editable install puts the package on disk, never in a zip, so its folder is a Path.
@@ -64,6 +68,8 @@ class Scenario:
     trajopt: TrajOptConfig = field(default_factory=TrajOptConfig)
     run: RunConfig = field(default_factory=RunConfig)
     expect: ExpectConfig = field(default_factory=ExpectConfig)
+    base: BaseConfig = field(default_factory=BaseConfig)
+    events: tuple[EventConfig, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved scenario as plain TOML-ready data (None values and ``HIDDEN_DEFAULTS`` left out)."""
@@ -75,17 +81,28 @@ class Scenario:
                 for key, value in values.items()
                 if value is not None and ((table, key) not in HIDDEN_DEFAULTS or HIDDEN_DEFAULTS[table, key] != value)
             }
+        if not self.base.present:
+            del data["base"]  # no [base] table: an unchanged scenario keeps its text and hash
+        if self.events:
+            data["events"] = [
+                {key: _plain(value) for key, value in dataclasses.asdict(event).items() if value is not None}
+                for event in self.events
+            ]
         return data
 
     def to_toml(self) -> str:
         """The resolved scenario as a TOML document that :func:`parse_scenario` reads back."""
         return tomli_w.dumps(self.to_dict())
 
-    def replace(self, source: str = "command line", **changes: dict[str, Any]) -> Scenario:
-        """A copy with some keys changed, e.g. ``replace(pack={"count": 3})``, re-validated."""
+    def replace(self, source: str = "command line", **changes: Any) -> Scenario:
+        """A copy with some keys changed, e.g. ``replace(pack={"count": 3})``, re-validated
+        (``events`` takes the whole list of event tables)."""
         data = self.to_dict()
         for table, values in changes.items():
-            data.setdefault(table, {}).update(values)
+            if table == "events":
+                data["events"] = values
+            else:
+                data.setdefault(table, {}).update(values)
         return parse_scenario(data, source)
 
 
@@ -98,6 +115,7 @@ TABLES: dict[str, str] = {
     "trajopt": "trajopt",
     "run": "run",
     "expect": "expect",
+    "base": "base",
 }
 """TOML table name -> Scenario attribute."""
 
@@ -198,7 +216,7 @@ def _build_table(cls: type, values: Any, where: str) -> Any:
 
 def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
     """Build a :class:`Scenario` from parsed TOML ``data``; ``source`` names it in errors."""
-    known = {"name", *TABLES}
+    known = {"name", "events", *TABLES}
     for key in data:
         if key not in known:
             raise _unknown_key(key, known, source)
@@ -212,7 +230,16 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
         )
         for table, attribute in TABLES.items()
     }
-    scenario = Scenario(name=name, **sections)
+    events = data.get("events", [])
+    if not isinstance(events, list):
+        raise ScenarioError(f"{source}: events = {events!r}: expected [[events]] tables")
+    scenario = Scenario(
+        name=name,
+        events=tuple(
+            _build_table(EventConfig, event, f"{source}: [[events]][{index}]") for index, event in enumerate(events)
+        ),
+        **sections,
+    )
     from sim.validate import check_scenario  # it imports this module
 
     check_scenario(scenario, source)

@@ -27,7 +27,7 @@ from sim.coverage import FOUR_CONNECTED, Region, unreachable_regions
 from sim.mapgen import generate
 from sim.maps import FileMap, MapError, MapFrame, load_map
 from sim.scenario import SCENARIO_DIR, Scenario, ScenarioError
-from sim.validate import check_world
+from sim.validate import check_base, check_world
 from sim.world import World, WorldError, validate_obstacle
 
 FORMATION_CLEARANCE = 1.5
@@ -209,6 +209,7 @@ def prepare(scenario: Scenario, source: str = "<scenario>") -> Setup:
     else:
         starts = default_formation(scenario.pack, scenario.world.start_point)
     check_starts(starts, world, scenario, source)
+    check_base(scenario, world.width, world.height, world.obstacle_union, starts, source)
     frame = file_map.frame if file_map is not None else None
     unreachable = unreachable_regions(world, starts)
     log.info("world of %s: %dx%d, %d obstacles (%s), %d robots; %d unreachable free pockets", source, world.width,

@@ -22,7 +22,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+import shapely
+
+from core.types import Points2D
 from planner.config import PackSpec, physical_margins
+from sim.base import check_route
 from sim.scenario import Scenario, ScenarioError
 
 
@@ -54,6 +59,51 @@ def check_scenario(scenario: Scenario, source: str) -> None:
         ) from None
     if world.path is None:
         check_sensing_range(scenario, world.width, world.height, source)
+    check_events(scenario, source)
+
+
+def check_events(scenario: Scenario, source: str) -> None:
+    """Events that name a robot the pack does not have, or a base the scenario does not have."""
+    count = scenario.pack.count
+    for index, event in enumerate(scenario.events):
+        where = f"{source}: [[events]][{index}]"
+        joined_before = sum(
+            1 for other in scenario.events[:index] if other.kind == "robot_join"
+        )  # a joined robot may fail later; its index follows the pack's
+        if event.robot is not None and event.robot >= count + joined_before:
+            raise ScenarioError(f"{where} robot = {event.robot}: expected a robot index from 0 to "
+                                f"{count + joined_before - 1} ([pack] count = {count})")  # fmt: skip
+        if event.kind in ("base_stop", "base_resume") and not scenario.base.present:
+            raise ScenarioError(f"{where} kind = {event.kind!r}: needs a [base] table with a route")
+
+
+def check_base(scenario: Scenario, width: float, height: float, obstacles: shapely.Geometry | None,
+               starts: Points2D, source: str) -> None:  # fmt: skip
+    """The base's route against the built world, the start pack's link to the base, and
+    where robots join (inside the map)."""
+    base = scenario.base
+    if base.present:
+        try:
+            check_route(base, width, height, obstacles)
+        except ValueError as error:
+            raise ScenarioError(f"{source}: [base] {error}") from None
+        first = np.asarray(base.route[0], dtype=np.float64)
+        nearest = float(np.linalg.norm(np.asarray(starts, dtype=np.float64) - first, axis=1).min())
+        if nearest > scenario.comm.range:
+            raise ScenarioError(
+                f"{source}: [base] route[0] = [{first[0]:g}, {first[1]:g}]: the starting pack is {nearest:.3g} from "
+                f"the base; expected a robot within [comm] range = {scenario.comm.range:g}"
+            )
+    for index, event in enumerate(scenario.events):
+        if event.position is not None:
+            x, y = event.position
+            radius = scenario.pack.radius
+            if not (radius <= x <= width - radius and radius <= y <= height - radius):
+                raise ScenarioError(f"{source}: [[events]][{index}] position = [{x:g}, {y:g}]: expected a point "
+                                    f"inside the {width:g}x{height:g} map")  # fmt: skip
+            if obstacles is not None and shapely.Point(x, y).distance(obstacles) < radius:
+                raise ScenarioError(f"{source}: [[events]][{index}] position = [{x:g}, {y:g}]: expected a point "
+                                    f"at least [pack] radius = {radius:g} from every obstacle")  # fmt: skip
 
 
 def check_sensing_range(scenario: Scenario, width: int, height: int, source: str) -> None:

@@ -14,6 +14,7 @@ from trajopt.plan import plan_motion
 from trajopt.straight import solve_straight, straight_closed_form
 from trajopt.types import (
     MotionPlan,
+    NodeMotion,
     SolveFailure,
     SolverState,
     Trajectory,
@@ -23,6 +24,7 @@ from trajopt.types import (
 
 __all__ = [
     "MotionPlan",
+    "NodeMotion",
     "SolveFailure",
     "SolverState",
     "TrajOptConfig",

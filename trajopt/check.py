@@ -9,6 +9,11 @@ is at most ``max_speed * step`` below the sampled one.
 Given a comm model (``core.comm``), the check also asks the model itself, at every
 sample, whether each tree link still holds: the NLPs keep only the smooth distance
 bound, which every model needs but which proves a link only for the disc.
+
+Given nodes with a given motion (``NodeMotion``: a base station), each robot-node link
+is checked at the same samples. A node moves linearly over the move, so the distance is
+convex between the robot's knots and the knot samples make the largest one exact; the
+move must not outlast the nodes' ``horizon``.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import numpy as np
 
 from core.comm import CommModel
 from core.types import Edges
-from trajopt.types import Trajectory, TrajectoryCheck
+from trajopt.types import NodeMotion, Trajectory, TrajectoryCheck
 
 DEFAULT_SAMPLES = 500
 """Uniform samples over the duration when no step is given."""
@@ -33,6 +38,7 @@ def check_trajectory(
     max_speed: float | None = None,
     tolerance: float = 1e-6,
     model: CommModel | None = None,
+    nodes: NodeMotion | None = None,
 ) -> TrajectoryCheck:
     """Sample ``trajectory`` finely and report its worst link, separation and speed.
 
@@ -47,6 +53,9 @@ def check_trajectory(
         model: when given, ok also needs every tree link that holds under the model at
             the start to hold at every sample; a link that starts broken (tracking
             error) is left to the distance bound, which keeps it from growing.
+        nodes: when given, ok also needs every robot-node link within transit_range
+            throughout, and a duration within the nodes' horizon; the worst one counts
+            toward ``max_edge`` (``worst_edge`` then names the node as vertex ``N + k``).
 
     Returns:
         The worst values seen and where they happened.
@@ -66,6 +75,17 @@ def check_trajectory(
         worst_edge_time = float(times[sample])
     else:
         max_edge, worst_edge, worst_edge_time = 0.0, None, 0.0
+
+    # ---- links to the nodes whose motion is given ----
+    late = False
+    if nodes is not None and len(nodes.edges):
+        late = duration > nodes.horizon + tolerance
+        node_distance = nodes.link_lengths(trajectory, times)
+        sample, edge = np.unravel_index(np.argmax(node_distance), node_distance.shape)
+        if node_distance[sample, edge] > max_edge:
+            max_edge = float(node_distance[sample, edge])
+            robot, node = nodes.edges[edge].tolist()
+            worst_edge, worst_edge_time = (int(robot), trajectory.robots + int(node)), float(times[sample])
 
     # ---- every tree link that holds at the start holds throughout, under the model itself ----
     broken_link = None
@@ -94,7 +114,7 @@ def check_trajectory(
     jumps = bool(np.any(moved[~moving] > tolerance))  # a zero-time interval must not move
 
     ok = max_edge <= transit_range + tolerance and closest >= min_separation - tolerance and not jumps
-    ok = ok and broken_link is None
+    ok = ok and broken_link is None and not late
     if max_speed is not None:
         ok = ok and speed <= max_speed * (1.0 + tolerance) + tolerance
     return TrajectoryCheck(

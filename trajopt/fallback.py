@@ -9,7 +9,13 @@ not by sampling. The pack stops part way, connected, and the caller replans. Giv
 a comm model, the prefix also ends before the first sampled instant at which the
 model drops a tree link (only a model stricter than the distance bound ever does).
 
-``halt``: every robot stays at its start; connected whenever the starts are.
+Given nodes whose motion is given (``NodeMotion``: a base station), the prefix also ends
+before the first instant a robot-node link leaves range, found in closed form the same
+way (robot and node both move linearly between the schedule's knots), and no later than
+the nodes' ``horizon``.
+
+``halt``: every robot stays at its start; connected whenever the starts are (a moving
+node is the caller's concern: a halt lasts no time).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import numpy.typing as npt
 from core.comm import CommModel
 from core.types import Edges, Points2D
 from trajopt.paths import synchronous_trajectory
-from trajopt.types import Trajectory
+from trajopt.types import NodeMotion, Trajectory
 
 _CUT_BACKOFF = 1e-9
 """Fraction of an interval the cut keeps clear of the exact first violation."""
@@ -63,6 +69,7 @@ def connected_prefix(
     max_speed: float,
     min_separation: float,
     model: CommModel | None = None,
+    nodes: NodeMotion | None = None,
 ) -> Trajectory:
     """The longest prefix of the synchronous schedule that stays connected and separated.
 
@@ -73,7 +80,35 @@ def connected_prefix(
     exact one above).
     """
     prefix = _distance_prefix(paths, tree_edges, transit_range, max_speed, min_separation)
+    if nodes is not None and len(nodes.edges):
+        prefix = _node_prefix(prefix, nodes, transit_range)
     return prefix if model is None else _model_prefix(prefix, tree_edges, model)
+
+
+def _cut(trajectory: Trajectory, stop: float) -> Trajectory:
+    kept = trajectory.times[trajectory.times < stop]
+    cut = np.concatenate([kept, [stop]])
+    return Trajectory(cut, trajectory.positions_at(cut))
+
+
+def _node_prefix(trajectory: Trajectory, nodes: NodeMotion, transit_range: float) -> Trajectory:
+    """``trajectory`` cut exactly before its first robot-node link beyond ``transit_range``,
+    and at the nodes' horizon."""
+    if trajectory.duration > nodes.horizon:
+        trajectory = _cut(trajectory, nodes.horizon)
+    robots, targets = nodes.edges[:, 0], nodes.edges[:, 1]
+    times = trajectory.times
+    for interval in range(len(times) - 1):
+        span = times[interval + 1] - times[interval]
+        if span <= 0.0:
+            continue
+        ends = times[interval : interval + 2]
+        here = trajectory.positions[interval, robots] - nodes.positions_at(ends[:1])[0, targets]
+        there = trajectory.positions[interval + 1, robots] - nodes.positions_at(ends[1:])[0, targets]
+        cut = np.min(_first_exit(here, there, transit_range), initial=np.inf)
+        if np.isfinite(cut):
+            return _cut(trajectory, times[interval] + max(0.0, cut - _CUT_BACKOFF) * span)
+    return trajectory
 
 
 MODEL_SAMPLES = 500

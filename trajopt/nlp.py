@@ -17,6 +17,16 @@ separating direction n per pair and interval: the relative motion d_q stays in t
 half plane ``n . d >= r``, which excludes the disc of radius r, so it is exact too.
 Only pairs whose paths come within r (``paths.close_pairs``) get a slot; the slot
 count is rounded up to a power of two to keep the number of NLP shapes small.
+
+**Nodes with a given motion** (``NodeMotion``: a base station). Node q is at
+``o_q + u_q t`` during the move, t_k = h_0 + ... + h_(k-1) at knot k, which is linear in
+the durations; so each robot-node tree link adds
+
+         |p_i(t_k) - o_q - u_q t_k|^2 <= transit_range^2      every knot k >= 1
+         sum_k h_k <= horizon                                  the node's motion stays linear
+
+still convex quadratic, and exact between knots (both ends move linearly). The final
+knot counts here: where the node is when the robot arrives depends on T.
 """
 
 from __future__ import annotations
@@ -29,7 +39,7 @@ from core.types import Edges, Points2D
 from trajopt.ipopt import Problem, solve
 from trajopt.paths import KnotGrid, close_pairs, knot_grid, segment_count
 from trajopt.straight import incidence
-from trajopt.types import SolveFailure, SolverState, Trajectory
+from trajopt.types import NodeMotion, SolveFailure, SolverState, Trajectory
 
 NLP_SLACK = 1e-7
 """The NLPs aim this far inside transit_range and min_separation [map units], so that
@@ -76,7 +86,15 @@ def speed_bound_durations(progress: np.ndarray, max_speed: float) -> np.ndarray:
 
 def _joint_problem(shape: tuple[int, ...]) -> Problem:
     """The joint NLP for N robots, M intervals, E tree edges and K separation slots."""
-    robots, intervals, edges, slots = shape
+    return _build(*shape)
+
+
+def _joint_node_problem(shape: tuple[int, ...]) -> Problem:
+    """The joint NLP with F robot-node links of given motion (``_joint_problem`` plus their rows)."""
+    return _build(*shape)
+
+
+def _build(robots: int, intervals: int, edges: int, slots: int, node_edges: int = 0) -> Problem:
     knots = intervals + 1
     # ---- parameters ----
     offset_x, offset_y = ca.SX.sym("offset_x", robots, knots), ca.SX.sym("offset_y", robots, knots)
@@ -109,18 +127,48 @@ def _joint_problem(shape: tuple[int, ...]) -> Problem:
         ca.vec(normal_x * gap_x[:, 1:] + normal_y * gap_y[:, 1:] - radii),
         ca.vec(1.0 - normal_x**2 - normal_y**2),
     ]
+    node_parameters = []
+    if node_edges:
+        node_robot = ca.SX.sym("node_robot", node_edges, robots)  # one 1 per row: the link's robot
+        origin_x, origin_y = ca.SX.sym("origin_x", node_edges), ca.SX.sym("origin_y", node_edges)
+        velocity_x, velocity_y = ca.SX.sym("velocity_x", node_edges), ca.SX.sym("velocity_y", node_edges)
+        horizon = ca.SX.sym("horizon")
+        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon]
+        knot_time = ca.cumsum(duration).T  # (1, M): t_1 ... t_M
+        # every tree link to a node stays within range at every knot, the last one too
+        link_x = ca.mtimes(node_robot, position_x)[:, 1:] - ca.repmat(origin_x, 1, intervals) - velocity_x @ knot_time
+        link_y = ca.mtimes(node_robot, position_y)[:, 1:] - ca.repmat(origin_y, 1, intervals) - velocity_y @ knot_time
+        constraints += [ca.vec(transit_range**2 - link_x**2 - link_y**2)]
+        # the move ends before the node's next corner
+        constraints += [horizon - ca.sum1(duration)]
     g = ca.vertcat(*constraints)
     return Problem(
         x=ca.vertcat(ca.vec(progress), duration, ca.vec(normal_x), ca.vec(normal_y)),
         p=ca.vertcat(
             ca.vec(offset_x), ca.vec(offset_y), ca.vec(direction_x), ca.vec(direction_y),
-            ca.vec(edge_matrix), ca.vec(selection), radius, transit_range, max_speed,
+            ca.vec(edge_matrix), ca.vec(selection), radius, transit_range, max_speed, *node_parameters,
         ),
         f=ca.sum1(duration),
         g=g,
         lower_g=np.zeros(g.shape[0]),
         upper_g=np.full(g.shape[0], np.inf),
     )
+
+
+HORIZON_CAP = 1e6
+"""The horizon the NLP sees for nodes that never turn (a fixed base: ``inf``) [s]."""
+
+
+def knots_of(robots: int, intervals: int) -> slice:
+    """Where the durations sit in the joint NLP's decision vector."""
+    start = robots * (intervals + 1)
+    return slice(start, start + intervals)
+
+
+def _fit_horizon(durations: np.ndarray, horizon: float) -> np.ndarray:
+    """Durations scaled down to sum to at most ``horizon`` (a start point, not a solution)."""
+    total = float(durations.sum())
+    return durations * (horizon / total) if np.isfinite(horizon) and total > horizon > 0 else durations
 
 
 def grid_trajectory(grid: KnotGrid, progress: np.ndarray, durations: np.ndarray, paths: list[Points2D]) -> Trajectory:
@@ -162,8 +210,11 @@ def solve_joint_state(
     assignment: str = "index",
     max_iterations: int = 200,
     warm_start: SolverState | None = None,
+    nodes: NodeMotion | None = None,
 ) -> tuple[Trajectory, SolverState] | SolveFailure:
     """Solve the joint NLP; the trajectory with its solver state, or why it failed.
+
+    ``nodes``: links to nodes whose motion is given, constrained at every knot (module docstring).
 
     Without separation slots the NLP is convex (linear objective and speeds,
     convex quadratic links), so ipopt's answer is global for the knot grid. Pairs
@@ -179,7 +230,7 @@ def solve_joint_state(
         result = _solve_once(
             grid, paths, tree_edges, active, progress, durations, transit_range=transit_range, max_speed=max_speed,
             min_separation=min_separation, max_iterations=max_iterations, assignment=assignment,
-            warm_start=warm_start if same_grid and round_index == 0 else None,
+            warm_start=warm_start if same_grid and round_index == 0 else None, nodes=nodes,
         )
         if isinstance(result, SolveFailure):
             return result
@@ -206,6 +257,7 @@ def _solve_once(
     max_iterations: int,
     assignment: str,
     warm_start: SolverState | None,
+    nodes: NodeMotion | None = None,
 ) -> tuple[Trajectory, SolverState, npt.NDArray[np.float64], npt.NDArray[np.float64]] | SolveFailure:
     """One joint solve with separation slots for ``pairs``, started at (progress, durations)."""
     robots, intervals = len(paths), grid.intervals
@@ -229,8 +281,22 @@ def _solve_once(
         incidence(edges, robots).ravel(order="F"), selection.ravel(order="F"), radius,
         [transit_range - NLP_SLACK, max_speed],
     ])
+    builder = _joint_problem
+    shape: tuple[int, ...] = (robots, intervals, len(edges), slots)
+    if nodes is not None and len(nodes.edges):
+        links = nodes.edges
+        node_robot = np.zeros((len(links), robots))
+        node_robot[np.arange(len(links)), links[:, 0]] = 1.0
+        origins, velocities = nodes.origins[links[:, 1]], nodes.velocities[links[:, 1]]
+        parameters = np.concatenate([
+            parameters, node_robot.ravel(order="F"), origins[:, 0], origins[:, 1], velocities[:, 0], velocities[:, 1],
+            [min(nodes.horizon, HORIZON_CAP)],
+        ])
+        builder, shape = _joint_node_problem, (*shape, len(links))
+        # start no later than the horizon allows
+        x0[knots_of(robots, intervals)] = _fit_horizon(x0[knots_of(robots, intervals)], nodes.horizon)
     solution = solve(
-        _joint_problem, (robots, intervals, len(edges), slots), x0=x0, parameters=parameters,
+        builder, shape, x0=x0, parameters=parameters,
         lower_x=lower_x, upper_x=upper_x, max_iterations=max_iterations, warm_start=warm_start,
     )
     if isinstance(solution, str):

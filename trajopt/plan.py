@@ -17,7 +17,7 @@ from trajopt.fallback import connected_prefix, halt
 from trajopt.nlp import interval_count, solve_joint_state
 from trajopt.paths import ASSIGNMENTS, segment_count
 from trajopt.straight import solve_straight
-from trajopt.types import MotionPlan, SolveFailure, SolverState, Trajectory, TrajOptConfig
+from trajopt.types import MotionPlan, NodeMotion, SolveFailure, SolverState, Trajectory, TrajOptConfig
 
 log = get_logger(__name__)
 
@@ -33,6 +33,7 @@ def plan_motion(
     config: TrajOptConfig = TrajOptConfig(),
     warm_start: MotionPlan | None = None,
     model: CommModel | None = None,
+    nodes: NodeMotion | None = None,
 ) -> MotionPlan:
     """Time the pack's motion along its paths so every tree link stays in range.
 
@@ -65,6 +66,11 @@ def plan_motion(
         model: the comm model; when given, every check also asks it whether each tree link
             that holds at the start holds throughout (``check_trajectory``), and the prefix
             fallback is cut before the model drops one. The NLPs keep the distance bound only.
+        nodes: nodes whose motion is given (a base station) and the tree links to them:
+            the joint NLP constrains those links at every knot, the check and the prefix
+            fallback test them, and no motion outlasts their horizon. The straight solve
+            is tried only when no node moves (its T ignores them); the decomposed NLP does
+            not know them, so its result stands only if the check passes.
 
     Returns:
         The plan; ``failure`` is set whenever a fallback was used.
@@ -77,7 +83,7 @@ def plan_motion(
     targets = np.stack([path[-1] for path in paths])
     check = partial(
         check_trajectory, tree_edges=edges, transit_range=transit_range, min_separation=min_separation,
-        step=config.check_step, max_speed=max_speed, tolerance=config.tolerance, model=model,
+        step=config.check_step, max_speed=max_speed, tolerance=config.tolerance, model=model, nodes=nodes,
     )
 
     def finish(trajectory: Trajectory, method: str, failure: SolveFailure | None = None,
@@ -85,12 +91,15 @@ def plan_motion(
         return MotionPlan(trajectory, method, (time.perf_counter() - begin) * 1e3, failure, state)
 
     start_failure = _configuration_failure(starts, edges, transit_range, min_separation, config.tolerance, "starts")
+    if start_failure is None and nodes is not None and len(nodes.edges):
+        start_failure = _node_failure(starts, nodes, transit_range, config.tolerance)
     if start_failure is not None:
         return finish(halt(starts), "fallback:halt", start_failure)
     failure = _configuration_failure(targets, edges, transit_range, min_separation, config.tolerance, "targets")
 
     if failure is None:
         straight = config.use_straight and all(segment_count(path) <= 1 for path in paths)
+        straight = straight and (nodes is None or not nodes.moving)
         if straight:
             result = solve_straight(starts, targets, edges, transit_range=transit_range, max_speed=max_speed,
                                     max_iterations=config.max_iterations)
@@ -98,7 +107,7 @@ def plan_motion(
                 return finish(result, "straight")
             log.debug("straight-line solve not usable (%s); solving the %s NLP", _why(result), config.method)
         state = warm_start.solver_state if (warm_start is not None and config.warm_start) else None
-        solved = _solve(paths, edges, transit_range, max_speed, min_separation, config, state)
+        solved = _solve(paths, edges, transit_range, max_speed, min_separation, config, state, nodes)
         if isinstance(solved, SolveFailure):
             failure = solved
         else:
@@ -112,7 +121,8 @@ def plan_motion(
             )
 
     prefix = connected_prefix(
-        paths, edges, transit_range=transit_range, max_speed=max_speed, min_separation=min_separation, model=model
+        paths, edges, transit_range=transit_range, max_speed=max_speed, min_separation=min_separation, model=model,
+        nodes=nodes,
     )
     if prefix.duration > 0.0 and check(prefix).ok:
         reached = np.allclose(prefix.positions[-1], targets)
@@ -137,7 +147,7 @@ class _GridArguments(TypedDict):
 
 def _solve(
     paths: list[Points2D], edges: Edges, transit_range: float, max_speed: float, min_separation: float,
-    config: TrajOptConfig, state: SolverState | None,
+    config: TrajOptConfig, state: SolverState | None, nodes: NodeMotion | None = None,
 ) -> tuple[Trajectory, SolverState | None] | SolveFailure:
     """The configured multi-segment NLP, on each corner assignment of the knot grid in turn."""
     intervals = interval_count(paths, config.intervals_per_segment)
@@ -156,12 +166,23 @@ def _solve(
             result = solve_decomposed(paths, edges, **arguments)
             solved = result if isinstance(result, SolveFailure) else (result, None)
         else:
-            solved = solve_joint_state(paths, edges, warm_start=state, **arguments)
+            solved = solve_joint_state(paths, edges, warm_start=state, nodes=nodes, **arguments)
         if not isinstance(solved, SolveFailure):
             return solved
         reasons.append(f"{assignment}: {solved.reason} ({solved.stage})")
         log.debug("%s NLP failed with corner assignment %s: %s", config.method, assignment, solved.reason)
     return SolveFailure(reason="; ".join(reasons), stage=config.method)
+
+
+def _node_failure(starts: Points2D, nodes: NodeMotion, transit_range: float, tolerance: float) -> SolveFailure | None:
+    """Why the starts already break a link to a node, or None."""
+    distance = np.linalg.norm(starts[nodes.edges[:, 0]] - nodes.origins[nodes.edges[:, 1]], axis=1)
+    if distance.max() > transit_range + tolerance:
+        worst = int(np.argmax(distance))
+        robot, node = nodes.edges[worst].tolist()
+        return SolveFailure(reason=f"starts not connected: robot {robot} is {distance[worst]:.6g} from node {node} "
+                            f"> transit_range {transit_range:.6g}", stage="input")  # fmt: skip
+    return None
 
 
 def _configuration_failure(

@@ -125,6 +125,45 @@ class Trajectory:
 
 
 @dataclass(frozen=True)
+class NodeMotion:
+    """Nodes of the network whose motion is *given* (a base station on its schedule): the
+    tree links to them are constrained like the others, but no solver moves them.
+
+    Over a move each node drives a straight line at constant velocity, for at most
+    ``horizon`` seconds (the caller chooses the horizon so that the node's schedule has no
+    corner before it); a move never lasts longer. A fixed node has velocity 0 and
+    horizon ``inf``.
+
+    Attributes:
+        origins: ``(K, 2)`` where each node is at the move's start [map units].
+        velocities: ``(K, 2)`` each node's velocity over the move [map units/s].
+        edges: ``(F, 2)`` tree links ``(robot, node)`` that must stay within the transit range.
+        horizon: the longest the move may last [s].
+    """
+
+    origins: Points2D
+    velocities: Points2D
+    edges: npt.NDArray[np.int64]
+    horizon: float = float("inf")
+
+    @property
+    def moving(self) -> bool:
+        """True when some node moves."""
+        return bool(np.any(self.velocities != 0.0))
+
+    def positions_at(self, times: npt.NDArray[np.float64]) -> KnotPositions:
+        """``(S, K, 2)`` node positions at the ``(S,)`` times (clamped to [0, horizon])."""
+        query = np.clip(np.asarray(times, dtype=float), 0.0, self.horizon)
+        return self.origins[None] + query[:, None, None] * self.velocities[None]
+
+    def link_lengths(self, trajectory: Trajectory, times: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``(S, F)`` length of every robot-node link at the ``(S,)`` times along ``trajectory``."""
+        robots = trajectory.positions_at(times)[:, self.edges[:, 0]]
+        nodes = self.positions_at(times)[:, self.edges[:, 1]]
+        return np.linalg.norm(robots - nodes, axis=-1)
+
+
+@dataclass(frozen=True)
 class SolveFailure:
     """Why a solve produced no trajectory.
 
