@@ -116,11 +116,15 @@ class ExternalNode:
         name: what the recording and the messages call it (``"base"``).
         schedule: where it is at every sim time.
         time: the sim time of this planning call [s].
+        horizon: how long the coming move may last [s]: a planner that follows schedules
+            places the node where it will be then (``planned_position``), and the move's
+            timing keeps every link to it at every instant up to then (issue #16).
     """
 
     name: str
     schedule: Schedule
     time: float = 0.0
+    horizon: float = 0.0
 
     @property
     def position(self) -> Point2D:
@@ -135,6 +139,11 @@ class ExternalNode:
     def position_after(self, seconds: float) -> Point2D:
         """``(2,)`` where the node will be ``seconds`` after now [map units]."""
         return self.schedule.position_at(self.time + seconds)
+
+    @property
+    def planned_position(self) -> Point2D:
+        """``(2,)`` where the node will be at the end of the coming move's horizon [map units]."""
+        return self.position_after(self.horizon)
 
 
 def node_positions(nodes: Sequence[ExternalNode]) -> Points2D:

@@ -123,6 +123,12 @@ def fixed_node_positions(external_nodes: Sequence[ExternalNode], planner: str) -
     return node_positions(external_nodes)
 
 
+def planned_node_positions(external_nodes: Sequence[ExternalNode]) -> Points2D:
+    """``(K, 2)`` where each external node will be at the end of its horizon (``planned_position``),
+    for a planner that follows schedules: a fixed node's is where it stands."""
+    return np.array([node.planned_position for node in external_nodes], dtype=np.float64).reshape(-1, 2)
+
+
 PlannerFactory = Callable[[PlannerConfig, PackSpec, np.random.Generator], Planner]
 _REGISTRY: dict[str, PlannerFactory] = {}
 

@@ -69,6 +69,19 @@ Safety: every link to a node passes the same link-range check as the others, wit
 node where it stands, and a plan in which a node moved raises. Liveness is argued as
 without nodes: a pack that cannot move holds (keeping every link, the nodes' too), and
 the stall counter and the blacklist move it on to another goal or to "done".
+
+**Moving nodes** (issue #16: a base on a schedule, which is a known plan, not sensing).
+The round places a moving node where it will be at the end of the move's horizon
+(``ExternalNode.planned_position``), so every link to it is within the link range at the
+targets *then*; the trajectory stage keeps each of those links within the transit range
+at every instant of the move, with the node on its schedule (``trajopt.NodeMotion``).
+When the pack cannot both explore and keep up, the DFS from the node places the robots
+around where the node will be: the pack follows the base (the plan is rooted at the
+node, ``start_robot`` None).
+
+**Reconnect first.** When the network (robots and nodes, where they stand now) is split,
+which only a scripted fault does (a failed relay, a drop of R_c), the plan is the
+reconnect move of ``planner/reconnect.py`` until it is whole again.
 """
 
 from __future__ import annotations
@@ -80,7 +93,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.comm import CommModel
-from core.nodes import ExternalNode
+from core.nodes import ExternalNode, node_positions
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
@@ -88,9 +101,10 @@ from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, pat
 from planner.frontier import Blacklist
 from planner.gain import VisibilityGain
 from planner.goal import FrontierGoal
-from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, fixed_node_positions
+from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
+from planner.reconnect import reconnect_plan
 from planner.round import Round, separated, still
 
 TETHER = 2.0
@@ -170,23 +184,28 @@ class PackPlanner:
     ) -> PackPlan:
         """Plan one iteration from ``(N, 2)`` current positions, keeping linked to ``external_nodes``.
 
-        Raises:
-            ValueError: an external node moves (the planner keeps fixed nodes; moving ones
-                are issue #16).
+        A moving node is placed where it will be at the end of its horizon (module docstring).
         """
         positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
-        nodes = fixed_node_positions(external_nodes, self.name)
-        vertices = np.vstack([positions, nodes]) if len(nodes) else positions
+        nodes = planned_node_positions(external_nodes)
+        vertices = np.vstack([positions, nodes]) if len(nodes) else positions  # the nodes where they will be
+        current = np.vstack([positions, node_positions(external_nodes)]) if len(nodes) else positions
         self._count_stall(belief)
         roadmap = self.roadmap(belief)
+        moving = any(not node.fixed for node in external_nodes)
         round_ = Round(
             belief,
-            vertices,
+            current if moving else vertices,
             roadmap,
             VisibilityGain(belief, self.spec.sensing_range),
-            roadmap.distances_from(vertices),
+            roadmap.distances_from(current if moving else vertices),
             node_count=len(nodes),
+            node_targets=nodes if moving else None,
         )
+        reconnect = reconnect_plan(self.placement, round_, current)
+        if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
+            self.motion = "reconnect"
+            return _robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
         plan = self._plan_once(round_)
         for _ in range(REPLANS if self.config.refuse_futile else 0):
             if not self._futile(vertices, plan):
@@ -212,7 +231,7 @@ class PackPlanner:
         self._retreated = False
         self.motion = "dfs"
         plan = self._plan(round_)
-        if plan.termination is None and still(plan, round_.positions):
+        if plan.termination is None and still(plan, round_.settled):
             plan = self._unstick(round_, plan)
         return plan
 
@@ -303,7 +322,7 @@ class PackPlanner:
         attempts = [(root, HOP_FRACTIONS) for root in robots if root != tried] + [(root, (0.0,)) for root in robots]
         for root, fractions in attempts:
             plan, _ = self.placement.dfs_plan(round_, start=root, fractions=fractions)
-            if not still(plan, round_.positions):
+            if not still(plan, round_.settled):
                 self.motion = "unstick"
                 # a fallback motion: the planner stays in the mode it is in
                 return replace(plan, mode=held.mode, frontier_goal=held.frontier_goal, leader_path=held.leader_path)

@@ -137,7 +137,7 @@ class Placement:
                 chosen = best(visibility, distance, admissible)
                 round_.assign(start, candidates[chosen], round_.distances.path(start, candidates[chosen], via[chosen]))
             else:
-                round_.assign(start, round_.positions[start], round_.paths[start])
+                round_.assign(start, round_.settled[start], round_.paths[start])
             plan = self.tree_plan(round_, start, "dfs")
             best_visibility = max(best_visibility, round_.best_visibility())
             if plan is not None:
@@ -166,13 +166,12 @@ class Placement:
             return self._walk(round_, root, mode, **debug)
         if not round_.is_node(root):
             plan = self._walk(round_, root, mode, **debug)
-            if plan is not None and np.any(plan.targets != round_.positions):
+            if plan is not None and np.any(plan.targets != round_.settled):
                 return plan
             # Stuck or holding (usually: a node's parent moved out of its reach): walk from the node.
             round_.reset()
             root = node
-        here = round_.positions[root]
-        round_.assign(root, here, here[None].copy())
+        round_.assign(root, round_.settled[root], round_.paths[root].copy())
         return self._walk(round_, root, mode, **debug)
 
     def _walk(self, round_: Round, root: int, mode: str, **debug: Debug) -> PackPlan | None:
@@ -199,7 +198,7 @@ class Placement:
             root = round_.first_node  # drawing in toward any other root would move the node
         round_.reset()
         here = round_.positions
-        round_.assign(root, here[root], here[root][None].copy())
+        round_.assign(root, round_.settled[root], round_.paths[root].copy())
         order, parent = spanning_tree(here, root, self.link_range, self.comm_model)
         longest = self.link_range
         for child in (int(c) for c in order[1:]):
@@ -208,10 +207,11 @@ class Placement:
             # a link that is already longer (tracking error) may stay as long, not grow
             limit = max(self.link_range, float(np.linalg.norm(here[child] - here[parent[child]])))
             if round_.is_node(child):
-                if np.linalg.norm(here[child] - goal) > limit:
+                given = round_.settled[child]
+                if np.linalg.norm(given - goal) > limit:
                     return self.hold(round_, root, mode, None)
-                round_.assign(child, here[child], here[child][None].copy())
-                longest = max(longest, float(np.linalg.norm(here[child] - goal)))
+                round_.assign(child, given, round_.paths[child].copy())
+                longest = max(longest, float(np.linalg.norm(given - goal)))
                 continue
             distance, via = round_.distances.to(child, goal[None])
             if np.isfinite(distance[0]):
@@ -263,11 +263,11 @@ class Placement:
         """Algorithm 2's step for one robot: best metric gain around the parent's new position."""
         centre = round_.targets[parent]
         if round_.is_node(robot):
-            # a node is not placed: it stays, if its parent's new position keeps it in reach
-            here = round_.positions[robot]
-            if np.linalg.norm(here - centre) > self.link_range + NODE_REACH_TOLERANCE:
+            # a node is not placed: it stays (or drives on), if its parent's new position keeps it in reach
+            given = round_.settled[robot]
+            if np.linalg.norm(given - centre) > self.link_range + NODE_REACH_TOLERANCE:
                 raise Stuck
-            round_.assign(robot, here, here[None].copy())
+            round_.assign(robot, given, round_.paths[robot].copy())
             return
         candidates = circle(centre, self.link_range, self.config.angles)
         if round_.following:
@@ -372,7 +372,7 @@ class Placement:
         if order is None or parent is None:
             order, parent = spanning_tree(round_.positions, root, self.link_range, self.comm_model)
         edges = tree_edges(order, parent)
-        round_.targets = round_.positions.copy()
-        round_.paths = [position[None].copy() for position in round_.positions]
-        longest = float(edge_lengths(round_.positions, edges).max(initial=0.0))
+        round_.targets = round_.settled.copy()
+        round_.paths = round_.stay_paths()
+        longest = float(edge_lengths(round_.settled, edges).max(initial=0.0))
         return package(round_, root, mode, termination, edges, max(self.link_range, longest))

@@ -5,7 +5,11 @@ inputs, the maps derived from them, and the answer as it grows robot by robot.
 
 The round's vertices are the robots followed by the network's external nodes
 (``node_count`` of them, ``core.nodes``): a node is a vertex of the tree like a robot,
-but its target is always where it stands.
+but its target is given: where it stands, or for a moving node where it will be at the
+end of the move's horizon (``node_targets``; its path is the straight line there).
+``positions`` are where every vertex is *now*, so the connection graph and the tree are
+of links that hold now; ``settled`` is where the vertices are when nobody but the nodes
+moves.
 """
 
 from __future__ import annotations
@@ -59,9 +63,29 @@ class Round:
     motions: dict[int, Points2D] = field(default_factory=dict)
     following: bool = False
     node_count: int = 0
+    node_targets: Points2D | None = None
 
     def __post_init__(self) -> None:
         self.reset()
+
+    @property
+    def settled(self) -> Points2D:
+        """``(V, 2)`` the positions with each moving node at its target: the plan in which no robot moves."""
+        if self.node_targets is None:
+            return self.positions
+        settled = self.positions.copy()
+        settled[self.robot_count :] = self.node_targets
+        return settled
+
+    def stay_paths(self) -> list[Points2D]:
+        """Every vertex's path when no robot moves: one point, or a moving node's line to its target."""
+        paths = [position[None].copy() for position in self.positions]
+        if self.node_targets is not None:
+            for index, target in enumerate(self.node_targets):
+                vertex = self.robot_count + index
+                if np.any(target != self.positions[vertex]):
+                    paths[vertex] = np.stack([self.positions[vertex], target])
+        return paths
 
     @property
     def robot_count(self) -> int:
@@ -79,8 +103,8 @@ class Round:
 
     def reset(self) -> None:
         """Forget every assignment and candidate (before another attempt)."""
-        self.targets = self.positions.copy()
-        self.paths = [position[None].copy() for position in self.positions]
+        self.targets = self.settled.copy()
+        self.paths = self.stay_paths()
         self.assigned = np.zeros(len(self.positions), dtype=bool)
         self.candidates, self.visibility, self.metric, self.robot, self.admissible = [], [], [], [], []
         self.parent, self.motions = {}, {}

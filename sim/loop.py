@@ -28,6 +28,12 @@ physical minimum is refused when the episode is built.
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
 has speed in hand to correct small errors without hitting the physics speed cap.
+
+**The network** (``sim/network.py``, issue #16): the monitor checks the working robots
+and the base; the planner is handed the base as an external node on its schedule, and
+trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
+so the pack plus the base is connected at every physics step. Scripted events
+(``sim/events.py``) fire between physics steps; a split they cause is counted apart.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ import logging
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.distance import pdist
@@ -51,8 +57,12 @@ from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
+from sim.base import add_base_body
+from sim.connectivity import bottleneck_edge
 from sim.coverage import Coverage
+from sim.events import EventConfig
 from sim.monitor import ConnectivityMonitor
+from sim.network import Network, Window, base_config
 from sim.physics import Physics
 from sim.record import Recorder
 from sim.scenario import ScenarioError
@@ -60,9 +70,16 @@ from sim.sensing import Lidar
 from sim.setup import Setup
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
-from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
+from trajopt import MotionPlan, NodeMotion, Trajectory, check_trajectory, plan_motion
 
 TRACKING_SPEED_FRACTION = 0.95
+
+BASE_STUCK_ROUNDS = 10
+"""Rounds in a row without any motion, with the base still driving, after which the link to the
+base is declared impossible (the base would otherwise leave a pack that can only hold)."""
+
+CORNER_WAIT_FRACTION = 0.25
+"""The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
 
 LOOKAHEAD_STEPS = 12
 """How many physics steps of the upcoming trajectory the obstacle guard checks (0.6 s,
@@ -123,7 +140,10 @@ class Episode:
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
         check_scenario(scenario, "scenario")  # parsing checked it; a Scenario built in code may not be
-        halt_slack = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
+        self.network = Network(base_config(scenario, setup.starts), scenario.comm.range,
+                               np.ones(pack.count, dtype=bool), scenario.events)  # fmt: skip
+        # a halt stops the robots for a step while the base drives on
+        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.network.base.speed) * run.physics_dt)
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
         self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
         self.ranges = Ranges.of(self.planner_config, spec)
@@ -131,16 +151,20 @@ class Episode:
         self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
+        if self.network.clock is not None:
+            self.physics.base = add_base_body(self.physics.space, self.network.base, self.network.clock.position(0.0))
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
         try:
-            self.planner = make_planner(run.planner, self.planner_config, spec, np.random.default_rng(run.seed))
+            self.planner = make_planner(self._planner_name, self.planner_config, spec, np.random.default_rng(run.seed))
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
         self.external_nodes: tuple[ExternalNode, ...] = ()
-        """The network's nodes outside the pack, passed to every ``plan`` call: none in an
-        ordinary run (the moving base station of issue #16 will be one)."""
+        """The network's nodes outside the pack at the last ``plan`` call: the base, if any."""
+        self.beat = 2 * self.ranges.step_radius / (TRACKING_SPEED_FRACTION * pack.max_speed)
+        """The longest a move with a moving base may last [s]: a hop and a link's worth of travel."""
+        self._rng_draws = 0
         self.monitor = ConnectivityMonitor(self.comm_model)
         self._footprint = _disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self.summary = Summary(
@@ -155,6 +179,13 @@ class Episode:
         self._travelled = np.zeros(pack.count)
         self._mode: str | None = None
         self._previous_motion: MotionPlan | None = None
+        self._following = False
+
+    @property
+    def _planner_name(self) -> str:
+        """The planner to build: ``fixed-base`` is the pack planner with the run's base of speed 0."""
+        run = self.scenario.run
+        return "pack" if run.planner == "fixed-base" and self.network.has_base else run.planner
 
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:
@@ -166,18 +197,76 @@ class Episode:
         step = self.physics.steps
         if self.disturbance is not None:
             self.disturbance(step, self.physics)
-        positions = self.physics.step(velocities)
+        if not self.network.working.all():  # a failed robot stands still
+            velocities = np.where(self.network.working[:, None], velocities, 0.0)
+        network = self.network
+        positions = self.physics.step(velocities, network.base_at((step + 1) * self.physics.dt))
         travelled = np.linalg.norm(positions - previous, axis=1)
         self._travelled += travelled
-        distances = pair_distances(positions)
-        margin = self.monitor.observe(positions, distances)
+        sim_time = self.physics.steps * self.physics.dt
+        vertices = network.vertices(positions, sim_time)
+        distances = pair_distances(vertices)
+        margin = self.monitor.observe(vertices, distances, excused=network.split)
+        network.observe(margin, sim_time)
         if self.recorder is not None:
-            sim_time = self.physics.steps * self.physics.dt
             self.recorder.physics_step(self.physics.steps, sim_time, positions,
-                                       self.comm_model.links(positions, distances), margin)  # fmt: skip
+                                       self._vertex_links(vertices, distances), margin,
+                                       network.base_at(sim_time))  # fmt: skip
         if self.physics.steps % self.scenario.sensing.every == 0:
             self._sense(positions)
+        for event in network.due(sim_time, None):
+            self._fire(event, sim_time)
         return positions
+
+    def _vertex_links(self, vertices: Points2D, distances: np.ndarray | None = None) -> np.ndarray:
+        """The linked pairs of the network's ``vertices``, as robot indices (the base is index N)."""
+        index = np.append(self.network.vertex_robots(), len(self.physics.bodies))
+        return index[self.comm_model.links(vertices, distances)]
+
+    # ---- scripted events ----
+    def _fire(self, event: EventConfig, sim_time: float) -> None:
+        """Apply one scripted event, open its reconnect window, and say so in the event log."""
+        network = self.network
+        if event.kind == "robot_failure":
+            assert event.robot is not None
+            network.working[event.robot] = False
+        elif event.kind == "comm_range":
+            assert event.range is not None
+            network.comm_range = event.range
+        elif event.kind == "base_stop" and network.clock is not None:
+            network.clock.stop(sim_time)
+        elif event.kind == "base_resume" and network.clock is not None:
+            network.clock.resume(sim_time)
+        if event.kind in ("robot_failure", "comm_range"):
+            self._rebuild()
+        vertices = network.vertices(self.physics.positions, sim_time)
+        whole = self.monitor.model.margin_of(bottleneck_edge(vertices, self.monitor.model.pair_costs(vertices))) >= 0
+        network.windows.append(Window(event.label, sim_time, sim_time if whole else None))
+        self._event(f"event {event.label}: " + ("the network holds" if whole else "the network is split; reconnecting"),
+                    "INFO" if whole else "WARN")  # fmt: skip
+
+    def _rebuild(self) -> None:
+        """A new radio range or a smaller pack: the comm models, the margins and the planner anew.
+
+        The planner starts afresh (its memory is of a pack that no longer exists); its
+        generator is seeded from the run seed and the number of rebuilds, so a run stays
+        deterministic.
+        """
+        scenario, run, pack = self.scenario, self.scenario.run, self.scenario.pack
+        comm_range = self.network.comm_range
+        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.network.base.speed) * run.physics_dt)
+        spec = PackSpec(comm_range, scenario.sensing.range, pack.radius, scenario.comm.model)
+        try:
+            self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
+        except ValueError as error:
+            raise ScenarioError(f"[[events]] comm_range = {comm_range:g}: {error}") from None
+        self.ranges = Ranges.of(self.planner_config, spec)
+        self.comm_model = make_comm_model(scenario.comm.model, comm_range, self.setup.world.obstacle_union)
+        self.monitor.model = self.comm_model
+        self._rng_draws += 1
+        rng = np.random.default_rng([run.seed, self._rng_draws])
+        self.planner = make_planner(self._planner_name, self.planner_config, spec, rng)
+        self._previous_motion = None
 
     def _event(self, text: str, level: str = "INFO") -> None:
         log.log(EVENT_LOG_LEVELS[level], "%s", text)
@@ -225,7 +314,7 @@ class Episode:
         for k in range(steps):
             desired = plan_ahead[k]
             positions = self._physics_step((desired - positions) / dt, positions)
-            deviation = np.linalg.norm(positions - desired, axis=1)
+            deviation = np.linalg.norm(positions - desired, axis=1) * self.network.working
             if deviation.max() > self.scenario.run.deviation_limit:
                 robot = int(np.argmax(deviation))
                 self._halt(positions, f"r{robot} is {deviation[robot]:.2f} off its trajectory")
@@ -242,11 +331,33 @@ class Episode:
 
         The transit range (see the module docstring), or the longest tree link at
         the start if the pack already stands further apart (then motion toward the
-        targets may not stretch it further).
+        targets may not stretch it further); the links to the base count too.
         """
         edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)
         at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
         return max(self.ranges.transit_range, float(plan.link_range), float(at_start) + 1e-6)
+
+    def _full_plan(self, plan: PackPlan) -> tuple[PackPlan, NodeMotion | None]:
+        """``plan`` of the working robots as a plan of every robot (a failed one stays), and
+        the base's motion with the plan's links to it as (robot, node) pairs."""
+        alive = self.network.vertex_robots()
+        positions = self.physics.positions
+        count = len(positions)
+        external = np.asarray(plan.external_edges, dtype=np.int64).reshape(-1, 2)
+        if len(alive) != count:
+            targets, paths = positions.copy(), [point[None].copy() for point in positions]
+            targets[alive] = plan.targets
+            for index, robot in enumerate(alive):
+                paths[robot] = plan.paths[index]
+            plan = replace(plan, targets=targets, paths=paths, tree_edges=alive[plan.tree_edges])
+        if not self.network.has_base:
+            return plan, None
+        robot_side = np.where(external[:, 0] < len(alive), external[:, 0], external[:, 1])
+        node_side = np.where(external[:, 0] < len(alive), external[:, 1], external[:, 0]) - len(alive)
+        links = np.column_stack([alive[robot_side], node_side]).astype(np.int64)
+        sim_time = self.physics.steps * self.physics.dt
+        return plan, self.network.node_motion(sim_time, self.beat, links, self.ranges.transit_range, positions,
+                                              plan.targets)  # fmt: skip
 
     def _min_separation(self, positions: Points2D) -> float:
         """The separation trajopt must keep: ``Ranges.min_separation``, or less if the
@@ -256,7 +367,9 @@ class Episode:
         closest = float(pdist(positions).min())
         return min(self.ranges.min_separation, closest - 1e-6)
 
-    def _move(self, plan: PackPlan) -> None:
+    def _move(self, plan: PackPlan) -> bool:
+        """Time ``plan``, check it and track it; False when the pack did not move at all."""
+        plan, nodes = self._full_plan(plan)
         positions = self.physics.positions
         transit_range = self._transit_range(plan, positions)
         min_separation = self._min_separation(positions)
@@ -264,7 +377,7 @@ class Episode:
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
-            model=self.comm_model,
+            model=self.comm_model, nodes=nodes,
         )  # fmt: skip
         self._previous_motion = motion
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
@@ -284,14 +397,66 @@ class Episode:
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
         verdict = check_trajectory(motion.trajectory, plan.tree_edges, transit_range=transit_range,
-                                   min_separation=min_separation - 1e-6, model=self.comm_model)  # fmt: skip
+                                   min_separation=min_separation - 1e-6, model=self.comm_model,
+                                   nodes=nodes)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1
             dropped = "" if verdict.broken_link is None else f", comm model drops link {verdict.broken_link}"
             why = f"max edge {verdict.max_edge:.2f}{dropped}"
             self._event(f"trajectory rejected by the checker ({why}); halting", "ERROR")
-            return
+            return False
         self._execute(motion.trajectory)
+        return motion.trajectory.duration > 0
+
+    def _wait_for_corner(self, sim_time: float) -> bool:
+        """Hold the pack while the base rounds a corner of its route just ahead, if every link
+        to it holds meanwhile; True when the pack waited.
+
+        A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
+        just before a corner the moves would be too short to go anywhere. The base drives
+        straight to the corner, so the distance of each held robot to it is convex in time
+        and the check at the samples (ends included) is exact for the disc.
+        """
+        network = self.network
+        horizon = network.horizon(sim_time, self.beat)
+        if not self._base_moving(sim_time) or horizon >= CORNER_WAIT_FRACTION * self.beat:
+            return False
+        positions = self.physics.positions
+        steps = int(np.ceil(horizon / self.physics.dt - 1e-9)) + 1  # to just past the corner
+        wait = Trajectory(np.array([0.0, steps * self.physics.dt]), np.stack([positions, positions]))
+        links = self._vertex_links(network.vertices(positions, sim_time))
+        base = len(self.physics.bodies)
+        to_base = links[(links == base).any(axis=1)]
+        robots = np.where(to_base[:, 0] == base, to_base[:, 1], to_base[:, 0]).astype(np.int64)
+        if len(robots) == 0:
+            return False
+        here = network.base_at(sim_time)
+        there = network.base_at(sim_time + steps * self.physics.dt)
+        assert here is not None and there is not None
+        worst = max(np.linalg.norm(positions[robots] - here, axis=1).min(),
+                    np.linalg.norm(positions[robots] - there, axis=1).min())  # fmt: skip
+        # one robot that stays linked at both ends stays linked throughout (convexity)
+        keeps = np.any((np.linalg.norm(positions[robots] - here, axis=1) <= self.ranges.transit_range)
+                       & (np.linalg.norm(positions[robots] - there, axis=1) <= self.ranges.transit_range))  # fmt: skip
+        if not keeps:
+            log.debug("no wait at the base's corner: nearest link %.2f", worst)
+            return False
+        self._execute(wait)
+        return True
+
+    def _base_moving(self, sim_time: float) -> bool:
+        """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
+        clock = self.network.clock
+        return clock is not None and not clock.stopped and self.network.horizon(sim_time, self.beat) > 0 and not (
+            clock.config.speed == 0)
+
+    def _note_following(self, plan: PackPlan) -> None:
+        """Say in the event log when the pack starts or stops following the base (a plan rooted at it)."""
+        following = self.network.has_base and plan.start_robot is None and any(
+            not node.fixed for node in self.external_nodes)
+        if following != self._following:
+            self._following = following
+            self._event("the pack follows the base" if following else "the pack explores again")
 
     def _log_plan(self, iteration: int, coverage: float, plan: PackPlan) -> None:
         start = f"r{plan.start_robot}" if plan.start_robot is not None else "-"
@@ -315,9 +480,14 @@ class Episode:
                  run.coverage_target, run.max_iterations)  # fmt: skip
         if self.recorder is not None:
             self.recorder.start(self.scenario.to_toml(), self.setup.world, len(positions))
-            self.recorder.physics_step(0, 0.0, positions, self.comm_model.links(positions),
-                                       self.monitor.observe(positions))  # fmt: skip
+            if self.network.has_base:
+                route = self.network.base.route
+                self.recorder.base_route(np.asarray(route), self.network.base.loop)
+            vertices = self.network.vertices(positions, 0.0)
+            self.recorder.physics_step(0, 0.0, positions, self._vertex_links(vertices),
+                                       self.monitor.observe(vertices), self.network.base_at(0.0))  # fmt: skip
         termination = "max iterations"
+        stuck = 0  # rounds in a row in which the pack could not move
         try:
             for iteration in range(run.max_iterations + 1):
                 self._sense(self.physics.positions)
@@ -334,7 +504,14 @@ class Episode:
                     break
                 if iteration == run.max_iterations:
                     break
-                plan = self.planner.plan(self.belief, self.physics.positions, self.external_nodes)
+                sim_time = self.physics.steps * self.physics.dt
+                for event in self.network.due(sim_time, iteration):
+                    self._fire(event, sim_time)
+                if self._wait_for_corner(sim_time):
+                    sim_time = self.physics.steps * self.physics.dt
+                self.external_nodes = self.network.nodes(sim_time, self.beat)
+                alive = self.network.vertex_robots()
+                plan = self.planner.plan(self.belief, self.physics.positions[alive], self.external_nodes)
                 if plan.mode != self._mode:
                     self._event(f"iteration {iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode
@@ -342,7 +519,12 @@ class Episode:
                     termination = plan.termination
                     break
                 self._log_plan(iteration, coverage, plan)
-                self._move(plan)
+                self._note_following(plan)
+                stuck = 0 if self._move(plan) else stuck + 1
+                if stuck >= BASE_STUCK_ROUNDS and self._base_moving(sim_time):
+                    termination = (f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
+                                   "(the base's route leaves the pack's reach)")  # fmt: skip
+                    break
         except KeyboardInterrupt:
             termination = "interrupted"
             raise
@@ -352,6 +534,11 @@ class Episode:
             summary.path_length_per_robot = self._travelled.tolist()
             summary.path_length_total = float(self._travelled.sum())
             summary.connectivity_violations = self.monitor.violations
+            if self.scenario.events:
+                summary.disconnected_by_event_steps = self.monitor.excused
+                summary.events = [{"event": window.event, "at_s": window.at,
+                                   "time_to_reconnect_s": window.time_to_reconnect_s}
+                                  for window in self.network.windows]  # fmt: skip
             summary.min_link_margin = self.monitor.min_margin
             summary.collisions = self.physics.obstacle_contacts
             summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None

@@ -21,24 +21,30 @@ class ConnectivityMonitor:
 
     Attributes:
         model: the comm model, built for the true obstacles.
-        violations: steps whose pack margin was negative (the pack was split).
+        violations: steps whose pack margin was negative (the pack was split), outside the
+            reconnect windows of scripted events.
+        excused: split steps inside such a window (``disconnected_by_event_steps``).
         min_margin: smallest pack margin seen, in ``model.margin_unit``; negative after a violation.
         steps: how many steps were observed.
     """
 
     model: CommModel
     violations: int = 0
+    excused: int = 0
     min_margin: float = field(default=float("inf"))
     steps: int = 0
     _bottleneck: BottleneckTracker = field(default_factory=BottleneckTracker, init=False, repr=False, compare=False)
 
-    def observe(self, positions: Points2D, distances: np.ndarray | None = None) -> float:
+    def observe(self, positions: Points2D, distances: np.ndarray | None = None, excused: bool = False) -> float:
         """Check one step's ``(N, 2)`` positions (and their condensed pairwise
-        ``distances``, if known); return this step's pack margin."""
+        ``distances``, if known); return this step's pack margin. ``excused``: a scripted
+        event split the network and it has not rejoined yet."""
         costs = self.model.pair_costs(positions, distances)
         margin = float(self.model.margin_of(self._bottleneck(positions, costs)))
         self.steps += 1
         self.min_margin = min(self.min_margin, margin)
-        if margin < 0:
+        if margin < 0 and excused:
+            self.excused += 1
+        elif margin < 0:
             self.violations += 1
         return margin

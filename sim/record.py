@@ -20,7 +20,10 @@ entity                      when                             what
 ``world/obstacles``         static                           ``LineStrips2D``: closed ground-truth outlines
 ``world/robots``            every physics step (``sim_time`` ``Points2D``: positions, radii, labels ``r0``, ``r1``…
                             duration, ``physics_step`` seq.) in a fixed robot order
-``world/links``             every physics step               ``LineStrips2D``: the pairs within R_c
+``world/links``             every physics step               ``LineStrips2D``: the pairs within R_c, links
+                                                             to the base included
+``world/base``              every physics step (with a base) ``Points2D``: the base station, label ``base``
+``world/base/route``        static (with a base)             ``LineStrips2D``: the base's route
 ``belief/map``              every iteration (``iteration``)  ``SegmentationImage``: 0 unknown, 1 free,
                                                              2 occupied, 3 frontier (``AnnotationContext``)
 ``plan/candidates``         every iteration                  ``Points2D`` labelled ``V=…, M=…``
@@ -32,7 +35,8 @@ entity                      when                             what
 ``metrics/coverage``        every iteration                  ``Scalars``
 ``metrics/min_link_margin`` every physics step               ``Scalars``: R_c - largest MST edge
 ``metrics/nlp_ms``          every solve                      ``Scalars``
-``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks, end
+``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks,
+                                                             scripted events, following the base, end
 =========================== ================================ ==================================================
 
 The recording id is derived from the resolved scenario (its TOML), so different runs
@@ -128,6 +132,7 @@ class Recorder:
         self.flushed_iteration: int | None = None
         self.labels: list[str] = []
         self._steps: list[tuple[int, float, np.ndarray, np.ndarray, float]] = []
+        self._base: list[np.ndarray] = []  # the base's position at each queued step, with a base
         self._iteration = 0
         self._now: tuple[int, float] = (0, 0.0)
 
@@ -144,16 +149,31 @@ class Recorder:
         self.stream.log("belief", ANNOTATIONS, static=True)
 
     # ---- every physics step ----
-    def physics_step(self, step: int, sim_time: float, positions: Points2D, links: Edges, margin: float) -> None:
+    def base_route(self, route: Points2D, loop: bool) -> None:
+        """Log the base's route (static)."""
+        points = np.asarray(route, dtype=np.float64).reshape(-1, 2)
+        points = np.vstack([points, points[:1]]) if loop else points
+        self.stream.log("world/base/route", rr.LineStrips2D([points], colors=(200, 120, 0)), static=True)
+
+    def physics_step(
+        self, step: int, sim_time: float, positions: Points2D, links: Edges, margin: float,
+        base: Points2D | None = None,
+    ) -> None:  # fmt: skip
         """Queue the robots, their links and the link margin at one physics step.
+
+        ``base``: ``(2,)`` the base's position, if there is one; a link to it names it as
+        robot index N.
 
         The hot path only copies two small arrays; no rerun archetype and no
         link strip is built. :meth:`flush` (every iteration, and :meth:`close`, so an
         interrupted run keeps every step) sends the queued steps in columns, one
         ``send_columns`` call per entity.
         """
-        self._steps.append((step, sim_time, np.array(positions, dtype=np.float64),
-                            np.array(links, dtype=np.intp), margin))  # fmt: skip
+        points = np.array(positions, dtype=np.float64)
+        if base is not None:
+            self._base.append(np.array(base, dtype=np.float64))
+            points = np.vstack([points, self._base[-1][None]])
+        self._steps.append((step, sim_time, points, np.array(links, dtype=np.intp), margin))
         self._now = (step, sim_time)
 
     def _stamp(self) -> None:
@@ -168,7 +188,7 @@ class Recorder:
         steps, times, positions, links, margins = zip(*self._steps, strict=True)
         self._steps = []
         count, robots = len(steps), len(self.labels)
-        points = np.stack(positions)  # (S, N, 2)
+        points = np.stack(positions)  # (S, N, 2), or (S, N + 1, 2) with the base last
         link_counts = np.fromiter(map(len, links), np.int64, count)
         # Every step's link strips at once, (E, 2, 2): the numpy fast path of LineStrips2D.
         strips = points[np.repeat(np.arange(count), link_counts)[:, None], np.concatenate(links).reshape(-1, 2)]
@@ -181,13 +201,20 @@ class Recorder:
             "world/robots",
             indexes=indexes,
             columns=rr.Points2D.columns(
-                positions=points.reshape(-1, 2), radii=np.full(count * robots, self.radius),
+                positions=points[:, :robots].reshape(-1, 2), radii=np.full(count * robots, self.radius),
                 labels=self.labels * count,
             ).partition(np.full(count, robots)),
         )  # fmt: skip
         self.stream.send_columns(
             "world/links", indexes=indexes, columns=rr.LineStrips2D.columns(strips=strips).partition(link_counts)
         )
+        if self._base:
+            self.stream.send_columns(
+                "world/base", indexes=indexes,
+                columns=rr.Points2D.columns(positions=np.stack(self._base), labels=["base"] * count,
+                                            colors=[(200, 120, 0)] * count),
+            )  # fmt: skip
+            self._base = []
         self.stream.send_columns(
             "metrics/min_link_margin", indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(margins))
         )

@@ -13,6 +13,11 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
 ``sim_time``                    simulated seconds [s]
 ``path_length_total``           summed robot travel [map units]; ``path_length_per_robot`` a list
 ``connectivity_violations``     physics steps at which the real positions were not connected
+``disconnected_by_event_steps`` physics steps at which a scripted event had split the network
+                                and it had not rejoined yet (only with ``[[events]]``)
+``events``                      one ``{"event", "at_s", "time_to_reconnect_s"}`` per scripted event:
+                                seconds until the network was whole again (0: it held;
+                                null: never) (only with ``[[events]]``)
 ``min_link_margin``             smallest ``R_c -`` largest MST edge over all steps [map units]
 ``collisions``                  robot-obstacle contacts begun (pymunk collision ``begin``)
 ``halts``                       times the execution guard stopped the pack
@@ -48,6 +53,8 @@ def swath_bound(reachable_cells: int, robots: int, comm_range: float, sensing_ra
     (N - 1) R_c + 2 R_s [map units] at ``max_speed`` [map units/s] (issue #11's bound)."""
     return SWATH_LEVEL * reachable_cells / (((robots - 1) * comm_range + 2 * sensing_range) * max_speed)
 TIMING_FIELDS = ("wall_s",)
+OPTIONAL_FIELDS = ("disconnected_by_event_steps", "events")
+"""Fields left out of a summary without scripted events, so an unchanged scenario keeps its summary."""
 
 
 @dataclass
@@ -86,10 +93,16 @@ class Summary:
     swath_ratio: float | None = None
     wall_s: float = 0.0
     termination: str = ""
+    disconnected_by_event_steps: int | None = None
+    events: list[dict[str, Any]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready data."""
-        return asdict(self)
+        """Plain JSON-ready data (the scripted events' fields only when the scenario has events)."""
+        data = asdict(self)
+        for key in OPTIONAL_FIELDS:
+            if data[key] is None:
+                del data[key]
+        return data
 
     def deterministic(self) -> dict[str, Any]:
         """The fields that depend only on the scenario and seed (no wall-clock timings)."""

@@ -54,8 +54,9 @@ def check_trajectory(
             the start to hold at every sample; a link that starts broken (tracking
             error) is left to the distance bound, which keeps it from growing.
         nodes: when given, ok also needs every robot-node link within transit_range
-            throughout, and a duration within the nodes' horizon; the worst one counts
-            toward ``max_edge`` (``worst_edge`` then names the node as vertex ``N + k``).
+            (or the nodes' own ``transit_range``) throughout, and a duration within the
+            nodes' horizon; a link beyond that counts toward ``max_edge`` (``worst_edge``
+            then names the node as vertex ``N + k``).
 
     Returns:
         The worst values seen and where they happened.
@@ -81,8 +82,9 @@ def check_trajectory(
     if nodes is not None and len(nodes.edges):
         late = duration > nodes.horizon + tolerance
         node_distance = nodes.link_lengths(trajectory, times)
+        late = late or bool(node_distance.max() > nodes.limit(transit_range) + tolerance)
         sample, edge = np.unravel_index(np.argmax(node_distance), node_distance.shape)
-        if node_distance[sample, edge] > max_edge:
+        if node_distance[sample, edge] > max_edge and node_distance[sample, edge] > nodes.limit(transit_range):
             max_edge = float(node_distance[sample, edge])
             robot, node = nodes.edges[edge].tolist()
             worst_edge, worst_edge_time = (int(robot), trajectory.robots + int(node)), float(times[sample])

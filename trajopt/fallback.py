@@ -81,7 +81,7 @@ def connected_prefix(
     """
     prefix = _distance_prefix(paths, tree_edges, transit_range, max_speed, min_separation)
     if nodes is not None and len(nodes.edges):
-        prefix = _node_prefix(prefix, nodes, transit_range)
+        prefix = _node_prefix(prefix, nodes, nodes.limit(transit_range))
     return prefix if model is None else _model_prefix(prefix, tree_edges, model)
 
 

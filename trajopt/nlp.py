@@ -132,13 +132,13 @@ def _build(robots: int, intervals: int, edges: int, slots: int, node_edges: int 
         node_robot = ca.SX.sym("node_robot", node_edges, robots)  # one 1 per row: the link's robot
         origin_x, origin_y = ca.SX.sym("origin_x", node_edges), ca.SX.sym("origin_y", node_edges)
         velocity_x, velocity_y = ca.SX.sym("velocity_x", node_edges), ca.SX.sym("velocity_y", node_edges)
-        horizon = ca.SX.sym("horizon")
-        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon]
+        horizon, node_range = ca.SX.sym("horizon"), ca.SX.sym("node_range")
+        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon, node_range]
         knot_time = ca.cumsum(duration).T  # (1, M): t_1 ... t_M
         # every tree link to a node stays within range at every knot, the last one too
         link_x = ca.mtimes(node_robot, position_x)[:, 1:] - ca.repmat(origin_x, 1, intervals) - velocity_x @ knot_time
         link_y = ca.mtimes(node_robot, position_y)[:, 1:] - ca.repmat(origin_y, 1, intervals) - velocity_y @ knot_time
-        constraints += [ca.vec(transit_range**2 - link_x**2 - link_y**2)]
+        constraints += [ca.vec(node_range**2 - link_x**2 - link_y**2)]
         # the move ends before the node's next corner
         constraints += [horizon - ca.sum1(duration)]
     g = ca.vertcat(*constraints)
@@ -290,7 +290,7 @@ def _solve_once(
         origins, velocities = nodes.origins[links[:, 1]], nodes.velocities[links[:, 1]]
         parameters = np.concatenate([
             parameters, node_robot.ravel(order="F"), origins[:, 0], origins[:, 1], velocities[:, 0], velocities[:, 1],
-            [min(nodes.horizon, HORIZON_CAP)],
+            [min(nodes.horizon, HORIZON_CAP), nodes.limit(transit_range) - NLP_SLACK],
         ])
         builder, shape = _joint_node_problem, (*shape, len(links))
         # start no later than the horizon allows

@@ -92,7 +92,7 @@ def plan_motion(
 
     start_failure = _configuration_failure(starts, edges, transit_range, min_separation, config.tolerance, "starts")
     if start_failure is None and nodes is not None and len(nodes.edges):
-        start_failure = _node_failure(starts, nodes, transit_range, config.tolerance)
+        start_failure = _node_failure(starts, nodes, nodes.limit(transit_range), config.tolerance)
     if start_failure is not None:
         return finish(halt(starts), "fallback:halt", start_failure)
     failure = _configuration_failure(targets, edges, transit_range, min_separation, config.tolerance, "targets")

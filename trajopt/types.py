@@ -139,12 +139,20 @@ class NodeMotion:
         velocities: ``(K, 2)`` each node's velocity over the move [map units/s].
         edges: ``(F, 2)`` tree links ``(robot, node)`` that must stay within the transit range.
         horizon: the longest the move may last [s].
+        transit_range: the longest a robot-node link may get; None for the move's
+            ``transit_range`` [map units]. (A robot-robot link that starts long may stay
+            as long; a link to a node need not inherit that.)
     """
 
     origins: Points2D
     velocities: Points2D
     edges: npt.NDArray[np.int64]
     horizon: float = float("inf")
+    transit_range: float | None = None
+
+    def limit(self, transit_range: float) -> float:
+        """The longest a robot-node link may get in a move whose tree links keep ``transit_range``."""
+        return transit_range if self.transit_range is None else self.transit_range
 
     @property
     def moving(self) -> bool:

@@ -11,11 +11,11 @@ toward it, and it is never Algorithm 3's leader. Algorithm 3 follows the paper's
 The plan's ``external_edges`` count this planner's base as node 0 (vertex N), before
 any nodes passed in.
 
-Limits, said plainly: the loop's monitor sees only the real robots, so it counts a
-step at which they are connected only *through the base* as a violation; and the
-trajectory stage keeps only the real robots' tree links, so a robot-to-base link is
-guaranteed at the iteration's ends but not checked in transit (issue #16 makes the base
-a node of the monitor and of trajopt).
+In a run this class is not used (issue #16): the loop makes ``fixed-base`` the pack
+planner with the run's own base, a base of speed 0 at the start centroid
+(``sim/network.py``), so the monitor counts links through the base and trajopt holds
+the links to it in transit. This class is the same planner for callers without a run
+(tests, other tools): it adds that base itself.
 """
 
 from __future__ import annotations

@@ -154,8 +154,12 @@ def test_every_plan_keeps_a_fixed_external_node_in_its_tree(name: str, seed: int
         positions = plan.targets.copy()
 
 
-@pytest.mark.parametrize("name", sorted(set(known_planners()) - UNCONSTRAINED))
-def test_a_moving_node_is_refused_by_name_until_planners_follow_schedules(name: str) -> None:
+FOLLOWS_SCHEDULES = {"pack", "pack-paper", "fixed-base"}
+"""Planners that keep a link to a moving node (issue #16); the others refuse one by name."""
+
+
+@pytest.mark.parametrize("name", sorted(set(known_planners()) - UNCONSTRAINED - FOLLOWS_SCHEDULES))
+def test_a_moving_node_is_refused_by_name_by_planners_that_keep_fixed_nodes_only(name: str) -> None:
     truck = ExternalNode("truck", Waypoints([(10.0, 10.0), (90.0, 10.0)], speed=2.0))
     planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(0))
     with pytest.raises(ValueError, match="'truck' moves"):

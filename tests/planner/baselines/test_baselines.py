@@ -103,8 +103,8 @@ def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
                                      run={"max_iterations": 40})))  # fmt: skip
     plans = _watch(episode)
     summary = episode.run()
-    base = episode.planner.base
-    assert base is not None and base.fixed
+    (base,) = episode.external_nodes  # the run's base (sim/network.py), handed to the planner
+    assert base.name == "base" and base.fixed
     np.testing.assert_allclose(base.position, episode.setup.starts.mean(axis=0))
     for positions, plan in plans:
         # The base is a node of the network: the plan's tree spans the pack and the base,

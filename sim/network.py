@@ -1,0 +1,207 @@
+"""The network around the pack in one episode: the base, failed robots, R_c, scripted events.
+
+The run loop owns one :class:`Network`. It says which vertices the monitor checks at
+every physics step (the working robots, then the base), which external nodes the planner
+is handed, which scripted events are due, and it keeps the *reconnect windows*: from an
+event that leaves the network split to the first physics step at which it is whole
+again (``sim/events.py``). While a window is open the monitor counts a split step as
+``disconnected_by_event_steps``, never as a connectivity violation.
+
+**Fixed-base baseline.** ``[run] planner = "fixed-base"`` without a ``[base]`` table is a
+base of speed 0 at the pack's start centroid (the baseline's own base): the loop then
+knows it, so the monitor counts links through it and trajopt constrains the links to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import numpy.typing as npt
+
+from core.nodes import ExternalNode
+from core.types import Point2D, Points2D
+from sim.base import BaseClock, BaseConfig
+from sim.events import EventConfig
+from sim.scenario import Scenario
+from trajopt import NodeMotion
+
+CORNER_SLACK = 1e-6
+"""A schedule corner closer than this is taken as passed [s]."""
+
+
+@dataclass
+class Window:
+    """One scripted event and how long the network it split took to rejoin.
+
+    Attributes:
+        event: the event's label.
+        at: sim time it fired [s].
+        closed: sim time the network was whole again, None while it is split [s];
+            ``at`` itself when the event did not split it.
+    """
+
+    event: str
+    at: float
+    closed: float | None = None
+
+    @property
+    def time_to_reconnect_s(self) -> float | None:
+        """Seconds from the event to the first step at which the network was whole, or None."""
+        return None if self.closed is None else self.closed - self.at
+
+
+def base_config(scenario: Scenario, starts: Points2D) -> BaseConfig:
+    """The scenario's base, or the fixed-base baseline's base (speed 0 at the start centroid)."""
+    if scenario.base.present or scenario.run.planner != "fixed-base":
+        return scenario.base
+    centroid = np.asarray(starts, dtype=np.float64).mean(axis=0)
+    return BaseConfig(route=((float(centroid[0]), float(centroid[1])),), speed=0.0)
+
+
+@dataclass
+class Network:
+    """The episode's network state (module docstring).
+
+    Attributes:
+        base: the base's configuration (``BaseConfig.present`` False: none).
+        comm_range: R_c now [map units].
+        working: ``(N,)`` True for every robot whose radio works.
+        windows: one per scripted event fired, in order.
+    """
+
+    base: BaseConfig
+    comm_range: float
+    working: npt.NDArray[np.bool_]
+    events: tuple[EventConfig, ...] = ()
+    windows: list[Window] = field(default_factory=list)
+    clock: BaseClock | None = field(init=False)
+    _pending: list[EventConfig] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.clock = BaseClock(self.base) if self.base.present else None
+        self._pending = list(self.events)
+
+    @property
+    def has_base(self) -> bool:
+        """True when the network has a base station."""
+        return self.clock is not None
+
+    @property
+    def split(self) -> bool:
+        """True while a reconnect window is open."""
+        return any(window.closed is None for window in self.windows)
+
+    def base_at(self, sim_time: float) -> Point2D | None:
+        """``(2,)`` where the base is at ``sim_time``, or None without a base [map units]."""
+        return None if self.clock is None else self.clock.position(sim_time)
+
+    def vertices(self, positions: Points2D, sim_time: float) -> Points2D:
+        """``(V, 2)`` the network's vertices: the working robots, then the base [map units]."""
+        alive = np.asarray(positions, dtype=np.float64)[self.working]
+        base = self.base_at(sim_time)
+        return alive if base is None else np.vstack([alive, base[None]])
+
+    def vertex_robots(self) -> npt.NDArray[np.intp]:
+        """``(W,)`` the robot index of each working-robot vertex."""
+        return np.flatnonzero(self.working)
+
+    # ---- the planner's view ----
+    def horizon(self, sim_time: float, beat: float) -> float:
+        """How long the coming move may last: ``beat``, cut at the base's next schedule corner [s]."""
+        if self.clock is None or self.clock.stopped or self.clock.config.speed == 0:
+            return beat
+        return min(beat, max(self._next_corner(sim_time) - sim_time, 0.0))
+
+    def _next_corner(self, sim_time: float) -> float:
+        """Sim time of the base's next change of velocity (a waypoint, its start, its end) [s]."""
+        assert self.clock is not None
+        config = self.clock.config
+        driven = self.clock.driven(sim_time)
+        points = np.asarray(config.route + ((config.route[0],) if config.loop else ()), dtype=np.float64)
+        legs = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        corners = config.start_time + np.concatenate([[0.0], np.cumsum(legs)]) / config.speed
+        if config.loop:
+            period = corners[-1] - config.start_time
+            if driven > config.start_time and period > 0:
+                laps = np.floor((driven - config.start_time) / period)
+                corners = np.concatenate([corners + laps * period, corners + (laps + 1) * period])
+        ahead = corners[corners > driven + CORNER_SLACK]
+        return sim_time + (float(ahead[0]) - driven if len(ahead) else np.inf)
+
+    def nodes(self, sim_time: float, beat: float) -> tuple[ExternalNode, ...]:
+        """The external nodes for the planner at ``sim_time``, with the move's horizon."""
+        if self.clock is None:
+            return ()
+        return (replace(self.clock.node(sim_time), horizon=self.horizon(sim_time, beat)),)
+
+    def node_motion(
+        self, sim_time: float, beat: float, robot_edges: npt.NDArray[np.int64], transit_range: float,
+        positions: Points2D, targets: Points2D,
+    ) -> NodeMotion | None:  # fmt: skip
+        """The base's motion over the coming move for trajopt, with the ``(F, 2)`` (robot, node)
+        links to it (``_base_links``: the plan's, if it holds now), held within
+        ``transit_range`` (or as long as one already is at the robots' ``positions``:
+        tracking error); ``targets`` are where the plan sends the robots; None without a base."""
+        if self.clock is None:
+            return None
+        horizon = self.horizon(sim_time, beat)
+        here = self.clock.position(sim_time)
+        if self.clock.stopped or self.clock.config.speed == 0 or not np.isfinite(horizon) or horizon <= 0:
+            velocity = np.zeros(2)
+            horizon = np.inf if self.clock.stopped or self.clock.config.speed == 0 else horizon
+        else:
+            velocity = (self.clock.position(sim_time + horizon) - here) / horizon
+        edges = self._base_links(robot_edges, positions, here, self.clock.position(sim_time + horizon)
+                                 if np.isfinite(horizon) else here, transit_range, targets)  # fmt: skip
+        at_start = np.linalg.norm(np.asarray(positions)[edges[:, 0]] - here, axis=1).max(initial=0.0)
+        limit = max(transit_range, float(at_start) + 1e-6)
+        return NodeMotion(here[None], velocity[None], edges, float(horizon), limit)
+
+    def _base_links(
+        self, planned: npt.NDArray[np.int64], positions: Points2D, here: Point2D, there: Point2D,
+        transit_range: float, targets: Points2D,
+    ) -> npt.NDArray[np.int64]:  # fmt: skip
+        """The (robot, base) links trajopt holds: links that hold *now*, so that with the
+        pack's own tree (real links too) they span the network at the start.
+
+        The plan placed the base where it will be at the horizon, so its tree link may be to
+        a robot out of reach now. Held instead: every working robot within ``transit_range``
+        of the base now whose target is within it of the base at the horizon (they can keep
+        the link throughout); if there is none, the plan's own robot if it is within reach
+        now, else every robot within reach now (a move that cannot keep one of them is cut
+        short by trajopt, before the link breaks); and with none within reach (tracking
+        error), the nearest robot, held as long as it is.
+        """
+        working = self.vertex_robots()
+        start = np.linalg.norm(np.asarray(positions)[working] - here, axis=1)
+        end = np.linalg.norm(np.asarray(targets)[working] - there, axis=1)
+        near = working[start <= transit_range]
+        keepers = working[(start <= transit_range) & (end <= transit_range)]
+        own = [robot for robot in planned.reshape(-1, 2)[:, 0].tolist() if robot in near]
+        chosen = keepers if len(keepers) else (np.array(own) if own else near)
+        if len(chosen) == 0:
+            chosen = working[np.argmin(start)][None]
+        return np.column_stack([chosen, np.zeros(len(chosen), dtype=np.int64)]).astype(np.int64)
+
+    # ---- events ----
+    def due(self, sim_time: float, iteration: int | None) -> list[EventConfig]:
+        """Pop the events due by ``sim_time`` (and, when given, at ``iteration``), in file order."""
+        due = [
+            (event.at is not None and event.at <= sim_time + 1e-9)
+            or (iteration is not None and event.at_iteration is not None and event.at_iteration <= iteration)
+            for event in self._pending
+        ]
+        ready = [event for event, now in zip(self._pending, due, strict=True) if now]
+        self._pending = [event for event, now in zip(self._pending, due, strict=True) if not now]
+        return ready
+
+    def observe(self, margin: float, sim_time: float) -> bool:
+        """Close the open windows once the network is whole (``margin >= 0``); True when the
+        step is excused (split while a window is open)."""
+        if margin >= 0:
+            for window in self.windows:
+                if window.closed is None:
+                    window.closed = sim_time
+            return False
+        return self.split
