@@ -27,13 +27,20 @@ margins are raised where needed to ``2 (delta + max_speed * dt) <= transit_margi
 physical minimum is refused when the episode is built.
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
-has speed in hand to correct small errors without hitting the physics speed cap.
+has speed in hand to correct small errors without hitting the physics speed cap
+(``sim/guard.py`` holds the guard's constants and each move's bounds).
+
+**Stepping.** :meth:`Episode.reset` senses from the starts (iteration 0) and
+:meth:`Episode.step` runs one iteration: steps 3-6 with the scenario's planner, or with a
+plan given by the caller (a learning environment's shielded action), then step 1-2 of
+the next iteration. :meth:`Episode.run` is ``reset`` followed by ``step`` until done.
 
 **The network** (``sim/network.py``, issue #16): the monitor checks the working robots
 and the base; the planner is handed the base as an external node on its schedule, and
 trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
 so the pack plus the base is connected at every physics step. Scripted events
-(``sim/events.py``) fire between physics steps; a split they cause is counted apart.
+(``sim/events.py``) fire between physics steps; a split they cause is counted apart
+(``sim/faults.py``).
 """
 
 from __future__ import annotations
@@ -42,18 +49,16 @@ import logging
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
-from scipy.spatial.distance import pdist
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.comm import make_comm_model, pair_distances
-from core.grid import cells_of
 from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
-from planner.belief import OCCUPIED, BeliefMap
+from planner.belief import BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
@@ -61,6 +66,15 @@ from sim.base import add_base_body
 from sim.connectivity import bottleneck_edge
 from sim.coverage import Coverage
 from sim.events import EventConfig
+from sim.guard import (
+    FOOTPRINT_SLACK,
+    LOOKAHEAD_STEPS,
+    TRACKING_SPEED_FRACTION,
+    blocked_robot,
+    disc_offsets,
+    move_min_separation,
+    move_transit_range,
+)
 from sim.monitor import ConnectivityMonitor
 from sim.network import Network, Window, base_config
 from sim.physics import Physics
@@ -68,26 +82,12 @@ from sim.record import Recorder
 from sim.scenario import ScenarioError
 from sim.sensing import Lidar
 from sim.setup import Setup
+from sim.step import Progress, Step
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
 from trajopt import MotionPlan, NodeMotion, Trajectory, check_trajectory, plan_motion
 
-TRACKING_SPEED_FRACTION = 0.95
-
-BASE_STUCK_ROUNDS = 10
-"""Rounds in a row without any motion, with the base still driving, after which the link to the
-base is declared impossible (the base would otherwise leave a pack that can only hold)."""
-
-CORNER_WAIT_FRACTION = 0.25
-"""The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
-
-LOOKAHEAD_STEPS = 12
-"""How many physics steps of the upcoming trajectory the obstacle guard checks (0.6 s,
-about 6 map units at full speed): far enough to stop before contact, near enough that
-a robot keeps going toward an obstacle it will only reach later in the move."""
-
-FOOTPRINT_SLACK = 0.5
-"""How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
+__all__ = ["Disturbance", "Episode", "Progress", "Step"]
 
 log = get_logger(__name__)
 
@@ -96,23 +96,15 @@ EVENT_LOG_LEVELS = {"INFO": logging.INFO, "WARN": logging.INFO, "ERROR": logging
 trajopt doing its job, so INFO; a trajectory the checker rejects ("ERROR") should never happen."""
 
 
-def _disc_offsets(radius: float) -> Points2D:
-    """``(F, 2)`` offsets sampling a disc of ``radius`` at half-cell spacing."""
-    axis = np.arange(-radius, radius + 1e-9, 0.5)
-    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
-    return grid[np.linalg.norm(grid, axis=1) <= radius]
+BASE_STUCK_ROUNDS = 10
+"""Rounds in a row without any motion, with the base still driving, after which the link to the
+base is declared impossible (the base would otherwise leave a pack that can only hold)."""
 
+CORNER_WAIT_FRACTION = 0.25
+"""The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
 
 Disturbance = Callable[[int, Physics], None]
 """Called before every physics step with the step number; tests use it to push robots."""
-
-
-@dataclass(frozen=True)
-class Progress:
-    """What the progress bar shows after each iteration."""
-
-    iteration: int
-    coverage: float
 
 
 class Episode:
@@ -140,36 +132,48 @@ class Episode:
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
         check_scenario(scenario, "scenario")  # parsing checked it; a Scenario built in code may not be
-        self.network = Network(base_config(scenario, setup.starts), scenario.comm.range,
-                               np.ones(pack.count, dtype=bool), scenario.events)  # fmt: skip
+        self.base = base_config(scenario, setup.starts)
         # a halt stops the robots for a step while the base drives on
-        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.network.base.speed) * run.physics_dt)
+        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.base.speed) * run.physics_dt)
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
         self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
         self.ranges = Ranges.of(self.planner_config, spec)
         # the ground truth judges links among the true obstacles (the disc ignores them)
         self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
-        self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
-                               run.physics_substeps)  # fmt: skip
-        if self.network.clock is not None:
-            self.physics.base = add_base_body(self.physics.space, self.network.base, self.network.clock.position(0.0))
-        self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
-        self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
-        self.coverage = Coverage(setup.world, setup.starts)
-        try:
-            self.planner = make_planner(self._planner_name, self.planner_config, spec, np.random.default_rng(run.seed))
-        except ValueError as error:
-            raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
+        self.spec = spec
         self.external_nodes: tuple[ExternalNode, ...] = ()
         """The network's nodes outside the pack at the last ``plan`` call: the base, if any."""
         self.beat = 2 * self.ranges.step_radius / (TRACKING_SPEED_FRACTION * pack.max_speed)
         """The longest a move with a moving base may last [s]: a hop and a link's worth of travel."""
-        self._rng_draws = 0
+        self._footprint = disc_offsets(pack.radius + FOOTPRINT_SLACK)
+        self._build(run.seed)
+
+    def _build(self, seed: int) -> None:
+        """Fresh per-episode state: physics at the starts, an empty belief, a planner seeded with ``seed``."""
+        setup, scenario = self.setup, self.scenario
+        run, pack = scenario.run, scenario.pack
+        self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
+                               run.physics_substeps)  # fmt: skip
+        self.network = Network(self.base, scenario.comm.range, np.ones(pack.count, dtype=bool), scenario.events)
+        if self.network.clock is not None:
+            self.physics.base = add_base_body(self.physics.space, self.base, self.network.clock.position(0.0))
+        if self.network.comm_range != self.spec.comm_range:  # a comm_range event of the last episode
+            self._rebuild_ranges(scenario.comm.range)
+        self._rebuilds = 0
+        self._following = False
+        self._stuck = 0  # rounds in a row in which the pack could not move
+        self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
+        self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
+        self.coverage = Coverage(setup.world, setup.starts)
+        try:
+            self.planner = make_planner(self._planner_name, self.planner_config, self.spec,
+                                        np.random.default_rng(seed))  # fmt: skip
+        except ValueError as error:
+            raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
         self.monitor = ConnectivityMonitor(self.comm_model)
-        self._footprint = _disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self.summary = Summary(
             scenario=scenario.name, planner=run.planner, robots=pack.count, rc=scenario.comm.range,
-            rs=scenario.sensing.range, robot_radius=pack.radius, seed=run.seed,
+            rs=scenario.sensing.range, robot_radius=pack.radius, seed=seed,
             path_length_per_robot=[0.0] * pack.count,
         )  # fmt: skip
         self.summary.swath_bound_s = swath_bound(
@@ -179,13 +183,18 @@ class Episode:
         self._travelled = np.zeros(pack.count)
         self._mode: str | None = None
         self._previous_motion: MotionPlan | None = None
-        self._following = False
+        self._seed = seed
+        self._began = time.perf_counter()
+        self.iteration = 0
+        """The iteration last sensed."""
+        self.done = False
+        self._used = False  # reset() builds afresh once this episode has begun
 
     @property
     def _planner_name(self) -> str:
         """The planner to build: ``fixed-base`` is the pack planner with the run's base of speed 0."""
         run = self.scenario.run
-        return "pack" if run.planner == "fixed-base" and self.network.has_base else run.planner
+        return "pack" if run.planner == "fixed-base" and self.base.present else run.planner
 
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:
@@ -197,9 +206,9 @@ class Episode:
         step = self.physics.steps
         if self.disturbance is not None:
             self.disturbance(step, self.physics)
-        if not self.network.working.all():  # a failed robot stands still
-            velocities = np.where(self.network.working[:, None], velocities, 0.0)
         network = self.network
+        if not network.working.all():  # a failed robot stands still
+            velocities = np.where(network.working[:, None], velocities, 0.0)
         positions = self.physics.step(velocities, network.base_at((step + 1) * self.physics.dt))
         travelled = np.linalg.norm(positions - previous, axis=1)
         self._travelled += travelled
@@ -238,34 +247,36 @@ class Episode:
         elif event.kind == "base_resume" and network.clock is not None:
             network.clock.resume(sim_time)
         if event.kind in ("robot_failure", "comm_range"):
-            self._rebuild()
+            self._rebuild_ranges(network.comm_range)
+            self._rebuild_planner()
         vertices = network.vertices(self.physics.positions, sim_time)
         whole = self.monitor.model.margin_of(bottleneck_edge(vertices, self.monitor.model.pair_costs(vertices))) >= 0
         network.windows.append(Window(event.label, sim_time, sim_time if whole else None))
         self._event(f"event {event.label}: " + ("the network holds" if whole else "the network is split; reconnecting"),
                     "INFO" if whole else "WARN")  # fmt: skip
 
-    def _rebuild(self) -> None:
-        """A new radio range or a smaller pack: the comm models, the margins and the planner anew.
-
-        The planner starts afresh (its memory is of a pack that no longer exists); its
-        generator is seeded from the run seed and the number of rebuilds, so a run stays
-        deterministic.
-        """
+    def _rebuild_ranges(self, comm_range: float) -> None:
+        """R_c is now ``comm_range``: the comm models, the margins and the ranges anew."""
         scenario, run, pack = self.scenario, self.scenario.run, self.scenario.pack
-        comm_range = self.network.comm_range
-        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.network.base.speed) * run.physics_dt)
+        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.base.speed) * run.physics_dt)
         spec = PackSpec(comm_range, scenario.sensing.range, pack.radius, scenario.comm.model)
         try:
             self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
         except ValueError as error:
             raise ScenarioError(f"[[events]] comm_range = {comm_range:g}: {error}") from None
+        self.spec = spec
         self.ranges = Ranges.of(self.planner_config, spec)
         self.comm_model = make_comm_model(scenario.comm.model, comm_range, self.setup.world.obstacle_union)
-        self.monitor.model = self.comm_model
-        self._rng_draws += 1
-        rng = np.random.default_rng([run.seed, self._rng_draws])
-        self.planner = make_planner(self._planner_name, self.planner_config, spec, rng)
+        if hasattr(self, "monitor"):
+            self.monitor.model = self.comm_model
+
+    def _rebuild_planner(self) -> None:
+        """A new radio range or a smaller pack: the planner starts afresh (its memory is of a
+        pack that no longer exists), seeded from the run seed and the number of rebuilds so
+        that a run stays deterministic."""
+        self._rebuilds += 1
+        rng = np.random.default_rng([self._seed, self._rebuilds])
+        self.planner = make_planner(self._planner_name, self.planner_config, self.spec, rng)
         self._previous_motion = None
 
     def _event(self, text: str, level: str = "INFO") -> None:
@@ -292,12 +303,7 @@ class Episode:
 
     def _blocked_robot(self, ahead: np.ndarray) -> int | None:
         """The first robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle."""
-        if len(ahead) == 0:
-            return None
-        points = ahead[:, :, None, :] + self._footprint[None, None, :, :]  # (K, N, F, 2)
-        rows, cols = cells_of(points, self.belief.cells.shape)
-        hit = (self.belief.cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
-        return int(np.argmax(hit)) if hit.any() else None
+        return blocked_robot(ahead, self._footprint, self.belief)
 
     def _execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.
@@ -326,17 +332,6 @@ class Episode:
                     return False
         return True
 
-    def _transit_range(self, plan: PackPlan, positions: Points2D) -> float:
-        """The range trajopt must hold every tree link within during this move.
-
-        The transit range (see the module docstring), or the longest tree link at
-        the start if the pack already stands further apart (then motion toward the
-        targets may not stretch it further); the links to the base count too.
-        """
-        edges = np.asarray(plan.tree_edges, dtype=np.int64).reshape(-1, 2)
-        at_start = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1).max(initial=0.0)
-        return max(self.ranges.transit_range, float(plan.link_range), float(at_start) + 1e-6)
-
     def _full_plan(self, plan: PackPlan) -> tuple[PackPlan, NodeMotion | None]:
         """``plan`` of the working robots as a plan of every robot (a failed one stays), and
         the base's motion with the plan's links to it as (robot, node) pairs."""
@@ -359,20 +354,12 @@ class Episode:
         return plan, self.network.node_motion(sim_time, self.beat, links, self.ranges.transit_range, positions,
                                               plan.targets)  # fmt: skip
 
-    def _min_separation(self, positions: Points2D) -> float:
-        """The separation trajopt must keep: ``Ranges.min_separation``, or less if the
-        robots already stand closer (tracking error); a motion cannot undo that instantly."""
-        if len(positions) < 2:
-            return self.ranges.min_separation
-        closest = float(pdist(positions).min())
-        return min(self.ranges.min_separation, closest - 1e-6)
-
-    def _move(self, plan: PackPlan) -> bool:
-        """Time ``plan``, check it and track it; False when the pack did not move at all."""
+    def _move(self, plan: PackPlan) -> MotionPlan:
+        """Time ``plan``'s paths, check the trajectory and track it (or halt); return the motion."""
         plan, nodes = self._full_plan(plan)
         positions = self.physics.positions
-        transit_range = self._transit_range(plan, positions)
-        min_separation = self._min_separation(positions)
+        transit_range = move_transit_range(plan, positions, self.ranges)
+        min_separation = move_min_separation(positions, self.ranges)
         motion = plan_motion(
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
@@ -404,18 +391,19 @@ class Episode:
             dropped = "" if verdict.broken_link is None else f", comm model drops link {verdict.broken_link}"
             why = f"max edge {verdict.max_edge:.2f}{dropped}"
             self._event(f"trajectory rejected by the checker ({why}); halting", "ERROR")
-            return False
+            return motion
         self._execute(motion.trajectory)
-        return motion.trajectory.duration > 0
+        return motion
 
     def _wait_for_corner(self, sim_time: float) -> bool:
-        """Hold the pack while the base rounds a corner of its route just ahead, if every link
-        to it holds meanwhile; True when the pack waited.
+        """Hold the pack while the base rounds a corner of its route just ahead, if a link to
+        it holds meanwhile; True when the pack waited.
 
         A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
         just before a corner the moves would be too short to go anywhere. The base drives
-        straight to the corner, so the distance of each held robot to it is convex in time
-        and the check at the samples (ends included) is exact for the disc.
+        straight to the corner, so the distance of each held robot to it is convex in time:
+        a robot within the transit range of the base now and at the corner is within it
+        throughout.
         """
         network = self.network
         horizon = network.horizon(sim_time, self.beat)
@@ -423,37 +411,26 @@ class Episode:
             return False
         positions = self.physics.positions
         steps = int(np.ceil(horizon / self.physics.dt - 1e-9)) + 1  # to just past the corner
-        wait = Trajectory(np.array([0.0, steps * self.physics.dt]), np.stack([positions, positions]))
-        links = self._vertex_links(network.vertices(positions, sim_time))
-        base = len(self.physics.bodies)
-        to_base = links[(links == base).any(axis=1)]
-        robots = np.where(to_base[:, 0] == base, to_base[:, 1], to_base[:, 0]).astype(np.int64)
-        if len(robots) == 0:
-            return False
         here = network.base_at(sim_time)
         there = network.base_at(sim_time + steps * self.physics.dt)
         assert here is not None and there is not None
-        worst = max(np.linalg.norm(positions[robots] - here, axis=1).min(),
-                    np.linalg.norm(positions[robots] - there, axis=1).min())  # fmt: skip
-        # one robot that stays linked at both ends stays linked throughout (convexity)
-        keeps = np.any((np.linalg.norm(positions[robots] - here, axis=1) <= self.ranges.transit_range)
-                       & (np.linalg.norm(positions[robots] - there, axis=1) <= self.ranges.transit_range))  # fmt: skip
-        if not keeps:
-            log.debug("no wait at the base's corner: nearest link %.2f", worst)
+        alive = positions[network.working]
+        limit = self.ranges.transit_range
+        keeps = (np.linalg.norm(alive - here, axis=1) <= limit) & (np.linalg.norm(alive - there, axis=1) <= limit)
+        if not keeps.any():
             return False
-        self._execute(wait)
+        self._execute(Trajectory(np.array([0.0, steps * self.physics.dt]), np.stack([positions, positions])))
         return True
 
     def _base_moving(self, sim_time: float) -> bool:
         """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
         clock = self.network.clock
-        return clock is not None and not clock.stopped and self.network.horizon(sim_time, self.beat) > 0 and not (
-            clock.config.speed == 0)
+        return clock is not None and not clock.stopped and self.base.speed > 0 and np.isfinite(
+            self.network.horizon(sim_time, np.inf))
 
     def _note_following(self, plan: PackPlan) -> None:
         """Say in the event log when the pack starts or stops following the base (a plan rooted at it)."""
-        following = self.network.has_base and plan.start_robot is None and any(
-            not node.fixed for node in self.external_nodes)
+        following = plan.start_robot is None and any(not node.fixed for node in self.external_nodes)
         if following != self._following:
             self._following = following
             self._event("the pack follows the base" if following else "the pack explores again")
@@ -469,11 +446,24 @@ class Episode:
                       int(plan.candidate_admissible.sum()), goal)  # fmt: skip
 
     # ---- the loop ----
-    def run(self) -> Summary:
-        """Run to the coverage target, the planner's end, or the iteration limit."""
-        began = time.perf_counter()
-        summary = self.summary
-        run = self.scenario.run
+    def reset(self, seed: int | None = None) -> Step:
+        """Start the episode afresh and sense from the starts (iteration 0).
+
+        Args:
+            seed: seeds the planner's random generator (the world is the setup's); None for
+                the scenario's ``[run] seed``.
+
+        Raises:
+            RuntimeError: a second episode on a recorder (a recording holds one episode).
+        """
+        seed = self.scenario.run.seed if seed is None else seed
+        if self._used or seed != self._seed:
+            if self._used and self.recorder is not None:
+                raise RuntimeError("Episode.reset: a recording holds one episode; make a new Episode")
+            self._build(seed)
+        self._used = True
+        self._began = time.perf_counter()
+        summary, run = self.summary, self.scenario.run
         positions = self.physics.positions
         log.info("episode: %s, planner %s, N=%d, R_c=%g, R_s=%g, seed %d, to coverage %g or %d iterations",
                  summary.scenario, summary.planner, summary.robots, summary.rc, summary.rs, summary.seed,
@@ -481,69 +471,113 @@ class Episode:
         if self.recorder is not None:
             self.recorder.start(self.scenario.to_toml(), self.setup.world, len(positions))
             if self.network.has_base:
-                route = self.network.base.route
-                self.recorder.base_route(np.asarray(route), self.network.base.loop)
+                self.recorder.base_route(np.asarray(self.base.route), self.base.loop)
             vertices = self.network.vertices(positions, 0.0)
             self.recorder.physics_step(0, 0.0, positions, self._vertex_links(vertices),
                                        self.monitor.observe(vertices), self.network.base_at(0.0))  # fmt: skip
-        termination = "max iterations"
-        stuck = 0  # rounds in a row in which the pack could not move
+        return self._observe(None, None)
+
+    def step(self, plan: PackPlan | None = None) -> Step:
+        """One iteration: plan (or take ``plan``), time and track the motion, sense.
+
+        Args:
+            plan: the plan to execute, over the robots and from where they stand now; None
+                asks the scenario's planner. A given plan's ``tree_edges`` must span the pack:
+                the trajectory stage keeps exactly those links (``trajopt.plan_motion``).
+
+        Raises:
+            RuntimeError: the episode has not been reset, or is done.
+        """
+        if not self._used or self.done:
+            raise RuntimeError(f"Episode.step: the episode is {'done' if self.done else 'not reset'}; call reset()")
         try:
-            for iteration in range(run.max_iterations + 1):
-                self._sense(self.physics.positions)
-                coverage = self._note_coverage(iteration)
-                summary.iterations = iteration
-                summary.coverage_final = coverage
-                if self.recorder is not None:
-                    self.recorder.iteration(iteration, self.belief, coverage)
-                    self.recorder.flush()
-                if self.on_progress is not None:
-                    self.on_progress(Progress(iteration, coverage))
-                if coverage >= run.coverage_target:
-                    termination = "coverage target reached"
-                    break
-                if iteration == run.max_iterations:
-                    break
+            sim_time = self.physics.steps * self.physics.dt
+            for event in self.network.due(sim_time, self.iteration):
+                self._fire(event, sim_time)
+            if self._wait_for_corner(sim_time):
                 sim_time = self.physics.steps * self.physics.dt
-                for event in self.network.due(sim_time, iteration):
-                    self._fire(event, sim_time)
-                if self._wait_for_corner(sim_time):
-                    sim_time = self.physics.steps * self.physics.dt
-                self.external_nodes = self.network.nodes(sim_time, self.beat)
+            self.external_nodes = self.network.nodes(sim_time, self.beat)
+            if plan is None:
                 alive = self.network.vertex_robots()
                 plan = self.planner.plan(self.belief, self.physics.positions[alive], self.external_nodes)
                 if plan.mode != self._mode:
-                    self._event(f"iteration {iteration}: mode {self._mode} -> {plan.mode}")
+                    self._event(f"iteration {self.iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode
                 if plan.termination is not None:
-                    termination = plan.termination
-                    break
-                self._log_plan(iteration, coverage, plan)
-                self._note_following(plan)
-                stuck = 0 if self._move(plan) else stuck + 1
-                if stuck >= BASE_STUCK_ROUNDS and self._base_moving(sim_time):
-                    termination = (f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
-                                   "(the base's route leaves the pack's reach)")  # fmt: skip
-                    break
+                    self._finish(plan.termination)
+                    return Step(self.iteration, self.summary.coverage_final, True, plan.termination, plan)
+            self._log_plan(self.iteration, self.summary.coverage_final, plan)
+            self._note_following(plan)
+            motion = self._move(plan)
+            self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
+            self.iteration += 1
+            if self._stuck >= BASE_STUCK_ROUNDS and self._base_moving(sim_time):
+                self._finish(f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
+                             "(the base's route leaves the pack's reach)")  # fmt: skip
+                return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)
+            return self._observe(plan, motion)
         except KeyboardInterrupt:
-            termination = "interrupted"
+            if not self.done:
+                self._finish("interrupted")
             raise
-        finally:
-            summary.termination = termination
-            summary.sim_time = self.physics.steps * self.physics.dt
-            summary.path_length_per_robot = self._travelled.tolist()
-            summary.path_length_total = float(self._travelled.sum())
-            summary.connectivity_violations = self.monitor.violations
-            if self.scenario.events:
-                summary.disconnected_by_event_steps = self.monitor.excused
-                summary.events = [{"event": window.event, "at_s": window.at,
-                                   "time_to_reconnect_s": window.time_to_reconnect_s}
-                                  for window in self.network.windows]  # fmt: skip
-            summary.min_link_margin = self.monitor.min_margin
-            summary.collisions = self.physics.obstacle_contacts
-            summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
-            summary.wall_s = time.perf_counter() - began
-            self._event(f"end: {termination} at iteration {summary.iterations}, coverage {summary.coverage_final:.3f}")
-            if self.recorder is not None:
-                self.recorder.flush()
-        return summary
+
+    def _observe(self, plan: PackPlan | None, motion: MotionPlan | None) -> Step:
+        """Steps 1-2 of an iteration: sense where the robots stand, note the coverage, end if due."""
+        iteration, summary, run = self.iteration, self.summary, self.scenario.run
+        self._sense(self.physics.positions)
+        coverage = self._note_coverage(iteration)
+        summary.iterations = iteration
+        summary.coverage_final = coverage
+        if self.recorder is not None:
+            self.recorder.iteration(iteration, self.belief, coverage)
+            self.recorder.flush()
+        if self.on_progress is not None:
+            self.on_progress(Progress(iteration, coverage))
+        if coverage >= run.coverage_target:
+            self._finish("coverage target reached")
+        elif iteration == run.max_iterations:
+            self._finish("max iterations")
+        return Step(iteration, coverage, self.done, summary.termination if self.done else None, plan, motion)
+
+    def _finish(self, termination: str) -> None:
+        """End the episode: fill in the summary, log the end, flush the recording."""
+        self.done = True
+        summary = self.summary
+        summary.termination = termination
+        self._fill_summary()
+        self._event(f"end: {termination} at iteration {summary.iterations}, coverage {summary.coverage_final:.3f}")
+        if self.recorder is not None:
+            self.recorder.flush()
+
+    def _fill_summary(self) -> None:
+        summary = self.summary
+        summary.sim_time = self.physics.steps * self.physics.dt
+        summary.path_length_per_robot = self._travelled.tolist()
+        summary.path_length_total = float(self._travelled.sum())
+        summary.connectivity_violations = self.monitor.violations
+        if self.scenario.events:
+            summary.disconnected_by_event_steps = self.monitor.excused
+            summary.events = [
+                {"event": window.event, "at_s": window.at, "time_to_reconnect_s": window.time_to_reconnect_s}
+                for window in self.network.windows
+            ]
+        summary.min_link_margin = self.monitor.min_margin
+        summary.collisions = self.physics.obstacle_contacts
+        summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
+        summary.wall_s = time.perf_counter() - self._began
+
+    def run(self) -> Summary:
+        """Run to the coverage target, the planner's end, or the iteration limit: ``reset`` and ``step``."""
+        try:
+            step = self.reset()
+            while not step.done:
+                step = self.step()
+        except KeyboardInterrupt:
+            if not self.done:
+                self._finish("interrupted")
+            raise
+        except BaseException:
+            if not self.done:  # e.g. the recording failed: the summary still says how far the run got
+                self._finish("max iterations")
+            raise
+        return self.summary
