@@ -77,23 +77,28 @@ def check_route(config: BaseConfig, width: float, height: float, obstacles: shap
     within ``radius`` of an obstacle is reported at its end waypoint ``k``.
     """
     radius = config.radius
-    route = [tuple(point) for point in config.route]
+    route = [(float(x), float(y)) for x, y in config.route]
+
+    def refuse(index: int, accepted: str) -> ValueError:
+        x, y = route[index]
+        return ValueError(f"route[{index}]=[{x:g}, {y:g}]: {accepted}")
+
     for index, (x, y) in enumerate(route):
-        require(radius <= x <= width - radius and radius <= y <= height - radius, f"route[{index}]", [x, y],
-                f"a waypoint inside the {width:g}x{height:g} map, radius = {radius:g} from its edge")  # fmt: skip
+        if not (radius <= x <= width - radius and radius <= y <= height - radius):
+            raise refuse(index, f"a waypoint inside the {width:g}x{height:g} map, radius = {radius:g} from its edge")
     if obstacles is None or shapely.is_empty(obstacles):
         return
+    for index, (x, y) in enumerate(route):
+        if shapely.Point(x, y).distance(obstacles) < radius:
+            raise refuse(index, f"a waypoint at least radius = {radius:g} from every obstacle")
     legs = [(index, route[index - 1], route[index]) for index in range(1, len(route))]
     if config.loop and len(route) > 1:
         legs.append((0, route[-1], route[0]))
-    for index, (x, y) in enumerate(route):
-        if shapely.Point(x, y).distance(obstacles) < radius:
-            require(False, f"route[{index}]", [x, y], f"a waypoint at least radius = {radius:g} from every obstacle")
     for index, start, end in legs:
         if start != end and shapely.LineString([start, end]).distance(obstacles) < radius:
-            require(False, f"route[{index}]", list(end),
-                    f"a leg from route[{index - 1 if index else len(route) - 1}] clear of obstacles by "
-                    f"radius = {radius:g} (this one runs through one)")  # fmt: skip
+            previous = index - 1 if index else len(route) - 1
+            raise refuse(index, f"a leg from route[{previous}] clear of obstacles by radius = {radius:g} "
+                                "(this one runs through one)")  # fmt: skip
 
 
 class BaseClock:

@@ -70,11 +70,12 @@ class EventConfig:
         require(self.at_iteration is None or 0 <= self.at_iteration <= MAX_ITERATIONS, "at_iteration",
                 self.at_iteration, f"an integer from 0 to {MAX_ITERATIONS}")  # fmt: skip
         needed = EVENT_KINDS[self.kind]
+        for key in needed:
+            if getattr(self, key) is None:
+                raise ValueError(f"{key}: missing; kind = {self.kind!r} needs it")
         for key in _KIND_KEYS:
             value = getattr(self, key)
-            if key in needed:
-                require(value is not None, key, value, f"required by kind = {self.kind!r}")
-            else:
+            if key not in needed:
                 require(value is None, key, value, f"not a key of kind = {self.kind!r} (it takes {list(needed)})")
         require(self.robot is None or 0 <= self.robot < MAX_ROBOTS, "robot", self.robot,
                 f"a robot index from 0 to {MAX_ROBOTS - 1}")  # fmt: skip
@@ -84,8 +85,14 @@ class EventConfig:
     @property
     def label(self) -> str:
         """A short description for the event log and the summary, e.g. ``robot_failure r2``."""
-        detail = {"robot_failure": f" r{self.robot}", "comm_range": f" {self.range:g}", "robot_join": (
-            f" at ({self.position[0]:g}, {self.position[1]:g})" if self.position else "")}.get(self.kind, "")
+        if self.kind == "robot_failure":
+            detail = f" r{self.robot}"
+        elif self.kind == "comm_range":
+            detail = f" {self.range:g}"
+        elif self.kind == "robot_join" and self.position is not None:
+            detail = f" at ({self.position[0]:g}, {self.position[1]:g})"
+        else:
+            detail = ""
         when = f"t={self.at:g} s" if self.at is not None else f"iteration {self.at_iteration}"
         return f"{self.kind}{detail} ({when})"
 

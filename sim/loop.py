@@ -55,10 +55,11 @@ import numpy as np
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.comm import make_comm_model, pair_distances
+from core.grid import cells_of
 from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
-from planner.belief import BeliefMap
+from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
@@ -239,6 +240,7 @@ class Episode:
         if event.kind == "robot_failure":
             assert event.robot is not None
             network.working[event.robot] = False
+            self._mark_wreck(event.robot)
         elif event.kind == "comm_range":
             assert event.range is not None
             network.comm_range = event.range
@@ -254,6 +256,14 @@ class Episode:
         network.windows.append(Window(event.label, sim_time, sim_time if whole else None))
         self._event(f"event {event.label}: " + ("the network holds" if whole else "the network is split; reconnecting"),
                     "INFO" if whole else "WARN")  # fmt: skip
+
+    def _mark_wreck(self, robot: int) -> None:
+        """The failed ``robot`` is an obstacle now: the pack knows where it stood, so its footprint
+        goes into the belief as occupied (a scan never turns an occupied cell free again)."""
+        centre = self.physics.positions[robot]
+        rows, cols = cells_of(centre + disc_offsets(self.scenario.pack.radius), self.belief.cells.shape)
+        self.belief.cells[rows, cols] = OCCUPIED
+        self.belief.cells_changed()
 
     def _rebuild_ranges(self, comm_range: float) -> None:
         """R_c is now ``comm_range``: the comm models, the margins and the ranges anew."""
@@ -302,8 +312,11 @@ class Episode:
         self._event(f"halt: {reason}; replanning", "WARN")
 
     def _blocked_robot(self, ahead: np.ndarray) -> int | None:
-        """The first robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle."""
-        return blocked_robot(ahead, self._footprint, self.belief)
+        """The first working robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle
+        (a failed robot stands in its own wreck)."""
+        alive = self.network.vertex_robots()
+        blocked = blocked_robot(ahead[:, alive], self._footprint, self.belief)
+        return None if blocked is None else int(alive[blocked])
 
     def _execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.

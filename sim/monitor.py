@@ -24,7 +24,8 @@ class ConnectivityMonitor:
         violations: steps whose pack margin was negative (the pack was split), outside the
             reconnect windows of scripted events.
         excused: split steps inside such a window (``disconnected_by_event_steps``).
-        min_margin: smallest pack margin seen, in ``model.margin_unit``; negative after a violation.
+        min_margin: smallest pack margin seen outside reconnect windows, in ``model.margin_unit``;
+            negative after a violation.
         steps: how many steps were observed.
     """
 
@@ -42,7 +43,8 @@ class ConnectivityMonitor:
         costs = self.model.pair_costs(positions, distances)
         margin = float(self.model.margin_of(self._bottleneck(positions, costs)))
         self.steps += 1
-        self.min_margin = min(self.min_margin, margin)
+        if not excused:  # a split a scripted event caused is not the pack's margin
+            self.min_margin = min(self.min_margin, margin)
         if margin < 0 and excused:
             self.excused += 1
         elif margin < 0:

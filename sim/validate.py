@@ -60,6 +60,25 @@ def check_scenario(scenario: Scenario, source: str) -> None:
     if world.path is None:
         check_sensing_range(scenario, world.width, world.height, source)
     check_events(scenario, source)
+    base = scenario.base
+    if base.present and base.speed >= FOLLOW_SPEED_FRACTION * pack.max_speed:
+        raise ScenarioError(
+            f"{source}: [base] speed = {base.speed:g}: expected below {FOLLOW_SPEED_FRACTION:g} * [pack] max_speed = "
+            f"{FOLLOW_SPEED_FRACTION * pack.max_speed:g}, so that the pack can follow it"
+        )
+    if base.present and base.speed > 0 and run.planner not in FOLLOWS_SCHEDULES:
+        raise ScenarioError(
+            f"{source}: [run] planner = {run.planner!r} with a moving [base]: expected one of "
+            f"{', '.join(FOLLOWS_SCHEDULES)} (the planners that keep a link to a moving base)"
+        )
+
+
+FOLLOW_SPEED_FRACTION = 0.9
+"""A moving base drives slower than this fraction of the robots' top speed: trajectories are timed
+for 0.95 of it, and the pack needs some speed in hand to catch up after a halt."""
+
+FOLLOWS_SCHEDULES = ("pack", "pack-paper", "fixed-base", "frontier")
+"""Planners that take a moving base (``frontier`` keeps no link at all, so it takes any base)."""
 
 
 def check_events(scenario: Scenario, source: str) -> None:

@@ -6,6 +6,7 @@ Add a scenario with, for example::
     coverage = 0.9        # reach this coverage ...
     by_iteration = 300    # ... no later than this iteration
     max_violations = 0    # connectivity violations allowed (on the physics positions)
+    max_reconnect_s = 10  # with [[events]]: the longest time_to_reconnect_s allowed
 
 and this test runs it to that coverage and checks the promise, plus that no robot
 ever ends up inside an obstacle.
@@ -53,6 +54,13 @@ def test_scenario_meets_its_expectations(path):
     assert summary.coverage_final >= expect.coverage, summary
     assert summary.termination == "coverage target reached", summary
     assert summary.connectivity_violations <= expect.max_violations
+    if scenario.events:  # every scripted fault's network rejoined, in time
+        times = [event["time_to_reconnect_s"] for event in summary.events]
+        assert all(time is not None for time in times), summary.events
+        if expect.max_reconnect_s is not None:
+            assert max(times) <= expect.max_reconnect_s, summary.events
+    else:
+        assert summary.disconnected_by_event_steps is None and summary.events is None
     # pymunk may overlap a robot with an obstacle by one substep of travel, never more
     bound = scenario.pack.max_speed * scenario.run.physics_dt / scenario.run.physics_substeps
     assert probe.smallest >= scenario.pack.radius - bound - 0.06

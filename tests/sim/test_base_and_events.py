@@ -1,0 +1,216 @@
+"""The base station and scripted events (issue #16): validation, the schedule in physics,
+the network the monitor checks, and what a fault does to a run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from sim.base import BaseClock, BaseConfig, check_route
+from sim.connectivity import bottleneck_edge
+from sim.loop import Episode
+from sim.physics import Physics
+from sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from sim.setup import prepare
+
+SMALL = {"map": {"width": 128, "height": 128, "generator": "empty"}, "pack": {"count": 3},
+         "run": {"max_iterations": 8, "coverage_target": 0.99}}  # fmt: skip
+
+
+def _scenario(**tables: object) -> Scenario:
+    data = {key: dict(value) for key, value in SMALL.items()}
+    for table, values in tables.items():
+        if table == "events":
+            data["events"] = values  # type: ignore[assignment]
+        else:
+            data.setdefault(table, {}).update(values)  # type: ignore[arg-type]
+    return parse_scenario(data, "test.toml")
+
+
+class NetworkProbe:
+    """A disturbance hook that only watches: the pack plus the base connected at every step?"""
+
+    def __init__(self, episode: Episode) -> None:
+        self.episode = episode
+        self.worst = np.inf
+        self.steps = 0
+
+    def __call__(self, step: int, physics: Physics) -> None:
+        # the hook runs before each step: look at the state the last step left
+        episode = self.episode
+        sim_time = physics.steps * physics.dt
+        vertices = episode.network.vertices(physics.positions, sim_time)
+        if physics.base is not None:
+            np.testing.assert_allclose(np.asarray(physics.base.position), vertices[-1], atol=1e-9)
+        rc = episode.network.comm_range
+        self.worst = min(self.worst, rc - bottleneck_edge(vertices))
+        self.steps += 1
+
+
+# ---- validation ----
+
+
+def test_no_base_and_no_events_leave_the_resolved_scenario_as_it_was():
+    text = Scenario().to_toml()
+    assert "[base]" not in text and "events" not in text
+    assert parse_scenario({}).to_toml() == text
+
+
+def test_base_and_events_round_trip_through_toml():
+    import tomllib
+
+    scenario = _scenario(base={"route": [[20.0, 20.0], [100.0, 20.0]], "speed": 2.0},
+                         events=[{"kind": "robot_failure", "robot": 1, "at": 3.0},
+                                 {"kind": "comm_range", "range": 30.0, "at_iteration": 2}])  # fmt: skip
+    assert parse_scenario(tomllib.loads(scenario.to_toml()), "again.toml") == scenario
+
+
+def test_a_route_through_an_obstacle_is_refused_naming_the_waypoint():
+    wall = [[60.0, 10.0], [70.0, 10.0], [70.0, 40.0], [60.0, 40.0]]
+    scenario = _scenario(map={"polygons": [wall]}, base={"route": [[20.0, 20.0], [100.0, 20.0]], "speed": 2.0})
+    with pytest.raises(ScenarioError, match=r"\[base\] route\[1\]=\[100, 20\]: a leg from route\[0\]"):
+        prepare(scenario, "test.toml")
+    inside = _scenario(map={"polygons": [wall]}, base={"route": [[20.0, 20.0], [65.0, 20.0]], "speed": 2.0})
+    with pytest.raises(ScenarioError, match=r"route\[1\]=\[65, 20\]: a waypoint at least radius"):
+        prepare(inside, "test.toml")
+    off = _scenario(base={"route": [[20.0, 20.0], [200.0, 20.0]], "speed": 2.0})
+    with pytest.raises(ScenarioError, match=r"route\[1\]=\[200, 20\]: a waypoint inside the 128x128 map"):
+        prepare(off, "test.toml")
+
+
+def test_a_loop_checks_its_closing_leg():
+    wall = shapely.box(40.0, 40.0, 60.0, 60.0)
+    config = BaseConfig(route=((20.0, 20.0), (100.0, 20.0), (100.0, 100.0)), speed=1.0, loop=True)
+    with pytest.raises(ValueError, match=r"route\[0\]=\[20, 20\]: a leg from route\[2\]"):
+        check_route(config, 128, 128, wall)
+    check_route(BaseConfig(route=config.route, speed=1.0), 128, 128, wall)  # no closing leg: fine
+
+
+@pytest.mark.parametrize(
+    ("tables", "message"),
+    [
+        ({"base": {"route": [[20.0, 20.0]], "speed": 9.5}}, r"\[base\] speed = 9.5: expected below 0.9"),
+        ({"base": {"route": [[20.0, 20.0], [90.0, 20.0]], "speed": 2.0}, "run": {"planner": "population"}},
+         r"planner = 'population' with a moving \[base\]"),
+        ({"base": {"route": [[120.0, 120.0]]}}, r"the starting pack is .* from the base"),
+        ({"events": [{"kind": "robot_failure", "robot": 3, "at": 1.0}]}, r"\[\[events\]\]\[0\] robot = 3"),
+        ({"events": [{"kind": "base_stop", "at": 1.0}]}, r"kind = 'base_stop': needs a \[base\]"),
+        ({"events": [{"kind": "comm_range", "range": 30.0, "at": 1.0, "at_iteration": 2}]}, r"exactly one of at"),
+        ({"events": [{"kind": "comm_range", "at": 1.0}]}, r"range: missing; kind = 'comm_range' needs it"),
+        ({"events": [{"kind": "comm_range", "range": 30.0, "robot": 1, "at": 1.0}]}, r"robot=1: not a key of kind"),
+        ({"events": [{"kind": "robot_crash", "robot": 1, "at": 1.0}]}, r"kind='robot_crash': one of robot_failure"),
+        ({"events": [{"kind": "base_stop", "at": 1.0, "when": 2}]}, r"unknown key 'when'"),
+    ],
+)
+def test_bad_bases_and_events_get_one_line_naming_the_key(tables, message):
+    with pytest.raises(ScenarioError, match=message) as raised:
+        prepare(_scenario(**tables), "test.toml")
+    assert "\n" not in str(raised.value)
+
+
+# ---- the schedule ----
+
+
+def test_the_base_clock_stops_and_resumes_where_it_stopped():
+    clock = BaseClock(BaseConfig(route=((0.0, 0.0), (100.0, 0.0)), speed=2.0, start_time=1.0))
+    assert clock.position(3.0).tolist() == [4.0, 0.0]
+    clock.stop(3.0)
+    assert clock.position(10.0).tolist() == [4.0, 0.0] and clock.node(10.0).fixed
+    clock.resume(10.0)
+    assert clock.position(12.0).tolist() == [8.0, 0.0]
+    node = clock.node(12.0)
+    assert node.position.tolist() == [8.0, 0.0] and node.position_after(1.0).tolist() == [10.0, 0.0]
+
+
+def test_the_kinematic_base_follows_its_route_and_the_pack_keeps_it():
+    episode = Episode(prepare(_scenario(base={"route": [[30.0, 30.0], [100.0, 30.0], [100.0, 100.0]],
+                                                "speed": 3.0}), "test.toml"))  # fmt: skip
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert probe.steps > 100 and probe.worst >= 0
+    assert summary.connectivity_violations == 0
+    assert summary.disconnected_by_event_steps is None  # no [[events]]: the summary has no event fields
+    sim_time = episode.physics.steps * episode.physics.dt
+    assert episode.physics.base is not None
+    np.testing.assert_allclose(np.asarray(episode.physics.base.position), episode.network.base_at(sim_time))
+    assert np.linalg.norm(episode.network.base_at(sim_time) - [30.0, 30.0]) > 20  # it drove on
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 50), speed=st.floats(0.5, 6.0), heading=st.floats(0.0, 2 * np.pi))
+def test_on_random_worlds_the_pack_and_a_moving_base_stay_connected_at_every_step(seed, speed, heading):
+    scenario = load_scenario("paper-sparse").replace(
+        map={"width": 160, "height": 160, "generator": "sparse", "seed": seed}, pack={"count": 3},
+        run={"max_iterations": 10},
+    )  # fmt: skip
+    setup = prepare(scenario, "random.toml")
+    start = setup.starts.mean(axis=0)
+    end = np.clip(start + 90.0 * np.array([np.cos(heading), np.sin(heading)]), 5.0, 155.0)
+    config = BaseConfig(route=(tuple(start), tuple(end)), speed=speed)
+    try:
+        check_route(config, 160, 160, setup.world.obstacle_union)
+    except ValueError:
+        assume(False)
+    scenario = scenario.replace(base={"route": [list(start), list(end)], "speed": speed})
+    episode = Episode(prepare(scenario, "random.toml"))
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert summary.connectivity_violations == 0, summary
+    assert probe.worst >= 0
+    assert summary.termination in ("max iterations", "coverage target reached") or "base" in summary.termination
+
+
+def test_the_fixed_base_baseline_is_a_base_of_speed_zero():
+    scenario = load_scenario("paper-sparse").replace(
+        map={"width": 160, "height": 160, "generator": "sparse", "seed": 2}, pack={"count": 3},
+        run={"max_iterations": 15, "planner": "fixed-base"},
+    )  # fmt: skip
+    baseline = Episode(prepare(scenario)).run().deterministic()
+    centroid = prepare(scenario).starts.mean(axis=0)
+    explicit = scenario.replace(run={"planner": "pack"}, base={"route": [centroid.tolist()], "speed": 0.0})
+    based = Episode(prepare(explicit)).run().deterministic()
+    assert {**based, "planner": "fixed-base"} == baseline
+
+
+# ---- scripted events ----
+
+
+def test_a_failed_relay_splits_the_chain_and_the_survivors_rejoin():
+    scenario = _scenario(pack={"starts": [[20.0, 20.0], [50.0, 20.0], [80.0, 20.0]]},
+                         run={"max_iterations": 12},
+                         events=[{"kind": "robot_failure", "robot": 1, "at": 0.0}])  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    summary = episode.run()
+    assert summary.connectivity_violations == 0
+    assert summary.disconnected_by_event_steps > 0  # the split is counted apart
+    (event,) = summary.events
+    assert event["event"] == "robot_failure r1 (t=0 s)" and 0 < event["time_to_reconnect_s"] < 10
+    assert summary.path_length_per_robot[1] == 0.0  # a failed robot stands still
+    assert not episode.network.working[1]
+
+
+def test_an_event_that_keeps_the_network_whole_reconnects_at_once():
+    scenario = _scenario(events=[{"kind": "comm_range", "range": 45.0, "at_iteration": 2}])
+    episode = Episode(prepare(scenario, "test.toml"))
+    summary = episode.run()
+    assert summary.events[0]["time_to_reconnect_s"] == 0.0 and summary.disconnected_by_event_steps == 0
+    assert episode.ranges.comm_range == 45.0 and episode.monitor.model.comm_range == 45.0
+
+
+def test_a_stopped_base_stands_still_until_it_resumes():
+    scenario = _scenario(base={"route": [[30.0, 30.0], [110.0, 30.0]], "speed": 3.0},
+                         events=[{"kind": "base_stop", "at": 1.0}, {"kind": "base_resume", "at_iteration": 5}],
+                         run={"max_iterations": 6})  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    seen: list[tuple[float, float]] = []
+    episode.disturbance = lambda step, physics: seen.append((physics.steps * physics.dt, physics.base.position.x))
+    summary = episode.run()
+    assert summary.connectivity_violations == 0
+    stopped = [x for t, x in seen if 1.1 < t and not episode.network.clock.stopped]
+    assert any(abs(x - 33.0) < 1e-6 for t, x in seen)  # where it stood at t = 1 s
+    assert stopped and stopped[-1] > 33.0  # and drove on after the resume
