@@ -244,11 +244,14 @@ class Episode:
         elif event.kind == "comm_range":
             assert event.range is not None
             network.comm_range = event.range
+        elif event.kind == "robot_join":
+            assert event.position is not None
+            self._join(np.asarray(event.position, dtype=np.float64))
         elif event.kind == "base_stop" and network.clock is not None:
             network.clock.stop(sim_time)
         elif event.kind == "base_resume" and network.clock is not None:
             network.clock.resume(sim_time)
-        if event.kind in ("robot_failure", "comm_range"):
+        if event.kind in ("robot_failure", "comm_range", "robot_join"):
             self._rebuild_ranges(network.comm_range)
             self._rebuild_planner()
         vertices = network.vertices(self.physics.positions, sim_time)
@@ -256,6 +259,16 @@ class Episode:
         network.windows.append(Window(event.label, sim_time, sim_time if whole else None))
         self._event(f"event {event.label}: " + ("the network holds" if whole else "the network is split; reconnecting"),
                     "INFO" if whole else "WARN")  # fmt: skip
+
+    def _join(self, position: Points2D) -> None:
+        """A new robot at ``position``: a body in the physics, a working radio, a row in the summary
+        and the recording. If it stands out of range of the pack, its window stays open until
+        the reconnect move brings it in."""
+        self.physics.add_robot(position)
+        self.network.working = np.append(self.network.working, True)
+        self._travelled = np.append(self._travelled, 0.0)
+        if self.recorder is not None:
+            self.recorder.add_robot()
 
     def _mark_wreck(self, robot: int) -> None:
         """The failed ``robot`` is an obstacle now: the pack knows where it stood, so its footprint

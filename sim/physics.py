@@ -100,6 +100,13 @@ class Physics:
         self.space.add(body, shape)
         return body
 
+    def add_robot(self, position: Points2D) -> pymunk.Body:
+        """A new robot at ``(2,)`` ``position`` (a ``robot_join`` event); it is robot ``len(bodies)``."""
+        self._commands.append((0.0, 0.0))
+        body = self._add_robot(len(self.bodies), np.asarray(position, dtype=float))
+        self.bodies.append(body)
+        return body
+
     def _count_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.obstacle_contacts += 1
 

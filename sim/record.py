@@ -149,6 +149,11 @@ class Recorder:
         self.stream.log("belief", ANNOTATIONS, static=True)
 
     # ---- every physics step ----
+    def add_robot(self) -> None:
+        """One more robot from the next step on (a ``robot_join``): the steps queued so far are sent first."""
+        self._send_steps()
+        self.labels.append(f"r{len(self.labels)}")
+
     def base_route(self, route: Points2D, loop: bool) -> None:
         """Log the base's route (static)."""
         points = np.asarray(route, dtype=np.float64).reshape(-1, 2)
@@ -355,7 +360,8 @@ class RecordedRun:
         config_toml: the resolved scenario.
         obstacles: ground-truth outlines, each ``(K, 2)`` [map units].
         steps: ``(S,)`` physics step numbers, in order.
-        positions: ``(S, N, 2)`` robot positions at those steps [map units].
+        positions: ``(S, N, 2)`` robot positions at those steps [map units]; NaN for a robot
+            before its ``robot_join`` event.
         belief: ``(H, W)`` the last belief map logged (classes as in ``ANNOTATIONS``).
     """
 
@@ -405,5 +411,8 @@ def read_recording(path: Path) -> RecordedRun:
     if not config:
         raise ValueError("not a packexplore recording (it has no /config entity)")
     steps = np.array(sorted(by_step), dtype=np.int64)
-    positions = np.stack([by_step[step] for step in steps]) if len(steps) else np.zeros((0, 0, 2))
+    widest = max((len(by_step[step]) for step in steps), default=0)  # a robot_join adds a robot mid-run
+    positions = np.full((len(steps), widest, 2), np.nan)  # NaN: that robot has not joined yet
+    for index, step in enumerate(steps.tolist()):
+        positions[index, : len(by_step[step])] = by_step[step]
     return RecordedRun(config, obstacles, steps, positions, belief)

@@ -214,3 +214,18 @@ def test_a_stopped_base_stands_still_until_it_resumes():
     stopped = [x for t, x in seen if 1.1 < t and not episode.network.clock.stopped]
     assert any(abs(x - 33.0) < 1e-6 for t, x in seen)  # where it stood at t = 1 s
     assert stopped and stopped[-1] > 33.0  # and drove on after the resume
+
+
+def test_a_robot_joins_where_the_event_says_and_the_pack_takes_it_in():
+    scenario = _scenario(run={"max_iterations": 10},
+                         events=[{"kind": "robot_join", "position": [60.0, 60.0], "at_iteration": 2},
+                                 {"kind": "robot_failure", "robot": 3, "at_iteration": 6}])  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert len(episode.physics.bodies) == 4 and len(summary.path_length_per_robot) == 4
+    assert summary.path_length_per_robot[3] > 0  # the newcomer explored with the others
+    assert summary.connectivity_violations == 0
+    assert [event["time_to_reconnect_s"] is not None for event in summary.events] == [True, True]
+    assert not episode.network.working[3]

@@ -145,3 +145,38 @@ def test_steps_buffered_since_the_last_flush_reach_the_file_at_close(tmp_path):
         assert np.array_equal(np.asarray(robot_row["Points2D:positions"]), positions.astype(np.float32))
         assert robot_row["Points2D:radii"] == [1.5] * 4 and robot_row["Points2D:labels"] == ["r0", "r1", "r2", "r3"]
         assert np.array_equal(np.asarray(link_row["LineStrips2D:strips"]).reshape(-1, 2, 2), links.astype(np.float32))
+
+
+def _entity_rows(path, entity: str, column: str) -> list:
+    import rerun.chunk as rrc
+
+    rows = []
+    for chunk in rrc.RrdReader(path).stream():
+        if chunk.entity_path == entity:
+            batch = chunk.to_record_batch()
+            if column in batch.schema.names:
+                rows += batch.column(column).to_pylist()
+    return rows
+
+
+def test_the_base_its_route_its_links_and_the_events_are_recorded(tmp_path):
+    from sim.record import read_recording
+
+    path = tmp_path / "base.rrd"
+    base = {"route": [[37.0, 40.0], [120.0, 40.0]], "speed": 3.0}
+    events = [{"kind": "robot_join", "position": [60.0, 60.0], "at_iteration": 2},
+              {"kind": "robot_failure", "robot": 1, "at": 4.0}]  # fmt: skip
+    scenario, episode, summary = _record(path, 6, base=base, events=events)
+    recording = read_recording(path)
+    assert recording.positions.shape[1:] == (6, 2)  # r0..r4, then r5 from its join on (NaN before)
+    assert np.isnan(recording.positions[0, 5]).all() and np.isfinite(recording.positions[-1]).all()
+    base_points = _entity_rows(path, "/world/base", "Points2D:positions")
+    assert len(base_points) == len(recording.steps)  # the base at every physics step
+    assert _entity_rows(path, "/world/base/route", "LineStrips2D:strips")
+    texts = [text[0] for text in _entity_rows(path, "/events", "TextLog:text")]
+    assert any(text.startswith("event robot_join") for text in texts)
+    assert any(text.startswith("event robot_failure r1") for text in texts)
+    # a link to the base is a strip ending at the base
+    strips = [np.asarray(strip) for row in _entity_rows(path, "/world/links", "LineStrips2D:strips") for strip in row]
+    ends = np.concatenate([strip for strip in strips])
+    assert np.any(np.all(np.isclose(ends, [37.0, 40.0]), axis=1))
