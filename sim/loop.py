@@ -34,6 +34,13 @@ has speed in hand to correct small errors without hitting the physics speed cap
 :meth:`Episode.step` runs one iteration: steps 3-6 with the scenario's planner, or with a
 plan given by the caller (a learning environment's shielded action), then step 1-2 of
 the next iteration. :meth:`Episode.run` is ``reset`` followed by ``step`` until done.
+
+**The network** (``sim/network.py``, issue #16): the monitor checks the working robots
+and the base; the planner is handed the base as an external node on its schedule, and
+trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
+so the pack plus the base is connected at every physics step. Scripted events
+(``sim/events.py``) fire between physics steps; a split they cause is counted apart
+(``sim/faults.py``).
 """
 
 from __future__ import annotations
@@ -42,19 +49,24 @@ import logging
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.comm import make_comm_model, pair_distances
+from core.grid import cells_of
 from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
-from planner.belief import BeliefMap
+from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
+from sim.base import add_base_body
+from sim.connectivity import bottleneck_edge
 from sim.coverage import Coverage
+from sim.events import EventConfig
 from sim.guard import (
     FOOTPRINT_SLACK,
     LOOKAHEAD_STEPS,
@@ -65,6 +77,7 @@ from sim.guard import (
     move_transit_range,
 )
 from sim.monitor import ConnectivityMonitor
+from sim.network import Network, Window, base_config
 from sim.physics import Physics
 from sim.record import Recorder
 from sim.scenario import ScenarioError
@@ -73,7 +86,7 @@ from sim.setup import Setup
 from sim.step import Progress, Step
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
-from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
+from trajopt import MotionPlan, NodeMotion, Trajectory, check_trajectory, plan_motion
 
 __all__ = ["Disturbance", "Episode", "Progress", "Step"]
 
@@ -83,6 +96,13 @@ EVENT_LOG_LEVELS = {"INFO": logging.INFO, "WARN": logging.INFO, "ERROR": logging
 """The log level of each recording event level: a halt or a fallback ("WARN") is the guard or
 trajopt doing its job, so INFO; a trajectory the checker rejects ("ERROR") should never happen."""
 
+
+BASE_STUCK_ROUNDS = 10
+"""Rounds in a row without any motion, with the base still driving, after which the link to the
+base is declared impossible (the base would otherwise leave a pack that can only hold)."""
+
+CORNER_WAIT_FRACTION = 0.25
+"""The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
 
 Disturbance = Callable[[int, Physics], None]
 """Called before every physics step with the step number; tests use it to push robots."""
@@ -113,7 +133,9 @@ class Episode:
         self.disturbance = disturbance
         run, pack = scenario.run, scenario.pack
         check_scenario(scenario, "scenario")  # parsing checked it; a Scenario built in code may not be
-        halt_slack = 2 * (run.deviation_limit + pack.max_speed * run.physics_dt)
+        self.base = base_config(scenario, setup.starts)
+        # a halt stops the robots for a step while the base drives on
+        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.base.speed) * run.physics_dt)
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
         self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
         self.ranges = Ranges.of(self.planner_config, spec)
@@ -121,8 +143,9 @@ class Episode:
         self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
         self.spec = spec
         self.external_nodes: tuple[ExternalNode, ...] = ()
-        """The network's nodes outside the pack, passed to every ``plan`` call: none in an
-        ordinary run (the moving base station of issue #16 will be one)."""
+        """The network's nodes outside the pack at the last ``plan`` call: the base, if any."""
+        self.beat = 2 * self.ranges.step_radius / (TRACKING_SPEED_FRACTION * pack.max_speed)
+        """The longest a move with a moving base may last [s]: a hop and a link's worth of travel."""
         self._footprint = disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self._build(run.seed)
 
@@ -132,11 +155,20 @@ class Episode:
         run, pack = scenario.run, scenario.pack
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
+        self.network = Network(self.base, scenario.comm.range, np.ones(pack.count, dtype=bool), scenario.events)
+        if self.network.clock is not None:
+            self.physics.base = add_base_body(self.physics.space, self.base, self.network.clock.position(0.0))
+        if self.network.comm_range != self.spec.comm_range:  # a comm_range event of the last episode
+            self._rebuild_ranges(scenario.comm.range)
+        self._rebuilds = 0
+        self._following = False
+        self._stuck = 0  # rounds in a row in which the pack could not move
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
         try:
-            self.planner = make_planner(run.planner, self.planner_config, self.spec, np.random.default_rng(seed))
+            self.planner = make_planner(self._planner_name, self.planner_config, self.spec,
+                                        np.random.default_rng(seed))  # fmt: skip
         except ValueError as error:
             raise ScenarioError(f"[run] planner = {run.planner!r}: {error}") from None
         self.monitor = ConnectivityMonitor(self.comm_model)
@@ -160,6 +192,12 @@ class Episode:
         self.done = False
         self._used = False  # reset() builds afresh once this episode has begun
 
+    @property
+    def _planner_name(self) -> str:
+        """The planner to build: ``fixed-base`` is the pack planner with the run's base of speed 0."""
+        run = self.scenario.run
+        return "pack" if run.planner == "fixed-base" and self.base.present else run.planner
+
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:
         self.belief.apply_scan(self.lidar.scan(positions))
@@ -170,18 +208,100 @@ class Episode:
         step = self.physics.steps
         if self.disturbance is not None:
             self.disturbance(step, self.physics)
-        positions = self.physics.step(velocities)
+        network = self.network
+        if not network.working.all():  # a failed robot stands still
+            velocities = np.where(network.working[:, None], velocities, 0.0)
+        positions = self.physics.step(velocities, network.base_at((step + 1) * self.physics.dt))
         travelled = np.linalg.norm(positions - previous, axis=1)
         self.travelled += travelled
-        distances = pair_distances(positions)
-        margin = self.monitor.observe(positions, distances)
+        sim_time = self.physics.steps * self.physics.dt
+        vertices = network.vertices(positions, sim_time)
+        distances = pair_distances(vertices)
+        margin = self.monitor.observe(vertices, distances, excused=network.split)
+        network.observe(margin, sim_time)
         if self.recorder is not None:
-            sim_time = self.physics.steps * self.physics.dt
             self.recorder.physics_step(self.physics.steps, sim_time, positions,
-                                       self.comm_model.links(positions, distances), margin)  # fmt: skip
+                                       self._vertex_links(vertices, distances), margin,
+                                       network.base_at(sim_time))  # fmt: skip
         if self.physics.steps % self.scenario.sensing.every == 0:
             self._sense(positions)
+        for event in network.due(sim_time, None):
+            self._fire(event, sim_time)
         return positions
+
+    def _vertex_links(self, vertices: Points2D, distances: np.ndarray | None = None) -> np.ndarray:
+        """The linked pairs of the network's ``vertices``, as robot indices (the base is index N)."""
+        index = np.append(self.network.vertex_robots(), len(self.physics.bodies))
+        return index[self.comm_model.links(vertices, distances)]
+
+    # ---- scripted events ----
+    def _fire(self, event: EventConfig, sim_time: float) -> None:
+        """Apply one scripted event, open its reconnect window, and say so in the event log."""
+        network = self.network
+        if event.kind == "robot_failure":
+            assert event.robot is not None
+            network.working[event.robot] = False
+            self._mark_wreck(event.robot)
+        elif event.kind == "comm_range":
+            assert event.range is not None
+            network.comm_range = event.range
+        elif event.kind == "robot_join":
+            assert event.position is not None
+            self._join(np.asarray(event.position, dtype=np.float64))
+        elif event.kind == "base_stop" and network.clock is not None:
+            network.clock.stop(sim_time)
+        elif event.kind == "base_resume" and network.clock is not None:
+            network.clock.resume(sim_time)
+        if event.kind in ("robot_failure", "comm_range", "robot_join"):
+            self._rebuild_ranges(network.comm_range)
+            self._rebuild_planner()
+        vertices = network.vertices(self.physics.positions, sim_time)
+        whole = self.monitor.model.margin_of(bottleneck_edge(vertices, self.monitor.model.pair_costs(vertices))) >= 0
+        network.windows.append(Window(event.label, sim_time, sim_time if whole else None))
+        self._event(f"event {event.label}: " + ("the network holds" if whole else "the network is split; reconnecting"),
+                    "INFO" if whole else "WARN")  # fmt: skip
+
+    def _join(self, position: Points2D) -> None:
+        """A new robot at ``position``: a body in the physics, a working radio, a row in the summary
+        and the recording. If it stands out of range of the pack, its window stays open until
+        the reconnect move brings it in."""
+        self.physics.add_robot(position)
+        self.network.working = np.append(self.network.working, True)
+        self.travelled = np.append(self.travelled, 0.0)
+        if self.recorder is not None:
+            self.recorder.add_robot()
+
+    def _mark_wreck(self, robot: int) -> None:
+        """The failed ``robot`` is an obstacle now: the pack knows where it stood, so its footprint
+        goes into the belief as occupied (a scan never turns an occupied cell free again)."""
+        centre = self.physics.positions[robot]
+        rows, cols = cells_of(centre + disc_offsets(self.scenario.pack.radius), self.belief.cells.shape)
+        self.belief.cells[rows, cols] = OCCUPIED
+        self.belief.cells_changed()
+
+    def _rebuild_ranges(self, comm_range: float) -> None:
+        """R_c is now ``comm_range``: the comm models, the margins and the ranges anew."""
+        scenario, run, pack = self.scenario, self.scenario.run, self.scenario.pack
+        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.base.speed) * run.physics_dt)
+        spec = PackSpec(comm_range, scenario.sensing.range, pack.radius, scenario.comm.model)
+        try:
+            self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
+        except ValueError as error:
+            raise ScenarioError(f"[[events]] comm_range = {comm_range:g}: {error}") from None
+        self.spec = spec
+        self.ranges = Ranges.of(self.planner_config, spec)
+        self.comm_model = make_comm_model(scenario.comm.model, comm_range, self.setup.world.obstacle_union)
+        if hasattr(self, "monitor"):
+            self.monitor.model = self.comm_model
+
+    def _rebuild_planner(self) -> None:
+        """A new radio range or a smaller pack: the planner starts afresh (its memory is of a
+        pack that no longer exists), seeded from the run seed and the number of rebuilds so
+        that a run stays deterministic."""
+        self._rebuilds += 1
+        rng = np.random.default_rng([self._seed, self._rebuilds])
+        self.planner = make_planner(self._planner_name, self.planner_config, self.spec, rng)
+        self._previous_motion = None
 
     def _event(self, text: str, level: str = "INFO") -> None:
         log.log(EVENT_LOG_LEVELS[level], "%s", text)
@@ -206,8 +326,11 @@ class Episode:
         self._event(f"halt: {reason}; replanning", "WARN")
 
     def _blocked_robot(self, ahead: np.ndarray) -> int | None:
-        """The first robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle."""
-        return blocked_robot(ahead, self._footprint, self.belief)
+        """The first working robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle
+        (a failed robot stands in its own wreck)."""
+        alive = self.network.vertex_robots()
+        blocked = blocked_robot(ahead[:, alive], self._footprint, self.belief)
+        return None if blocked is None else int(alive[blocked])
 
     def _execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.
@@ -224,7 +347,7 @@ class Episode:
         for k in range(steps):
             desired = plan_ahead[k]
             positions = self._physics_step((desired - positions) / dt, positions)
-            deviation = np.linalg.norm(positions - desired, axis=1)
+            deviation = np.linalg.norm(positions - desired, axis=1) * self.network.working
             if deviation.max() > self.scenario.run.deviation_limit:
                 robot = int(np.argmax(deviation))
                 self._halt(positions, f"r{robot} is {deviation[robot]:.2f} off its trajectory")
@@ -236,8 +359,31 @@ class Episode:
                     return False
         return True
 
+    def _full_plan(self, plan: PackPlan) -> tuple[PackPlan, NodeMotion | None]:
+        """``plan`` of the working robots as a plan of every robot (a failed one stays), and
+        the base's motion with the plan's links to it as (robot, node) pairs."""
+        alive = self.network.vertex_robots()
+        positions = self.physics.positions
+        count = len(positions)
+        external = np.asarray(plan.external_edges, dtype=np.int64).reshape(-1, 2)
+        if len(alive) != count:
+            targets, paths = positions.copy(), [point[None].copy() for point in positions]
+            targets[alive] = plan.targets
+            for index, robot in enumerate(alive):
+                paths[robot] = plan.paths[index]
+            plan = replace(plan, targets=targets, paths=paths, tree_edges=alive[plan.tree_edges])
+        if not self.network.has_base:
+            return plan, None
+        robot_side = np.where(external[:, 0] < len(alive), external[:, 0], external[:, 1])
+        node_side = np.where(external[:, 0] < len(alive), external[:, 1], external[:, 0]) - len(alive)
+        links = np.column_stack([alive[robot_side], node_side]).astype(np.int64)
+        sim_time = self.physics.steps * self.physics.dt
+        return plan, self.network.node_motion(sim_time, self.beat, links, self.ranges.transit_range, positions,
+                                              plan.targets)  # fmt: skip
+
     def _move(self, plan: PackPlan) -> MotionPlan:
         """Time ``plan``'s paths, check the trajectory and track it (or halt); return the motion."""
+        plan, nodes = self._full_plan(plan)
         positions = self.physics.positions
         transit_range = move_transit_range(plan, positions, self.ranges)
         min_separation = move_min_separation(positions, self.ranges)
@@ -245,7 +391,7 @@ class Episode:
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
-            model=self.comm_model,
+            model=self.comm_model, nodes=nodes,
         )  # fmt: skip
         self._previous_motion = motion
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
@@ -265,7 +411,8 @@ class Episode:
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
         verdict = check_trajectory(motion.trajectory, plan.tree_edges, transit_range=transit_range,
-                                   min_separation=min_separation - 1e-6, model=self.comm_model)  # fmt: skip
+                                   min_separation=min_separation - 1e-6, model=self.comm_model,
+                                   nodes=nodes)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1
             dropped = "" if verdict.broken_link is None else f", comm model drops link {verdict.broken_link}"
@@ -274,6 +421,46 @@ class Episode:
             return motion
         self._execute(motion.trajectory)
         return motion
+
+    def _wait_for_corner(self, sim_time: float) -> bool:
+        """Hold the pack while the base rounds a corner of its route just ahead, if a link to
+        it holds meanwhile; True when the pack waited.
+
+        A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
+        just before a corner the moves would be too short to go anywhere. The base drives
+        straight to the corner, so the distance of each held robot to it is convex in time:
+        a robot within the transit range of the base now and at the corner is within it
+        throughout.
+        """
+        network = self.network
+        horizon = network.horizon(sim_time, self.beat)
+        if not self._base_moving(sim_time) or horizon >= CORNER_WAIT_FRACTION * self.beat:
+            return False
+        positions = self.physics.positions
+        steps = int(np.ceil(horizon / self.physics.dt - 1e-9)) + 1  # to just past the corner
+        here = network.base_at(sim_time)
+        there = network.base_at(sim_time + steps * self.physics.dt)
+        assert here is not None and there is not None
+        alive = positions[network.working]
+        limit = self.ranges.transit_range
+        keeps = (np.linalg.norm(alive - here, axis=1) <= limit) & (np.linalg.norm(alive - there, axis=1) <= limit)
+        if not keeps.any():
+            return False
+        self._execute(Trajectory(np.array([0.0, steps * self.physics.dt]), np.stack([positions, positions])))
+        return True
+
+    def _base_moving(self, sim_time: float) -> bool:
+        """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
+        clock = self.network.clock
+        return clock is not None and not clock.stopped and self.base.speed > 0 and np.isfinite(
+            self.network.horizon(sim_time, np.inf))
+
+    def _note_following(self, plan: PackPlan) -> None:
+        """Say in the event log when the pack starts or stops following the base (a plan rooted at it)."""
+        following = plan.start_robot is None and any(not node.fixed for node in self.external_nodes)
+        if following != self._following:
+            self._following = following
+            self._event("the pack follows the base" if following else "the pack explores again")
 
     def _log_plan(self, iteration: int, coverage: float, plan: PackPlan) -> None:
         start = f"r{plan.start_robot}" if plan.start_robot is not None else "-"
@@ -310,8 +497,11 @@ class Episode:
                  run.coverage_target, run.max_iterations)  # fmt: skip
         if self.recorder is not None:
             self.recorder.start(self.scenario.to_toml(), self.setup.world, len(positions))
-            self.recorder.physics_step(0, 0.0, positions, self.comm_model.links(positions),
-                                       self.monitor.observe(positions))  # fmt: skip
+            if self.network.has_base:
+                self.recorder.base_route(np.asarray(self.base.route), self.base.loop)
+            vertices = self.network.vertices(positions, 0.0)
+            self.recorder.physics_step(0, 0.0, positions, self._vertex_links(vertices),
+                                       self.monitor.observe(vertices), self.network.base_at(0.0))  # fmt: skip
         return self._observe(None, None)
 
     def step(self, plan: PackPlan | None = None) -> Step:
@@ -328,8 +518,15 @@ class Episode:
         if not self._used or self.done:
             raise RuntimeError(f"Episode.step: the episode is {'done' if self.done else 'not reset'}; call reset()")
         try:
+            sim_time = self.physics.steps * self.physics.dt
+            for event in self.network.due(sim_time, self.iteration):
+                self._fire(event, sim_time)
+            if self._wait_for_corner(sim_time):
+                sim_time = self.physics.steps * self.physics.dt
+            self.external_nodes = self.network.nodes(sim_time, self.beat)
             if plan is None:
-                plan = self.planner.plan(self.belief, self.physics.positions, self.external_nodes)
+                alive = self.network.vertex_robots()
+                plan = self.planner.plan(self.belief, self.physics.positions[alive], self.external_nodes)
                 if plan.mode != self._mode:
                     self._event(f"iteration {self.iteration}: mode {self._mode} -> {plan.mode}")
                     self._mode = plan.mode
@@ -337,8 +534,14 @@ class Episode:
                     self._finish(plan.termination)
                     return Step(self.iteration, self.summary.coverage_final, True, plan.termination, plan)
             self._log_plan(self.iteration, self.summary.coverage_final, plan)
+            self._note_following(plan)
             motion = self._move(plan)
+            self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
+            if self._stuck >= BASE_STUCK_ROUNDS and self._base_moving(sim_time):
+                self._finish(f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
+                             "(the base's route leaves the pack's reach)")  # fmt: skip
+                return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)
             return self._observe(plan, motion)
         except KeyboardInterrupt:
             if not self.done:
@@ -379,6 +582,12 @@ class Episode:
         summary.path_length_per_robot = self.travelled.tolist()
         summary.path_length_total = float(self.travelled.sum())
         summary.connectivity_violations = self.monitor.violations
+        if self.scenario.events:
+            summary.disconnected_by_event_steps = self.monitor.excused
+            summary.events = [
+                {"event": window.event, "at_s": window.at, "time_to_reconnect_s": window.time_to_reconnect_s}
+                for window in self.network.windows
+            ]
         summary.min_link_margin = self.monitor.min_margin
         summary.collisions = self.physics.obstacle_contacts
         summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
