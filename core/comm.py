@@ -19,9 +19,27 @@ costs, the distances, passed through untouched: the disc keeps its fast path.
 
 **Environment.** A model is built for the world it judges links in:
 ``make_comm_model(name, comm_range, obstacles)``. The ground truth builds it with the
-true obstacles (the monitor); the planner with what it knows (the belief's occupied
-cells). The disc ignores obstacles. A line-of-sight or path-loss model (issue 15) reads
-them.
+true obstacles (the monitor); the planner builds :class:`KnownSightModel` on what it
+knows (``planner.config.PackSpec.belief_model``). The disc ignores obstacles.
+
+**The wall-aware models** (issue 15), judged on the true obstacles by ``core.radio``:
+
+- ``"line-of-sight"`` (:class:`LineOfSightModel`): linked iff ``|p - q| <= R_c`` and the
+  segment pq passes through no obstacle (touching a corner is not passing through).
+  Margin ``R_c - |p - q|`` map units when clear, ``-|p - q|`` when blocked.
+- ``"path-loss"`` (:class:`PathLossModel`): log-distance path loss with a wall
+  attenuation factor, after MRESim's ``PropModel1`` and the RADAR model of Bahl and
+  Padmanabhan: ``SS(p, q) = P_ref - 10 n log10(|p - q| / R_c) - WAF w(p, q)`` with
+  ``w`` the walls the segment passes through (pieces of it inside obstacles), linked iff
+  ``SS >= threshold``. P_ref = 0 dB by convention (the free-space signal at R_c), so
+  ``threshold_db`` defaults to 0 and, with no wall, the range is exactly R_c: the model
+  generalises the disc. Defaults n = 2.5, WAF = 20 dB (``RadioParams``). Margin
+  ``SS - threshold`` in dB.
+- ``"path-loss-thickness"`` (:class:`ThicknessPathLossModel`): the same with ``WAF w``
+  replaced by ``thickness_loss_db`` times the map units of the segment inside obstacles.
+
+A ``threshold_db`` below 0 lengthens the free-space range to ``R_c 10^(-threshold /
+(10 n))``, the model's ``comm_range``; the planner still plans within R_c.
 
 **What trajopt enforces.** The trajectory NLP can only take a smooth constraint. Every
 model links no pair further apart than its ``comm_range``, so the one constraint all
@@ -41,7 +59,7 @@ it a ``name`` and a ``margin_unit``, and add its factory to :data:`COMM_MODELS`.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import ClassVar, Protocol
 
@@ -49,7 +67,8 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 
-from core.types import Edges, Points2D
+from core.radio import KnownClearance, ObstacleCrossings
+from core.types import Edges, Mask, Points2D
 
 Floats = npt.NDArray[np.float64]
 """``(M,)`` one number per pair."""
@@ -86,10 +105,13 @@ class CommModel(Protocol):
         name: the ``[comm] model`` value that selects it.
         margin_unit: unit of ``margin_of`` and ``margins``, e.g. ``"map units"`` or ``"dB"``.
         comm_range: R_c: no pair further apart than this is ever linked [map units].
+        convex: True when a pair linked at two positions of each robot is linked at every
+            point between (the disc): then a sampled motion needs no refinement.
     """
 
     name: ClassVar[str]
     margin_unit: ClassVar[str]
+    convex: ClassVar[bool]
 
     @property
     def comm_range(self) -> float:
@@ -131,6 +153,7 @@ class CostModel:
 
     name: ClassVar[str] = ""
     margin_unit: ClassVar[str] = ""
+    convex: ClassVar[bool] = False
     comm_range: float
 
     def costs(self, first: Points2D, second: Points2D) -> Floats:
@@ -177,6 +200,7 @@ class DiscModel(CostModel):
 
     name: ClassVar[str] = "disc"
     margin_unit: ClassVar[str] = "map units"
+    convex: ClassVar[bool] = True
     comm_range: float
 
     def __post_init__(self) -> None:
@@ -197,16 +221,196 @@ class DiscModel(CostModel):
         return self.costs(first, second) <= self.comm_range
 
 
-CommModelFactory = Callable[[float, shapely.Geometry | None], CommModel]
-"""Builds a model from R_c [map units] and the obstacles it judges links against (None: none known)."""
+@dataclass(frozen=True)
+class RadioParams:
+    """The path-loss models' parameters (``[comm]`` keys of the same names).
+
+    Attributes:
+        exponent: n, the path-loss exponent (2 in free space, 2.5 a typical indoor value).
+        wall_loss_db: WAF, the loss per wall the link passes through [dB].
+        thickness_loss_db: the thickness variant's loss per map unit inside obstacles [dB / map unit].
+        threshold_db: the least signal a link needs, relative to P_ref = 0 dB, the free-space
+            signal at R_c [dB]; below 0 lengthens the range.
+    """
+
+    exponent: float = 2.5
+    wall_loss_db: float = 20.0
+    thickness_loss_db: float = 10.0
+    threshold_db: float = 0.0
+
+
+BLOCKED = 1.0
+"""A blocked link's cost is its length plus ``BLOCKED * R_c``: beyond R_c, so unlinked [map units / R_c]."""
+
+
+def _sight_costs(distance: Floats, comm_range: float, blocked_within: Callable[[Booleans], Booleans]) -> Floats:
+    """Distances, raised by ``BLOCKED * R_c`` where a pair within R_c is blocked (only those are tested)."""
+    near = distance <= comm_range
+    costs = np.array(distance, dtype=np.float64)
+    if near.any():
+        costs[near] += BLOCKED * comm_range * blocked_within(near)
+    return costs
+
+
+def _as_pairs(first: Points2D, second: Points2D) -> tuple[Points2D, Points2D, Floats]:
+    first = np.asarray(first, dtype=np.float64).reshape(-1, 2)
+    second = np.asarray(second, dtype=np.float64).reshape(-1, 2)
+    return first, second, np.linalg.norm(first - second, axis=-1)
+
+
+@dataclass(frozen=True)
+class LineOfSightModel(CostModel):
+    """Linked iff at most R_c apart and the segment between passes through no obstacle.
+
+    Cost = distance (+ R_c when blocked); margin = ``R_c - cost`` [map units], so a
+    blocked link's margin is minus its length.
+
+    Attributes:
+        comm_range: R_c [map units].
+        crossings: the obstacles the segments are tested against.
+    """
+
+    name: ClassVar[str] = "line-of-sight"
+    margin_unit: ClassVar[str] = "map units"
+    comm_range: float
+    crossings: ObstacleCrossings = field(compare=False, repr=False)
+
+    def costs(self, first: Points2D, second: Points2D) -> Floats:
+        first, second, distance = _as_pairs(first, second)
+        return _sight_costs(distance, self.comm_range, lambda near: self._blocked(first[near], second[near]))
+
+    def margin_of(self, costs: Floats | float) -> Floats | float:
+        return self.comm_range - costs
+
+    def pair_costs(self, positions: Points2D, distances: Floats | None = None) -> Floats:
+        positions = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        rows, cols = pair_indices(len(positions))
+        distance = pair_distances(positions) if distances is None else distances
+        first, second = positions[rows], positions[cols]
+        return _sight_costs(distance, self.comm_range, lambda near: self._blocked(first[near], second[near]))
+
+    def _blocked(self, first: Points2D, second: Points2D) -> Booleans:
+        return self.crossings.through(first, second)[0] > 0
+
+
+@dataclass(frozen=True)
+class KnownSightModel(CostModel):
+    """The planner's model: linked iff at most R_c apart and the segment runs through space the
+    belief knows to be clear (``core.radio.KnownClearance``: unknown counts as wall).
+
+    Conservative for every wall-aware model: a known-clear link within R_c passes through no
+    obstacle, so line of sight holds and the path loss is at most the free-space loss at R_c
+    (``threshold_db <= 0``). Cost and margin as :class:`LineOfSightModel`'s [map units].
+
+    Attributes:
+        comm_range: R_c [map units].
+        clearance: the belief's known-clear cells.
+    """
+
+    name: ClassVar[str] = "known-sight"
+    margin_unit: ClassVar[str] = "map units"
+    comm_range: float
+    clearance: KnownClearance = field(compare=False, repr=False)
+
+    @classmethod
+    def of(cls, comm_range: float, free: Mask) -> KnownSightModel:
+        """The model at R_c on a belief whose FREE cells are ``(H, W)`` ``free``."""
+        return cls(comm_range, KnownClearance(free))
+
+    def costs(self, first: Points2D, second: Points2D) -> Floats:
+        first, second, distance = _as_pairs(first, second)
+        return _sight_costs(distance, self.comm_range, lambda near: self.clearance.blocked(first[near], second[near]))
+
+    def margin_of(self, costs: Floats | float) -> Floats | float:
+        return self.comm_range - costs
+
+
+REFERENCE_DISTANCE = 1e-3
+"""Distance below which the path loss no longer grows (``log10`` of 0) [map units]."""
+
+
+@dataclass(frozen=True)
+class PathLossModel(CostModel):
+    """``SS = P_ref - 10 n log10(d / R_c) - WAF w`` >= threshold (module docstring).
+
+    Cost = the loss over ``REFERENCE_DISTANCE``: ``10 n log10(d / d0) + WAF w`` [dB];
+    margin = ``SS - threshold`` [dB].
+
+    Attributes:
+        comm_range: the free-space range ``R_c 10^(-threshold / (10 n))``: no longer link [map units].
+        reference_range: R_c, where the free-space signal is P_ref [map units].
+        radio: n, WAF, the thickness loss and the threshold.
+        crossings: the obstacles the segments are tested against.
+    """
+
+    name: ClassVar[str] = "path-loss"
+    margin_unit: ClassVar[str] = "dB"
+    comm_range: float
+    reference_range: float
+    radio: RadioParams
+    crossings: ObstacleCrossings = field(compare=False, repr=False)
+
+    @classmethod
+    def of(cls, reference_range: float, obstacles: shapely.Geometry | None, radio: RadioParams) -> PathLossModel:
+        """The model with P_ref at R_c = ``reference_range`` among ``obstacles``."""
+        longest = reference_range * 10.0 ** (-radio.threshold_db / (10.0 * radio.exponent))
+        return cls(longest, reference_range, radio, ObstacleCrossings(obstacles))
+
+    def attenuation(self, walls: npt.NDArray[np.int64], inside: Floats) -> Floats:
+        """``(M,)`` loss [dB] of segments through ``walls`` walls, ``inside`` map units inside obstacles."""
+        return np.asarray(self.radio.wall_loss_db * walls, dtype=np.float64)
+
+    def costs(self, first: Points2D, second: Points2D) -> Floats:
+        first, second, distance = _as_pairs(first, second)
+        return self._costs(first, second, distance)
+
+    def pair_costs(self, positions: Points2D, distances: Floats | None = None) -> Floats:
+        positions = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        rows, cols = pair_indices(len(positions))
+        distance = pair_distances(positions) if distances is None else distances
+        return self._costs(positions[rows], positions[cols], distance)
+
+    def _costs(self, first: Points2D, second: Points2D, distance: Floats) -> Floats:
+        costs = 10.0 * self.radio.exponent * np.log10(np.maximum(distance, REFERENCE_DISTANCE) / REFERENCE_DISTANCE)
+        near = distance <= self.comm_range  # a longer link is too weak even in free space
+        if near.any():
+            walls, inside = self.crossings.through(first[near], second[near])
+            costs[near] += self.attenuation(walls, inside)
+        return costs
+
+    def margin_of(self, costs: Floats | float) -> Floats | float:
+        at_reference = 10.0 * self.radio.exponent * np.log10(self.reference_range / REFERENCE_DISTANCE)
+        return at_reference - self.radio.threshold_db - costs
+
+
+@dataclass(frozen=True)
+class ThicknessPathLossModel(PathLossModel):
+    """:class:`PathLossModel` with ``thickness_loss_db`` per map unit inside obstacles instead of WAF per wall."""
+
+    name: ClassVar[str] = "path-loss-thickness"
+
+    def attenuation(self, walls: npt.NDArray[np.int64], inside: Floats) -> Floats:
+        return np.asarray(self.radio.thickness_loss_db * inside, dtype=np.float64)
+
+
+CommModelFactory = Callable[[float, shapely.Geometry | None, RadioParams], CommModel]
+"""Builds a model from R_c [map units], the obstacles it judges links against (None: none
+known) and the path-loss parameters."""
 
 COMM_MODELS: dict[str, CommModelFactory] = {
-    DiscModel.name: lambda comm_range, obstacles: DiscModel(comm_range),
+    DiscModel.name: lambda comm_range, obstacles, radio: DiscModel(comm_range),
+    LineOfSightModel.name: lambda comm_range, obstacles, radio: LineOfSightModel(
+        comm_range, ObstacleCrossings(obstacles)
+    ),
+    PathLossModel.name: PathLossModel.of,
+    ThicknessPathLossModel.name: ThicknessPathLossModel.of,
 }
 """``[comm] model`` name -> factory; the one table a new model is registered in."""
 
 
-def make_comm_model(name: str, comm_range: float, obstacles: shapely.Geometry | None = None) -> CommModel:
+def make_comm_model(
+    name: str, comm_range: float, obstacles: shapely.Geometry | None = None, radio: RadioParams | None = None
+) -> CommModel:
     """The model registered as ``name``, for R_c ``comm_range`` among ``obstacles``.
 
     Raises:
@@ -214,4 +418,4 @@ def make_comm_model(name: str, comm_range: float, obstacles: shapely.Geometry | 
     """
     if name not in COMM_MODELS:
         raise ValueError(f"model={name!r}: one of {', '.join(sorted(COMM_MODELS))}")
-    return COMM_MODELS[name](comm_range, obstacles)
+    return COMM_MODELS[name](comm_range, obstacles, radio if radio is not None else RadioParams())

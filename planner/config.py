@@ -14,7 +14,9 @@ from dataclasses import dataclass, replace
 
 import shapely
 
-from core.comm import COMM_MODELS, CommModel, make_comm_model
+from core.comm import COMM_MODELS, CommModel, DiscModel, KnownSightModel, make_comm_model
+from core.types import Grid
+from planner.belief import FREE
 
 FOLLOW_MODES = ("convoy", "dfs")
 START_ROBOTS = ("max-gain", "max-degree")
@@ -215,6 +217,14 @@ class PackSpec:
     def model(self, obstacles: shapely.Geometry | None = None) -> CommModel:
         """The comm model at R_c, judging links among ``obstacles`` (None: none known)."""
         return make_comm_model(self.comm_model, self.comm_range, obstacles)
+
+    def belief_model(self, cells: Grid) -> CommModel:
+        """The model the pack plans with on the belief ``(H, W)`` ``cells``: the disc itself, or
+        for a wall-aware model ``core.comm.KnownSightModel`` (unknown counts as wall; its
+        argument in ``core.radio``), within R_c whatever the model's threshold."""
+        if self.comm_model == DiscModel.name:
+            return DiscModel(self.comm_range)
+        return KnownSightModel.of(self.comm_range, cells == FREE)
 
 
 def min_separation(spec: PackSpec, config: PlannerConfig) -> float:

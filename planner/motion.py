@@ -26,6 +26,39 @@ a closer approach between samples can be missed by."""
 
 TAUS = np.linspace(0.0, 1.0, TAU_SAMPLES)
 
+MODEL_GAP = 0.5
+"""Largest step of either robot between two instants at which a comm model that is not
+convex in the positions (line of sight, path loss) is asked about a link [map units].
+The samples are refined linearly to this gap; every segment between two refined instants
+lies within ``MODEL_GAP / 2`` of one that was asked (the endpoints move linearly), well
+inside ``core.radio.TOLERANCE``. The disc needs no refinement: a distance is convex
+between samples, so it is largest at one."""
+
+
+def refined(*motions: Points2D) -> list[Points2D]:
+    """The ``(S, 2)`` sample sequences ``motions`` (one per robot, equal S), refined by linear
+    interpolation until no robot moves more than ``MODEL_GAP`` between samples."""
+    steps = max((float(np.linalg.norm(np.diff(m, axis=0), axis=1).max(initial=0.0)) for m in motions), default=0.0)
+    factor = int(np.ceil(steps / MODEL_GAP))
+    if factor <= 1:
+        return list(motions)
+    count = len(motions[0])
+    coarse = np.arange(count, dtype=np.float64)
+    fine = np.linspace(0.0, count - 1.0, (count - 1) * factor + 1)
+    return [np.column_stack([np.interp(fine, coarse, m[:, 0]), np.interp(fine, coarse, m[:, 1])]) for m in motions]
+
+
+def links_hold(paths: list[Points2D], edges: npt.NDArray[np.int64], model: CommModel) -> bool:
+    """True if every link of ``(E, 2)`` ``edges`` holds under ``model`` at every refined instant
+    of the synchronous schedule along ``paths`` (one per robot): the check of the convoy's,
+    the gather's and the retreat's moves under a model stricter than the distance bound."""
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if model.convex or len(edges) == 0:
+        return True
+    samples = refined(*(synchronous_samples(p) for p in paths))
+    stacked = np.stack(samples)  # (N, S, 2)
+    return bool(model.linked(stacked[edges[:, 0]].reshape(-1, 2), stacked[edges[:, 1]].reshape(-1, 2)).all())
+
 
 def synchronous_samples(path: Points2D) -> Points2D:
     """``(TAU_SAMPLES, 2)`` positions along ``path`` at evenly spaced arc-length fractions."""
@@ -67,7 +100,8 @@ def motion_admissible(
         if link.max() > max(transit_range, link[0]) + 1e-9:
             return False
         if model is not None:
-            linked = model.linked(motion, parent)
+            near, far = (motion, parent) if model.convex else refined(motion, parent)
+            linked = model.linked(near, far)
             if linked[0] and not linked.all():
                 return False
     if others:

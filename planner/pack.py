@@ -89,6 +89,7 @@ from planner.frontier import Blacklist
 from planner.gain import VisibilityGain
 from planner.goal import FrontierGoal
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, fixed_node_positions
+from planner.motion import links_hold
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.round import Round, separated, still
@@ -178,6 +179,8 @@ class PackPlanner:
         nodes = fixed_node_positions(external_nodes, self.name)
         vertices = np.vstack([positions, nodes]) if len(nodes) else positions
         self._count_stall(belief)
+        if not self.placement.comm_model.convex:  # a wall-aware model: judged on what the pack knows now
+            self.placement.comm_model = self.spec.belief_model(belief.cells)
         roadmap = self.roadmap(belief)
         round_ = Round(
             belief,
@@ -261,10 +264,18 @@ class PackPlanner:
             round_.positions, earlier, paths, self.transit_range, self.comm_model, self.min_separation, edges,
             restore_gaps=not self.config.refuse_futile,
         )
+        move = self._holding(move)
         if move is None:
             self._history.clear()  # an older move does not start where the pack stands now
         self._retreated = move is not None
         return move
+
+    def _holding(self, move: ConvoyMove | None) -> ConvoyMove | None:
+        """``move`` if each of its links holds under the comm model all the way (``links_hold``;
+        always, for the disc: the moves argue their own distance bound), else None."""
+        if move is None or links_hold(move.paths, move.edges, self.comm_model):
+            return move
+        return None
 
     def _plan(self, round_: Round) -> PackPlan:
         """The paper's iteration: Algorithms 1-2, or Algorithm 3 when they find nothing new."""
@@ -354,14 +365,16 @@ class PackPlanner:
         if convoy:
             # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
             chain = best_chain(round_.positions, round_.distances, leader, goal.point, self.transit_range)
-            move = convoy_move(chain, self.step_radius, self.min_separation, round_.positions)
+            move = self._holding(convoy_move(chain, self.step_radius, self.min_separation, round_.positions))
             if move is not None and chain.order[0] != leader:  # another head strings them all
                 goal.leader = leader = chain.order[0]
                 goal.best, goal.stall = path_length(chain.trails[0]), 0
                 debug["leader_path"] = chain.trails[0]
             self.motion = "convoy"
             if move is None:
-                move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
+                move = self._holding(
+                    gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
+                )
                 self.motion = "gather"
             if move is not None:
                 return self.placement.package_move(round_, leader, move, debug)

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from core.comm import COMM_MODELS, DiscModel
+from core.comm import COMM_MODELS, DiscModel, RadioParams
 
 MAP_GENERATORS = ("sparse", "dense", "office", "maze", "empty")
 
@@ -176,17 +176,50 @@ class CommConfig:
     """Communication.
 
     Attributes:
-        range: communication range R_c [map units]; no two robots further apart are linked.
-        model: the comm model that decides which robots within R_c are linked, one of
-            ``core.comm.COMM_MODELS``: ``"disc"`` (the paper's: every pair within R_c).
+        range: communication range R_c [map units]; in free space no two robots further
+            apart are linked.
+        model: the comm model that decides which robots are linked, one of
+            ``core.comm.COMM_MODELS``: ``"disc"`` (the paper's: every pair within R_c),
+            ``"line-of-sight"``, ``"path-loss"`` or ``"path-loss-thickness"``.
+        monitor_model: the model the connectivity monitor and the recorded links judge
+            by, when it differs from the one the pack plans with (None: ``model``); e.g.
+            a pack planned with the disc, monitored with line of sight.
+        exponent: n, the path-loss exponent.
+        wall_loss_db: WAF, the path-loss model's loss per wall [dB].
+        thickness_loss_db: the thickness variant's loss per map unit inside obstacles [dB].
+        threshold_db: the least signal of a link, relative to P_ref = 0 dB (the free-space
+            signal at R_c) [dB]; at most 0, since the planner plans within R_c.
     """
 
     range: float = 35.0
     model: str = DiscModel.name
+    monitor_model: str | None = None
+    exponent: float = 2.5
+    wall_loss_db: float = 20.0
+    thickness_loss_db: float = 10.0
+    threshold_db: float = 0.0
 
     def __post_init__(self) -> None:
+        known = f"one of {', '.join(sorted(COMM_MODELS))}"
         require(0 < self.range <= MAX_LENGTH, "range", self.range, f"a number in (0, {MAX_LENGTH:g}]")
-        require(self.model in COMM_MODELS, "model", self.model, f"one of {', '.join(sorted(COMM_MODELS))}")
+        require(self.model in COMM_MODELS, "model", self.model, known)
+        require(self.monitor_model is None or self.monitor_model in COMM_MODELS, "monitor_model",
+                self.monitor_model, known)  # fmt: skip
+        require(0 < self.exponent <= 10, "exponent", self.exponent, "a number in (0, 10]")
+        require(0 <= self.wall_loss_db <= 200, "wall_loss_db", self.wall_loss_db, "dB in [0, 200]")
+        require(0 <= self.thickness_loss_db <= 200, "thickness_loss_db", self.thickness_loss_db, "dB in [0, 200]")
+        require(-60 <= self.threshold_db <= 0, "threshold_db", self.threshold_db,
+                "dB in [-60, 0] (relative to P_ref; the planner plans within R_c)")  # fmt: skip
+
+    @property
+    def radio(self) -> RadioParams:
+        """The path-loss models' parameters."""
+        return RadioParams(self.exponent, self.wall_loss_db, self.thickness_loss_db, self.threshold_db)
+
+    @property
+    def monitored(self) -> str:
+        """The model the monitor judges links by: ``monitor_model``, or ``model``."""
+        return self.monitor_model if self.monitor_model is not None else self.model
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ from sim.record import Recorder
 from sim.scenario import ScenarioError
 from sim.sensing import Lidar
 from sim.setup import Setup
-from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
+from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, comm_summary, swath_bound
 from sim.validate import check_scenario
 from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
 
@@ -127,8 +127,11 @@ class Episode:
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
         self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
         self.ranges = Ranges.of(self.planner_config, spec)
-        # the ground truth judges links among the true obstacles (the disc ignores them)
-        self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
+        self.spec = spec
+        # the ground truth judges links among the true obstacles (the disc ignores them), with
+        # [comm] monitor_model when the pack is planned with one model and judged by another
+        comm = scenario.comm
+        self.comm_model = make_comm_model(comm.monitored, comm.range, setup.world.obstacle_union, comm.radio)
         self.physics = Physics(setup.world, setup.starts, pack.radius, pack.max_speed, run.physics_dt,
                                run.physics_substeps)  # fmt: skip
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
@@ -148,6 +151,7 @@ class Episode:
             rs=scenario.sensing.range, robot_radius=pack.radius, seed=run.seed,
             path_length_per_robot=[0.0] * pack.count,
         )  # fmt: skip
+        self.summary.comm_model = comm_summary(comm.model, comm.monitored, self.comm_model.margin_unit, comm.radio)
         self.summary.swath_bound_s = swath_bound(
             self.coverage.total, pack.count, scenario.comm.range, scenario.sensing.range, pack.max_speed
         )
@@ -258,13 +262,15 @@ class Episode:
 
     def _move(self, plan: PackPlan) -> None:
         positions = self.physics.positions
+        # trajopt and the checker judge links as the planner did, on what the pack knows
+        model = self.spec.belief_model(self.belief.cells)
         transit_range = self._transit_range(plan, positions)
         min_separation = self._min_separation(positions)
         motion = plan_motion(
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
-            model=self.comm_model,
+            model=model,
         )  # fmt: skip
         self._previous_motion = motion
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
@@ -284,7 +290,7 @@ class Episode:
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
         verdict = check_trajectory(motion.trajectory, plan.tree_edges, transit_range=transit_range,
-                                   min_separation=min_separation - 1e-6, model=self.comm_model)  # fmt: skip
+                                   min_separation=min_separation - 1e-6, model=model)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1
             dropped = "" if verdict.broken_link is None else f", comm model drops link {verdict.broken_link}"

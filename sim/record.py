@@ -20,7 +20,8 @@ entity                      when                             what
 ``world/obstacles``         static                           ``LineStrips2D``: closed ground-truth outlines
 ``world/robots``            every physics step (``sim_time`` ``Points2D``: positions, radii, labels ``r0``, ``r1``…
                             duration, ``physics_step`` seq.) in a fixed robot order
-``world/links``             every physics step               ``LineStrips2D``: the pairs within R_c
+``world/links``             every physics step               ``LineStrips2D``: the pairs the monitored comm
+                                                             model links (the disc: within R_c)
 ``belief/map``              every iteration (``iteration``)  ``SegmentationImage``: 0 unknown, 1 free,
                                                              2 occupied, 3 frontier (``AnnotationContext``)
 ``plan/candidates``         every iteration                  ``Points2D`` labelled ``V=…, M=…``
@@ -30,7 +31,11 @@ entity                      when                             what
 ``plan/start_robot``        every iteration                  ``Points2D``: the start robot (Algorithm 1)
 ``plan/tree``               every iteration                  ``LineStrips2D``: the DFS tree at the targets
 ``metrics/coverage``        every iteration                  ``Scalars``
-``metrics/min_link_margin`` every physics step               ``Scalars``: R_c - largest MST edge
+``metrics/min_link_margin`` every physics step               ``Scalars``: the pack's link margin in the
+                                                             monitored model's unit (the summary's
+                                                             ``comm_model.margin_unit``): map units for
+                                                             disc and line of sight (R_c - largest MST
+                                                             edge), dB for path loss
 ``metrics/nlp_ms``          every solve                      ``Scalars``
 ``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks, end
 =========================== ================================ ==================================================

@@ -7,7 +7,8 @@ built-in scenario, ``paper-sparse`` (512x512 sparse map, R_s 20, R_c 35, 5 robot
     [map]       # WorldConfig:   width, height, generator, seed, obstacles, start, polygons
     [pack]      # PackConfig:    count, radius, max_speed, starts, spacing
     [sensing]   # SensingConfig: range, rays, every
-    [comm]      # CommConfig:    range, model
+    [comm]      # CommConfig:    range, model, monitor_model, exponent, wall_loss_db,
+                #                thickness_loss_db, threshold_db
     [planner]   # PlannerConfig  (planner/config.py)
     [trajopt]   # TrajOptConfig  (trajopt/)
     [run]       # RunConfig:     coverage_target, max_iterations, planner, seed, physics_dt, deviation_limit
@@ -101,7 +102,10 @@ TABLES: dict[str, str] = {
 }
 """TOML table name -> Scenario attribute."""
 
-HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {("comm", "model"): "disc", ("planner", "refuse_futile"): False}
+HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {
+    ("comm", "model"): "disc", ("comm", "exponent"): 2.5, ("comm", "wall_loss_db"): 20.0,
+    ("comm", "thickness_loss_db"): 10.0, ("comm", "threshold_db"): 0.0, ("planner", "refuse_futile"): False,
+}  # fmt: skip
 """``(table, key)`` -> default of keys added after results were published: the resolved
 scenario leaves them out while they hold that default, so an unchanged scenario keeps its
 text, hence its recording id and its sweep ``scenario_hash``."""

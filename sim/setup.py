@@ -126,7 +126,8 @@ def check_starts(starts: Points2D, world: World, scenario: Scenario, source: str
                 f"{source}: {key}[{min(i, j)}] and [{max(i, j)}]: robots overlap "
                 f"({distances[i, j]:.3g} apart, need >= 2*radius = {2 * radius:g})"
             )
-    model = make_comm_model(scenario.comm.model, scenario.comm.range, world.obstacle_union)
+    comm = scenario.comm
+    model = make_comm_model(comm.monitored, comm.range, world.obstacle_union, comm.radio)
     edge = bottleneck_edge(starts, model.pair_costs(starts))  # the disc's cost: the R_c the pack needs
     if model.margin_of(edge) < 0:
         raise ScenarioError(

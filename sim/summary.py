@@ -13,7 +13,13 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
 ``sim_time``                    simulated seconds [s]
 ``path_length_total``           summed robot travel [map units]; ``path_length_per_robot`` a list
 ``connectivity_violations``     physics steps at which the real positions were not connected
-``min_link_margin``             smallest ``R_c -`` largest MST edge over all steps [map units]
+                                under the monitored comm model (``comm_model.monitor``)
+``min_link_margin``             smallest pack link margin over all steps, in
+                                ``comm_model.margin_unit`` (the disc's: ``R_c -`` largest MST
+                                edge [map units]; path loss: dB)
+``comm_model``                  ``name`` (planned with), ``monitor`` (judged by), ``margin_unit``,
+                                and for the path-loss models ``exponent``, ``wall_loss_db``,
+                                ``thickness_loss_db``, ``threshold_db``
 ``collisions``                  robot-obstacle contacts begun (pymunk collision ``begin``)
 ``halts``                       times the execution guard stopped the pack
 ``nlp``                         ``solves``, ``failures``, ``fallbacks``, ``median_ms``
@@ -47,6 +53,18 @@ def swath_bound(reachable_cells: int, robots: int, comm_range: float, sensing_ra
     """T_conn [s]: ``SWATH_LEVEL`` of the reachable area [cells] swept by a line of width
     (N - 1) R_c + 2 R_s [map units] at ``max_speed`` [map units/s] (issue #11's bound)."""
     return SWATH_LEVEL * reachable_cells / (((robots - 1) * comm_range + 2 * sensing_range) * max_speed)
+PATH_LOSS_PARAMETERS = ("exponent", "wall_loss_db", "thickness_loss_db", "threshold_db")
+
+
+def comm_summary(model: str, monitor: str, margin_unit: str, radio: Any) -> dict[str, Any]:
+    """The summary's ``comm_model``: the model planned with and the one judged by, the margin's
+    unit, and the path-loss parameters when either model uses them (``radio``: ``core.comm.RadioParams``)."""
+    data: dict[str, Any] = {"name": model, "monitor": monitor, "margin_unit": margin_unit}
+    if model.startswith("path-loss") or monitor.startswith("path-loss"):
+        data.update({name: getattr(radio, name) for name in PATH_LOSS_PARAMETERS})
+    return data
+
+
 TIMING_FIELDS = ("wall_s",)
 
 
@@ -82,6 +100,7 @@ class Summary:
     collisions: int = 0
     halts: int = 0
     nlp: NlpStats = field(default_factory=NlpStats)
+    comm_model: dict[str, Any] = field(default_factory=dict)
     swath_bound_s: float = 0.0
     swath_ratio: float | None = None
     wall_s: float = 0.0

@@ -58,8 +58,8 @@ def test_the_registry_builds_the_disc_and_names_what_it_accepts():
     model = make_comm_model("disc", 35.0)
     assert isinstance(model, DiscModel) and model.comm_range == 35.0
     assert make_comm_model("disc", 35.0, obstacles=None) == model
-    with pytest.raises(ValueError, match=r"model='line-of-sight': one of disc"):
-        make_comm_model("line-of-sight", 35.0)
+    with pytest.raises(ValueError, match=r"model='radio': one of disc, line-of-sight, path-loss"):
+        make_comm_model("radio", 35.0)
 
 
 @pytest.mark.parametrize("name", sorted(COMM_MODELS))

@@ -48,9 +48,10 @@ def test_summary_json_has_the_documented_fields(tmp_path):
         "scenario", "planner", "robots", "rc", "rs", "robot_radius", "seed", "iterations",
         "iterations_to_coverage", "coverage_final", "sim_time", "path_length_total", "path_length_per_robot",
         "connectivity_violations", "min_link_margin", "collisions", "halts", "nlp", "swath_bound_s", "swath_ratio",
-        "wall_s", "termination",
+        "wall_s", "termination", "comm_model",
     }  # fmt: skip
     assert set(summary) == expected
+    assert summary["comm_model"] == {"name": "disc", "monitor": "disc", "margin_unit": "map units"}
     assert set(summary["iterations_to_coverage"]) == {"0.5", "0.8", "0.9", "0.99"}
     assert set(summary["nlp"]) == {"solves", "failures", "fallbacks", "median_ms"}
     assert summary["scenario"] == "tiny" and summary["iterations"] == 3

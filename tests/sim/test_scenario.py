@@ -127,5 +127,15 @@ def test_comm_model_disc_is_accepted_and_leaves_the_resolved_scenario_as_before(
 
 
 def test_an_unknown_comm_model_is_refused_naming_key_value_and_the_accepted_ones():
-    with pytest.raises(ScenarioError, match=r"\[comm\] model='path-loss': one of disc"):
-        parse_scenario({"comm": {"model": "path-loss"}}, "x.toml")
+    with pytest.raises(ScenarioError, match=r"\[comm\] model='walls': one of disc, line-of-sight, path-loss"):
+        parse_scenario({"comm": {"model": "walls"}}, "x.toml")
+
+
+def test_the_radio_keys_round_trip_and_their_defaults_leave_the_resolved_scenario_as_before():
+    radio = {"model": "path-loss", "monitor_model": "line-of-sight", "exponent": 3.0, "wall_loss_db": 12.0,
+             "thickness_loss_db": 4.0, "threshold_db": -3.0}  # fmt: skip
+    scenario = parse_scenario({"comm": radio})
+    assert parse_scenario(scenario.to_dict()) == scenario
+    assert scenario.comm.radio.exponent == 3.0 and scenario.comm.monitored == "line-of-sight"
+    defaults = {"exponent": 2.5, "wall_loss_db": 20.0, "thickness_loss_db": 10.0, "threshold_db": 0.0}
+    assert parse_scenario({"comm": defaults}).to_toml() == parse_scenario({}).to_toml()
