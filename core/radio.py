@@ -38,7 +38,6 @@ import numpy.typing as npt
 import shapely
 from scipy.ndimage import minimum_filter
 
-from core.grid import cells_of
 from core.types import Mask, Points2D
 
 MARGIN_CELLS = 2
@@ -96,13 +95,17 @@ class KnownClearance:
     def __init__(self, free: Mask) -> None:
         size = 2 * MARGIN_CELLS + 1
         self.clear: Mask = minimum_filter(np.asarray(free, dtype=np.uint8), size=size, mode="constant", cval=0) > 0
+        # a border of blocked cells round the map: a sample outside it lands there after clipping
+        self._padded = np.pad(self.clear, 1, constant_values=False).ravel()
+        self._width = self.clear.shape[1] + 2
+        self._limits = (float(self.clear.shape[1] + 1), float(self.clear.shape[0] + 1))
 
     def blocked(self, first: Points2D, second: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the segment ``first[k] -> second[k]`` is not known to be clear."""
         first = np.asarray(first, dtype=np.float64).reshape(-1, 2)
         second = np.asarray(second, dtype=np.float64).reshape(-1, 2)
         along = second - first
-        length = np.linalg.norm(along, axis=1)
+        length = np.sqrt(along[:, 0] * along[:, 0] + along[:, 1] * along[:, 1])
         checked = length > 2 * END_SKIP
         blocked = np.zeros(len(first), dtype=bool)
         if not checked.any():
@@ -111,9 +114,10 @@ class KnownClearance:
         # samples at END_SKIP, END_SKIP + STEP, ... and exactly at length - END_SKIP, per segment
         count = int(np.ceil((length.max() - 2 * END_SKIP) / STEP)) + 1
         arcs = np.minimum(END_SKIP + STEP * np.arange(count)[None, :], (length - END_SKIP)[:, None])  # (M, S)
-        points = start[:, None, :] + (arcs / length[:, None])[..., None] * along[:, None, :]
-        height, width = self.clear.shape
-        outside = (points[..., 0] < 0) | (points[..., 1] < 0) | (points[..., 0] >= width) | (points[..., 1] >= height)
-        rows, cols = cells_of(points, self.clear.shape)
-        blocked[checked] = (outside | ~self.clear[rows, cols]).any(axis=1)
+        arcs /= length[:, None]
+        # cell (row, col) of the map is (row + 1, col + 1) of the padded grid
+        x = np.clip(start[:, :1] + 1.0 + arcs * along[:, :1], 0.0, self._limits[0])
+        y = np.clip(start[:, 1:] + 1.0 + arcs * along[:, 1:], 0.0, self._limits[1])
+        flat = y.astype(np.intp) * self._width + x.astype(np.intp)
+        blocked[checked] = ~self._padded[flat].all(axis=1)
         return blocked
