@@ -249,7 +249,13 @@ class Placement:
         here = round_.positions[child]
         placed = np.flatnonzero(round_.assigned)
         gaps = np.linalg.norm(round_.positions[placed] - here, axis=1)
-        others = [int(p) for p in placed[np.argsort(gaps)] if p != parent and gaps[placed == p][0] <= self.link_range]
+        # linked now under the model too (the disc: always, within the link range), so that the
+        # admission's "a link that holds at the start holds throughout" covers the new link
+        linked = self.comm_model.linked(np.repeat(here[None], len(placed), axis=0), round_.positions[placed])
+        others = [
+            int(p) for p in placed[np.argsort(gaps)]
+            if p != parent and gaps[placed == p][0] <= self.link_range and linked[placed == p][0]
+        ]  # fmt: skip
         for candidate in [parent, *others]:
             round_.parent[child] = candidate
             try:
