@@ -84,7 +84,7 @@ from sim.scenario import ScenarioError
 from sim.sensing import Lidar
 from sim.setup import Setup
 from sim.step import Progress, Step
-from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
+from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, comm_summary, swath_bound
 from sim.validate import check_scenario
 from trajopt import MotionPlan, NodeMotion, Trajectory, check_trajectory, plan_motion
 
@@ -139,8 +139,10 @@ class Episode:
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
         self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
         self.ranges = Ranges.of(self.planner_config, spec)
-        # the ground truth judges links among the true obstacles (the disc ignores them)
-        self.comm_model = make_comm_model(scenario.comm.model, scenario.comm.range, setup.world.obstacle_union)
+        # the ground truth judges links among the true obstacles (the disc ignores them), with
+        # [comm] monitor_model when the pack is planned with one model and judged by another
+        comm = scenario.comm
+        self.comm_model = make_comm_model(comm.monitored, comm.range, setup.world.obstacle_union, comm.radio)
         self.spec = spec
         self.external_nodes: tuple[ExternalNode, ...] = ()
         """The network's nodes outside the pack at the last ``plan`` call: the base, if any."""
@@ -177,6 +179,8 @@ class Episode:
             rs=scenario.sensing.range, robot_radius=pack.radius, seed=seed,
             path_length_per_robot=[0.0] * pack.count,
         )  # fmt: skip
+        comm = scenario.comm
+        self.summary.comm_model = comm_summary(comm.model, comm.monitored, self.comm_model.margin_unit, comm.radio)
         self.summary.swath_bound_s = swath_bound(
             self.coverage.total, pack.count, scenario.comm.range, scenario.sensing.range, pack.max_speed
         )
@@ -290,7 +294,8 @@ class Episode:
             raise ScenarioError(f"[[events]] comm_range = {comm_range:g}: {error}") from None
         self.spec = spec
         self.ranges = Ranges.of(self.planner_config, spec)
-        self.comm_model = make_comm_model(scenario.comm.model, comm_range, self.setup.world.obstacle_union)
+        self.comm_model = make_comm_model(scenario.comm.monitored, comm_range, self.setup.world.obstacle_union,
+                                          scenario.comm.radio)  # fmt: skip
         if hasattr(self, "monitor"):
             self.monitor.model = self.comm_model
 
@@ -387,11 +392,13 @@ class Episode:
         positions = self.physics.positions
         transit_range = move_transit_range(plan, positions, self.ranges)
         min_separation = move_min_separation(positions, self.ranges)
+        # trajopt and the checker judge links as the planner did, on what the pack knows
+        model = self.spec.belief_model(self.belief.cells)
         motion = plan_motion(
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
             max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
-            model=self.comm_model, nodes=nodes,
+            model=model, nodes=nodes,
         )  # fmt: skip
         self._previous_motion = motion
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
@@ -411,7 +418,7 @@ class Episode:
             reason = motion.failure.reason if motion.failure is not None else ""
             self._event(f"fallback {motion.method}: {reason}", "WARN")
         verdict = check_trajectory(motion.trajectory, plan.tree_edges, transit_range=transit_range,
-                                   min_separation=min_separation - 1e-6, model=self.comm_model,
+                                   min_separation=min_separation - 1e-6, model=model,
                                    nodes=nodes)  # fmt: skip
         if not verdict.ok:
             nlp.fallbacks += 1

@@ -20,8 +20,9 @@ entity                      when                             what
 ``world/obstacles``         static                           ``LineStrips2D``: closed ground-truth outlines
 ``world/robots``            every physics step (``sim_time`` ``Points2D``: positions, radii, labels ``r0``, ``r1``…
                             duration, ``physics_step`` seq.) in a fixed robot order
-``world/links``             every physics step               ``LineStrips2D``: the pairs within R_c, links
-                                                             to the base included
+``world/links``             every physics step               ``LineStrips2D``: the pairs the monitored comm
+                                                             model links (the disc: within R_c), links to
+                                                             the base included
 ``world/base``              every physics step (with a base) ``Points2D``: the base station, label ``base``
 ``world/base/route``        static (with a base)             ``LineStrips2D``: the base's route
 ``belief/map``              every iteration (``iteration``)  ``SegmentationImage``: 0 unknown, 1 free,
@@ -33,7 +34,11 @@ entity                      when                             what
 ``plan/start_robot``        every iteration                  ``Points2D``: the start robot (Algorithm 1)
 ``plan/tree``               every iteration                  ``LineStrips2D``: the DFS tree at the targets
 ``metrics/coverage``        every iteration                  ``Scalars``
-``metrics/min_link_margin`` every physics step               ``Scalars``: R_c - largest MST edge
+``metrics/min_link_margin`` every physics step               ``Scalars``: the pack's link margin in the
+                                                             monitored model's unit (the summary's
+                                                             ``comm_model.margin_unit``): map units for
+                                                             disc and line of sight (R_c - largest MST
+                                                             edge), dB for path loss
 ``metrics/nlp_ms``          every solve                      ``Scalars``
 ``events``                  as they happen                   ``TextLog``: mode switches, halts, fallbacks,
                                                              scripted events, following the base, end
