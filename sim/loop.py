@@ -52,6 +52,7 @@ from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
 from sim.coverage import Coverage
+from sim.metrics import ExplorationMetrics
 from sim.monitor import ConnectivityMonitor
 from sim.physics import Physics
 from sim.record import Recorder
@@ -134,6 +135,7 @@ class Episode:
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
+        self.metrics = ExplorationMetrics(pack.count, setup.world.width, setup.world.height, self.coverage.reachable)
         try:
             self.planner = make_planner(run.planner, self.planner_config, spec, np.random.default_rng(run.seed))
         except ValueError as error:
@@ -158,7 +160,9 @@ class Episode:
 
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:
-        self.belief.apply_scan(self.lidar.scan(positions))
+        scan = self.lidar.scan(positions)
+        self.belief.apply_scan(scan)
+        self.metrics.apply_scan(scan)
 
     def _physics_step(self, velocities: Points2D, previous: Points2D) -> Points2D:
         if interrupt.requested():
@@ -186,6 +190,7 @@ class Episode:
 
     def _note_coverage(self, iteration: int) -> float:
         coverage = self.coverage.of(self.belief)
+        self.metrics.note(coverage, self.physics.steps * self.physics.dt, float(self._travelled.sum()))
         for level in COVERAGE_LEVELS:
             if self.summary.iterations_to_coverage[level] is None and coverage >= float(level) - 1e-12:
                 self.summary.iterations_to_coverage[level] = iteration
@@ -355,6 +360,7 @@ class Episode:
             summary.min_link_margin = self.monitor.min_margin
             summary.collisions = self.physics.obstacle_contacts
             summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
+            self.metrics.finish(summary)
             summary.wall_s = time.perf_counter() - began
             self._event(f"end: {termination} at iteration {summary.iterations}, coverage {summary.coverage_final:.3f}")
             if self.recorder is not None:

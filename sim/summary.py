@@ -21,6 +21,15 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
                                 90 % of the reachable free area with the widest line a connected
                                 pack can hold [s]
 ``swath_ratio``                 simulated seconds to 90 % coverage / ``swath_bound_s``, or null
+``t90_s``, ``t_total_s``        simulated seconds to 90 % coverage, and to the coverage target
+                                (null when the run ended otherwise) [s]
+``path_length_90``              summed robot travel until 90 % coverage, or null [map units]
+``coverage_per_robot``          each robot's own share: the reachable free cells its scans explored
+                                / all reachable free cells (a list, robot order)
+``overlap_ratio``               sum of the per-robot explored counts / the team's explored count - 1
+                                (Explore-Bench; 0: no cell seen twice; N - 1: all saw the same)
+``coverage_std``                population standard deviation of ``coverage_per_robot``
+                                (definitions and source: ``sim/metrics.py``)
 ``wall_s``                      wall-clock seconds of the episode
 ``termination``                 ``coverage target reached`` | ``no reachable frontier`` (none is
                                 reachable by a robot's footprint) | ``every reachable frontier
@@ -84,6 +93,12 @@ class Summary:
     nlp: NlpStats = field(default_factory=NlpStats)
     swath_bound_s: float = 0.0
     swath_ratio: float | None = None
+    t90_s: float | None = None
+    t_total_s: float | None = None
+    path_length_90: float | None = None
+    coverage_per_robot: list[float] = field(default_factory=list)
+    overlap_ratio: float | None = None
+    coverage_std: float | None = None
     wall_s: float = 0.0
     termination: str = ""
 

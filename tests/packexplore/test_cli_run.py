@@ -48,6 +48,7 @@ def test_summary_json_has_the_documented_fields(tmp_path):
         "scenario", "planner", "robots", "rc", "rs", "robot_radius", "seed", "iterations",
         "iterations_to_coverage", "coverage_final", "sim_time", "path_length_total", "path_length_per_robot",
         "connectivity_violations", "min_link_margin", "collisions", "halts", "nlp", "swath_bound_s", "swath_ratio",
+        "t90_s", "t_total_s", "path_length_90", "coverage_per_robot", "overlap_ratio", "coverage_std",
         "wall_s", "termination",
     }  # fmt: skip
     assert set(summary) == expected
