@@ -68,9 +68,11 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-record", action="store_true", help="do not write a recording")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no summary table")
 
+    from packexplore import results_cli
     from packexplore.experiments_cli import add_commands
 
     add_commands(commands)
+    results_cli.add_commands(commands)
     for command in commands.choices.values():
         _add_logging_options(command, suppress=True)
     return parser

@@ -121,7 +121,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     The whole grid is checked (every key's scenario built and validated) and the
     results table locked before the first run starts.
     """
-    from packexplore.results import read_results
+    from packexplore.results import read_rows
     from packexplore.sweep import plan_tasks, sweep
     from sim.outputs import OutputLock, check_output
 
@@ -148,7 +148,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     if args.preset:
         from packexplore.figures import draw_figures
 
-        for path in draw_figures(read_results(out), args.figures or out.parent):
+        for path in draw_figures(read_rows(out), args.figures or out.parent):
             print(f"wrote {path}")
     return 0
 
@@ -156,10 +156,10 @@ def sweep_command(args: argparse.Namespace) -> int:
 def figures_command(args: argparse.Namespace) -> int:
     """Draw the figures and the table; return the exit status."""
     from packexplore.figures import FIGURES, draw_figures
-    from packexplore.results import read_results
+    from packexplore.results import read_rows
     from sim.outputs import check_output
 
-    rows = read_results(args.results)
+    rows = read_rows(args.results)
     if args.out.exists() and not args.out.is_dir():
         raise ScenarioError(f"--out {str(args.out)!r}: not a directory; figures go into a folder")
     for name in (*FIGURES, "table.md"):

@@ -19,7 +19,6 @@ One iteration is one planning round, the paper's "time step", for every planner.
 
 from __future__ import annotations
 
-import json
 import statistics
 from collections import defaultdict
 from collections.abc import Callable, Iterable
@@ -32,6 +31,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
+from packexplore.results import LEVEL_COLUMNS
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -68,7 +69,7 @@ def iterations_to(rows: Iterable[dict[str, Any]], level: str) -> Stat | None:
     """Mean +- std of the iterations to ``level`` over ``rows``; censored runs count their last iteration."""
     values, censored = [], 0
     for row in rows:
-        reached = row.get(f"it_{level}")
+        reached = row.get(LEVEL_COLUMNS[level])
         if reached is None:
             censored += 1
             reached = row["iterations"]
@@ -147,7 +148,7 @@ def _coverage_curves(rows: list[dict[str, Any]], path: Path) -> None:
         for (robots,), group in _group([r for r in chosen if r["scenario"] == scenario], "robots").items():
             curves = []
             for row in group:
-                trace = np.asarray(json.loads(row["coverage_trace"] or "[]"), dtype=float)
+                trace = np.asarray(row["coverage_trace"] or [], dtype=float)
                 if len(trace) >= 2:
                     curves.append(np.interp(grid, np.linspace(0.0, 1.0, len(trace)), trace))
             if not curves:

@@ -1,4 +1,16 @@
-"""A sweep's results table: CSV or Parquet, one row per run, read without ever being written.
+"""A sweep's results table: Parquet or CSV, one row per run, read without ever being written.
+
+**Layout.** Column names are plain identifiers (``it90``: the first iteration at 90 %
+coverage). In Parquet the lists (``path_length_per_robot``, ``coverage_per_robot``,
+``coverage_trace``) are native ``list<double>`` columns; a CSV, having no lists, holds
+them as JSON text. :func:`read_results` returns a :class:`pyarrow.Table` (pyarrow is
+already a dependency, through rerun-sdk and the Parquet files; ``table.to_pandas()`` or
+``polars.from_arrow(table)`` hand it to either library, and neither is needed here).
+Tables of the earlier layouts (``it_0.9``, lists as JSON strings, without the metrics of
+:mod:`sim.metrics`) are still read: their names are mapped, their lists parsed, the
+missing metrics are null, and a sweep that appends to one rewrites it in the current
+layout first. ``packexplore results convert OLD --out NEW`` writes one in the current
+layout without running anything; ``packexplore results diff A B`` compares rows.
 
 Reading never writes the file. A bad table (not UTF-8, a short or long row, a field
 of the wrong type, an empty column a row needs, one key twice) is a one-line
@@ -25,28 +37,48 @@ from sim.scenario import ScenarioError
 from sim.summary import COVERAGE_LEVELS
 
 KEY_COLUMNS = ("key", "planner", "scenario", "robots", "rc", "seed")
+LEVEL_COLUMNS = {level: f"it{round(float(level) * 100)}" for level in COVERAGE_LEVELS}
+"""Coverage level -> the column of the first iteration at it: ``"0.9"`` -> ``it90``."""
 SUMMARY_COLUMNS = (
-    "iterations", *(f"it_{level}" for level in COVERAGE_LEVELS), "coverage_final", "sim_time",
+    "iterations", *LEVEL_COLUMNS.values(), "coverage_final", "sim_time",
     "path_length_total", "path_length_per_robot", "connectivity_violations", "min_link_margin", "collisions",
     "halts", "nlp_solves", "nlp_failures", "nlp_fallbacks", "nlp_median_ms", "wall_s", "termination", "rs",
     "robot_radius",
 )  # fmt: skip
 PARAMETER_COLUMNS = ("coverage_target", "wall_limit", "scenario_hash")
-OLD_COLUMNS = (*KEY_COLUMNS, "status", "error", *SUMMARY_COLUMNS, "max_iterations", "stalls", "coverage_trace")
-"""The layout before rows carried their parameters; still read (the parameters are then empty)."""
-COLUMNS = (*OLD_COLUMNS, *PARAMETER_COLUMNS)
+METRIC_COLUMNS = ("t90_s", "t_total_s", "path_length_90", "overlap_ratio", "coverage_std", "coverage_per_robot")
+"""The field's metrics (:mod:`sim.metrics`); null in rows read from an earlier layout."""
+COLUMNS = (*KEY_COLUMNS, "status", "error", *SUMMARY_COLUMNS, "max_iterations", "stalls", "coverage_trace",
+           *PARAMETER_COLUMNS, *METRIC_COLUMNS)  # fmt: skip
 """Every row's columns, in file order."""
+LIST_COLUMNS = ("path_length_per_robot", "coverage_trace", "coverage_per_robot")
 STATUSES = ("ok", "error")
+
+LEGACY_NAMES = {f"it_{level}": column for level, column in LEVEL_COLUMNS.items()}
+"""Earlier layouts' names of the renamed columns."""
+_RENAMED_BACK = {column: old for old, column in LEGACY_NAMES.items()}
+_LEGACY_FIRST = tuple(_RENAMED_BACK.get(column, column) for column in COLUMNS[: COLUMNS.index("coverage_target")])
+LEGACY_LAYOUTS = (_LEGACY_FIRST, (*_LEGACY_FIRST, *PARAMETER_COLUMNS))
+"""The layouts before this one, still read: without the parameters, then with them (both
+with dotted names, lists as JSON strings and no metrics)."""
 
 TIMING_COLUMNS = ("wall_s", "nlp_median_ms")
 DETERMINISTIC_COLUMNS = tuple(column for column in COLUMNS if column not in TIMING_COLUMNS)
 
-_INT = {"robots", "seed", "iterations", *(f"it_{level}" for level in COVERAGE_LEVELS), "connectivity_violations",
+_INT = {"robots", "seed", "iterations", *LEVEL_COLUMNS.values(), "connectivity_violations",
         "collisions", "halts", "nlp_solves", "nlp_failures", "nlp_fallbacks", "max_iterations", "stalls"}  # fmt: skip
 _FLOAT = {"rc", "coverage_final", "sim_time", "path_length_total", "min_link_margin", "nlp_median_ms", "wall_s",
-          "rs", "robot_radius", "coverage_target", "wall_limit"}  # fmt: skip
+          "rs", "robot_radius", "coverage_target", "wall_limit", "t90_s", "t_total_s", "path_length_90",
+          "overlap_ratio", "coverage_std"}  # fmt: skip
+
+
+class _BadList(ValueError):
+    """A list column's text is not a JSON list of numbers."""
+
 
 def _to_text(value: Any) -> str:
+    if isinstance(value, list | tuple):
+        return json.dumps(list(value))
     return "" if value is None else repr(value) if isinstance(value, float) else str(value)
 
 
@@ -57,7 +89,20 @@ def _from_text(column: str, text: str) -> Any:
         return int(text)
     if column in _FLOAT:
         return float(text)
+    if column in LIST_COLUMNS:
+        return _number_list(text)
     return text
+
+
+def _number_list(text: str) -> list[float]:
+    """A JSON list of numbers as floats; :class:`_BadList` otherwise."""
+    try:
+        value = json.loads(text)
+    except (TypeError, ValueError):
+        raise _BadList(text) from None
+    if not isinstance(value, list) or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        raise _BadList(text)
+    return [float(v) for v in value]
 
 
 REQUIRED = {
@@ -65,15 +110,6 @@ REQUIRED = {
     "error": ("key",),
 }
 """Columns a row of each status must fill (the figures read them)."""
-JSON_COLUMNS = ("path_length_per_robot", "coverage_trace")
-
-
-def _json_numbers(text: Any) -> bool:
-    try:
-        value = json.loads(text)
-    except (TypeError, ValueError):
-        return False
-    return isinstance(value, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
 
 
 class ResultsTable:
@@ -92,12 +128,14 @@ class ResultsTable:
         if self.path.suffix.lower() not in (".csv", ".parquet"):
             raise ScenarioError(f"{self.path}: expected a results table ending in .csv or .parquet")
         self.parquet = self.path.suffix.lower() == ".parquet"
-        self._clean = True  # False: a partial last line or the old layout, rewritten before the next append
+        self._clean = True  # False: a partial last line or an earlier layout, rewritten before the next append
+        self.current_layout = True
+        """False for a table of an earlier layout (it lacks the metric columns)."""
         self._rows: list[dict[str, Any]] = self._read() if self.path.exists() else []
 
     @property
     def rows(self) -> list[dict[str, Any]]:
-        """Every row, typed (ints, floats, None for empty; JSON columns stay strings)."""
+        """Every row, typed (ints, floats, lists of floats, None for empty)."""
         return list(self._rows)
 
     def done_keys(self) -> set[str]:
@@ -146,7 +184,9 @@ class ResultsTable:
         if not self.path.is_file():
             raise ScenarioError(f"{self.path}: not a regular file; expected a results table")
         if self.parquet:
-            return self._checked(_read_parquet(self.path), None)
+            rows, current = _read_parquet(self.path)
+            self._clean = self.current_layout = current
+            return self._checked(rows, None)
         try:
             text = self.path.read_bytes().decode("utf-8")
         except UnicodeDecodeError as error:
@@ -161,9 +201,11 @@ class ResultsTable:
             header = next(reader, None)
             if header is None:
                 return []
-            if tuple(header) not in (COLUMNS, OLD_COLUMNS):
+            if tuple(header) not in (COLUMNS, *LEGACY_LAYOUTS):
                 raise ScenarioError(f"{self.path}: not a sweep table of this version (columns {header[:4]}...)")
-            self._clean = self._clean and tuple(header) == COLUMNS
+            self.current_layout = tuple(header) == COLUMNS
+            self._clean = self._clean and self.current_layout
+            header = [LEGACY_NAMES.get(name, name) for name in header]
             records = [(reader.line_num, values) for values in reader if values]
         except csv.Error as error:
             raise ScenarioError(f"{self.path}: line {reader.line_num}: not valid CSV ({error})") from None
@@ -175,6 +217,9 @@ class ResultsTable:
             for column, value in zip(header, values, strict=True):
                 try:
                     row[column] = _from_text(column, value)
+                except _BadList:
+                    raise ScenarioError(f"{self.path}: line {line}: {column} = {value[:40]!r}: "
+                                        "expected a JSON list of numbers") from None  # fmt: skip
                 except ValueError:
                     kind = "an integer" if column in _INT else "a number"
                     raise ScenarioError(f"{self.path}: line {line}: {column} = {value!r}: expected {kind}") from None
@@ -193,10 +238,6 @@ class ResultsTable:
             for column in REQUIRED[row["status"]]:
                 if row.get(column) is None:
                     raise ScenarioError(f"{self.path}: {where}: {column} is empty; a {row['status']} row needs it")
-            for column in JSON_COLUMNS:
-                if row.get(column) is not None and not _json_numbers(row[column]):
-                    raise ScenarioError(
-                        f"{self.path}: {where}: {column} = {row[column][:40]!r}: expected a JSON list of numbers")
             if row["key"] in seen:
                 raise ScenarioError(
                     f"{self.path}: {where}: key {row['key']!r} is also in {seen[row['key']]}; "
@@ -206,34 +247,43 @@ class ResultsTable:
         return rows
 
     def _rewrite(self) -> None:
-        with replacing(self.path) as partial:
-            if self.parquet:
-                _write_parquet(partial, self._rows)
-            else:
-                with partial.open("w", encoding="utf-8", newline="") as file:
-                    writer = csv.writer(file)
-                    writer.writerow(COLUMNS)
-                    writer.writerows([_to_text(row[column]) for column in COLUMNS] for row in self._rows)
+        write_rows(self.path, self._rows)
         self._clean = True
+        self.current_layout = True
 
 
-def _parquet_schema() -> Any:
+def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Write ``rows`` whole, in the current layout, to ``path`` (its suffix picks CSV or Parquet),
+    through a temporary file renamed into place."""
+    rows = [{column: _from_text(column, _to_text(row.get(column))) for column in COLUMNS} for row in rows]
+    with replacing(path) as partial:
+        if path.suffix.lower() == ".parquet":
+            _write_parquet(partial, rows)
+        else:
+            with partial.open("w", encoding="utf-8", newline="") as file:
+                writer = csv.writer(file)
+                writer.writerow(COLUMNS)
+                writer.writerows([_to_text(row[column]) for column in COLUMNS] for row in rows)
+
+
+def _parquet_schema(columns: tuple[str, ...] = COLUMNS, lists_as_text: bool = False) -> Any:
     import pyarrow as pa
 
-    kind = {**dict.fromkeys(_INT, pa.int64()), **dict.fromkeys(_FLOAT, pa.float64())}
-    return pa.schema([(column, kind.get(column, pa.string())) for column in COLUMNS])
+    kind = {**dict.fromkeys(_INT, pa.int64()), **dict.fromkeys(_FLOAT, pa.float64()),
+            **dict.fromkeys(LIST_COLUMNS, pa.string() if lists_as_text else pa.list_(pa.float64()))}  # fmt: skip
+    return pa.schema([(column, kind.get(LEGACY_NAMES.get(column, column), pa.string())) for column in columns])
 
 
 def _write_parquet(path: Path, rows: list[dict[str, Any]]) -> None:
     try:
-        import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
         raise ScenarioError(f"{path}: writing Parquet needs pyarrow; use a .csv file") from None
-    pq.write_table(pa.Table.from_pylist(rows, schema=_parquet_schema()), path)
+    pq.write_table(as_table(rows), path)
 
 
-def _read_parquet(path: Path) -> list[dict[str, Any]]:
+def _read_parquet(path: Path) -> tuple[list[dict[str, Any]], bool]:
+    """The rows, and whether the file has the current layout."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -244,18 +294,40 @@ def _read_parquet(path: Path) -> list[dict[str, Any]]:
     except (pa.ArrowException, OSError) as error:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ScenarioError(f"{path}: not a readable Parquet results table ({reason})") from None
-    if tuple(table.column_names) not in (COLUMNS, OLD_COLUMNS):
+    names = tuple(table.column_names)
+    if names not in (COLUMNS, *LEGACY_LAYOUTS):
         raise ScenarioError(f"{path}: not a sweep table of this version (columns {table.column_names[:4]}...)")
-    schema = _parquet_schema()
-    for name in table.column_names:
+    current = names == COLUMNS
+    schema = _parquet_schema(names, lists_as_text=not current)
+    for name in names:
         if table.schema.field(name).type != schema.field(name).type and table.num_rows:
             raise ScenarioError(
                 f"{path}: column {name}: {table.schema.field(name).type}, expected {schema.field(name).type}")
-    return [{**dict.fromkeys(COLUMNS), **row} for row in table.to_pylist()]
+    rows = []
+    for index, record in enumerate(table.to_pylist()):
+        row = dict.fromkeys(COLUMNS)
+        for name, value in record.items():
+            column = LEGACY_NAMES.get(name, name)
+            if column in LIST_COLUMNS and isinstance(value, str):
+                try:
+                    value = _number_list(value)
+                except _BadList:
+                    raise ScenarioError(f"{path}: row {index + 1}: {column} = {value[:40]!r}: "
+                                        "expected a JSON list of numbers") from None  # fmt: skip
+            row[column] = value
+        rows.append(row)
+    return rows, current
 
 
-def read_results(path: Path) -> list[dict[str, Any]]:
-    """The rows of a results file; one-line error if it is missing, unreadable or empty."""
+def as_table(rows: list[dict[str, Any]]) -> Any:
+    """``rows`` as a :class:`pyarrow.Table` of the current layout (lists as ``list<double>``)."""
+    import pyarrow as pa
+
+    return pa.Table.from_pylist(rows, schema=_parquet_schema())
+
+
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """The rows of a results file as dicts; one-line error if it is missing, unreadable or empty."""
     path = Path(path)
     if not path.exists():
         raise ScenarioError(f"{path}: no such results file")
@@ -263,3 +335,11 @@ def read_results(path: Path) -> list[dict[str, Any]]:
     if not rows:
         raise ScenarioError(f"{path}: no rows; expected a results table written by packexplore sweep")
     return rows
+
+
+def read_results(path: Path) -> Any:
+    """A results file (either format, any layout) as a :class:`pyarrow.Table` of the current layout.
+
+    One-line :class:`ScenarioError` if it is missing, unreadable or empty.
+    """
+    return as_table(read_rows(path))

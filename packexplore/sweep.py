@@ -2,10 +2,11 @@
 
 Each row is one :class:`~packexplore.experiments.RunKey` with the run's
 :class:`~sim.summary.Summary` flattened (``nlp.median_ms`` -> ``nlp_median_ms``,
-``iterations_to_coverage`` -> ``it_0.5`` ... ``it_0.99``, lists as JSON strings), plus
-``status`` (``ok`` / ``error``), ``error`` (one line), ``max_iterations``, ``stalls``
-(planners that count them: population) and ``coverage_trace`` (JSON list, the
-coverage after every iteration, for Fig. 6).
+``iterations_to_coverage`` -> ``it50``, ``it80``, ``it90``, ``it99``; the field's metrics
+``t90_s``, ``t_total_s``, ``path_length_90``, ``overlap_ratio``, ``coverage_std`` and the
+list ``coverage_per_robot``), plus ``status`` (``ok`` / ``error``), ``error`` (one line),
+``max_iterations``, ``stalls`` (planners that count them: population) and
+``coverage_trace`` (a list: the coverage after every iteration, for Fig. 6).
 
 Rows are appended, and synced, as runs finish; a restart skips every key already in
 the table, so a killed sweep resumes where it stopped. A run that raises is a row with
@@ -28,7 +29,6 @@ A run cut by the grid's wall limit (termination ``wall limit``) is the exception
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import sys
 import time
@@ -47,10 +47,13 @@ from packexplore.results import (  # noqa: F401  (the table's names, re-exported
     COLUMNS,
     DETERMINISTIC_COLUMNS,
     KEY_COLUMNS,
-    OLD_COLUMNS,
+    LEGACY_LAYOUTS,
+    LEVEL_COLUMNS,
+    METRIC_COLUMNS,
     SUMMARY_COLUMNS,
     ResultsTable,
     read_results,
+    read_rows,
 )
 from sim import interrupt
 from sim.scenario import Scenario, ScenarioError
@@ -164,11 +167,11 @@ def _run(key: RunKey, task: dict[str, Any]) -> dict[str, Any]:
         summary = episode.summary
         summary.termination = WALL_LIMIT
     data = summary.to_dict()
-    row = {name: data[name] for name in SUMMARY_COLUMNS if name in data}
-    row.update({f"it_{level}": value for level, value in data["iterations_to_coverage"].items()})
+    row = {name: data[name] for name in (*SUMMARY_COLUMNS, *METRIC_COLUMNS) if name in data}
+    row.update({LEVEL_COLUMNS[level]: value for level, value in data["iterations_to_coverage"].items()})
     row.update({f"nlp_{name}": value for name, value in data["nlp"].items()})
-    row["path_length_per_robot"] = json.dumps([round(length, 3) for length in data["path_length_per_robot"]])
-    row["coverage_trace"] = json.dumps(trace)
+    row["path_length_per_robot"] = [round(length, 3) for length in data["path_length_per_robot"]]
+    row["coverage_trace"] = trace
     stalls = getattr(episode.planner, "stalls", None)
     row["stalls"] = int(stalls) if stalls is not None else None
     return row

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from packexplore.cli import main
-from packexplore.sweep import read_results
+from packexplore.sweep import read_rows
 from sim.outputs import OutputError, OutputLock, replacing
 from sim.record import read_recording
 from tests.sim.rrd import rrd
@@ -135,7 +135,7 @@ def test_sigterm_ends_a_sweep_stops_its_workers_and_a_second_sweep_is_refused(ti
     while any(_alive(worker) for worker in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(_alive(worker) for worker in workers), "a worker outlived the sweep"
-    rows = read_results(out)
+    rows = read_rows(out)
     assert 1 <= len(rows) < 42 and all(row["status"] == "ok" for row in rows)
     assert len({row["key"] for row in rows}) == len(rows)
 
@@ -223,7 +223,7 @@ def test_a_full_tmpfs_ends_a_run_and_a_sweep_cleanly(tmp_path):
                                capture_output=True, text=True, timeout=600)  # fmt: skip
         assert sweep.returncode == 1, sweep.stderr
         assert len(_lines(sweep.stderr)) == 1 and "No space left on device" in sweep.stderr, sweep.stderr
-        rows = read_results(table)  # the finished rows are kept, whole
+        rows = read_rows(table)  # the finished rows are kept, whole
         assert 1 <= len(rows) < 31 and all(row["status"] == "ok" for row in rows)
         assert f"the {len(rows)} rows before it are kept" in sweep.stderr
     finally:
@@ -249,10 +249,10 @@ def test_a_row_that_cannot_be_written_stops_the_sweep_and_keeps_the_rows_before(
     assert code == 1 and len(_lines(stderr)) == 1, stderr
     assert "could not be written (No space left on device); the 2 rows before it are kept" in stderr
     monkeypatch.setattr(packexplore.results.os, "fsync", real_fsync)
-    assert 2 <= len(read_results(Path("r.csv"))) <= 3  # the third row was written; only its fsync failed
+    assert 2 <= len(read_rows(Path("r.csv"))) <= 3  # the third row was written; only its fsync failed
     assert main(["sweep", "--maps", "tiny.toml", "--planners", "pack", "--seeds", "0-4", "--executor", "serial",
                  "--quiet", "--out", "r.csv"]) == 0  # fmt: skip
-    keys = [row["key"] for row in read_results(Path("r.csv"))]
+    keys = [row["key"] for row in read_rows(Path("r.csv"))]
     assert len(keys) == len(set(keys)) == 5
 
 
@@ -329,7 +329,7 @@ def _sweep(*flags: str) -> int:
 
 def test_a_resume_with_other_parameters_is_refused(tiny, capsys):
     assert _sweep("--max-iterations", "2") == 0
-    rows = read_results(Path("r.csv"))
+    rows = read_rows(Path("r.csv"))
     assert {(row["max_iterations"], row["coverage_target"], row["wall_limit"]) for row in rows} == {(2, 0.9, 0.0)}
     assert all(len(row["scenario_hash"]) == 16 for row in rows)
     capsys.readouterr()
@@ -343,7 +343,7 @@ def test_a_resume_with_other_parameters_is_refused(tiny, capsys):
     assert "scenario_hash" in capsys.readouterr().err
     tiny.write_text(TINY, encoding="utf-8")
     assert _sweep("--max-iterations", "2") == 0
-    assert "0 runs" in capsys.readouterr().out and len(read_results(Path("r.csv"))) == 2
+    assert "0 runs" in capsys.readouterr().out and len(read_rows(Path("r.csv"))) == 2
 
 
 def test_a_bad_key_anywhere_in_the_grid_stops_the_sweep_before_its_first_run(tiny, tmp_path, capsys):

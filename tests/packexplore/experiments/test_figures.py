@@ -15,8 +15,8 @@ def _row(planner: str, robots: int, rc: float, seed: int, reached: int | None) -
     trace = [min(1.0, i / iterations) for i in range(iterations + 1)]
     return {
         "key": f"{planner}|paper-sparse|N{robots}|rc{rc:g}|s{seed}", "planner": planner, "scenario": "paper-sparse",
-        "robots": robots, "rc": rc, "seed": seed, "status": "ok", "iterations": iterations, "it_0.5": iterations // 2,
-        "it_0.8": reached, "it_0.9": reached, "coverage_final": 0.95,
+        "robots": robots, "rc": rc, "seed": seed, "status": "ok", "iterations": iterations, "it50": iterations // 2,
+        "it80": reached, "it90": reached, "coverage_final": 0.95,
         "connectivity_violations": 3 * (planner == "frontier"),
         "wall_s": 1.0, "stalls": 7 if planner == "population" else None, "coverage_trace": json.dumps(trace),
     }  # fmt: skip
@@ -47,7 +47,7 @@ def test_the_figure_command_draws_every_figure_and_the_table(tmp_path: Path):
 
 
 def test_censored_runs_count_as_lower_bounds():
-    rows = [{"it_0.8": 10, "iterations": 50}, {"it_0.8": None, "iterations": 30}]
+    rows = [{"it80": 10, "iterations": 50}, {"it80": None, "iterations": 30}]
     stat = iterations_to(rows, "0.8")
     assert (stat.mean, stat.censored, stat.runs) == (20.0, 1, 2)
     assert stat.text().startswith("≥ 20")

@@ -13,7 +13,7 @@ import pytest
 
 from packexplore.executors import make_executor
 from packexplore.experiments import Grid, grid_from_dict, parse_list
-from packexplore.sweep import COLUMNS, DETERMINISTIC_COLUMNS, ResultsTable, read_results, sweep
+from packexplore.sweep import COLUMNS, DETERMINISTIC_COLUMNS, ResultsTable, read_rows, sweep
 from sim.scenario import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -57,15 +57,15 @@ def test_a_sweep_writes_one_row_per_run_and_a_rerun_runs_nothing(tiny, tmp_path)
     out = tmp_path / "results.csv"
     report = sweep([grid], out, make_executor("serial"), quiet=True)
     assert (report.total, report.ran, report.failed) == (4, 4, 0)
-    rows = read_results(out)
+    rows = read_rows(out)
     assert sorted(row["key"] for row in rows) == sorted(str(key) for key in grid.keys())
     assert all(row["status"] == "ok" for row in rows)
     population = [row for row in rows if row["planner"] == "population"]
     assert all(row["stalls"] is not None and row["max_iterations"] == 8 for row in population)
-    assert all(row["coverage_trace"].startswith("[") for row in rows)
+    assert all(isinstance(row["coverage_trace"], list) and row["coverage_trace"] for row in rows)
     again = sweep([grid], out, make_executor("serial"), quiet=True)
     assert (again.skipped, again.ran) == (4, 0)
-    assert len(read_results(out)) == 4
+    assert len(read_rows(out)) == 4
 
 
 def test_a_failing_run_is_a_failed_row_and_the_sweep_goes_on(tiny, tmp_path):
@@ -73,14 +73,14 @@ def test_a_failing_run_is_a_failed_row_and_the_sweep_goes_on(tiny, tmp_path):
     out = tmp_path / "results.csv"
     report = sweep([grid], out, make_executor("serial"), quiet=True)
     assert (report.ran, report.failed) == (2, 1)
-    rows = {row["robots"]: row for row in read_results(out)}
+    rows = {row["robots"]: row for row in read_rows(out)}
     assert rows[2]["status"] == "ok" and rows[2]["error"] is None
     assert rows[200]["status"] == "error"
     assert rows[200]["error"].startswith("ScenarioError:") and "leaves the" in rows[200]["error"]
     assert rows[200]["iterations"] is None
     retried = sweep([grid], out, make_executor("serial"), retry_errors=True, quiet=True)
     assert (retried.ran, retried.failed) == (1, 1)
-    assert len(read_results(out)) == 2
+    assert len(read_rows(out)) == 2
 
 
 def test_parquet_holds_the_same_rows_as_csv(tiny, tmp_path):
@@ -88,7 +88,7 @@ def test_parquet_holds_the_same_rows_as_csv(tiny, tmp_path):
     grid = _grid(tiny, planners=["population"], robots=[2])
     sweep([grid], tmp_path / "r.csv", make_executor("serial"), quiet=True)
     sweep([grid], tmp_path / "r.parquet", make_executor("serial"), quiet=True)
-    assert _by_key(read_results(tmp_path / "r.csv")) == _by_key(read_results(tmp_path / "r.parquet"))
+    assert _by_key(read_rows(tmp_path / "r.csv")) == _by_key(read_rows(tmp_path / "r.parquet"))
 
 
 def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_path):
@@ -107,12 +107,12 @@ def test_a_killed_sweep_resumes_without_repeating_or_missing_a_row(tiny, tmp_pat
     assert process.poll() is None, process.stderr.read().decode() if process.stderr else ""
     os.killpg(process.pid, signal.SIGKILL)
     process.wait()
-    partial = read_results(out)
+    partial = read_rows(out)
     assert 2 <= len(partial) < 8
     finished = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert finished.returncode == 0, finished.stderr
     assert "already done" in finished.stdout
-    keys = [row["key"] for row in read_results(out)]
+    keys = [row["key"] for row in read_rows(out)]
     assert len(keys) == len(set(keys)) == 8
     assert {row["key"] for row in partial} <= set(keys)
 
@@ -140,7 +140,7 @@ def test_sigint_to_the_sweep_alone_stops_its_workers_and_keeps_the_rows(tiny, tm
         raise
     assert process.returncode == 130
     assert "interrupted" in stderr and "Traceback" not in stderr
-    rows = read_results(out)
+    rows = read_rows(out)
     assert 1 <= len(rows) < 42 and all(row["status"] == "ok" for row in rows)
 
 
@@ -153,7 +153,7 @@ def test_a_ray_sweep_gives_the_same_rows_as_the_local_pool(tiny, tmp_path):
         sweep([grid], tmp_path / "ray.csv", make_executor("ray", workers=2), quiet=True)
     finally:
         ray.shutdown()
-    pool, on_ray = _by_key(read_results(tmp_path / "pool.csv")), _by_key(read_results(tmp_path / "ray.csv"))
+    pool, on_ray = _by_key(read_rows(tmp_path / "pool.csv")), _by_key(read_rows(tmp_path / "ray.csv"))
     assert len(pool) == 3 and all(row["status"] == "ok" for row in pool.values())
     assert on_ray == pool
 
