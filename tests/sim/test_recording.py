@@ -145,3 +145,31 @@ def test_steps_buffered_since_the_last_flush_reach_the_file_at_close(tmp_path):
         assert np.array_equal(np.asarray(robot_row["Points2D:positions"]), positions.astype(np.float32))
         assert robot_row["Points2D:radii"] == [1.5] * 4 and robot_row["Points2D:labels"] == ["r0", "r1", "r2", "r3"]
         assert np.array_equal(np.asarray(link_row["LineStrips2D:strips"]).reshape(-1, 2, 2), links.astype(np.float32))
+
+
+def _views(container) -> list:
+    """Every view under a blueprint container, depth first."""
+    import rerun.blueprint as rrb
+
+    found = []
+    for item in getattr(container, "contents", None) or []:
+        if isinstance(item, rrb.View):
+            found.append(item)
+        else:
+            found.extend(_views(item))
+    return found
+
+
+def test_the_blueprint_has_a_time_series_per_unit_and_shows_the_config():
+    import rerun.blueprint as rrb
+
+    from sim.record import TIME_SERIES, blueprint
+
+    views = _views(blueprint().root_container)
+    series = [view for view in views if isinstance(view, rrb.TimeSeriesView)]
+    # coverage (a fraction), link margin (map units) and solve time (ms) never share an axis
+    assert sorted(view.origin for view in series) == sorted(entity for entity, _, _ in TIME_SERIES)
+    assert {"metrics/coverage", "metrics/min_link_margin", "metrics/nlp_ms"} == {view.origin for view in series}
+    assert all(view.contents == "$origin/**" for view in series)
+    assert [view.origin for view in views if isinstance(view, rrb.TextDocumentView)] == ["config"]
+    assert [view.origin for view in views if isinstance(view, rrb.TextLogView)] == ["events"]
