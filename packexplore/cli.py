@@ -49,10 +49,12 @@ def _build_parser() -> argparse.ArgumentParser:
 
     draw = commands.add_parser("map", help="render the ground-truth map with the start positions")
     draw.add_argument("scenario", help="scenario file, or the name of one in scenarios/")
-    draw.add_argument("--out", type=Path, default=Path("map.png"), help="PNG to write (default map.png)")
+    draw.add_argument("--out", type=Path, default=Path("map.png"),
+                      help="picture to write, .png, .pdf or .svg (default map.png)")
     picture = commands.add_parser("picture", help="render a recorded run (.rrd) to a PNG")
     picture.add_argument("recording", type=Path, help="a recording written by packexplore run")
-    picture.add_argument("--out", type=Path, default=Path("run.png"), help="PNG to write (default run.png)")
+    picture.add_argument("--out", type=Path, default=Path("run.png"),
+                         help="picture to write, .png, .pdf or .svg (default run.png)")
 
     run = commands.add_parser("run", help="run an exploration episode and record it")
     run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: paper-sparse)")
@@ -171,7 +173,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _map(args: argparse.Namespace) -> int:
-    from packexplore.render import render_map
+    from packexplore.render import PICTURE_SUFFIXES, render_map
     from sim.outputs import check_output, replacing
     from sim.scenario import load_scenario, resolve_path
     from sim.setup import map_file, prepare
@@ -180,9 +182,9 @@ def _map(args: argparse.Namespace) -> int:
     inputs = [resolve_path(args.scenario)]
     if setup.scenario.world.path is not None:
         inputs.append(map_file(setup.scenario.world, args.scenario))
-    check_output(args.out, "--out", (".png",), inputs)
+    check_output(args.out, "--out", PICTURE_SUFFIXES, inputs)
     with replacing(args.out) as temporary:
-        render_map(setup, temporary)
+        render_map(setup, temporary, args.out.suffix.lower().lstrip("."))
     print(f"wrote {args.out}")
     return 0
 
@@ -191,7 +193,7 @@ def _picture(args: argparse.Namespace) -> int:
     import tomllib
 
     from core.comm import COMM_MODELS, DiscModel, make_comm_model
-    from packexplore.render import render_run
+    from packexplore.render import PICTURE_SUFFIXES, render_run
     from sim.outputs import check_output, replacing
     from sim.record import read_recording
 
@@ -200,7 +202,7 @@ def _picture(args: argparse.Namespace) -> int:
         raise UsageError(f"packexplore: {shown}: no such file")
     if not args.recording.is_file():
         raise UsageError(f"packexplore: {shown}: not a regular file; expected a .rrd written by packexplore run")
-    check_output(args.out, "--out", (".png",), [args.recording])
+    check_output(args.out, "--out", PICTURE_SUFFIXES, [args.recording])
     try:
         run = read_recording(args.recording)
         config = tomllib.loads(run.config_toml)
@@ -214,7 +216,7 @@ def _picture(args: argparse.Namespace) -> int:
     if isinstance(comm_range, int | float) and comm_range > 0 and model in COMM_MODELS:
         drawn = make_comm_model(model, float(comm_range))
     with replacing(args.out) as temporary:
-        render_run(run, temporary, drawn)
+        render_run(run, temporary, drawn, args.out.suffix.lower().lstrip("."))
     print(f"wrote {args.out}")
     return 0
 

@@ -34,6 +34,8 @@ from sim.config import MAX_ITERATIONS
 from sim.scenario import ScenarioError
 
 ParserT = TypeVar("ParserT", bound=argparse.ArgumentParser)
+FORMATS = ("png", "pdf", "svg")
+"""``packexplore.chart.FORMATS``, named here so that building the parser does not import matplotlib."""
 NumberT = TypeVar("NumberT", int, float)
 
 
@@ -59,12 +61,14 @@ def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
                      help="processes (local) or CPUs of a local Ray instance; default all cores")
     run.add_argument("--retry-errors", action="store_true", help="run again the rows that failed")
     run.add_argument("--figures", type=Path, help="with --preset: where to draw (default: beside the results)")
+    run.add_argument("--format", choices=FORMATS, default="png", help="with --preset: figure format (default png)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=sweep_command)
 
     draw = subparsers.add_parser("figures", help="draw the paper's figures and a table from sweep results")
     draw.add_argument("results", type=Path, help="results table written by packexplore sweep")
-    draw.add_argument("--out", type=Path, required=True, help="directory for fig5/6/8/9.png and table.md")
+    draw.add_argument("--out", type=Path, required=True, help="directory for the figures and table.md")
+    draw.add_argument("--format", choices=FORMATS, default="png", help="figure format (default png; 300 dpi)")
     draw.set_defaults(handler=figures_command)
 
 
@@ -148,7 +152,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     if args.preset:
         from packexplore.figures import draw_figures
 
-        for path in draw_figures(read_rows(out), args.figures or out.parent):
+        for path in draw_figures(read_rows(out), args.figures or out.parent, args.format):
             print(f"wrote {path}")
     return 0
 
@@ -162,8 +166,8 @@ def figures_command(args: argparse.Namespace) -> int:
     rows = read_rows(args.results)
     if args.out.exists() and not args.out.is_dir():
         raise ScenarioError(f"--out {str(args.out)!r}: not a directory; figures go into a folder")
-    for name in (*FIGURES, "table.md"):
+    for name in (*(f"{stem}.{args.format}" for stem in FIGURES), "table.md"):
         check_output(args.out / name, "--out", (Path(name).suffix,), [args.results])
-    for path in draw_figures(rows, args.out):
+    for path in draw_figures(rows, args.out, args.format):
         print(f"wrote {path}")
     return 0

@@ -1,18 +1,24 @@
-"""``packexplore figures RESULTS --out DIR``: the paper's figures from sweep rows.
+"""``packexplore figures RESULTS --out DIR [--format png|pdf|svg]``: the paper's figures from sweep rows.
 
 Each point is the mean +- std over seeds (one map of the same kind per seed). A run
-that never reached the coverage level is *censored*: it counts with its last
-iteration (a lower bound), is drawn with an open marker, and the table writes the
-mean as ``>= mean``.
+that never reached the coverage level is *censored* (:mod:`packexplore.chart`): it
+counts with its last iteration (a lower bound), the point is an open marker, its bar
+stops at the iteration cap, and the table writes the mean as ``>= mean``. Figures are
+300 dpi, in the format asked for (PNG by default).
 
-=========== =================================================================
-``fig5.png`` pack: iterations to 90 % coverage vs N, one line per R_c (paper Fig. 5)
-``fig6.png`` pack, R_c 35: coverage vs normalised time, N = 2, 5, 7, 10, 14 (Fig. 6);
-            normalised time = iteration / the run's last iteration
-``fig8.png`` population: iterations to 80 % coverage vs N, per R_c (Fig. 8)
-``fig9.png`` pack vs population, 5 robots, iterations to 80 % per R_c (Fig. 9)
-``table.md`` the same numbers, and the frontier / fixed-base baselines
-=========== =================================================================
+=============== =================================================================
+``fig5``        pack: iterations to 90 % coverage vs N, one line per R_c (paper Fig. 5)
+``fig6``        pack, R_c 35: coverage vs normalised time, N = 2, 5, 7, 10, 14 (Fig. 6);
+                normalised time = iteration / the run's last iteration
+``fig8``        population: coverage when its runs ended vs N, per R_c. The paper's Fig. 8
+                counts iterations to 80 %, which almost none of our runs reach before the cap,
+                so the coverage they did reach is drawn instead of a cap posing as a count
+``fig9``        pack vs population, 5 robots: the fraction of runs at 80 % by each iteration
+                (Kaplan-Meier; a run cut at the cap counts as "not yet"), per R_c (Fig. 9)
+``metrics``     pack: T_90 [s] and the overlap ratio vs N, per R_c (``sim/metrics.py``);
+                rows of an earlier layout lack them, and the panel says so
+``table.md``    the same numbers, and the frontier / fixed-base baselines
+=============== =================================================================
 
 One iteration is one planning round, the paper's "time step", for every planner.
 """
@@ -23,15 +29,15 @@ import statistics
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib import pyplot as plt
+from matplotlib.lines import Line2D
 
+from packexplore.chart import capped_spread, figure_legend, integer_ticks, offsets, reached_by, save
 from packexplore.results import LEVEL_COLUMNS
 
 if TYPE_CHECKING:
@@ -41,8 +47,8 @@ if TYPE_CHECKING:
 FIG6_ROBOTS = (2, 5, 7, 10, 14)
 FIG6_RC = 35.0
 FIG9_ROBOTS = 5
-FIGURES = ("fig5.png", "fig6.png", "fig8.png", "fig9.png")
-DPI = 90
+FIGURES = ("fig5", "fig6", "fig8", "fig9", "metrics")
+"""The figures' file stems; the suffix is the format."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +59,8 @@ class Stat:
     std: float
     runs: int
     censored: int
+    cap: float = float("inf")
+    """The largest iteration limit among the runs (no bar is drawn above it)."""
 
     def text(self) -> str:
         """``"123 ± 4"``, ``">= 123 ± 4 (2/5 cut)"`` when some runs never got there."""
@@ -67,30 +75,25 @@ def map_label(scenario: str) -> str:
 
 def iterations_to(rows: Iterable[dict[str, Any]], level: str) -> Stat | None:
     """Mean +- std of the iterations to ``level`` over ``rows``; censored runs count their last iteration."""
-    values, censored = [], 0
+    values, censored, caps = [], 0, []
     for row in rows:
         reached = row.get(LEVEL_COLUMNS[level])
         if reached is None:
             censored += 1
             reached = row["iterations"]
         values.append(float(reached))
+        caps.append(float(row.get("max_iterations") or row["iterations"]))
     if not values:
         return None
     std = statistics.pstdev(values) if len(values) > 1 else 0.0
-    return Stat(statistics.fmean(values), std, len(values), censored)
+    return Stat(statistics.fmean(values), std, len(values), censored, max(caps))
 
 
 def _ok(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [row for row in rows if row["status"] == "ok"]
 
 
-def _mean_count(values: list[int]) -> str:
-    """A mean count, with a decimal when small (0.2 must not read as 0)."""
-    mean = statistics.fmean(values)
-    return f"{mean:.0f}" if mean == 0 or mean >= 10 else f"{mean:.1f}"
-
-
-def _group(rows: Iterable[dict[str, Any]], *fields: str) -> dict[tuple[Any, ...], list[dict[str, Any]]]:
+def group_by(rows: Iterable[dict[str, Any]], *fields: str) -> dict[tuple[Any, ...], list[dict[str, Any]]]:
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
         groups[tuple(row[name] for name in fields)].append(row)
@@ -101,51 +104,70 @@ def _maps(rows: list[dict[str, Any]]) -> list[str]:
     return sorted({row["scenario"] for row in rows})
 
 
-def _panels(count: int, title: str) -> tuple[Figure, list[Axes]]:
-    figure, axes = plt.subplots(1, max(count, 1), figsize=(5.0 * max(count, 1), 3.8), squeeze=False)
+def _panels(count: int, title: str, rows: int = 1) -> tuple[Figure, list[list[Axes]]]:
+    columns = max(count, 1)
+    figure, axes = plt.subplots(rows, columns, figsize=(5.2 * columns, 4.2 * rows), squeeze=False)
     figure.suptitle(title, fontsize=10)
-    return figure, list(axes[0])
+    return figure, [list(line) for line in axes]
 
 
 def _empty(axes: Axes, what: str) -> None:
     axes.text(0.5, 0.5, f"no {what} rows", ha="center", va="center", transform=axes.transAxes)
 
 
-def _iterations_vs_robots(rows: list[dict[str, Any]], planner: str, level: str, title: str, path: Path) -> None:
+def _by_robots(rows: list[dict[str, Any]], value: Callable[[list[dict[str, Any]]], Stat | None]
+               ) -> tuple[np.ndarray, list[Stat]]:  # fmt: skip
+    stats = {n: s for (n,), g in group_by(rows, "robots").items() if (s := value(g)) is not None}
+    robots = np.array(sorted(stats), dtype=int)
+    return robots, [stats[n] for n in robots]
+
+
+def _points(axes: Axes, robots: np.ndarray, stats: list[Stat], shift: float, label: str) -> Any:
+    """Mean +- std at ``robots + shift``; open markers where runs were cut; bars stop at the cap."""
+    mean = np.array([stat.mean for stat in stats])
+    std = np.array([stat.std for stat in stats])
+    cap = np.array([stat.cap for stat in stats])
+    x = robots + shift
+    drawn = axes.errorbar(x, mean, yerr=capped_spread(mean, std, cap), marker="o", ms=4, capsize=2.5, lw=1.2,
+                          label=label)  # fmt: skip
+    cut = np.array([stat.censored > 0 for stat in stats])
+    axes.plot(x[cut], mean[cut], "o", ms=4, mfc="white", color=drawn[0].get_color(), zorder=5)
+    return drawn
+
+
+def _iterations_vs_robots(rows: list[dict[str, Any]], planner: str, level: str, title: str, path: Path,
+                          fmt: str) -> None:  # fmt: skip
     chosen = [row for row in rows if row["planner"] == planner]
     maps = _maps(chosen)
-    figure, panels = _panels(len(maps), title)
+    figure, (panels,) = _panels(len(maps), title)
     if not maps:
         _empty(panels[0], planner)
+    handles: list[Any] = []
     for axes, scenario in zip(panels, maps, strict=False):
-        for (rc,), group in _group([r for r in chosen if r["scenario"] == scenario], "rc").items():
-            # Every group holds rows, so each has a Stat.
-            stats = {n: s for (n,), g in _group(group, "robots").items() if (s := iterations_to(g, level)) is not None}
-            robots = np.array(sorted(stats))
-            mean = np.array([stats[n].mean for n in robots])
-            std = np.array([stats[n].std for n in robots])
-            line = axes.errorbar(robots, mean, yerr=std, marker="o", capsize=3, label=f"R_c = {rc:g}")
-            cut = np.array([stats[n].censored > 0 for n in robots])
-            axes.plot(robots[cut], mean[cut], "o", mfc="white", color=line[0].get_color(), zorder=5)
+        groups = group_by([r for r in chosen if r["scenario"] == scenario], "rc")
+        drawn_robots = []
+        for shift, ((rc,), group) in zip(offsets(len(groups)), groups.items(), strict=True):
+            robots, stats = _by_robots(group, lambda g: iterations_to(g, level))
+            handles.append(_points(axes, robots, stats, shift, f"R_c = {rc:g} map units"))
+            drawn_robots += robots.tolist()
+        integer_ticks(axes, drawn_robots)
         axes.set_title(map_label(scenario), fontsize=9)
-        axes.set_xlabel("robots N")
-        axes.set_ylabel(f"iterations to {float(level):.0%} coverage")
+        axes.set_xlabel("robots N (points of one N are shifted apart)", fontsize=8)
+        axes.set_ylabel(f"iterations to {float(level):.0%} coverage\n[planning rounds]", fontsize=8)
         axes.grid(alpha=0.3)
-        axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(path, dpi=DPI)
-    plt.close(figure)
+    figure_legend(figure, handles)
+    save(figure, path, fmt)
 
 
-def _coverage_curves(rows: list[dict[str, Any]], path: Path) -> None:
+def _coverage_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
     chosen = [r for r in rows if r["planner"] == "pack" and r["rc"] == FIG6_RC and r["robots"] in FIG6_ROBOTS]
     maps = _maps(chosen)
-    figure, panels = _panels(len(maps), f"pack: coverage vs normalised time, R_c = {FIG6_RC:g} (paper Fig. 6)")
+    figure, (panels,) = _panels(len(maps), f"pack: coverage vs normalised time, R_c = {FIG6_RC:g} (paper Fig. 6)")
     if not maps:
         _empty(panels[0], "pack R_c 35")
     grid = np.linspace(0.0, 1.0, 101)
     for axes, scenario in zip(panels, maps, strict=False):
-        for (robots,), group in _group([r for r in chosen if r["scenario"] == scenario], "robots").items():
+        for (robots,), group in group_by([r for r in chosen if r["scenario"] == scenario], "robots").items():
             curves = []
             for row in group:
                 trace = np.asarray(row["coverage_trace"] or [], dtype=float)
@@ -155,103 +177,182 @@ def _coverage_curves(rows: list[dict[str, Any]], path: Path) -> None:
                 continue
             stack = np.array(curves) * 100
             mean, std = stack.mean(axis=0), stack.std(axis=0)
-            axes.plot(grid, mean, label=f"N = {robots}")
-            axes.fill_between(grid, mean - std, mean + std, alpha=0.2)
+            axes.plot(grid, mean, label=f"N = {robots} (mean of {len(curves)})")
+            axes.fill_between(grid, mean - std, np.minimum(mean + std, 100.0), alpha=0.2)
+        axes.plot([], [], " ", label="band: ± 1 std over seeds")
         axes.set_title(map_label(scenario), fontsize=9)
-        axes.set_xlabel("normalised time (iteration / last iteration)")
-        axes.set_ylabel("area explored [%]")
+        axes.set_xlabel("normalised time (iteration / the run's last iteration)")
+        axes.set_ylabel("area explored\n[% of the reachable free area]", fontsize=8)
+        axes.set_ylim(0, 100)
         axes.grid(alpha=0.3)
-        axes.legend(fontsize=8)
+        axes.legend(fontsize=7)
     figure.tight_layout()
-    figure.savefig(path, dpi=DPI)
-    plt.close(figure)
+    save(figure, path, fmt)
 
 
-def _pack_vs_population(rows: list[dict[str, Any]], path: Path) -> None:
-    chosen = [r for r in rows if r["planner"] in ("pack", "population") and r["robots"] == FIG9_ROBOTS]
+def _coverage_at_end(rows: list[dict[str, Any]]) -> Stat | None:
+    """Coverage [%] when the runs ended; "censored" counts the runs that stopped short of their target."""
+    if not rows:
+        return None
+    values = [100.0 * row["coverage_final"] for row in rows]
+    short = sum(row.get("termination") != "coverage target reached" for row in rows)
+    return Stat(statistics.fmean(values), statistics.pstdev(values) if len(values) > 1 else 0.0, len(values),
+                short, 100.0)  # fmt: skip
+
+
+def _population_coverage(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
+    chosen = [row for row in rows if row["planner"] == "population"]
     maps = _maps(chosen)
-    figure, panels = _panels(len(maps), f"{FIG9_ROBOTS} robots: iterations to 80 % coverage (paper Fig. 9)")
+    caps = sorted({int(row["max_iterations"]) for row in chosen if row.get("max_iterations")})
+    cap = f"at most {caps[-1]} iterations" if caps else "its iteration limit"
+    figure, (panels,) = _panels(len(maps), f"population: coverage when the run ended ({cap}); the paper's Fig. 8 "
+                                "counts iterations to 80 %, which these runs seldom reach")  # fmt: skip
+    if not maps:
+        _empty(panels[0], "population")
+    handles: list[Any] = []
+    for axes, scenario in zip(panels, maps, strict=False):
+        groups = group_by([r for r in chosen if r["scenario"] == scenario], "rc")
+        drawn_robots = []
+        for shift, ((rc,), group) in zip(offsets(len(groups)), groups.items(), strict=True):
+            robots, stats = _by_robots(group, _coverage_at_end)
+            handles.append(_points(axes, robots, stats, shift, f"R_c = {rc:g} map units"))
+            drawn_robots += robots.tolist()
+        axes.axhline(80.0, color="0.4", ls="--", lw=0.8)
+        integer_ticks(axes, drawn_robots)
+        axes.set_ylim(0, 100)
+        axes.set_title(map_label(scenario), fontsize=9)
+        axes.set_xlabel("robots N (points of one N are shifted apart)", fontsize=8)
+        axes.set_ylabel("coverage at the end\n[% of the reachable free area]", fontsize=8)
+        axes.grid(alpha=0.3)
+    figure_legend(figure, handles, COVERAGE_HANDLES)
+    save(figure, path, fmt)
+
+
+COVERAGE_HANDLES = (
+    Line2D([], [], marker="o", color="0.3", linestyle="none", label="filled: every run reached its target"),
+    Line2D([], [], marker="o", color="0.3", mfc="white", linestyle="none",
+           label="open: some runs ended short of it (at the cap)"),  # fmt: skip
+    Line2D([], [], marker="|", color="0.3", linestyle="none", markersize=10, label="bars: ± 1 std over seeds"),
+    Line2D([], [], color="0.4", ls="--", lw=0.8, label="80 %: the paper's Fig. 8 level"),
+)
+PLANNER_COLOURS = {"pack": "tab:blue", "population": "tab:orange"}
+RC_STYLES = ("-", "--", ":", "-.")
+
+
+def _pack_vs_population(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
+    chosen = [r for r in rows if r["planner"] in PLANNER_COLOURS and r["robots"] == FIG9_ROBOTS]
+    maps = _maps(chosen)
+    figure, (panels,) = _panels(len(maps), f"{FIG9_ROBOTS} robots: share of runs at 80 % coverage by each "
+                                "iteration (paper Fig. 9)")  # fmt: skip
     if not maps:
         _empty(panels[0], f"pack/population N={FIG9_ROBOTS}")
+    handles: list[Any] = []
     for axes, scenario in zip(panels, maps, strict=False):
         here = [r for r in chosen if r["scenario"] == scenario]
         rcs = sorted({r["rc"] for r in here})
-        for offset, planner in ((-0.2, "pack"), (0.2, "population")):
-            stats = [iterations_to([r for r in here if r["planner"] == planner and r["rc"] == rc], "0.8") for rc in rcs]
-            x = np.arange(len(rcs)) + offset
-            heights = [s.mean if s else 0.0 for s in stats]
-            bars = axes.bar(x, heights, width=0.4, yerr=[s.std if s else 0.0 for s in stats], capsize=3,
-                            label=planner, hatch=None)  # fmt: skip
-            for bar, stat in zip(bars, stats, strict=True):
-                if stat and stat.censored:
-                    bar.set_hatch("//")
-                    axes.annotate("≥", (bar.get_x() + bar.get_width() / 2, bar.get_height()), ha="center", va="bottom")
-        axes.set_xticks(np.arange(len(rcs)), [f"R_c = {rc:g}" for rc in rcs])
-        axes.set_yscale("log")
-        axes.set_title(f"{map_label(scenario)} (hatched: some runs cut before 80 %)", fontsize=9)
-        axes.set_ylabel("iterations to 80 % coverage")
-        axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(path, dpi=DPI)
-    plt.close(figure)
+        for planner, colour in PLANNER_COLOURS.items():
+            for style, rc in zip(RC_STYLES * len(rcs), rcs, strict=False):
+                group = [r for r in here if r["planner"] == planner and r["rc"] == rc]
+                if not group:
+                    continue
+                times, share = reached_by([r.get(LEVEL_COLUMNS["0.8"]) for r in group],
+                                          [r["iterations"] for r in group])  # fmt: skip
+                axes.step(np.maximum(times, 1.0), 100 * share, where="post", color=colour, ls=style, lw=1.3,
+                          label=f"{planner}, R_c = {rc:g} ({len(group)} runs)")  # fmt: skip
+                axes.plot(times[-1], 100 * share[-1], "|", color=colour, ms=9)
+        axes.set_xscale("log")
+        axes.set_xlim(10, 1.3 * max(r["iterations"] for r in here))
+        axes.set_ylim(-3, 103)
+        axes.set_title(map_label(scenario), fontsize=9)
+        axes.set_xlabel("iteration [planning rounds, log scale]")
+        axes.set_ylabel("runs at 80 % coverage [% of runs]", fontsize=8)
+        axes.grid(alpha=0.3, which="both")
+        handles = axes.get_lines()
+    cut = Line2D([], [], marker="|", color="0.3", ls="none", ms=9, label="end of the longest run (beyond it: unknown)")
+    figure_legend(figure, [h for h in handles if not h.get_label().startswith("_")] if maps else [], [cut])
+    save(figure, path, fmt)
 
 
-def _table(rows: list[dict[str, Any]], errors: int) -> str:
-    lines = ["# Results", "", "Mean ± std over seeds; `≥` marks levels some runs never reached "
-             "(they count with their last iteration). One iteration = one planning round.", ""]  # fmt: skip
-    for planner, level, title in (("pack", "0.9", "Fig. 5: pack, iterations to 90 %"),
-                                  ("population", "0.8", "Fig. 8: population, iterations to 80 %"),
-                                  ("pack", "0.8", "Fig. 9: pack, iterations to 80 %")):  # fmt: skip
-        chosen = [r for r in rows if r["planner"] == planner]
-        if not chosen:
-            continue
-        rcs = sorted({r["rc"] for r in chosen})
-        lines += [f"## {title}", "", "| map | N | " + " | ".join(f"R_c {rc:g}" for rc in rcs) + " |",
-                  "|---|---|" + "---|" * len(rcs)]  # fmt: skip
-        for (scenario, robots), group in _group(chosen, "scenario", "robots").items():
-            cells = [iterations_to([r for r in group if r["rc"] == rc], level) for rc in rcs]
-            texts = " | ".join(c.text() if c else "-" for c in cells)
-            lines.append(f"| {map_label(scenario)} | {robots} | {texts} |")
-        lines.append("")
-    lines += ["## All planners", "",
-              "| planner | map | N | R_c | runs | coverage at end | it to 80 % | it to 90 % | disconnected steps "
-              "| runs disconnected | stalls | wall s |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    for (planner, scenario, robots, rc), group in _group(rows, "planner", "scenario", "robots", "rc").items():
-        coverage = [r["coverage_final"] for r in group]
-        violations = [r["connectivity_violations"] for r in group]
-        stalls = [r["stalls"] for r in group if r["stalls"] is not None]
-        eighty, ninety = iterations_to(group, "0.8"), iterations_to(group, "0.9")
-        stall_text = f"{statistics.fmean(stalls):.0f}" if stalls else "-"
-        lines.append(
-            f"| {planner} | {map_label(scenario)} | {robots} | {rc:g} | {len(group)} "
-            f"| {statistics.fmean(coverage):.3f} ± {statistics.pstdev(coverage):.3f} "
-            f"| {eighty.text() if eighty else '-'} | {ninety.text() if ninety else '-'} "
-            f"| {_mean_count(violations)} | {sum(v > 0 for v in violations)}/{len(group)} "
-            f"| {stall_text} | {statistics.fmean(r['wall_s'] for r in group):.0f} |"
-        )
-    lines += ["", f"{len(rows)} runs ok, {errors} failed (rows with status `error` are left out)."]
-    return "\n".join(lines) + "\n"
+MISSING_HANDLES = (
+    Line2D([], [], marker="o", color="0.3", linestyle="none", label="filled: every run has the value"),
+    Line2D([], [], marker="o", color="0.3", mfc="white", linestyle="none",
+           label="open: some runs lack it (T_90: they never reached 90 %)"),  # fmt: skip
+    Line2D([], [], marker="|", color="0.3", linestyle="none", markersize=10, label="bars: ± 1 std over seeds"),
+)
+METRIC_PANELS = (
+    ("t90_s", "T_90: simulated time\nto 90 % coverage [s]"),
+    ("overlap_ratio", "overlap ratio [1]: per-robot cells\nsummed / team cells - 1"),
+)
 
 
-def draw_figures(rows: list[dict[str, Any]], out: Path) -> list[Path]:
-    """Write ``FIGURES`` and ``table.md`` into ``out`` from sweep ``rows``; return the paths."""
+def _metric_stat(rows: list[dict[str, Any]], column: str) -> Stat | None:
+    values = [float(row[column]) for row in rows if row.get(column) is not None]
+    if not values:
+        return None
+    missing = len(rows) - len(values)  # T_90 is null for a run that never reached 90 %
+    return Stat(statistics.fmean(values), statistics.pstdev(values) if len(values) > 1 else 0.0, len(rows), missing)
+
+
+def _metrics(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
+    chosen = [row for row in rows if row["planner"] == "pack"]
+    maps = _maps(chosen)
+    if not any(row.get(column) is not None for row in chosen for column, _ in METRIC_PANELS):
+        figure = plt.figure(figsize=(6.4, 1.6))
+        figure.text(0.5, 0.5, f"pack: no {' or '.join(c for c, _ in METRIC_PANELS)} in these {len(chosen)} rows:\n"
+                    "they were written before sim/metrics.py existed; re-run the sweep to fill them",
+                    ha="center", va="center", fontsize=9)  # fmt: skip
+        save(figure, path, fmt)
+        return
+    figure, panels = _panels(len(maps), "pack: the field's metrics (Explore-Bench; definitions in sim/metrics.py)",
+                             rows=len(METRIC_PANELS))  # fmt: skip
+    if not maps:
+        _empty(panels[0][0], "pack")
+    handles: list[Any] = []
+    for line, (column, label) in zip(panels, METRIC_PANELS, strict=True):
+        for axes, scenario in zip(line, maps, strict=False):
+            here = [r for r in chosen if r["scenario"] == scenario]
+            if all(row.get(column) is None for row in here):
+                axes.text(0.5, 0.5, f"no {column} in these rows: they were written\nbefore the metric existed "
+                          "(re-run the sweep to fill it)", ha="center", va="center", fontsize=8,
+                          transform=axes.transAxes)  # fmt: skip
+                axes.set_axis_off()
+                continue
+            groups = group_by(here, "rc")
+            drawn_robots = []
+            for shift, ((rc,), group) in zip(offsets(len(groups)), groups.items(), strict=True):
+                robots, stats = _by_robots(group, partial(_metric_stat, column=column))
+                handles.append(_points(axes, robots, stats, shift, f"R_c = {rc:g} map units"))
+                drawn_robots += robots.tolist()
+            integer_ticks(axes, drawn_robots)
+            axes.set_title(map_label(scenario), fontsize=9)
+            axes.set_xlabel("robots N (points of one N are shifted apart)", fontsize=8)
+            axes.set_ylabel(label, fontsize=8)
+            axes.grid(alpha=0.3)
+    figure_legend(figure, handles, MISSING_HANDLES)
+    save(figure, path, fmt)
+
+
+def draw_figures(rows: list[dict[str, Any]], out: Path, fmt: str = "png") -> list[Path]:
+    """Write ``FIGURES`` (as ``fmt``: png, pdf or svg) and ``table.md`` into ``out`` from sweep ``rows``."""
     from sim.outputs import replacing, write_text
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ok = _ok(rows)
-    paths = [out / name for name in FIGURES]
+    paths = [out / f"{name}.{fmt}" for name in FIGURES]
     drawings: tuple[Callable[[Path], None], ...] = (
-        lambda path: _iterations_vs_robots(ok, "pack", "0.9", "pack: iterations to 90 % coverage (paper Fig. 5)", path),
-        lambda path: _coverage_curves(ok, path),
-        lambda path: _iterations_vs_robots(ok, "population", "0.8",
-                                           "population: iterations to 80 % coverage (paper Fig. 8)", path),
-        lambda path: _pack_vs_population(ok, path),
+        lambda path: _iterations_vs_robots(ok, "pack", "0.9", "pack: iterations to 90 % coverage (paper Fig. 5)",
+                                           path, fmt),
+        lambda path: _coverage_curves(ok, path, fmt),
+        lambda path: _population_coverage(ok, path, fmt),
+        lambda path: _pack_vs_population(ok, path, fmt),
+        lambda path: _metrics(ok, path, fmt),
     )  # fmt: skip
     for path, draw in zip(paths, drawings, strict=True):
         with replacing(path) as temporary:  # each figure whole, or the previous one kept
             draw(temporary)
     table = out / "table.md"
-    write_text(table, _table(ok, len(rows) - len(ok)))
+    from packexplore.figures_table import markdown_table
+
+    write_text(table, markdown_table(ok, len(rows) - len(ok)))
     return [*paths, table]

@@ -351,6 +351,7 @@ class RecordedRun:
         steps: ``(S,)`` physics step numbers, in order.
         positions: ``(S, N, 2)`` robot positions at those steps [map units].
         belief: ``(H, W)`` the last belief map logged (classes as in ``ANNOTATIONS``).
+        coverage: the last coverage logged, at iteration ``iterations``; None if none was.
     """
 
     config_toml: str
@@ -358,6 +359,8 @@ class RecordedRun:
     steps: np.ndarray
     positions: np.ndarray
     belief: np.ndarray | None
+    coverage: float | None = None
+    iterations: int | None = None
 
 
 def _rows(batch: pa.RecordBatch, names: list[str]) -> list[dict[str, Any]]:
@@ -372,6 +375,7 @@ def read_recording(path: Path) -> RecordedRun:
     config, obstacles, belief = "", [], None
     by_step: dict[int, np.ndarray] = {}
     belief_iteration = -1
+    coverage: tuple[int, float] | None = None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a file cut short has no footer; the stream reads it anyway
@@ -386,6 +390,10 @@ def read_recording(path: Path) -> RecordedRun:
                 elif entity == "/world/robots":
                     for row in _rows(batch, ["physics_step", "Points2D:positions"]):
                         by_step[row["physics_step"]] = np.asarray(row["Points2D:positions"], dtype=np.float64)
+                elif entity == "/metrics/coverage":
+                    for row in _rows(batch, ["iteration", "Scalars:scalars"]):
+                        if coverage is None or row["iteration"] >= coverage[0]:
+                            coverage = (row["iteration"], float(row["Scalars:scalars"][0]))
                 elif entity == "/belief/map":
                     for row in _rows(batch, ["iteration", "SegmentationImage:buffer", "SegmentationImage:format"]):
                         if row["iteration"] > belief_iteration:
@@ -400,4 +408,5 @@ def read_recording(path: Path) -> RecordedRun:
         raise ValueError("not a packexplore recording (it has no /config entity)")
     steps = np.array(sorted(by_step), dtype=np.int64)
     positions = np.stack([by_step[step] for step in steps]) if len(steps) else np.zeros((0, 0, 2))
-    return RecordedRun(config, obstacles, steps, positions, belief)
+    last = (None, None) if coverage is None else coverage
+    return RecordedRun(config, obstacles, steps, positions, belief, coverage=last[1], iterations=last[0])

@@ -102,6 +102,17 @@ def test_picture_renders_a_recording(tmp_path):
     result = _cli("picture", str(recording), "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    vector = tmp_path / "run.svg"
+    assert _cli("picture", str(recording), "--out", str(vector)).returncode == 0
+    text = vector.read_text(encoding="utf-8")
+    assert text.startswith("<?xml")
+    from packexplore.render import _title
+    from sim.record import read_recording
+
+    run = read_recording(recording)
+    assert run.iterations == 2 and 0 < run.coverage < 1
+    # the title names the scenario, N, R_c, R_s and the coverage reached
+    assert _title(run).startswith("tiny: N = 5, R_c = 35, R_s = 20 map units\ncoverage ")
     missing = _cli("picture", str(tmp_path / "none.rrd"))
     assert missing.returncode == 2 and "no such file" in missing.stderr and missing.stderr.count("\n") == 1
 

@@ -5,6 +5,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+import pytest
+
+from packexplore.chart import capped_spread, reached_by
 from packexplore.cli import main
 from packexplore.figures import FIGURES, iterations_to
 from packexplore.sweep import ResultsTable
@@ -36,14 +40,43 @@ def test_the_figure_command_draws_every_figure_and_the_table(tmp_path: Path):
     out = tmp_path / "figures"
     assert main(["figures", str(results), "--out", str(out)]) == 0
     for name in FIGURES:
-        path = out / name
+        path = out / f"{name}.png"
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert path.stat().st_size < 300_000
+        assert path.stat().st_size < 1_000_000
     text = (out / "table.md").read_text(encoding="utf-8")
     assert "## Fig. 5" in text and "## Fig. 8" in text
     assert "≥ 2500 ± 500 (1/2 cut)" in text  # a censored population run is a lower bound
     assert "| frontier | paper-sparse | 5 | 35 | 2 |" in text
     assert "1 failed" in text
+
+
+@pytest.mark.parametrize(("fmt", "head"), [("pdf", b"%PDF"), ("svg", b"<?xml")])
+def test_figures_come_in_the_format_asked_for_and_the_same_rows_give_the_same_bytes(tmp_path: Path, fmt, head):
+    results = tmp_path / "results.csv"
+    table = ResultsTable(results)
+    for robots in (2, 5):
+        table.append(_row("pack", robots, 35.0, 0, 100))
+    drawn = []
+    for out in (tmp_path / "a", tmp_path / "b"):
+        assert main(["figures", str(results), "--out", str(out), "--format", fmt]) == 0
+        drawn.append({name: (out / f"{name}.{fmt}").read_bytes() for name in FIGURES})
+    assert all(data.startswith(head) for data in drawn[0].values())
+    assert drawn[0] == drawn[1]
+
+
+def test_no_error_bar_runs_above_the_cap():
+    mean, std, cap = np.array([2900.0, 100.0]), np.array([300.0, 20.0]), np.array([3000.0, 3000.0])
+    lower, upper = capped_spread(mean, std, cap)
+    assert (mean + upper <= cap).all() and upper[1] == 20.0 and (lower == std).all()
+
+
+def test_reached_by_is_the_kaplan_meier_share_of_runs_at_the_level():
+    # two runs reach it at 10 and 30; one is cut at 20 (it might have, later); one cut at 50
+    times, share = reached_by([10, None, 30, None], [10, 20, 30, 50])
+    assert times.tolist() == [0.0, 10.0, 30.0, 50.0]
+    # at 10: 1 of 4 at risk; at 30: 1 of the 2 still at risk (the one cut at 20 left the count)
+    assert share.tolist() == pytest.approx([0.0, 0.25, 1 - 0.75 * 0.5, 1 - 0.75 * 0.5])
+    assert reached_by([None, None], [3000, 3000])[1].max() == 0.0  # a censored baseline stays at 0
 
 
 def test_censored_runs_count_as_lower_bounds():
