@@ -205,7 +205,7 @@ def _population_coverage(rows: list[dict[str, Any]], path: Path, fmt: str) -> No
     maps = _maps(chosen)
     caps = sorted({int(row["max_iterations"]) for row in chosen if row.get("max_iterations")})
     cap = f"at most {caps[-1]} iterations" if caps else "its iteration limit"
-    figure, (panels,) = _panels(len(maps), f"population: coverage when the run ended ({cap}); the paper's Fig. 8 "
+    figure, (panels,) = _panels(len(maps), f"population: coverage when the run ended ({cap});\nthe paper's Fig. 8 "
                                 "counts iterations to 80 %, which these runs seldom reach")  # fmt: skip
     if not maps:
         _empty(panels[0], "population")
@@ -258,7 +258,7 @@ def _pack_vs_population(rows: list[dict[str, Any]], path: Path, fmt: str) -> Non
                 times, share = reached_by([r.get(LEVEL_COLUMNS["0.8"]) for r in group],
                                           [r["iterations"] for r in group])  # fmt: skip
                 axes.step(np.maximum(times, 1.0), 100 * share, where="post", color=colour, ls=style, lw=1.3,
-                          label=f"{planner}, R_c = {rc:g} ({len(group)} runs)")  # fmt: skip
+                          label=f"{planner}, R_c = {rc:g} ({len(group)} run{'s' * (len(group) > 1)})")  # fmt: skip
                 axes.plot(times[-1], 100 * share[-1], "|", color=colour, ms=9)
         axes.set_xscale("log")
         axes.set_xlim(10, 1.3 * max(r["iterations"] for r in here))
