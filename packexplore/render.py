@@ -22,7 +22,7 @@ from packexplore.chart import save
 from sim.record import RecordedRun
 from sim.setup import Setup
 
-BELIEF_COLOURS = ["#2b2b33", "#e8e6dc", "#1e1e1e", "#f07820"]
+BELIEF_COLOURS = ["#6e6e7a", "#e8e6dc", "#111111", "#f07820"]
 """unknown, free, occupied, frontier: the recording's annotation classes."""
 BELIEF_CLASSES = ("unknown", "free", "occupied", "frontier")
 PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
