@@ -76,6 +76,7 @@ from sim.guard import (
     move_min_separation,
     move_transit_range,
 )
+from sim.metrics import ExplorationMetrics
 from sim.monitor import ConnectivityMonitor
 from sim.network import Network, Window, base_config
 from sim.physics import Physics
@@ -168,6 +169,7 @@ class Episode:
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
+        self.metrics = ExplorationMetrics(pack.count, setup.world.width, setup.world.height, self.coverage.reachable)
         try:
             self.planner = make_planner(self._planner_name, self.planner_config, self.spec,
                                         np.random.default_rng(seed))  # fmt: skip
@@ -204,7 +206,9 @@ class Episode:
 
     # ---- sensing and bookkeeping ----
     def _sense(self, positions: Points2D) -> None:
-        self.belief.apply_scan(self.lidar.scan(positions))
+        scan = self.lidar.scan(positions)
+        self.belief.apply_scan(scan)
+        self.metrics.apply_scan(scan)
 
     def _physics_step(self, velocities: Points2D, previous: Points2D) -> Points2D:
         if interrupt.requested():
@@ -272,6 +276,7 @@ class Episode:
         self.physics.add_robot(position)
         self.network.working = np.append(self.network.working, True)
         self.travelled = np.append(self.travelled, 0.0)
+        self.metrics.add_robot()
         if self.recorder is not None:
             self.recorder.add_robot()
 
@@ -315,6 +320,7 @@ class Episode:
 
     def _note_coverage(self, iteration: int) -> float:
         coverage = self.coverage.of(self.belief)
+        self.metrics.note(coverage, self.physics.steps * self.physics.dt, float(self.travelled.sum()))
         for level in COVERAGE_LEVELS:
             if self.summary.iterations_to_coverage[level] is None and coverage >= float(level) - 1e-12:
                 self.summary.iterations_to_coverage[level] = iteration
@@ -598,6 +604,7 @@ class Episode:
         summary.min_link_margin = self.monitor.min_margin
         summary.collisions = self.physics.obstacle_contacts
         summary.nlp.median_ms = statistics.median(self._nlp_ms) if self._nlp_ms else None
+        self.metrics.finish(summary)
         summary.wall_s = time.perf_counter() - self._began
 
     def run(self) -> Summary:

@@ -94,14 +94,35 @@ ANNOTATIONS = rr.AnnotationContext(
 )
 
 
+TIME_SERIES = (
+    ("metrics/coverage", "coverage [fraction]", (0.0, 1.0)),
+    ("metrics/min_link_margin", "link margin [comm model's unit; disc: map units]", None),
+    ("metrics/nlp_ms", "trajectory solve [ms]", None),
+)
+"""One time-series view per unit: entity, view name, fixed y range (coverage: 0 to 1)."""
+
+
 def blueprint() -> rrb.Blueprint:
-    """The default layout: the 2D world beside the time series and the event log."""
+    """The default layout: the 2D world beside one time series per unit, the events and the config.
+
+    Coverage (0 to 1), the link margin (map units under the disc) and solve times (ms) share
+    no y axis, so each has its own view; the resolved scenario is a text view beside the events.
+    """
+    series = [
+        rrb.TimeSeriesView(origin=entity, name=name,
+                           axis_y=rrb.ScalarAxis(range=span) if span is not None else None)  # fmt: skip
+        for entity, name, span in TIME_SERIES
+    ]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="/", contents=["world/**", "belief/**", "plan/**"], name="pack"),
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="metrics", name="metrics"),
-                rrb.TextLogView(origin="events", name="events"),
+                *series,
+                rrb.Tabs(
+                    rrb.TextLogView(origin="events", name="events"),
+                    rrb.TextDocumentView(origin="config", name="config (resolved scenario)"),
+                ),
+                row_shares=[2, 2, 2, 3],
             ),
             column_shares=[3, 2],
         ),
@@ -368,6 +389,7 @@ class RecordedRun:
         positions: ``(S, N, 2)`` robot positions at those steps [map units]; NaN for a robot
             before its ``robot_join`` event.
         belief: ``(H, W)`` the last belief map logged (classes as in ``ANNOTATIONS``).
+        coverage: the last coverage logged, at iteration ``iterations``; None if none was.
     """
 
     config_toml: str
@@ -375,6 +397,8 @@ class RecordedRun:
     steps: np.ndarray
     positions: np.ndarray
     belief: np.ndarray | None
+    coverage: float | None = None
+    iterations: int | None = None
 
 
 def _rows(batch: pa.RecordBatch, names: list[str]) -> list[dict[str, Any]]:
@@ -389,6 +413,7 @@ def read_recording(path: Path) -> RecordedRun:
     config, obstacles, belief = "", [], None
     by_step: dict[int, np.ndarray] = {}
     belief_iteration = -1
+    coverage: tuple[int, float] | None = None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a file cut short has no footer; the stream reads it anyway
@@ -403,6 +428,10 @@ def read_recording(path: Path) -> RecordedRun:
                 elif entity == "/world/robots":
                     for row in _rows(batch, ["physics_step", "Points2D:positions"]):
                         by_step[row["physics_step"]] = np.asarray(row["Points2D:positions"], dtype=np.float64)
+                elif entity == "/metrics/coverage":
+                    for row in _rows(batch, ["iteration", "Scalars:scalars"]):
+                        if coverage is None or row["iteration"] >= coverage[0]:
+                            coverage = (row["iteration"], float(row["Scalars:scalars"][0]))
                 elif entity == "/belief/map":
                     for row in _rows(batch, ["iteration", "SegmentationImage:buffer", "SegmentationImage:format"]):
                         if row["iteration"] > belief_iteration:
@@ -420,4 +449,5 @@ def read_recording(path: Path) -> RecordedRun:
     positions = np.full((len(steps), widest, 2), np.nan)  # NaN: that robot has not joined yet
     for index, step in enumerate(steps.tolist()):
         positions[index, : len(by_step[step])] = by_step[step]
-    return RecordedRun(config, obstacles, steps, positions, belief)
+    last = (None, None) if coverage is None else coverage
+    return RecordedRun(config, obstacles, steps, positions, belief, coverage=last[1], iterations=last[0])

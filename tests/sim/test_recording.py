@@ -180,3 +180,31 @@ def test_the_base_its_route_its_links_and_the_events_are_recorded(tmp_path):
     strips = [np.asarray(strip) for row in _entity_rows(path, "/world/links", "LineStrips2D:strips") for strip in row]
     ends = np.concatenate([strip for strip in strips])
     assert np.any(np.all(np.isclose(ends, [37.0, 40.0]), axis=1))
+
+
+def _views(container) -> list:
+    """Every view under a blueprint container, depth first."""
+    import rerun.blueprint as rrb
+
+    found = []
+    for item in getattr(container, "contents", None) or []:
+        if isinstance(item, rrb.View):
+            found.append(item)
+        else:
+            found.extend(_views(item))
+    return found
+
+
+def test_the_blueprint_has_a_time_series_per_unit_and_shows_the_config():
+    import rerun.blueprint as rrb
+
+    from sim.record import TIME_SERIES, blueprint
+
+    views = _views(blueprint().root_container)
+    series = [view for view in views if isinstance(view, rrb.TimeSeriesView)]
+    # coverage (a fraction), link margin (map units) and solve time (ms) never share an axis
+    assert sorted(view.origin for view in series) == sorted(entity for entity, _, _ in TIME_SERIES)
+    assert {"metrics/coverage", "metrics/min_link_margin", "metrics/nlp_ms"} == {view.origin for view in series}
+    assert all(view.contents == "$origin/**" for view in series)
+    assert [view.origin for view in views if isinstance(view, rrb.TextDocumentView)] == ["config"]
+    assert [view.origin for view in views if isinstance(view, rrb.TextLogView)] == ["events"]
