@@ -95,9 +95,10 @@ class VisibilityGain:
     def _trace(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float64]:
         """``(M,)`` V of the cells at padded flat indices ``origin``, traced now."""
         codes = self._codes[origin[:, None, None] + self._flat_offsets[None]]  # (M, rays, S)
-        # A ray sees everything before its first blocking cell.
-        blocked = codes == _BLOCKED
-        first = np.where(blocked.any(axis=2), blocked.argmax(axis=2), codes.shape[2])
+        # A ray sees everything before its first blocking cell (S if none: a blocked end column).
+        blocked = np.ones((*codes.shape[:2], codes.shape[2] + 1), dtype=bool)
+        np.equal(codes, _BLOCKED, out=blocked[..., :-1])
+        first = blocked.argmax(axis=2)
         seen = (self._steps < first[..., None]) & (codes == _UNKNOWN)
         # Many rays cross the same cell near the origin: count each cell once.
         per_cell = self._cell_samples @ seen.reshape(len(origin), -1).T.astype(np.float32)  # (cells, M)

@@ -100,7 +100,8 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
     if longest == 1:
         return np.repeat(padded, TAU_SAMPLES, axis=1)
     cumulative = np.zeros((count, longest))
-    cumulative[:, 1:] = np.cumsum(np.linalg.norm(np.diff(padded, axis=1), axis=2), axis=1)
+    step = np.diff(padded, axis=1)
+    cumulative[:, 1:] = np.cumsum(np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1]), axis=1)
     total = cumulative[:, -1]
     arc = TAUS[None, :] * total[:, None]  # (M, S)
     # the segment of each sample: the last vertex whose cumulative length is <= the arc
@@ -137,8 +138,11 @@ def admissible_motions(
     ok = np.ones(len(motions), dtype=bool)
     if len(motions) == 0:
         return ok
+    # x and y apart: a norm over a last axis of two is slow; sqrt(dx * dx + dy * dy) is its float operations
+    motion_x, motion_y = motions[..., 0], motions[..., 1]
     if parent is not None:
-        link = np.linalg.norm(motions - parent[None], axis=2)  # (M, S)
+        dx, dy = motion_x - parent[:, 0], motion_y - parent[:, 1]
+        link = np.sqrt(dx * dx + dy * dy)  # (M, S)
         start = link[:, 0]
         # Python's max(transit_range, start): the start only when it is larger
         bound = np.where(start > transit_range, start, transit_range)
@@ -148,6 +152,11 @@ def admissible_motions(
             linked = model.linked(motions.reshape(-1, 2), np.tile(parent, (count, 1))).reshape(count, samples)
             ok &= ~(linked[:, 0] & ~linked.all(axis=1))
     if others:
-        gaps = np.linalg.norm(np.stack(others)[None] - motions[:, None], axis=3)  # (M, J, S)
-        ok &= ~np.any(gaps.min(axis=2) < np.minimum(min_separation, gaps[:, :, 0]) - 1e-9, axis=1)
+        placed = np.stack(others)  # (J, S, 2)
+        dx = placed[None, :, :, 0] - motion_x[:, None]
+        dy = placed[None, :, :, 1] - motion_y[:, None]
+        squared = dx * dx + dy * dy  # (M, J, S)
+        # sqrt is monotone and correctly rounded: the sqrt of the least square is the least gap
+        closest, first = np.sqrt(squared.min(axis=2)), np.sqrt(squared[:, :, 0])
+        ok &= ~np.any(closest < np.minimum(min_separation, first) - 1e-9, axis=1)
     return ok
