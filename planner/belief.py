@@ -151,16 +151,15 @@ class _UnknownBlocks:
     def forget(self, fresh: np.ndarray) -> None:
         """Count the cells at flat indices ``fresh`` (unique, formerly UNKNOWN) as known."""
         if len(fresh):
-            width = self.cells.shape[1]
-            blocks = (fresh // width) // BLOCK * self.counts.shape[1] + (fresh % width) // BLOCK
+            row, col = np.divmod(fresh, self.cells.shape[1])
+            blocks = row // BLOCK * self.counts.shape[1] + col // BLOCK
             counts = self.counts.reshape(-1)
             np.subtract.at(counts, blocks, 1)
             # a cell of fine block (r, c) counts in the pairs [r, c], [r + 1, c], [r, c + 1], [r + 1, c + 1]
             stride = self.pairs.shape[1]
-            fine = fresh // width // FINE * stride + fresh % width // FINE
-            np.subtract.at(
-                self.pairs.reshape(-1), (fine[:, None] + np.array([0, 1, stride, stride + 1])).reshape(-1), 1
-            )
+            fine = row // FINE * stride + col // FINE
+            touched = (fine[:, None] + np.array([0, 1, stride, stride + 1])).reshape(-1)
+            np.subtract.at(self.pairs.reshape(-1), touched, np.int32(1))  # an int32 1: ufunc.at's fast path
             emptied = blocks[counts[blocks] == 0]
             if len(emptied) and self.table is not None:
                 # A block that just lost its last unknown cell leaves every sum below and right of it.
