@@ -193,8 +193,11 @@ class Roadmap:
         segment tests per point instead of one for every tangent vertex.
         """
         sources, count = len(to_vertex), len(points)
-        tangent = _tangent_at(self.vertices[None, :, :], points[:, None, :], self._neighbours[None])  # (Q, V)
-        leg = np.linalg.norm(points[:, None, :] - self.vertices[None], axis=2)
+        # x and y apart, with _tangent_at's and the norm's float operations (fast on numpy's inner loops)
+        dx = points[:, 0, None] - self.vertices[None, :, 0]  # (Q, V)
+        dy = points[:, 1, None] - self.vertices[None, :, 1]
+        tangent = _tangent_planes(dx, dy, self._neighbours - self.vertices[:, None, :])  # (Q, V)
+        leg = np.sqrt(dx * dx + dy * dy)
         total = to_vertex[:, None, :] + np.where(tangent, leg, np.inf)[None]  # (S, Q, V)
         total = total.reshape(sources * count, -1)
         order = np.argsort(total, axis=1, kind="stable")
@@ -318,6 +321,14 @@ def _tangent_at(
     to_neighbour = neighbours - vertex[..., None, :]
     side = direction[..., None, 0] * to_neighbour[..., 1] - direction[..., None, 1] * to_neighbour[..., 0]
     return side[..., 0] * side[..., 1] >= -1e-9
+
+
+def _tangent_planes(dx: np.ndarray, dy: np.ndarray, to_neighbour: np.ndarray) -> npt.NDArray[np.bool_]:
+    """:func:`_tangent_at` for directions ``(dx, dy)`` = other - vertex, ``(Q, V)`` each, and
+    ``(V, 2, 2)`` neighbour - vertex (previous, next): the same float operations."""
+    previous = dx * to_neighbour[:, 0, 1] - dy * to_neighbour[:, 0, 0]
+    following = dx * to_neighbour[:, 1, 1] - dy * to_neighbour[:, 1, 0]
+    return previous * following >= -1e-9
 
 
 def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0) -> Roadmap:

@@ -11,7 +11,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from planner.belief import OCCUPIED, BeliefMap
-from planner.paths import Roadmap, build_roadmap, path_length, point_along
+from planner.paths import Roadmap, _tangent_at, _tangent_planes, build_roadmap, path_length, point_along
 from tests.planner.worlds import boxes_world, known_belief
 
 INFLATION = 3.0
@@ -223,3 +223,19 @@ def test_grown_by_one_is_the_3x3_dilation(seed, height, width, density) -> None:
     mask = np.random.default_rng(seed).random((height, width)) < density
     expected = ndimage.binary_dilation(mask, structure=np.ones((3, 3), dtype=bool))
     assert np.array_equal(_grown_by_one(mask), expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 9), st.integers(1, 30))
+def test_tangent_planes_is_tangent_at_and_the_leg_is_the_norm(seed: int, count: int, vertices: int) -> None:
+    """The x-and-y form used by the lazy last-vertex search gives the same booleans and lengths, bit for bit."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-50, 550, size=(count, 2))
+    vertex = rng.uniform(-50, 550, size=(vertices, 2))
+    neighbours = vertex[:, None, :] + rng.normal(0, 5, size=(vertices, 2, 2))
+    points[0] = vertex[0]  # on a vertex: direction zero, side zero
+    dx, dy = points[:, 0, None] - vertex[None, :, 0], points[:, 1, None] - vertex[None, :, 1]
+    expected = _tangent_at(vertex[None, :, :], points[:, None, :], neighbours[None])
+    assert np.array_equal(_tangent_planes(dx, dy, neighbours - vertex[:, None, :]), expected)
+    leg = np.linalg.norm(points[:, None, :] - vertex[None], axis=2)
+    assert np.sqrt(dx * dx + dy * dy).tobytes() == leg.tobytes()
