@@ -1,4 +1,4 @@
-"""Experiment grids: planners x maps x N x R_c x seeds, from the command line, a TOML, or a preset.
+"""Experiment grids: planners x maps x N x R_c x seeds (x comm models), from the command line, a TOML, or a preset.
 
 A grid TOML (every key optional; defaults are the ``Grid`` fields)::
 
@@ -7,6 +7,7 @@ A grid TOML (every key optional; defaults are the ``Grid`` fields)::
     robots = [2, 3, 5]
     rc = [30.0, 35.0, 40.0]
     seeds = [0, 1, 2]
+    comm_models = ["disc", "line-of-sight"]   # [comm] model; absent: each scenario's own
     coverage_target = 0.9
     wall_limit = 600.0                        # seconds per run; 0 for none
     [max_iterations]                          # per planner; others keep the scenario's
@@ -43,9 +44,12 @@ class RunKey:
     robots: int
     rc: float
     seed: int
+    comm_model: str | None = None
+    """``[comm] model``; None: the scenario's own (the key then names no model)."""
 
     def __str__(self) -> str:
-        return f"{self.planner}|{self.scenario}|N{self.robots}|rc{self.rc:g}|s{self.seed}"
+        model = "" if self.comm_model is None else f"|{self.comm_model}"
+        return f"{self.planner}|{self.scenario}|N{self.robots}|rc{self.rc:g}|s{self.seed}{model}"
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,8 @@ class Grid:
         robots: N values.
         rc: R_c values [map units].
         seeds: run seeds (also the map seeds).
+        comm_models: ``[comm] model`` values (``core.comm.COMM_MODELS``); empty: each
+            scenario's own model, and the keys name none.
         coverage_target: every run stops at this coverage.
         max_iterations: per-planner iteration limit; a planner not listed keeps the scenario's.
         wall_limit: a run is cut after this many wall seconds (its row says ``wall limit``);
@@ -69,6 +75,7 @@ class Grid:
     robots: tuple[int, ...] = (5,)
     rc: tuple[float, ...] = (35.0,)
     seeds: tuple[int, ...] = (0,)
+    comm_models: tuple[str, ...] = ()
     coverage_target: float = 0.9
     max_iterations: dict[str, int] = field(default_factory=dict)
     wall_limit: float = 0.0
@@ -76,9 +83,9 @@ class Grid:
     def keys(self) -> list[RunKey]:
         """Every run, in a stable order."""
         return [
-            RunKey(planner, scenario, int(robots), float(rc), int(seed))
-            for planner, scenario, robots, rc, seed in itertools.product(
-                self.planners, self.maps, self.robots, self.rc, self.seeds
+            RunKey(planner, scenario, int(robots), float(rc), int(seed), model)
+            for planner, scenario, robots, rc, seed, model in itertools.product(
+                self.planners, self.maps, self.robots, self.rc, self.seeds, self.comm_models or (None,)
             )
         ]
 
@@ -127,6 +134,12 @@ def _checked(key: str, value: Any, source: str) -> Any:
     if key in ("planners", "maps"):
         if not isinstance(value, list | tuple) or not value or not all(isinstance(v, str) and v for v in value):
             raise bad("a non-empty list of strings")
+        return tuple(value)
+    if key == "comm_models":
+        from core.comm import COMM_MODELS
+
+        if not isinstance(value, list | tuple) or not all(isinstance(v, str) and v in COMM_MODELS for v in value):
+            raise bad(f"a list of comm models, each one of {', '.join(sorted(COMM_MODELS))}")
         return tuple(value)
     if key in ("robots", "seeds"):
         if not isinstance(value, list | tuple) or not value or not all(type(v) is int for v in value):

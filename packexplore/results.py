@@ -34,8 +34,12 @@ SUMMARY_COLUMNS = (
 PARAMETER_COLUMNS = ("coverage_target", "wall_limit", "scenario_hash")
 OLD_COLUMNS = (*KEY_COLUMNS, "status", "error", *SUMMARY_COLUMNS, "max_iterations", "stalls", "coverage_trace")
 """The layout before rows carried their parameters; still read (the parameters are then empty)."""
-COLUMNS = (*OLD_COLUMNS, *PARAMETER_COLUMNS)
+PREVIOUS_COLUMNS = (*OLD_COLUMNS, *PARAMETER_COLUMNS)
+"""The layout before rows named their comm model (issue 15); still read (``comm_model`` then empty: the disc)."""
+COLUMNS = (*PREVIOUS_COLUMNS, "comm_model")
 """Every row's columns, in file order."""
+LAYOUTS = (COLUMNS, PREVIOUS_COLUMNS, OLD_COLUMNS)
+"""The layouts a table may have; it is rewritten in ``COLUMNS`` before the next append."""
 STATUSES = ("ok", "error")
 
 TIMING_COLUMNS = ("wall_s", "nlp_median_ms")
@@ -161,7 +165,7 @@ class ResultsTable:
             header = next(reader, None)
             if header is None:
                 return []
-            if tuple(header) not in (COLUMNS, OLD_COLUMNS):
+            if tuple(header) not in LAYOUTS:
                 raise ScenarioError(f"{self.path}: not a sweep table of this version (columns {header[:4]}...)")
             self._clean = self._clean and tuple(header) == COLUMNS
             records = [(reader.line_num, values) for values in reader if values]
@@ -244,7 +248,7 @@ def _read_parquet(path: Path) -> list[dict[str, Any]]:
     except (pa.ArrowException, OSError) as error:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ScenarioError(f"{path}: not a readable Parquet results table ({reason})") from None
-    if tuple(table.column_names) not in (COLUMNS, OLD_COLUMNS):
+    if tuple(table.column_names) not in LAYOUTS:
         raise ScenarioError(f"{path}: not a sweep table of this version (columns {table.column_names[:4]}...)")
     schema = _parquet_schema()
     for name in table.column_names:

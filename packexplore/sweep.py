@@ -79,16 +79,22 @@ def run_task(key: RunKey, grid: Grid) -> dict[str, Any]:
     }
 
 
+def task_key(task: dict[str, Any]) -> RunKey:
+    """The key a task runs."""
+    return RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"], task.get("comm_model"))
+
+
 def task_scenario(task: dict[str, Any], base: Scenario | None = None) -> Scenario:
     """The resolved scenario of one task (``base``: its map's scenario, already loaded)."""
     from sim.scenario import load_scenario
 
-    key = RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"])
+    key = task_key(task)
     run: dict[str, Any] = {"planner": key.planner, "seed": key.seed, "coverage_target": task["coverage_target"]}
     if task.get("max_iterations") is not None:
         run["max_iterations"] = task["max_iterations"]
     base = base if base is not None else load_scenario(key.scenario)
-    return base.replace(source=str(key), pack={"count": key.robots}, comm={"range": key.rc}, map={"seed": key.seed},
+    comm: dict[str, Any] = {"range": key.rc} if key.comm_model is None else {"range": key.rc, "model": key.comm_model}
+    return base.replace(source=str(key), pack={"count": key.robots}, comm=comm, map={"seed": key.seed},
                         run=run)  # fmt: skip
 
 
@@ -105,7 +111,8 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
     tasks: dict[str, dict[str, Any]] = {}
     bases: dict[str, Scenario] = {}
     grids = list(grids)
-    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds))) for g in grids)
+    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds, g.comm_models or (None,))))
+                for g in grids)  # fmt: skip
     if count > MAX_RUNS:
         raise ScenarioError(f"sweep: {count} runs in the grid; at most {MAX_RUNS} are accepted")
     for grid in grids:
@@ -125,7 +132,7 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
 
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """Run one key; return its row. Never raises: a failure is a row with ``status = error``."""
-    key = RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"])
+    key = task_key(task)
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     row.update(asdict(key), key=str(key), max_iterations=task.get("max_iterations"),
                coverage_target=task["coverage_target"], wall_limit=task.get("wall_limit") or 0.0,
@@ -169,6 +176,7 @@ def _run(key: RunKey, task: dict[str, Any]) -> dict[str, Any]:
     row.update({f"nlp_{name}": value for name, value in data["nlp"].items()})
     row["path_length_per_robot"] = json.dumps([round(length, 3) for length in data["path_length_per_robot"]])
     row["coverage_trace"] = json.dumps(trace)
+    row["comm_model"] = data["comm_model"]["name"]  # the model run, also when the key names none
     stalls = getattr(episode.planner, "stalls", None)
     row["stalls"] = int(stalls) if stalls is not None else None
     return row

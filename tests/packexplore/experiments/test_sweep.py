@@ -189,3 +189,35 @@ def test_grid_files_and_lists_are_checked():
     assert parse_list("0-3,7", int, "--seeds") == (0, 1, 2, 3, 7)
     with pytest.raises(ScenarioError, match="--robots 'two'"):
         parse_list("two", int, "--robots")
+
+
+def test_the_comm_model_axis_runs_each_model_and_keys_the_default_as_before(tiny, tmp_path):
+    plain = _grid(tiny, planners=["pack"], robots=[2])
+    assert [str(key) for key in plain.keys()] == [f"pack|{tiny}|N2|rc35|s0"]  # no axis: the keys as before
+    grid = _grid(tiny, planners=["pack"], robots=[2], comm_models=["disc", "line-of-sight"])
+    base = f"pack|{tiny}|N2|rc35|s0"
+    assert [str(key) for key in grid.keys()] == [f"{base}|disc", f"{base}|line-of-sight"]
+    out = tmp_path / "results.csv"
+    sweep([grid, plain], out, make_executor("serial"), quiet=True)
+    rows = {row["key"]: row for row in read_results(out)}
+    assert all(row["status"] == "ok" for row in rows.values())
+    assert [rows[str(key)]["comm_model"] for key in grid.keys()] == ["disc", "line-of-sight"]
+    assert rows[f"pack|{tiny}|N2|rc35|s0"]["comm_model"] == "disc"  # the scenario's own
+    # the disc named by the axis is the scenario's default: the same run, row for row
+    named, own = rows[f"pack|{tiny}|N2|rc35|s0|disc"], rows[f"pack|{tiny}|N2|rc35|s0"]
+    assert {c: named[c] for c in DETERMINISTIC_COLUMNS if c != "key"} == {
+        c: own[c] for c in DETERMINISTIC_COLUMNS if c != "key"}
+    with pytest.raises(ScenarioError, match=r"g.toml: comm_models = \['walls'\]: expected a list of comm models"):
+        grid_from_dict({"comm_models": ["walls"]}, "g.toml")
+
+
+def test_a_table_from_before_the_comm_model_column_is_still_read(tmp_path):
+    from packexplore.results import PREVIOUS_COLUMNS
+
+    path = tmp_path / "old.csv"
+    values = {column: "" for column in PREVIOUS_COLUMNS} | {
+        "key": "a", "planner": "pack", "scenario": "s", "robots": "2", "rc": "35.0", "seed": "0", "status": "ok",
+        "iterations": "3", "coverage_final": "0.5", "connectivity_violations": "0", "wall_s": "1.0"}  # fmt: skip
+    path.write_text(",".join(PREVIOUS_COLUMNS) + "\n" + ",".join(values[c] for c in PREVIOUS_COLUMNS) + "\n")
+    rows = read_results(path)
+    assert rows[0]["key"] == "a" and rows[0]["comm_model"] is None
