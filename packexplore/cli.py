@@ -188,7 +188,9 @@ def _map(args: argparse.Namespace) -> int:
 def _picture(args: argparse.Namespace) -> int:
     import tomllib
 
-    from core.comm import COMM_MODELS, DiscModel, make_comm_model
+    import shapely
+
+    from core.comm import COMM_MODELS, DiscModel, RadioParams, make_comm_model
     from packexplore.render import render_run
     from sim.outputs import check_output, replacing
     from sim.record import read_recording
@@ -207,10 +209,15 @@ def _picture(args: argparse.Namespace) -> int:
         raise UsageError(f"packexplore: {shown}: not a readable packexplore recording ({error})") from None
     comm = config.get("comm")
     comm_range = comm.get("range") if isinstance(comm, dict) else None
-    model = comm.get("model", DiscModel.name) if isinstance(comm, dict) else None
+    model = (comm.get("monitor_model") or comm.get("model", DiscModel.name)) if isinstance(comm, dict) else None
     drawn = None  # the links are drawn only for a recording whose comm model is known
     if isinstance(comm_range, int | float) and comm_range > 0 and model in COMM_MODELS:
-        drawn = make_comm_model(model, float(comm_range))
+        assert isinstance(comm, dict)
+        radio = {key: comm[key] for key in ("exponent", "wall_loss_db", "thickness_loss_db", "threshold_db")
+                 if isinstance(comm.get(key), int | float)}  # fmt: skip
+        # the monitored model among the recorded obstacles: the links the monitor saw
+        walls = shapely.union_all([shapely.Polygon(outline) for outline in run.obstacles if len(outline) >= 3])
+        drawn = make_comm_model(model, float(comm_range), walls, RadioParams(**radio))
     with replacing(args.out) as temporary:
         render_run(run, temporary, drawn)
     print(f"wrote {args.out}")
