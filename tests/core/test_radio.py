@@ -209,3 +209,18 @@ def test_unknown_space_counts_as_wall():
     clearance = KnownClearance(free)
     first, second = np.array([[5.0, 20.0], [5.0, 20.0]]), np.array([[15.0, 20.0], [30.0, 20.0]])
     assert clearance.blocked(first, second).tolist() == [False, True]
+
+
+@settings(max_examples=60, deadline=None)
+@given(points=packs, seed=st.integers(0, 10**6))
+def test_the_planners_model_keeps_the_laws_of_every_model(points, seed):
+    free = np.random.default_rng(seed).random((SIZE, SIZE)) > 0.02
+    model = KnownSightModel.of(30.0, free)
+    positions = np.array(points, dtype=np.float64)
+    rows, cols = np.triu_indices(len(positions), k=1)
+    costs = model.pair_costs(positions)
+    assert np.all(costs >= 0) and np.array_equal(costs, model.costs(positions[rows], positions[cols]))
+    linked = model.linked(positions[rows], positions[cols])
+    assert np.array_equal(linked, model.margins(positions[rows], positions[cols]) >= 0)
+    assert np.array_equal(linked, (costs <= 30.0) & ~model.clearance.blocked(positions[rows], positions[cols]))
+    assert np.array_equal(model.links(positions), np.column_stack([rows[linked], cols[linked]]).reshape(-1, 2))
