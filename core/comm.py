@@ -25,7 +25,8 @@ knows (``planner.config.PackSpec.belief_model``). The disc ignores obstacles.
 **The wall-aware models** (issue 15), judged on the true obstacles by ``core.radio``:
 
 - ``"line-of-sight"`` (:class:`LineOfSightModel`): linked iff ``|p - q| <= R_c`` and the
-  segment pq passes through no obstacle (touching a corner is not passing through).
+  segment pq passes through no obstacle: no piece of it of positive length lies in one
+  (touching a corner is not passing through; running along a face is).
   Margin ``R_c - |p - q|`` map units when clear, ``-|p - q|`` when blocked.
 - ``"path-loss"`` (:class:`PathLossModel`): log-distance path loss with a wall
   attenuation factor, after MRESim's ``PropModel1`` and the RADAR model of Bahl and
@@ -51,7 +52,7 @@ link holds at every sample.
 
 **Adding a model** is one class and one line: subclass :class:`CostModel` (implement
 ``costs`` and ``margin_of``; override ``pair_costs`` or ``linked`` only for speed), give
-it a ``name`` and a ``margin_unit``, and add its factory to :data:`COMM_MODELS`. Then
+it a ``name``, a ``margin_unit`` and ``convex``, and add its factory to :data:`COMM_MODELS`. Then
 ``[comm] model = "<name>"`` is accepted by the scenario, and the tests in
 ``tests/core/test_comm.py`` that run over every registered model cover it.
 """
