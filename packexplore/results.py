@@ -49,8 +49,11 @@ PARAMETER_COLUMNS = ("coverage_target", "wall_limit", "scenario_hash")
 METRIC_COLUMNS = ("t90_s", "t_total_s", "path_length_90", "overlap_ratio", "coverage_std", "coverage_per_robot")
 """The field's metrics (:mod:`sim.metrics`); null in rows read from an earlier layout."""
 COLUMNS = (*KEY_COLUMNS, "status", "error", *SUMMARY_COLUMNS, "max_iterations", "stalls", "coverage_trace",
-           *PARAMETER_COLUMNS, *METRIC_COLUMNS)  # fmt: skip
+           *PARAMETER_COLUMNS, *METRIC_COLUMNS, "comm_model")  # fmt: skip
 """Every row's columns, in file order."""
+METRICS_LAYOUT = COLUMNS[:-1]
+"""The layout before rows named their comm model (issue 15): still read, ``comm_model`` then
+empty (the disc)."""
 LIST_COLUMNS = ("path_length_per_robot", "coverage_trace", "coverage_per_robot")
 STATUSES = ("ok", "error")
 
@@ -201,7 +204,7 @@ class ResultsTable:
             header = next(reader, None)
             if header is None:
                 return []
-            if tuple(header) not in (COLUMNS, *LEGACY_LAYOUTS):
+            if tuple(header) not in (COLUMNS, METRICS_LAYOUT, *LEGACY_LAYOUTS):
                 raise ScenarioError(f"{self.path}: not a sweep table of this version (columns {header[:4]}...)")
             self.current_layout = tuple(header) == COLUMNS
             self._clean = self._clean and self.current_layout
@@ -295,10 +298,10 @@ def _read_parquet(path: Path) -> tuple[list[dict[str, Any]], bool]:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ScenarioError(f"{path}: not a readable Parquet results table ({reason})") from None
     names = tuple(table.column_names)
-    if names not in (COLUMNS, *LEGACY_LAYOUTS):
+    if names not in (COLUMNS, METRICS_LAYOUT, *LEGACY_LAYOUTS):
         raise ScenarioError(f"{path}: not a sweep table of this version (columns {table.column_names[:4]}...)")
     current = names == COLUMNS
-    schema = _parquet_schema(names, lists_as_text=not current)
+    schema = _parquet_schema(names, lists_as_text=names in LEGACY_LAYOUTS)
     for name in names:
         if table.schema.field(name).type != schema.field(name).type and table.num_rows:
             raise ScenarioError(
