@@ -43,9 +43,12 @@ class RunKey:
     robots: int
     rc: float
     seed: int
+    base_speed: float | None = None
+    """``[base] speed`` of the run [map units/s]; None keeps the scenario's (the key then reads as before)."""
 
     def __str__(self) -> str:
-        return f"{self.planner}|{self.scenario}|N{self.robots}|rc{self.rc:g}|s{self.seed}"
+        base = "" if self.base_speed is None else f"|base{self.base_speed:g}"
+        return f"{self.planner}|{self.scenario}|N{self.robots}|rc{self.rc:g}|s{self.seed}{base}"
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,8 @@ class Grid:
         robots: N values.
         rc: R_c values [map units].
         seeds: run seeds (also the map seeds).
+        base_speeds: ``[base] speed`` values [map units/s], for scenarios with a ``[base]``
+            (issue #16); ``(None,)`` keeps each scenario's own.
         coverage_target: every run stops at this coverage.
         max_iterations: per-planner iteration limit; a planner not listed keeps the scenario's.
         wall_limit: a run is cut after this many wall seconds (its row says ``wall limit``);
@@ -69,6 +74,7 @@ class Grid:
     robots: tuple[int, ...] = (5,)
     rc: tuple[float, ...] = (35.0,)
     seeds: tuple[int, ...] = (0,)
+    base_speeds: tuple[float | None, ...] = (None,)
     coverage_target: float = 0.9
     max_iterations: dict[str, int] = field(default_factory=dict)
     wall_limit: float = 0.0
@@ -76,9 +82,9 @@ class Grid:
     def keys(self) -> list[RunKey]:
         """Every run, in a stable order."""
         return [
-            RunKey(planner, scenario, int(robots), float(rc), int(seed))
-            for planner, scenario, robots, rc, seed in itertools.product(
-                self.planners, self.maps, self.robots, self.rc, self.seeds
+            RunKey(planner, scenario, int(robots), float(rc), int(seed), None if speed is None else float(speed))
+            for planner, scenario, robots, rc, seed, speed in itertools.product(
+                self.planners, self.maps, self.robots, self.rc, self.seeds, self.base_speeds
             )
         ]
 
@@ -141,6 +147,12 @@ def _checked(key: str, value: Any, source: str) -> Any:
     if key == "rc":
         if not isinstance(value, list | tuple) or not value or not all(_number(v) and v > 0 for v in value):
             raise bad("a non-empty list of finite numbers > 0")
+        if len(value) > MAX_VALUES:
+            raise bad(f"at most {MAX_VALUES} values")
+        return tuple(float(v) for v in value)
+    if key == "base_speeds":
+        if not isinstance(value, list | tuple) or not value or not all(_number(v) and v >= 0 for v in value):
+            raise bad("a non-empty list of speeds >= 0")
         if len(value) > MAX_VALUES:
             raise bad(f"at most {MAX_VALUES} values")
         return tuple(float(v) for v in value)

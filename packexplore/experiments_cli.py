@@ -48,6 +48,7 @@ def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
     run.add_argument("--robots", help="N values, e.g. 2,5,7 or 2-14")
     run.add_argument("--rc", help="R_c values, e.g. 30,35,40")
     run.add_argument("--seeds", help="seeds, e.g. 0-4")
+    run.add_argument("--base-speeds", help="[base] speed values for scenarios with a base, e.g. 0,2,5,8")
     run.add_argument("--max-iterations", type=_number(int, "--max-iterations"), help="iteration limit of every planner")
     run.add_argument("--coverage-target", type=_number(float, "--coverage-target"),
                      help="stop each run at this coverage")
@@ -82,6 +83,7 @@ def _number(kind: type[NumberT], flag: str) -> Callable[[str], NumberT]:
 
 
 FLAGS = {"planners": "--planners", "maps": "--maps", "robots": "--robots", "rc": "--rc", "seeds": "--seeds",
+         "base_speeds": "--base-speeds",
          "coverage_target": "--coverage-target", "wall_limit": "--wall-limit"}  # fmt: skip
 
 
@@ -95,6 +97,7 @@ def _grids(args: argparse.Namespace) -> list[Grid]:
         "robots": parse_list(args.robots, int, "--robots") if args.robots else None,
         "rc": parse_list(args.rc, float, "--rc") if args.rc else None,
         "seeds": parse_list(args.seeds, int, "--seeds") if args.seeds else None,
+        "base_speeds": parse_list(args.base_speeds, float, "--base-speeds") if args.base_speeds else None,
         "coverage_target": args.coverage_target,
         "wall_limit": args.wall_limit,
     }

@@ -12,6 +12,8 @@ mean as ``>= mean``.
 ``fig8.png`` population: iterations to 80 % coverage vs N, per R_c (Fig. 8)
 ``fig9.png`` pack vs population, 5 robots, iterations to 80 % per R_c (Fig. 9)
 ``table.md`` the same numbers, and the frontier / fixed-base baselines
+``base_speed.png`` only with rows of a ``base_speeds`` sweep (issue #16): coverage vs
+            iteration, one line per base speed, per scenario
 =========== =================================================================
 
 One iteration is one planning round, the paper's "time step", for every planner.
@@ -233,6 +235,35 @@ def _table(rows: list[dict[str, Any]], errors: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def base_speed_of(row: dict[str, Any]) -> float | None:
+    """The ``[base] speed`` of a sweep row (its key's ``|base<v>`` part), or None."""
+    tail = str(row.get("key") or "").rpartition("|base")
+    return float(tail[2]) if tail[1] else None
+
+
+def _base_speed_curves(rows: list[dict[str, Any]], path: Path) -> None:
+    chosen = [row for row in rows if base_speed_of(row) is not None]
+    maps = _maps(chosen)
+    figure, panels = _panels(len(maps), "pack with a moving base: coverage vs iteration, one line per base speed")
+    for axes, scenario in zip(panels, maps, strict=False):
+        group = [row for row in chosen if row["scenario"] == scenario]
+        for speed in sorted({base_speed_of(row) for row in group}):  # type: ignore[type-var]
+            traces = [np.asarray(json.loads(row["coverage_trace"] or "[]"), dtype=float) * 100
+                      for row in group if base_speed_of(row) == speed]  # fmt: skip
+            longest = max(len(trace) for trace in traces)
+            padded = np.array([np.pad(trace, (0, longest - len(trace)), mode="edge") for trace in traces])
+            robots = sorted({row["robots"] for row in group})
+            axes.plot(np.arange(longest), padded.mean(axis=0), label=f"base {speed:g} map units/s")
+        axes.set_title(f"{map_label(scenario)}, N = {', '.join(map(str, robots))}", fontsize=9)
+        axes.set_xlabel("iteration (the paper's time step)")
+        axes.set_ylabel("area explored [%]")
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=DPI)
+    plt.close(figure)
+
+
 def draw_figures(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     """Write ``FIGURES`` and ``table.md`` into ``out`` from sweep ``rows``; return the paths."""
     from sim.outputs import replacing, write_text
@@ -251,6 +282,10 @@ def draw_figures(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     for path, draw in zip(paths, drawings, strict=True):
         with replacing(path) as temporary:  # each figure whole, or the previous one kept
             draw(temporary)
+    if any(base_speed_of(row) is not None for row in ok):
+        paths.append(out / "base_speed.png")
+        with replacing(paths[-1]) as temporary:
+            _base_speed_curves(ok, temporary)
     table = out / "table.md"
     write_text(table, _table(ok, len(rows) - len(ok)))
     return [*paths, table]

@@ -79,17 +79,27 @@ def run_task(key: RunKey, grid: Grid) -> dict[str, Any]:
     }
 
 
+def task_key(task: dict[str, Any]) -> RunKey:
+    """The key of one task (``run_task``'s data)."""
+    return RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"], task.get("base_speed"))
+
+
 def task_scenario(task: dict[str, Any], base: Scenario | None = None) -> Scenario:
     """The resolved scenario of one task (``base``: its map's scenario, already loaded)."""
     from sim.scenario import load_scenario
 
-    key = RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"])
+    key = task_key(task)
     run: dict[str, Any] = {"planner": key.planner, "seed": key.seed, "coverage_target": task["coverage_target"]}
     if task.get("max_iterations") is not None:
         run["max_iterations"] = task["max_iterations"]
     base = base if base is not None else load_scenario(key.scenario)
+    if key.base_speed is None:
+        return base.replace(source=str(key), pack={"count": key.robots}, comm={"range": key.rc},
+                            map={"seed": key.seed}, run=run)  # fmt: skip
+    if not base.base.present:
+        raise ScenarioError(f"{key}: base_speeds needs a scenario with a [base] route; {key.scenario} has none")
     return base.replace(source=str(key), pack={"count": key.robots}, comm={"range": key.rc}, map={"seed": key.seed},
-                        run=run)  # fmt: skip
+                        run=run, base={"speed": key.base_speed})  # fmt: skip
 
 
 def scenario_hash(scenario: Scenario) -> str:
@@ -105,7 +115,7 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
     tasks: dict[str, dict[str, Any]] = {}
     bases: dict[str, Scenario] = {}
     grids = list(grids)
-    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds))) for g in grids)
+    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds, g.base_speeds))) for g in grids)
     if count > MAX_RUNS:
         raise ScenarioError(f"sweep: {count} runs in the grid; at most {MAX_RUNS} are accepted")
     for grid in grids:
@@ -125,7 +135,7 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
 
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """Run one key; return its row. Never raises: a failure is a row with ``status = error``."""
-    key = RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"])
+    key = task_key(task)
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     row.update(asdict(key), key=str(key), max_iterations=task.get("max_iterations"),
                coverage_target=task["coverage_target"], wall_limit=task.get("wall_limit") or 0.0,

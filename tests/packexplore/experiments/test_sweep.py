@@ -189,3 +189,22 @@ def test_grid_files_and_lists_are_checked():
     assert parse_list("0-3,7", int, "--seeds") == (0, 1, 2, 3, 7)
     with pytest.raises(ScenarioError, match="--robots 'two'"):
         parse_list("two", int, "--robots")
+
+
+def test_a_base_speed_axis_gives_one_key_and_scenario_per_speed():
+    from packexplore.figures import base_speed_of
+    from packexplore.sweep import run_task, task_key, task_scenario
+
+    grid = grid_from_dict({"maps": ["convoy-sparse"], "seeds": [1], "base_speeds": [0, 2.5]})
+    keys = grid.keys()
+    assert [str(key) for key in keys] == ["pack|convoy-sparse|N5|rc35|s1|base0", "pack|convoy-sparse|N5|rc35|s1|base2.5"]
+    scenarios = [task_scenario(run_task(key, grid)) for key in keys]
+    assert [scenario.base.speed for scenario in scenarios] == [0.0, 2.5]
+    assert task_key(run_task(keys[1], grid)) == keys[1]
+    assert base_speed_of({"key": str(keys[1])}) == 2.5 and base_speed_of({"key": "pack|paper-sparse|N5|rc35|s0"}) is None
+    assert str(Grid().keys()[0]) == "pack|paper-sparse|N5|rc35|s0"  # no axis: the keys read as before
+    no_base = Grid(base_speeds=(2.0,))
+    with pytest.raises(ScenarioError, match="base_speeds needs a scenario with a \\[base\\] route"):
+        task_scenario(run_task(no_base.keys()[0], no_base))
+    with pytest.raises(ScenarioError, match="base_speeds = \\[-1\\]: expected a non-empty list of speeds >= 0"):
+        grid_from_dict({"base_speeds": [-1]})
