@@ -197,11 +197,12 @@ def test_a_base_speed_axis_gives_one_key_and_scenario_per_speed():
 
     grid = grid_from_dict({"maps": ["convoy-sparse"], "seeds": [1], "base_speeds": [0, 2.5]})
     keys = grid.keys()
-    assert [str(key) for key in keys] == ["pack|convoy-sparse|N5|rc35|s1|base0", "pack|convoy-sparse|N5|rc35|s1|base2.5"]
+    assert [str(key) for key in keys] == [f"pack|convoy-sparse|N5|rc35|s1|base{v}" for v in ("0", "2.5")]
     scenarios = [task_scenario(run_task(key, grid)) for key in keys]
     assert [scenario.base.speed for scenario in scenarios] == [0.0, 2.5]
     assert task_key(run_task(keys[1], grid)) == keys[1]
-    assert base_speed_of({"key": str(keys[1])}) == 2.5 and base_speed_of({"key": "pack|paper-sparse|N5|rc35|s0"}) is None
+    assert base_speed_of({"key": str(keys[1])}) == 2.5
+    assert base_speed_of({"key": "pack|paper-sparse|N5|rc35|s0"}) is None
     assert str(Grid().keys()[0]) == "pack|paper-sparse|N5|rc35|s0"  # no axis: the keys read as before
     no_base = Grid(base_speeds=(2.0,))
     with pytest.raises(ScenarioError, match="base_speeds needs a scenario with a \\[base\\] route"):
