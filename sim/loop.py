@@ -49,17 +49,15 @@ import logging
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.comm import make_comm_model, pair_distances
-from core.grid import cells_of
 from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
-from planner.belief import OCCUPIED, BeliefMap
+from planner.belief import BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
@@ -77,7 +75,7 @@ from sim.guard import (
     move_transit_range,
 )
 from sim.monitor import ConnectivityMonitor
-from sim.network import Network, Window, base_config
+from sim.network import Network, Window, base_config, mark_wreck
 from sim.physics import Physics
 from sim.record import Recorder
 from sim.scenario import ScenarioError
@@ -86,7 +84,7 @@ from sim.setup import Setup
 from sim.step import Progress, Step
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
-from trajopt import MotionPlan, NodeMotion, Trajectory, check_trajectory, plan_motion
+from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
 
 __all__ = ["Disturbance", "Episode", "Progress", "Step"]
 
@@ -240,7 +238,7 @@ class Episode:
         if event.kind == "robot_failure":
             assert event.robot is not None
             network.working[event.robot] = False
-            self._mark_wreck(event.robot)
+            mark_wreck(self.belief, self.physics.positions[event.robot], self.scenario.pack.radius)
         elif event.kind == "comm_range":
             assert event.range is not None
             network.comm_range = event.range
@@ -269,14 +267,6 @@ class Episode:
         self._travelled = np.append(self._travelled, 0.0)
         if self.recorder is not None:
             self.recorder.add_robot()
-
-    def _mark_wreck(self, robot: int) -> None:
-        """The failed ``robot`` is an obstacle now: the pack knows where it stood, so its footprint
-        goes into the belief as occupied (a scan never turns an occupied cell free again)."""
-        centre = self.physics.positions[robot]
-        rows, cols = cells_of(centre + disc_offsets(self.scenario.pack.radius), self.belief.cells.shape)
-        self.belief.cells[rows, cols] = OCCUPIED
-        self.belief.cells_changed()
 
     def _rebuild_ranges(self, comm_range: float) -> None:
         """R_c is now ``comm_range``: the comm models, the margins and the ranges anew."""
@@ -358,31 +348,11 @@ class Episode:
                     return False
         return True
 
-    def _full_plan(self, plan: PackPlan) -> tuple[PackPlan, NodeMotion | None]:
-        """``plan`` of the working robots as a plan of every robot (a failed one stays), and
-        the base's motion with the plan's links to it as (robot, node) pairs."""
-        alive = self.network.vertex_robots()
-        positions = self.physics.positions
-        count = len(positions)
-        external = np.asarray(plan.external_edges, dtype=np.int64).reshape(-1, 2)
-        if len(alive) != count:
-            targets, paths = positions.copy(), [point[None].copy() for point in positions]
-            targets[alive] = plan.targets
-            for index, robot in enumerate(alive):
-                paths[robot] = plan.paths[index]
-            plan = replace(plan, targets=targets, paths=paths, tree_edges=alive[plan.tree_edges])
-        if not self.network.has_base:
-            return plan, None
-        robot_side = np.where(external[:, 0] < len(alive), external[:, 0], external[:, 1])
-        node_side = np.where(external[:, 0] < len(alive), external[:, 1], external[:, 0]) - len(alive)
-        links = np.column_stack([alive[robot_side], node_side]).astype(np.int64)
-        sim_time = self.physics.steps * self.physics.dt
-        return plan, self.network.node_motion(sim_time, self.beat, links, self.ranges.transit_range, positions,
-                                              plan.targets)  # fmt: skip
-
     def _move(self, plan: PackPlan) -> MotionPlan:
         """Time ``plan``'s paths, check the trajectory and track it (or halt); return the motion."""
-        plan, nodes = self._full_plan(plan)
+        sim_time = self.physics.steps * self.physics.dt
+        plan, nodes = self.network.full_plan(plan, self.physics.positions, sim_time, self.beat,
+                                             self.ranges.transit_range)  # fmt: skip
         positions = self.physics.positions
         transit_range = move_transit_range(plan, positions, self.ranges)
         min_separation = move_min_separation(positions, self.ranges)
@@ -422,37 +392,12 @@ class Episode:
         return motion
 
     def _wait_for_corner(self, sim_time: float) -> bool:
-        """Hold the pack while the base rounds a corner of its route just ahead, if a link to
-        it holds meanwhile; True when the pack waited.
-
-        A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
-        just before a corner the moves would be too short to go anywhere. The base drives
-        straight to the corner, so the distance of each held robot to it is convex in time:
-        a robot within the transit range of the base now and at the corner is within it
-        throughout.
-        """
-        network = self.network
-        horizon = network.horizon(sim_time, self.beat)
-        if not self._base_moving(sim_time) or horizon >= CORNER_WAIT_FRACTION * self.beat:
-            return False
-        positions = self.physics.positions
-        steps = int(np.ceil(horizon / self.physics.dt - 1e-9)) + 1  # to just past the corner
-        here = network.base_at(sim_time)
-        there = network.base_at(sim_time + steps * self.physics.dt)
-        assert here is not None and there is not None
-        alive = positions[network.working]
-        limit = self.ranges.transit_range
-        keeps = (np.linalg.norm(alive - here, axis=1) <= limit) & (np.linalg.norm(alive - there, axis=1) <= limit)
-        if not keeps.any():
-            return False
-        self._execute(Trajectory(np.array([0.0, steps * self.physics.dt]), np.stack([positions, positions])))
-        return True
-
-    def _base_moving(self, sim_time: float) -> bool:
-        """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
-        clock = self.network.clock
-        return clock is not None and not clock.stopped and self.base.speed > 0 and np.isfinite(
-            self.network.horizon(sim_time, np.inf))
+        """Hold the pack while the base rounds a corner just ahead (``Network.corner_wait``)."""
+        wait = self.network.corner_wait(sim_time, self.physics.positions, self.beat, self.ranges.transit_range,
+                                        self.physics.dt, CORNER_WAIT_FRACTION)  # fmt: skip
+        if wait is not None:
+            self._execute(wait)
+        return wait is not None
 
     def _note_following(self, plan: PackPlan) -> None:
         """Say in the event log when the pack starts or stops following the base (a plan rooted at it)."""
@@ -537,7 +482,7 @@ class Episode:
             motion = self._move(plan)
             self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
-            if self._stuck >= BASE_STUCK_ROUNDS and self._base_moving(sim_time):
+            if self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time):
                 self._finish(f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
                              "(the base's route leaves the pack's reach)")  # fmt: skip
                 return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)

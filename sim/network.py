@@ -19,12 +19,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
+from core.grid import cells_of
 from core.nodes import ExternalNode
 from core.types import Point2D, Points2D
+from planner.belief import OCCUPIED, BeliefMap
+from planner.interface import PackPlan
 from sim.base import BaseClock, BaseConfig
 from sim.events import EventConfig
+from sim.guard import disc_offsets
 from sim.scenario import Scenario
-from trajopt import NodeMotion
+from trajopt import NodeMotion, Trajectory
 
 CORNER_SLACK = 1e-6
 """A schedule corner closer than this is taken as passed [s]."""
@@ -205,3 +209,65 @@ class Network:
                     window.closed = sim_time
             return False
         return self.split
+
+    def base_moving(self, sim_time: float) -> bool:
+        """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
+        clock = self.clock
+        return clock is not None and not clock.stopped and self.base.speed > 0 and bool(
+            np.isfinite(self.horizon(sim_time, np.inf)))
+
+    # ---- the run loop's view ----
+    def full_plan(
+        self, plan: PackPlan, positions: Points2D, sim_time: float, beat: float, transit_range: float
+    ) -> tuple[PackPlan, NodeMotion | None]:
+        """``plan`` of the working robots as a plan of every robot at ``positions`` (a failed one
+        stays), and the base's motion with the links to it (``node_motion``); None without a base."""
+        alive = self.vertex_robots()
+        count = len(positions)
+        external = np.asarray(plan.external_edges, dtype=np.int64).reshape(-1, 2)
+        if len(alive) != count:
+            targets, paths = np.array(positions, dtype=np.float64), [point[None].copy() for point in positions]
+            targets[alive] = plan.targets
+            for index, robot in enumerate(alive):
+                paths[robot] = plan.paths[index]
+            plan = replace(plan, targets=targets, paths=paths, tree_edges=alive[plan.tree_edges])
+        if not self.has_base:
+            return plan, None
+        robot_side = np.where(external[:, 0] < len(alive), external[:, 0], external[:, 1])
+        node_side = np.where(external[:, 0] < len(alive), external[:, 1], external[:, 0]) - len(alive)
+        links = np.column_stack([alive[robot_side], node_side]).astype(np.int64)
+        return plan, self.node_motion(sim_time, beat, links, transit_range, positions, plan.targets)
+
+    def corner_wait(
+        self, sim_time: float, positions: Points2D, beat: float, transit_range: float, dt: float, fraction: float
+    ) -> Trajectory | None:
+        """The pack held while the base rounds a corner of its route less than ``fraction`` of a
+        ``beat`` ahead, if a link to it holds meanwhile; None when there is no such corner or
+        no such link.
+
+        A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
+        just before a corner the moves would be too short to go anywhere. The base drives
+        straight to the corner, so the distance of each held robot to it is convex in time:
+        a robot within ``transit_range`` of the base now and just past the corner is within
+        it throughout.
+        """
+        horizon = self.horizon(sim_time, beat)
+        if not self.base_moving(sim_time) or horizon >= fraction * beat:
+            return None
+        steps = int(np.ceil(horizon / dt - 1e-9)) + 1  # to just past the corner
+        here, there = self.base_at(sim_time), self.base_at(sim_time + steps * dt)
+        assert here is not None and there is not None
+        alive = np.asarray(positions, dtype=np.float64)[self.working]
+        keeps = (np.linalg.norm(alive - here, axis=1) <= transit_range) & (
+            np.linalg.norm(alive - there, axis=1) <= transit_range)
+        if not keeps.any():
+            return None
+        return Trajectory(np.array([0.0, steps * dt]), np.stack([positions, positions]))
+
+
+def mark_wreck(belief: BeliefMap, centre: Point2D, radius: float) -> None:
+    """A failed robot at ``centre`` is an obstacle now: the pack knows where it stood, so its
+    footprint goes into ``belief`` as occupied (a scan never turns an occupied cell free again)."""
+    rows, cols = cells_of(np.asarray(centre) + disc_offsets(radius), belief.cells.shape)
+    belief.cells[rows, cols] = OCCUPIED
+    belief.cells_changed()
