@@ -49,6 +49,7 @@ import logging
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -84,7 +85,7 @@ from sim.setup import Setup
 from sim.step import Progress, Step
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, swath_bound
 from sim.validate import check_scenario
-from trajopt import MotionPlan, Trajectory, check_trajectory, plan_motion
+from trajopt import MotionPlan, NodeMotion, Trajectory, check_trajectory, plan_motion
 
 __all__ = ["Disturbance", "Episode", "Progress", "Step"]
 
@@ -97,7 +98,10 @@ trajopt doing its job, so INFO; a trajectory the checker rejects ("ERROR") shoul
 
 BASE_STUCK_ROUNDS = 10
 """Rounds in a row without any motion, with the base still driving, after which the link to the
-base is declared impossible (the base would otherwise leave a pack that can only hold)."""
+base is declared impossible (the base would otherwise leave a pack that can only hold). It is
+declared at once when the only motion left is shorter than a physics step and holding still
+would split the network within one: then no motion keeps the link, and the run says so
+instead of breaking it."""
 
 CORNER_WAIT_FRACTION = 0.25
 """The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
@@ -161,6 +165,7 @@ class Episode:
         self._rebuilds = 0
         self._following = False
         self._stuck = 0  # rounds in a row in which the pack could not move
+        self._base_lost = False  # no motion keeps the base: the run ends
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
@@ -362,6 +367,10 @@ class Episode:
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
             model=self.comm_model, nodes=nodes,
         )  # fmt: skip
+        if nodes is not None and nodes.moving and motion.method.startswith("fallback"):
+            escort = self._escort(positions, nodes)
+            if escort is not None:
+                motion = replace(motion, trajectory=escort, method="fallback:escort")
         self._previous_motion = motion
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
                   motion.solve_ms)  # fmt: skip
@@ -388,8 +397,39 @@ class Episode:
             why = f"max edge {verdict.max_edge:.2f}{dropped}"
             self._event(f"trajectory rejected by the checker ({why}); halting", "ERROR")
             return motion
+        if nodes is not None and nodes.moving and motion.trajectory.duration < self.physics.dt and self._losing_base():
+            self._base_lost = True  # holding would lose the base within a step: say so, do not break the link
+            return motion
         self._execute(motion.trajectory)
         return motion
+
+    def _losing_base(self) -> bool:
+        """True when the network splits within one physics step if the robots hold still."""
+        sim_time = (self.physics.steps + 1) * self.physics.dt
+        vertices = self.network.vertices(self.physics.positions, sim_time)
+        return bool(self.comm_model.margin_of(bottleneck_edge(vertices, self.comm_model.pair_costs(vertices))) < 0)
+
+    def _escort(self, positions: Points2D, nodes: NodeMotion) -> Trajectory | None:
+        """Every working robot drives with the base for a while, or None if a known obstacle is
+        in the way (or the map's edge).
+
+        The fallback of a move that cannot keep up with a moving base: every robot copies the
+        base's velocity, so every distance, robot to robot and robot to base, stays exactly
+        as it is (a prefix would leave the pack standing while the base drives off). It
+        lasts a quarter of a beat, or to the base's next corner."""
+        duration = min(nodes.horizon, self.beat / 4)
+        steps = int(np.ceil(duration / self.physics.dt - 1e-9))
+        if steps == 0:
+            return None
+        duration = steps * self.physics.dt
+        velocity = nodes.velocities[0] * self.network.working[:, None]
+        times = (np.arange(steps) + 1) * self.physics.dt
+        ahead = positions[None] + times[:, None, None] * velocity[None]  # (K, N, 2)
+        radius = self.scenario.pack.radius
+        size = (self.setup.world.width - radius, self.setup.world.height - radius)
+        if np.any(ahead < radius) or np.any(ahead > size) or self._blocked_robot(ahead) is not None:
+            return None
+        return Trajectory(np.array([0.0, duration]), np.stack([positions, positions + duration * velocity]))
 
     def _wait_for_corner(self, sim_time: float) -> bool:
         """Hold the pack while the base rounds a corner just ahead (``Network.corner_wait``)."""
@@ -482,7 +522,7 @@ class Episode:
             motion = self._move(plan)
             self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
-            if self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time):
+            if self._base_lost or (self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time)):
                 self._finish(f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
                              "(the base's route leaves the pack's reach)")  # fmt: skip
                 return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)

@@ -48,11 +48,14 @@ def _samples(path: np.ndarray, step: float = 0.5) -> np.ndarray:
 
 
 def check_contract(
-    name: str, plan: PackPlan, positions: np.ndarray, belief: BeliefMap, others: np.ndarray
-) -> None:
+    name: str, plan: PackPlan, positions: np.ndarray, belief: BeliefMap, others: np.ndarray,
+    others_now: np.ndarray | None = None,
+) -> None:  # fmt: skip
     """What every planner promises about one plan from ``positions`` on ``belief``.
 
-    ``others``: ``(K, 2)`` the network's nodes outside the pack (a base station) [map units].
+    ``others``: ``(K, 2)`` the network's nodes outside the pack (a base station) where they
+    are when the robots reach their targets; ``others_now``: where they are now, if they
+    move (a base on its schedule) [map units].
     """
     count = len(positions)
     assert plan.mode in MODES
@@ -91,7 +94,8 @@ def check_contract(
         assert connected_components(graph, directed=False)[0] == 1
         assert 0 < plan.link_range <= SPEC.comm_range
         # a node stands where it is given: its links are measured from there, now and at the targets
-        at_targets, at_start = np.vstack([plan.targets, others]), np.vstack([positions, others])
+        now = others if others_now is None else others_now
+        at_targets, at_start = np.vstack([plan.targets, others]), np.vstack([positions, now])
         assert np.all(edge_lengths(at_targets, network) <= plan.link_range + TOLERANCE)
         assert np.all(edge_lengths(at_start, network) <= SPEC.comm_range + TOLERANCE)
     # ---- the debug fields: one entry per candidate, or not reported ----
@@ -164,3 +168,35 @@ def test_a_moving_node_is_refused_by_name_by_planners_that_keep_fixed_nodes_only
     planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(0))
     with pytest.raises(ValueError, match="'truck' moves"):
         planner.plan(BeliefMap.empty(100, 100), np.array([[20.0, 20.0]]), (truck,))
+
+
+@pytest.mark.parametrize("name", sorted(FOLLOWS_SCHEDULES - set(OWN_NODES)))  # fixed-base in a run: the pack's
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10**6), count=st.integers(1, 5), speed=st.floats(0.5, 5.0), horizon=st.floats(0.5, 4.0))
+def test_every_plan_keeps_a_moving_node_in_its_tree_where_it_will_be(
+    name: str, seed: int, count: int, speed: float, horizon: float
+) -> None:
+    """A base on a schedule (issue #16): every plan's tree spans the pack and the base with
+    each link to it within the link range of where the base will be at the horizon, and
+    the pack keeps the contract toward that point (it is the round's node target). The base
+    drives at most 20 map units a round, which one move of a robot always covers; a base
+    that outruns the pack is the run loop's to end ("the link to the base is impossible")."""
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, 160, 160, 6, size=30)
+    vertices = pack_positions(rng, occupied, count + 1, Ranges.of(CONFIG, SPEC).link_range)
+    assume(vertices is not None)
+    positions, station = vertices[:-1], vertices[-1]
+    heading = rng.uniform(0, 2 * np.pi)
+    far = station + 200.0 * np.array([np.cos(heading), np.sin(heading)])
+    road = Waypoints([tuple(station), tuple(far)], speed=speed)
+    belief = known_belief(occupied, rng.random(occupied.shape) < 0.5)
+    planner = make_planner(name, CONFIG, SPEC, np.random.default_rng(seed))
+    time = 0.0
+    for _ in range(3):
+        belief.apply_scan(grid_scan(occupied, positions, SPEC.sensing_range))
+        base = ExternalNode("base", road, time=time, horizon=horizon)
+        plan = planner.plan(belief, positions, (base,))
+        own = OWN_NODES[name](planner) if name in OWN_NODES else np.empty((0, 2))
+        check_contract(name, plan, positions, belief, np.vstack([own, base.planned_position]),
+                       np.vstack([own, base.position]))  # fmt: skip
+        positions, time = plan.targets.copy(), time + horizon
