@@ -229,3 +229,13 @@ def test_a_robot_joins_where_the_event_says_and_the_pack_takes_it_in():
     assert summary.connectivity_violations == 0
     assert [event["time_to_reconnect_s"] is not None for event in summary.events] == [True, True]
     assert not episode.network.working[3]
+
+
+@pytest.mark.slow
+def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks():
+    # convoy-sparse at 8 map units/s: the pack escorts the base along the road, until
+    # obstacles on the way north leave no motion that keeps the link
+    scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 120})
+    summary = Episode(prepare(scenario)).run()
+    assert summary.connectivity_violations == 0
+    assert summary.termination.startswith("the link to the base is impossible"), summary.termination
