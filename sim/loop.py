@@ -367,7 +367,8 @@ class Episode:
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
             model=self.comm_model, nodes=nodes,
         )  # fmt: skip
-        if nodes is not None and nodes.moving and motion.method.startswith("fallback"):
+        short = motion.trajectory.duration < self.beat / 4  # a fallback that leaves the pack standing
+        if nodes is not None and nodes.moving and motion.method.startswith("fallback") and short:
             escort = self._escort(positions, nodes)
             if escort is not None:
                 motion = replace(motion, trajectory=escort, method="fallback:escort")
@@ -413,9 +414,10 @@ class Episode:
         """Every working robot drives with the base for a while, or None if a known obstacle is
         in the way (or the map's edge).
 
-        The fallback of a move that cannot keep up with a moving base: every robot copies the
-        base's velocity, so every distance, robot to robot and robot to base, stays exactly
-        as it is (a prefix would leave the pack standing while the base drives off). It
+        The fallback of a move that cannot keep up with a moving base, when trajopt's own
+        fallback would move the pack for less than this: every robot copies the base's
+        velocity, so every distance, robot to robot and robot to base, stays exactly as it
+        is (the short prefix would leave the pack standing while the base drives off). It
         lasts a quarter of a beat, or to the base's next corner."""
         duration = min(nodes.horizon, self.beat / 4)
         steps = int(np.ceil(duration / self.physics.dt - 1e-9))
