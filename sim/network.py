@@ -167,22 +167,30 @@ class Network:
         transit_range: float, targets: Points2D,
     ) -> npt.NDArray[np.int64]:  # fmt: skip
         """The (robot, base) links trajopt holds: links that hold *now*, so that with the
-        pack's own tree (real links too) they span the network at the start.
+        pack's own tree they span the network at the start, and so at every instant.
 
-        The plan placed the base where it will be at the horizon, so its tree link may be to
-        a robot out of reach now. Held instead: every working robot within ``transit_range``
-        of the base now whose target is within it of the base at the horizon (they can keep
-        the link throughout); if there is none, the plan's own robot if it is within reach
-        now, else every robot within reach now (a move that cannot keep one of them is cut
-        short by trajopt, before the link breaks); and with none within reach (tracking
-        error), the nearest robot, held as long as it is.
+        **Why the network stays connected.** The plan's robot links are links of the graph
+        of where the robots are now (``planner.graph.spanning_tree``), and so are its links
+        to the base: the pack planner's round has the base where it is now and only its
+        *target* where it will be (``planner.round.Round.node_targets``). Together they
+        span the robots and the base; trajopt holds every one of them within the transit
+        range at every instant of the move (``trajopt.NodeMotion``), so the network is
+        connected throughout. These are the links held whenever each is within R_c now.
+        Otherwise (a plan given from outside): every working robot within
+        ``transit_range`` of the base now whose target is within it of the base at the
+        horizon; if none, the plan's robot if within reach now, else every robot within
+        reach now (trajopt cuts a move short before one of them breaks); with none within
+        reach, the nearest, held as long as it is.
         """
         working = self.vertex_robots()
+        planned = planned.reshape(-1, 2)[:, 0]
+        if len(planned) and np.all(np.linalg.norm(np.asarray(positions)[planned] - here, axis=1) <= self.comm_range):
+            return np.column_stack([planned, np.zeros(len(planned), dtype=np.int64)]).astype(np.int64)
         start = np.linalg.norm(np.asarray(positions)[working] - here, axis=1)
         end = np.linalg.norm(np.asarray(targets)[working] - there, axis=1)
         near = working[start <= transit_range]
         keepers = working[(start <= transit_range) & (end <= transit_range)]
-        own = [robot for robot in planned.reshape(-1, 2)[:, 0].tolist() if robot in near]
+        own = [robot for robot in planned.tolist() if robot in near]
         chosen = keepers if len(keepers) else (np.array(own) if own else near)
         if len(chosen) == 0:
             chosen = working[np.argmin(start)][None]
