@@ -38,9 +38,12 @@ the next iteration. :meth:`Episode.run` is ``reset`` followed by ``step`` until 
 **The network** (``sim/network.py``, issue #16): the monitor checks the working robots
 and the base; the planner is handed the base as an external node on its schedule, and
 trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
-so the pack plus the base is connected at every physics step. Scripted events
-(``sim/events.py``) fire between physics steps; a split they cause is counted apart
-(``sim/faults.py``).
+so the pack plus the base is connected at every physics step (the argument:
+``Network._base_links``). A halt costs one step in which the base drives on, so the
+margins also cover ``2 * base speed * dt``. When a move cannot keep up, the pack escorts
+the base (``_escort``: every distance kept); when no motion keeps the link, the run ends
+with that reason before it breaks. Scripted events (``sim/events.py``) fire between
+physics steps; a split they cause is counted apart (``disconnected_by_event_steps``).
 """
 
 from __future__ import annotations
