@@ -64,8 +64,9 @@ class EventConfig:
 
     def __post_init__(self) -> None:
         require(self.kind in EVENT_KINDS, "kind", self.kind, f"one of {', '.join(EVENT_KINDS)}")
-        require((self.at is None) != (self.at_iteration is None), "at", self.at,
-                "exactly one of at (seconds) and at_iteration")  # fmt: skip
+        if (self.at is None) == (self.at_iteration is None):
+            raise ValueError(f"at={self.at!r}, at_iteration={self.at_iteration!r}: expected exactly one of them "
+                             "(at: sim seconds; at_iteration: a planning round)")  # fmt: skip
         require(self.at is None or 0 <= self.at <= MAX_LENGTH, "at", self.at, f"seconds in [0, {MAX_LENGTH:g}]")
         require(self.at_iteration is None or 0 <= self.at_iteration <= MAX_ITERATIONS, "at_iteration",
                 self.at_iteration, f"an integer from 0 to {MAX_ITERATIONS}")  # fmt: skip
