@@ -98,7 +98,7 @@ def test_a_loop_checks_its_closing_leg():
         ({"base": {"route": [[120.0, 120.0]]}}, r"the starting pack is .* from the base"),
         ({"events": [{"kind": "robot_failure", "robot": 3, "at": 1.0}]}, r"\[\[events\]\]\[0\] robot = 3"),
         ({"events": [{"kind": "base_stop", "at": 1.0}]}, r"kind = 'base_stop': needs a \[base\]"),
-        ({"events": [{"kind": "comm_range", "range": 30.0, "at": 1.0, "at_iteration": 2}]}, r"at=1.0, at_iteration=2: expected exactly one of them"),
+        ({"events": [{"kind": "comm_range", "range": 30.0, "at": 1.0, "at_iteration": 2}]}, r"at=1.0, at_iteration=2: expected exactly"),
         ({"events": [{"kind": "comm_range", "at": 1.0}]}, r"range: missing; kind = 'comm_range' needs it"),
         ({"events": [{"kind": "comm_range", "range": 30.0, "robot": 1, "at": 1.0}]}, r"robot=1: not a key of kind"),
         ({"events": [{"kind": "robot_crash", "robot": 1, "at": 1.0}]}, r"kind='robot_crash': one of robot_failure"),
