@@ -528,8 +528,8 @@ class Episode:
             self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
             if self._base_lost or (self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time)):
-                self._finish(f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
-                             "(the base's route leaves the pack's reach)")  # fmt: skip
+                self._finish(f"the pack cannot keep up with the base: no motion found that keeps the link after "
+                             f"t = {sim_time:.1f} s")  # fmt: skip
                 return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)
             return self._observe(plan, motion)
         except KeyboardInterrupt:

@@ -30,7 +30,7 @@ Fields (``packexplore run --summary PATH.json``; sweeps write one row of these):
 ``termination``                 ``coverage target reached`` | ``no reachable frontier`` (none is
                                 reachable by a robot's footprint) | ``every reachable frontier
                                 failed`` | ``max iterations`` | ``interrupted`` | ``recording failed``
-                                | ``the link to the base is impossible: ...`` (a ``[base]`` the pack
+                                | ``the pack cannot keep up with the base: ...`` (a ``[base]`` the pack
                                 cannot keep up with; the run ends before the link breaks)
 =============================== ==============================================================
 

@@ -180,7 +180,7 @@ def test_every_plan_keeps_a_moving_node_in_its_tree_where_it_will_be(
     each link to it within the link range of where the base will be at the horizon, and
     the pack keeps the contract toward that point (it is the round's node target). The base
     drives at most 20 map units a round, which one move of a robot always covers; a base
-    that outruns the pack is the run loop's to end ("the link to the base is impossible")."""
+    that outruns the pack is the run loop's to end ("the pack cannot keep up with the base")."""
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
     vertices = pack_positions(rng, occupied, count + 1, Ranges.of(CONFIG, SPEC).link_range)

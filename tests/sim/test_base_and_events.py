@@ -239,4 +239,4 @@ def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks()
     scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 120})
     summary = Episode(prepare(scenario)).run()
     assert summary.connectivity_violations == 0
-    assert summary.termination.startswith("the link to the base is impossible"), summary.termination
+    assert summary.termination.startswith("the pack cannot keep up with the base"), summary.termination
