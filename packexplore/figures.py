@@ -244,7 +244,7 @@ def base_speed_of(row: dict[str, Any]) -> float | None:
 def _base_speed_curves(rows: list[dict[str, Any]], path: Path) -> None:
     chosen = [row for row in rows if base_speed_of(row) is not None]
     maps = _maps(chosen)
-    figure, panels = _panels(len(maps), "pack with a moving base: coverage vs iteration, one line per base speed")
+    figure, panels = _panels(len(maps), "pack with a moving base: coverage per base speed")
     for axes, scenario in zip(panels, maps, strict=False):
         group = [row for row in chosen if row["scenario"] == scenario]
         for speed in sorted({base_speed_of(row) for row in group}):  # type: ignore[type-var]

@@ -160,7 +160,9 @@ class Network:
                                  if np.isfinite(horizon) else here, transit_range, targets)  # fmt: skip
         at_start = np.linalg.norm(np.asarray(positions)[edges[:, 0]] - here, axis=1).max(initial=0.0)
         limit = max(transit_range, float(at_start) + 1e-6)
-        return NodeMotion(here[None], velocity[None], edges, float(horizon), limit)
+        # a moving base: a move lasts a quarter beat at least, so the pack's clock keeps pace with it
+        least = min(float(horizon), beat / 4) if np.any(velocity != 0) else 0.0
+        return NodeMotion(here[None], velocity[None], edges, float(horizon), limit, least)
 
     def _base_links(
         self, planned: npt.NDArray[np.int64], positions: Points2D, here: Point2D, there: Point2D,

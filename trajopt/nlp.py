@@ -132,15 +132,15 @@ def _build(robots: int, intervals: int, edges: int, slots: int, node_edges: int 
         node_robot = ca.SX.sym("node_robot", node_edges, robots)  # one 1 per row: the link's robot
         origin_x, origin_y = ca.SX.sym("origin_x", node_edges), ca.SX.sym("origin_y", node_edges)
         velocity_x, velocity_y = ca.SX.sym("velocity_x", node_edges), ca.SX.sym("velocity_y", node_edges)
-        horizon, node_range = ca.SX.sym("horizon"), ca.SX.sym("node_range")
-        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon, node_range]
+        horizon, node_range, least = ca.SX.sym("horizon"), ca.SX.sym("node_range"), ca.SX.sym("min_duration")
+        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon, node_range, least]
         knot_time = ca.cumsum(duration).T  # (1, M): t_1 ... t_M
         # every tree link to a node stays within range at every knot, the last one too
         link_x = ca.mtimes(node_robot, position_x)[:, 1:] - ca.repmat(origin_x, 1, intervals) - velocity_x @ knot_time
         link_y = ca.mtimes(node_robot, position_y)[:, 1:] - ca.repmat(origin_y, 1, intervals) - velocity_y @ knot_time
         constraints += [ca.vec(node_range**2 - link_x**2 - link_y**2)]
-        # the move ends before the node's next corner
-        constraints += [horizon - ca.sum1(duration)]
+        # the move ends before the node's next corner, and keeps pace with it
+        constraints += [horizon - ca.sum1(duration), ca.sum1(duration) - least]
     g = ca.vertcat(*constraints)
     return Problem(
         x=ca.vertcat(ca.vec(progress), duration, ca.vec(normal_x), ca.vec(normal_y)),
@@ -165,10 +165,15 @@ def knots_of(robots: int, intervals: int) -> slice:
     return slice(start, start + intervals)
 
 
-def _fit_horizon(durations: np.ndarray, horizon: float) -> np.ndarray:
-    """Durations scaled down to sum to at most ``horizon`` (a start point, not a solution)."""
+def _fit_horizon(durations: np.ndarray, horizon: float, least: float = 0.0) -> np.ndarray:
+    """Durations scaled to sum to between ``least`` and ``horizon`` (a start point, not a solution)."""
     total = float(durations.sum())
-    return durations * (horizon / total) if np.isfinite(horizon) and total > horizon > 0 else durations
+    if np.isfinite(horizon) and total > horizon > 0:
+        return durations * (horizon / total)
+    goal = min(least, horizon)
+    if goal > 0 and total < goal:
+        return durations * (goal / total) if total > 0 else np.full(len(durations), goal / len(durations))
+    return durations
 
 
 def grid_trajectory(grid: KnotGrid, progress: np.ndarray, durations: np.ndarray, paths: list[Points2D]) -> Trajectory:
@@ -290,11 +295,13 @@ def _solve_once(
         origins, velocities = nodes.origins[links[:, 1]], nodes.velocities[links[:, 1]]
         parameters = np.concatenate([
             parameters, node_robot.ravel(order="F"), origins[:, 0], origins[:, 1], velocities[:, 0], velocities[:, 1],
-            [min(nodes.horizon, HORIZON_CAP), nodes.limit(transit_range) - NLP_SLACK],
+            [min(nodes.horizon, HORIZON_CAP), nodes.limit(transit_range) - NLP_SLACK,
+             min(nodes.min_duration, nodes.horizon)],
         ])
         builder, shape = _joint_node_problem, (*shape, len(links))
         # start no later than the horizon allows
-        x0[knots_of(robots, intervals)] = _fit_horizon(x0[knots_of(robots, intervals)], nodes.horizon)
+        x0[knots_of(robots, intervals)] = _fit_horizon(x0[knots_of(robots, intervals)], nodes.horizon,
+                                                       nodes.min_duration)  # fmt: skip
     solution = solve(
         builder, shape, x0=x0, parameters=parameters,
         lower_x=lower_x, upper_x=upper_x, max_iterations=max_iterations, warm_start=warm_start,

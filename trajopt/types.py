@@ -149,6 +149,9 @@ class NodeMotion:
     edges: npt.NDArray[np.int64]
     horizon: float = float("inf")
     transit_range: float | None = None
+    min_duration: float = 0.0
+    """The joint NLP's move lasts at least this long [s] (at most ``horizon``): a pack that
+    keeps pace with a moving node, instead of a quick hop and a wait for it."""
 
     def limit(self, transit_range: float) -> float:
         """The longest a robot-node link may get in a move whose tree links keep ``transit_range``."""
