@@ -51,6 +51,7 @@ def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
     run.add_argument("--rc", help="R_c values, e.g. 30,35,40")
     run.add_argument("--seeds", help="seeds, e.g. 0-4")
     run.add_argument("--comm-models", help="[comm] model values, e.g. disc,line-of-sight (default: each scenario's)")
+    run.add_argument("--base-speeds", help="[base] speed values for scenarios with a base, e.g. 0,2,5,8")
     run.add_argument("--max-iterations", type=_number(int, "--max-iterations"), help="iteration limit of every planner")
     run.add_argument("--coverage-target", type=_number(float, "--coverage-target"),
                      help="stop each run at this coverage")
@@ -87,7 +88,7 @@ def _number(kind: type[NumberT], flag: str) -> Callable[[str], NumberT]:
 
 
 FLAGS = {"planners": "--planners", "maps": "--maps", "robots": "--robots", "rc": "--rc", "seeds": "--seeds",
-         "comm_models": "--comm-models", "coverage_target": "--coverage-target",
+         "comm_models": "--comm-models", "base_speeds": "--base-speeds", "coverage_target": "--coverage-target",
          "wall_limit": "--wall-limit"}  # fmt: skip
 
 
@@ -102,6 +103,7 @@ def _grids(args: argparse.Namespace) -> list[Grid]:
         "rc": parse_list(args.rc, float, "--rc") if args.rc else None,
         "seeds": parse_list(args.seeds, int, "--seeds") if args.seeds else None,
         "comm_models": parse_list(args.comm_models, str, "--comm-models") if args.comm_models else None,
+        "base_speeds": parse_list(args.base_speeds, float, "--base-speeds") if args.base_speeds else None,
         "coverage_target": args.coverage_target,
         "wall_limit": args.wall_limit,
     }

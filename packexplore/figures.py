@@ -6,20 +6,7 @@ counts with its last iteration (a lower bound), the point is an open marker, its
 stops at the iteration cap, and the table writes the mean as ``>= mean``. Figures are
 300 dpi, in the format asked for (PNG by default).
 
-=============== =================================================================
-``fig5``        pack: iterations to 90 % coverage vs N, one line per R_c (paper Fig. 5)
-``fig6``        pack, R_c 35: coverage vs normalised time, N = 2, 5, 7, 10, 14 (Fig. 6);
-                normalised time = iteration / the run's last iteration
-``fig8``        population: coverage when its runs ended vs N, per R_c. The paper's Fig. 8
-                counts iterations to 80 %, which almost none of our runs reach before the cap,
-                so the coverage they did reach is drawn instead of a cap posing as a count
-``fig9``        pack vs population, 5 robots: the fraction of runs at 80 % by each iteration
-                (Kaplan-Meier; a run cut at the cap counts as "not yet"), per R_c (Fig. 9)
-``metrics``     pack: T_90 [s] and the overlap ratio vs N, per R_c (``sim/metrics.py``);
-                rows of an earlier layout lack them, and the panel says so
-``table.md``    the same numbers, and the frontier / fixed-base baselines
-=============== =================================================================
-
+=============== ==========================================================
 One iteration is one planning round, the paper's "time step", for every planner.
 """
 
@@ -332,6 +319,33 @@ def _metrics(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
     save(figure, path, fmt)
 
 
+def base_speed_of(row: dict[str, Any]) -> float | None:
+    """The ``[base] speed`` of a sweep row (its key's ``|base<v>`` part), or None."""
+    tail = str(row.get("key") or "").rpartition("|base")
+    return float(tail[2]) if tail[1] else None
+
+
+def _base_speed_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
+    chosen = [row for row in rows if base_speed_of(row) is not None]
+    maps = _maps(chosen)
+    figure, panels = _panels(len(maps), "pack with a moving base: coverage per base speed")
+    for axes, scenario in zip(panels[0], maps, strict=False):
+        group = [row for row in chosen if row["scenario"] == scenario]
+        for speed in sorted({base_speed_of(row) for row in group}):  # type: ignore[type-var]
+            traces = [np.asarray(row["coverage_trace"] or [], dtype=float) * 100
+                      for row in group if base_speed_of(row) == speed]  # fmt: skip
+            longest = max(len(trace) for trace in traces)
+            padded = np.array([np.pad(trace, (0, longest - len(trace)), mode="edge") for trace in traces])
+            robots = sorted({row["robots"] for row in group})
+            axes.plot(np.arange(longest), padded.mean(axis=0), label=f"base {speed:g} map units/s")
+        axes.set_title(f"{map_label(scenario)}, N = {', '.join(map(str, robots))}", fontsize=9)
+        axes.set_xlabel("iteration (the paper's time step)")
+        axes.set_ylabel("area explored [%]")
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+    save(figure, path, fmt)
+
+
 def draw_figures(rows: list[dict[str, Any]], out: Path, fmt: str = "png") -> list[Path]:
     """Write ``FIGURES`` (as ``fmt``: png, pdf or svg) and ``table.md`` into ``out`` from sweep ``rows``."""
     from sim.outputs import replacing, write_text
@@ -351,6 +365,10 @@ def draw_figures(rows: list[dict[str, Any]], out: Path, fmt: str = "png") -> lis
     for path, draw in zip(paths, drawings, strict=True):
         with replacing(path) as temporary:  # each figure whole, or the previous one kept
             draw(temporary)
+    if any(base_speed_of(row) is not None for row in ok):
+        paths.append(out / f"base_speed.{fmt}")
+        with replacing(paths[-1]) as temporary:
+            _base_speed_curves(ok, temporary, fmt)
     table = out / "table.md"
     from packexplore.figures_table import markdown_table
 

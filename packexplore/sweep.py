@@ -84,7 +84,8 @@ def run_task(key: RunKey, grid: Grid) -> dict[str, Any]:
 
 def task_key(task: dict[str, Any]) -> RunKey:
     """The key a task runs."""
-    return RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"], task.get("comm_model"))
+    return RunKey(task["planner"], task["scenario"], task["robots"], task["rc"], task["seed"], task.get("comm_model"),
+                  task.get("base_speed"))  # fmt: skip
 
 
 def task_scenario(task: dict[str, Any], base: Scenario | None = None) -> Scenario:
@@ -97,8 +98,13 @@ def task_scenario(task: dict[str, Any], base: Scenario | None = None) -> Scenari
         run["max_iterations"] = task["max_iterations"]
     base = base if base is not None else load_scenario(key.scenario)
     comm: dict[str, Any] = {"range": key.rc} if key.comm_model is None else {"range": key.rc, "model": key.comm_model}
+    if key.base_speed is None:
+        return base.replace(source=str(key), pack={"count": key.robots}, comm=comm, map={"seed": key.seed},
+                            run=run)  # fmt: skip
+    if not base.base.present:
+        raise ScenarioError(f"{key}: base_speeds needs a scenario with a [base] route; {key.scenario} has none")
     return base.replace(source=str(key), pack={"count": key.robots}, comm=comm, map={"seed": key.seed},
-                        run=run)  # fmt: skip
+                        run=run, base={"speed": key.base_speed})  # fmt: skip
 
 
 def scenario_hash(scenario: Scenario) -> str:
@@ -114,8 +120,8 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
     tasks: dict[str, dict[str, Any]] = {}
     bases: dict[str, Scenario] = {}
     grids = list(grids)
-    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds, g.comm_models or (None,))))
-                for g in grids)  # fmt: skip
+    count = sum(math.prod(map(len, (g.planners, g.maps, g.robots, g.rc, g.seeds, g.comm_models or (None,),
+                                    g.base_speeds))) for g in grids)  # fmt: skip
     if count > MAX_RUNS:
         raise ScenarioError(f"sweep: {count} runs in the grid; at most {MAX_RUNS} are accepted")
     for grid in grids:

@@ -38,9 +38,12 @@ the next iteration. :meth:`Episode.run` is ``reset`` followed by ``step`` until 
 **The network** (``sim/network.py``, issue #16): the monitor checks the working robots
 and the base; the planner is handed the base as an external node on its schedule, and
 trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
-so the pack plus the base is connected at every physics step. Scripted events
-(``sim/events.py``) fire between physics steps; a split they cause is counted apart
-(``sim/faults.py``).
+so the pack plus the base is connected at every physics step (the argument:
+``Network._base_links``). A halt costs one step in which the base drives on, so the
+margins also cover ``2 * base speed * dt``. When a move cannot keep up, the pack escorts
+the base (``_escort``: every distance kept); when no motion keeps the link, the run ends
+with that reason before it breaks. Scripted events (``sim/events.py``) fire between
+physics steps; a split they cause is counted apart (``disconnected_by_event_steps``).
 """
 
 from __future__ import annotations
@@ -55,11 +58,10 @@ import numpy as np
 
 import planner.baselines  # noqa: F401  (registers population, frontier, fixed-base)
 from core.comm import make_comm_model, pair_distances
-from core.grid import cells_of
 from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
-from planner.belief import OCCUPIED, BeliefMap
+from planner.belief import BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
 from sim import interrupt
@@ -78,7 +80,7 @@ from sim.guard import (
 )
 from sim.metrics import ExplorationMetrics
 from sim.monitor import ConnectivityMonitor
-from sim.network import Network, Window, base_config
+from sim.network import Network, Window, base_config, mark_wreck
 from sim.physics import Physics
 from sim.record import Recorder
 from sim.scenario import ScenarioError
@@ -100,7 +102,10 @@ trajopt doing its job, so INFO; a trajectory the checker rejects ("ERROR") shoul
 
 BASE_STUCK_ROUNDS = 10
 """Rounds in a row without any motion, with the base still driving, after which the link to the
-base is declared impossible (the base would otherwise leave a pack that can only hold)."""
+base is declared impossible (the base would otherwise leave a pack that can only hold). It is
+declared at once when the only motion left is shorter than a physics step and holding still
+would split the network within one: then no motion keeps the link, and the run says so
+instead of breaking it."""
 
 CORNER_WAIT_FRACTION = 0.25
 """The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
@@ -166,6 +171,7 @@ class Episode:
         self._rebuilds = 0
         self._following = False
         self._stuck = 0  # rounds in a row in which the pack could not move
+        self._base_lost = False  # no motion keeps the base: the run ends
         self.lidar = Lidar(self.physics.space, scenario.sensing.range, scenario.sensing.ray_count)
         self.belief = BeliefMap.empty(setup.world.width, setup.world.height)
         self.coverage = Coverage(setup.world, setup.starts)
@@ -249,7 +255,7 @@ class Episode:
         if event.kind == "robot_failure":
             assert event.robot is not None
             network.working[event.robot] = False
-            self._mark_wreck(event.robot)
+            mark_wreck(self.belief, self.physics.positions[event.robot], self.scenario.pack.radius)
         elif event.kind == "comm_range":
             assert event.range is not None
             network.comm_range = event.range
@@ -279,14 +285,6 @@ class Episode:
         self.metrics.add_robot()
         if self.recorder is not None:
             self.recorder.add_robot()
-
-    def _mark_wreck(self, robot: int) -> None:
-        """The failed ``robot`` is an obstacle now: the pack knows where it stood, so its footprint
-        goes into the belief as occupied (a scan never turns an occupied cell free again)."""
-        centre = self.physics.positions[robot]
-        rows, cols = cells_of(centre + disc_offsets(self.scenario.pack.radius), self.belief.cells.shape)
-        self.belief.cells[rows, cols] = OCCUPIED
-        self.belief.cells_changed()
 
     def _rebuild_ranges(self, comm_range: float) -> None:
         """R_c is now ``comm_range``: the comm models, the margins and the ranges anew."""
@@ -370,31 +368,11 @@ class Episode:
                     return False
         return True
 
-    def _full_plan(self, plan: PackPlan) -> tuple[PackPlan, NodeMotion | None]:
-        """``plan`` of the working robots as a plan of every robot (a failed one stays), and
-        the base's motion with the plan's links to it as (robot, node) pairs."""
-        alive = self.network.vertex_robots()
-        positions = self.physics.positions
-        count = len(positions)
-        external = np.asarray(plan.external_edges, dtype=np.int64).reshape(-1, 2)
-        if len(alive) != count:
-            targets, paths = positions.copy(), [point[None].copy() for point in positions]
-            targets[alive] = plan.targets
-            for index, robot in enumerate(alive):
-                paths[robot] = plan.paths[index]
-            plan = replace(plan, targets=targets, paths=paths, tree_edges=alive[plan.tree_edges])
-        if not self.network.has_base:
-            return plan, None
-        robot_side = np.where(external[:, 0] < len(alive), external[:, 0], external[:, 1])
-        node_side = np.where(external[:, 0] < len(alive), external[:, 1], external[:, 0]) - len(alive)
-        links = np.column_stack([alive[robot_side], node_side]).astype(np.int64)
-        sim_time = self.physics.steps * self.physics.dt
-        return plan, self.network.node_motion(sim_time, self.beat, links, self.ranges.transit_range, positions,
-                                              plan.targets)  # fmt: skip
-
     def _move(self, plan: PackPlan) -> MotionPlan:
         """Time ``plan``'s paths, check the trajectory and track it (or halt); return the motion."""
-        plan, nodes = self._full_plan(plan)
+        sim_time = self.physics.steps * self.physics.dt
+        plan, nodes = self.network.full_plan(plan, self.physics.positions, sim_time, self.beat,
+                                             self.ranges.transit_range)  # fmt: skip
         positions = self.physics.positions
         transit_range = move_transit_range(plan, positions, self.ranges)
         min_separation = move_min_separation(positions, self.ranges)
@@ -406,6 +384,11 @@ class Episode:
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
             model=model, nodes=nodes,
         )  # fmt: skip
+        short = motion.trajectory.duration < self.beat / 4  # a fallback that leaves the pack standing
+        if nodes is not None and nodes.moving and motion.method.startswith("fallback") and short:
+            escort = self._escort(positions, nodes)
+            if escort is not None:
+                motion = replace(motion, trajectory=escort, method="fallback:escort")
         self._previous_motion = motion
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
                   motion.solve_ms)  # fmt: skip
@@ -432,41 +415,48 @@ class Episode:
             why = f"max edge {verdict.max_edge:.2f}{dropped}"
             self._event(f"trajectory rejected by the checker ({why}); halting", "ERROR")
             return motion
+        if nodes is not None and nodes.moving and motion.trajectory.duration < self.physics.dt and self._losing_base():
+            self._base_lost = True  # holding would lose the base within a step: say so, do not break the link
+            return motion
         self._execute(motion.trajectory)
         return motion
 
+    def _losing_base(self) -> bool:
+        """True when the network splits within one physics step if the robots hold still."""
+        sim_time = (self.physics.steps + 1) * self.physics.dt
+        vertices = self.network.vertices(self.physics.positions, sim_time)
+        return bool(self.comm_model.margin_of(bottleneck_edge(vertices, self.comm_model.pair_costs(vertices))) < 0)
+
+    def _escort(self, positions: Points2D, nodes: NodeMotion) -> Trajectory | None:
+        """Every working robot drives with the base for a while, or None if a known obstacle is
+        in the way (or the map's edge).
+
+        The fallback of a move that cannot keep up with a moving base, when trajopt's own
+        fallback would move the pack for less than this: every robot copies the base's
+        velocity, so every distance, robot to robot and robot to base, stays exactly as it
+        is (the short prefix would leave the pack standing while the base drives off). It
+        lasts a quarter of a beat, or to the base's next corner."""
+        duration = min(nodes.horizon, self.beat / 4)
+        steps = int(np.ceil(duration / self.physics.dt - 1e-9))
+        if steps == 0:
+            return None
+        duration = steps * self.physics.dt
+        velocity = nodes.velocities[0] * self.network.working[:, None]
+        times = (np.arange(steps) + 1) * self.physics.dt
+        ahead = positions[None] + times[:, None, None] * velocity[None]  # (K, N, 2)
+        radius = self.scenario.pack.radius
+        size = (self.setup.world.width - radius, self.setup.world.height - radius)
+        if np.any(ahead < radius) or np.any(ahead > size) or self._blocked_robot(ahead) is not None:
+            return None
+        return Trajectory(np.array([0.0, duration]), np.stack([positions, positions + duration * velocity]))
+
     def _wait_for_corner(self, sim_time: float) -> bool:
-        """Hold the pack while the base rounds a corner of its route just ahead, if a link to
-        it holds meanwhile; True when the pack waited.
-
-        A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
-        just before a corner the moves would be too short to go anywhere. The base drives
-        straight to the corner, so the distance of each held robot to it is convex in time:
-        a robot within the transit range of the base now and at the corner is within it
-        throughout.
-        """
-        network = self.network
-        horizon = network.horizon(sim_time, self.beat)
-        if not self._base_moving(sim_time) or horizon >= CORNER_WAIT_FRACTION * self.beat:
-            return False
-        positions = self.physics.positions
-        steps = int(np.ceil(horizon / self.physics.dt - 1e-9)) + 1  # to just past the corner
-        here = network.base_at(sim_time)
-        there = network.base_at(sim_time + steps * self.physics.dt)
-        assert here is not None and there is not None
-        alive = positions[network.working]
-        limit = self.ranges.transit_range
-        keeps = (np.linalg.norm(alive - here, axis=1) <= limit) & (np.linalg.norm(alive - there, axis=1) <= limit)
-        if not keeps.any():
-            return False
-        self._execute(Trajectory(np.array([0.0, steps * self.physics.dt]), np.stack([positions, positions])))
-        return True
-
-    def _base_moving(self, sim_time: float) -> bool:
-        """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
-        clock = self.network.clock
-        return clock is not None and not clock.stopped and self.base.speed > 0 and np.isfinite(
-            self.network.horizon(sim_time, np.inf))
+        """Hold the pack while the base rounds a corner just ahead (``Network.corner_wait``)."""
+        wait = self.network.corner_wait(sim_time, self.physics.positions, self.beat, self.ranges.transit_range,
+                                        self.physics.dt, CORNER_WAIT_FRACTION)  # fmt: skip
+        if wait is not None:
+            self._execute(wait)
+        return wait is not None
 
     def _note_following(self, plan: PackPlan) -> None:
         """Say in the event log when the pack starts or stops following the base (a plan rooted at it)."""
@@ -551,9 +541,9 @@ class Episode:
             motion = self._move(plan)
             self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
-            if self._stuck >= BASE_STUCK_ROUNDS and self._base_moving(sim_time):
-                self._finish(f"the link to the base is impossible: no motion keeps it after t = {sim_time:.1f} s "
-                             "(the base's route leaves the pack's reach)")  # fmt: skip
+            if self._base_lost or (self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time)):
+                self._finish(f"the pack cannot keep up with the base: no motion found that keeps the link after "
+                             f"t = {sim_time:.1f} s")  # fmt: skip
                 return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)
             return self._observe(plan, motion)
         except KeyboardInterrupt:

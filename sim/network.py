@@ -19,12 +19,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
+from core.grid import cells_of
 from core.nodes import ExternalNode
 from core.types import Point2D, Points2D
+from planner.belief import OCCUPIED, BeliefMap
+from planner.interface import PackPlan
 from sim.base import BaseClock, BaseConfig
 from sim.events import EventConfig
+from sim.guard import disc_offsets
 from sim.scenario import Scenario
-from trajopt import NodeMotion
+from trajopt import NodeMotion, Trajectory
 
 CORNER_SLACK = 1e-6
 """A schedule corner closer than this is taken as passed [s]."""
@@ -156,29 +160,39 @@ class Network:
                                  if np.isfinite(horizon) else here, transit_range, targets)  # fmt: skip
         at_start = np.linalg.norm(np.asarray(positions)[edges[:, 0]] - here, axis=1).max(initial=0.0)
         limit = max(transit_range, float(at_start) + 1e-6)
-        return NodeMotion(here[None], velocity[None], edges, float(horizon), limit)
+        # a moving base: a move lasts a quarter beat at least, so the pack's clock keeps pace with it
+        least = min(float(horizon), beat / 4) if np.any(velocity != 0) else 0.0
+        return NodeMotion(here[None], velocity[None], edges, float(horizon), limit, least)
 
     def _base_links(
         self, planned: npt.NDArray[np.int64], positions: Points2D, here: Point2D, there: Point2D,
         transit_range: float, targets: Points2D,
     ) -> npt.NDArray[np.int64]:  # fmt: skip
         """The (robot, base) links trajopt holds: links that hold *now*, so that with the
-        pack's own tree (real links too) they span the network at the start.
+        pack's own tree they span the network at the start, and so at every instant.
 
-        The plan placed the base where it will be at the horizon, so its tree link may be to
-        a robot out of reach now. Held instead: every working robot within ``transit_range``
-        of the base now whose target is within it of the base at the horizon (they can keep
-        the link throughout); if there is none, the plan's own robot if it is within reach
-        now, else every robot within reach now (a move that cannot keep one of them is cut
-        short by trajopt, before the link breaks); and with none within reach (tracking
-        error), the nearest robot, held as long as it is.
+        **Why the network stays connected.** The plan's robot links are links of the graph
+        of where the robots are now (``planner.graph.spanning_tree``), and so are its links
+        to the base: the pack planner's round has the base where it is now and only its
+        *target* where it will be (``planner.round.Round.node_targets``). Together they
+        span the robots and the base; trajopt holds every one of them within the transit
+        range at every instant of the move (``trajopt.NodeMotion``), so the network is
+        connected throughout. These are the links held whenever each is within R_c now.
+        Otherwise (a plan given from outside): every working robot within
+        ``transit_range`` of the base now whose target is within it of the base at the
+        horizon; if none, the plan's robot if within reach now, else every robot within
+        reach now (trajopt cuts a move short before one of them breaks); with none within
+        reach, the nearest, held as long as it is.
         """
         working = self.vertex_robots()
+        planned = planned.reshape(-1, 2)[:, 0]
+        if len(planned) and np.all(np.linalg.norm(np.asarray(positions)[planned] - here, axis=1) <= self.comm_range):
+            return np.column_stack([planned, np.zeros(len(planned), dtype=np.int64)]).astype(np.int64)
         start = np.linalg.norm(np.asarray(positions)[working] - here, axis=1)
         end = np.linalg.norm(np.asarray(targets)[working] - there, axis=1)
         near = working[start <= transit_range]
         keepers = working[(start <= transit_range) & (end <= transit_range)]
-        own = [robot for robot in planned.reshape(-1, 2)[:, 0].tolist() if robot in near]
+        own = [robot for robot in planned.tolist() if robot in near]
         chosen = keepers if len(keepers) else (np.array(own) if own else near)
         if len(chosen) == 0:
             chosen = working[np.argmin(start)][None]
@@ -205,3 +219,65 @@ class Network:
                     window.closed = sim_time
             return False
         return self.split
+
+    def base_moving(self, sim_time: float) -> bool:
+        """True when the base will still move after ``sim_time`` (a held pack then loses it)."""
+        clock = self.clock
+        return clock is not None and not clock.stopped and self.base.speed > 0 and bool(
+            np.isfinite(self.horizon(sim_time, np.inf)))
+
+    # ---- the run loop's view ----
+    def full_plan(
+        self, plan: PackPlan, positions: Points2D, sim_time: float, beat: float, transit_range: float
+    ) -> tuple[PackPlan, NodeMotion | None]:
+        """``plan`` of the working robots as a plan of every robot at ``positions`` (a failed one
+        stays), and the base's motion with the links to it (``node_motion``); None without a base."""
+        alive = self.vertex_robots()
+        count = len(positions)
+        external = np.asarray(plan.external_edges, dtype=np.int64).reshape(-1, 2)
+        if len(alive) != count:
+            targets, paths = np.array(positions, dtype=np.float64), [point[None].copy() for point in positions]
+            targets[alive] = plan.targets
+            for index, robot in enumerate(alive):
+                paths[robot] = plan.paths[index]
+            plan = replace(plan, targets=targets, paths=paths, tree_edges=alive[plan.tree_edges])
+        if not self.has_base:
+            return plan, None
+        robot_side = np.where(external[:, 0] < len(alive), external[:, 0], external[:, 1])
+        node_side = np.where(external[:, 0] < len(alive), external[:, 1], external[:, 0]) - len(alive)
+        links = np.column_stack([alive[robot_side], node_side]).astype(np.int64)
+        return plan, self.node_motion(sim_time, beat, links, transit_range, positions, plan.targets)
+
+    def corner_wait(
+        self, sim_time: float, positions: Points2D, beat: float, transit_range: float, dt: float, fraction: float
+    ) -> Trajectory | None:
+        """The pack held while the base rounds a corner of its route less than ``fraction`` of a
+        ``beat`` ahead, if a link to it holds meanwhile; None when there is no such corner or
+        no such link.
+
+        A move lasts no longer than the base drives straight (``NodeMotion.horizon``), so
+        just before a corner the moves would be too short to go anywhere. The base drives
+        straight to the corner, so the distance of each held robot to it is convex in time:
+        a robot within ``transit_range`` of the base now and just past the corner is within
+        it throughout.
+        """
+        horizon = self.horizon(sim_time, beat)
+        if not self.base_moving(sim_time) or horizon >= fraction * beat:
+            return None
+        steps = int(np.ceil(horizon / dt - 1e-9)) + 1  # to just past the corner
+        here, there = self.base_at(sim_time), self.base_at(sim_time + steps * dt)
+        assert here is not None and there is not None
+        alive = np.asarray(positions, dtype=np.float64)[self.working]
+        keeps = (np.linalg.norm(alive - here, axis=1) <= transit_range) & (
+            np.linalg.norm(alive - there, axis=1) <= transit_range)
+        if not keeps.any():
+            return None
+        return Trajectory(np.array([0.0, steps * dt]), np.stack([positions, positions]))
+
+
+def mark_wreck(belief: BeliefMap, centre: Point2D, radius: float) -> None:
+    """A failed robot at ``centre`` is an obstacle now: the pack knows where it stood, so its
+    footprint goes into ``belief`` as occupied (a scan never turns an occupied cell free again)."""
+    rows, cols = cells_of(np.asarray(centre) + disc_offsets(radius), belief.cells.shape)
+    belief.cells[rows, cols] = OCCUPIED
+    belief.cells_changed()

@@ -98,7 +98,8 @@ def test_a_loop_checks_its_closing_leg():
         ({"base": {"route": [[120.0, 120.0]]}}, r"the starting pack is .* from the base"),
         ({"events": [{"kind": "robot_failure", "robot": 3, "at": 1.0}]}, r"\[\[events\]\]\[0\] robot = 3"),
         ({"events": [{"kind": "base_stop", "at": 1.0}]}, r"kind = 'base_stop': needs a \[base\]"),
-        ({"events": [{"kind": "comm_range", "range": 30.0, "at": 1.0, "at_iteration": 2}]}, r"exactly one of at"),
+        ({"events": [{"kind": "comm_range", "range": 30.0, "at": 1.0, "at_iteration": 2}]},
+         r"at=1.0, at_iteration=2: expected exactly"),
         ({"events": [{"kind": "comm_range", "at": 1.0}]}, r"range: missing; kind = 'comm_range' needs it"),
         ({"events": [{"kind": "comm_range", "range": 30.0, "robot": 1, "at": 1.0}]}, r"robot=1: not a key of kind"),
         ({"events": [{"kind": "robot_crash", "robot": 1, "at": 1.0}]}, r"kind='robot_crash': one of robot_failure"),
@@ -229,3 +230,13 @@ def test_a_robot_joins_where_the_event_says_and_the_pack_takes_it_in():
     assert summary.connectivity_violations == 0
     assert [event["time_to_reconnect_s"] is not None for event in summary.events] == [True, True]
     assert not episode.network.working[3]
+
+
+@pytest.mark.slow
+def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks():
+    # convoy-sparse at 8 map units/s: the pack escorts the base along the road, until
+    # obstacles on the way north leave no motion that keeps the link
+    scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 120})
+    summary = Episode(prepare(scenario)).run()
+    assert summary.connectivity_violations == 0
+    assert summary.termination.startswith("the pack cannot keep up with the base"), summary.termination
