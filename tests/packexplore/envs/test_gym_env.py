@@ -115,3 +115,23 @@ def test_the_speed_benchmark_runs_the_readme_loop_on_both_envs():
     rows = {line.split()[0]: line.split() for line in done.stdout.splitlines()[2:]}
     assert set(rows) == {"gymnasium", "pettingzoo"}
     assert all(float(row[1]) > 0 and row[-1] == "2" for row in rows.values())
+
+
+def test_a_seeded_episode_is_the_same_every_time():
+    from gymnasium.utils.env_checker import data_equivalence
+
+    def rollout(seed: int) -> list:
+        env = _env(random_map=True)
+        trace = [env.reset(seed=seed)]
+        env.action_space.seed(seed)
+        done = False
+        while not done:
+            step = env.step(env.action_space.sample())
+            trace.append(step)
+            done = step[2] or step[3]
+        return trace
+
+    first, second = rollout(11), rollout(11)
+    assert len(first) == 5
+    assert data_equivalence(first, second)
+    assert not data_equivalence(first, rollout(12))
