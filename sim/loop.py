@@ -80,7 +80,7 @@ Disturbance = Callable[[int, Physics], None]
 
 
 class Episode:
-    """One exploration run of ``setup`` with the planner named in its scenario.
+    """One exploration run of ``setup``: :meth:`run`, or :meth:`reset` then :meth:`step` until done.
 
     Args:
         setup: the prepared scenario.
