@@ -126,7 +126,10 @@ class ShieldedPack:
     def step(self, action: npt.ArrayLike) -> Outcome:
         """Shield ``action`` (``(N, 2)`` map fractions) and execute it for one iteration."""
         episode = self.episode
-        requested = np.asarray(action, dtype=np.float64).reshape(self.count, 2) * np.asarray(self.size, float)
+        fractions = np.asarray(action, dtype=np.float64)
+        if fractions.size != 2 * self.count:
+            raise ValueError(f"action has shape {fractions.shape}; expected ({self.count}, 2): a target per robot")
+        requested = fractions.reshape(self.count, 2) * np.asarray(self.size, float)
         if episode.done:  # the coverage target was met at reset, or a step after the end: nothing moves
             held = Shielded(self.shield.hold(episode.physics.positions), requested, held=True)
             ended = Step(episode.iteration, episode.summary.coverage_final, True, episode.summary.termination)

@@ -135,3 +135,15 @@ def test_a_seeded_episode_is_the_same_every_time():
     assert len(first) == 5
     assert data_equivalence(first, second)
     assert not data_equivalence(first, rollout(12))
+
+
+def test_bad_keywords_and_actions_get_one_clear_line():
+    from packexplore.envs.gym_env import PackEnv
+    from sim.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"\[pack\]: unknown key 'cont'; did you mean 'count'"):
+        PackEnv(overrides={"pack": {"cont": 3}})
+    env = _env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action has shape \(4,\); expected \(3, 2\)"):
+        env.step(np.zeros(4, dtype=np.float32))
