@@ -53,8 +53,17 @@ from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
-from sim import guard, interrupt
+from sim import interrupt
 from sim.coverage import Coverage
+from sim.guard import (
+    FOOTPRINT_SLACK,
+    LOOKAHEAD_STEPS,
+    TRACKING_SPEED_FRACTION,
+    blocked_robot,
+    disc_offsets,
+    move_min_separation,
+    move_transit_range,
+)
 from sim.monitor import ConnectivityMonitor
 from sim.physics import Physics
 from sim.record import Recorder
@@ -114,7 +123,7 @@ class Episode:
         self.external_nodes: tuple[ExternalNode, ...] = ()
         """The network's nodes outside the pack, passed to every ``plan`` call: none in an
         ordinary run (the moving base station of issue #16 will be one)."""
-        self._footprint = guard.disc_offsets(pack.radius + guard.FOOTPRINT_SLACK)
+        self._footprint = disc_offsets(pack.radius + FOOTPRINT_SLACK)
         self._build(run.seed)
 
     def _build(self, seed: int) -> None:
@@ -198,7 +207,7 @@ class Episode:
 
     def _blocked_robot(self, ahead: np.ndarray) -> int | None:
         """The first robot whose ``(K, N, 2)`` upcoming positions run into a known obstacle."""
-        return guard.blocked_robot(ahead, self._footprint, self.belief)
+        return blocked_robot(ahead, self._footprint, self.belief)
 
     def _execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.
@@ -221,7 +230,7 @@ class Episode:
                 self._halt(positions, f"r{robot} is {deviation[robot]:.2f} off its trajectory")
                 return False
             if self.physics.steps % every == 0:
-                blocked = self._blocked_robot(plan_ahead[k + 1 : k + 1 + guard.LOOKAHEAD_STEPS])
+                blocked = self._blocked_robot(plan_ahead[k + 1 : k + 1 + LOOKAHEAD_STEPS])
                 if blocked is not None:
                     self._halt(positions, f"r{blocked}'s path runs into an obstacle just seen")
                     return False
@@ -230,11 +239,11 @@ class Episode:
     def _move(self, plan: PackPlan) -> MotionPlan:
         """Time ``plan``'s paths, check the trajectory and track it (or halt); return the motion."""
         positions = self.physics.positions
-        transit_range = guard.move_transit_range(plan, positions, self.ranges)
-        min_separation = guard.move_min_separation(positions, self.ranges)
+        transit_range = move_transit_range(plan, positions, self.ranges)
+        min_separation = move_min_separation(positions, self.ranges)
         motion = plan_motion(
             positions, list(plan.paths), plan.tree_edges, transit_range=transit_range,
-            max_speed=guard.TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
+            max_speed=TRACKING_SPEED_FRACTION * self.scenario.pack.max_speed,
             min_separation=min_separation, config=self.scenario.trajopt, warm_start=self._previous_motion,
             model=self.comm_model,
         )  # fmt: skip
