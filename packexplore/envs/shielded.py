@@ -22,11 +22,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.types import Points2D
 from planner.shield import Shield, Shielded
 from sim.loop import Episode, Step
 from sim.scenario import Scenario, ScenarioError, load_scenario
 from sim.setup import Setup, prepare
+
+SUPPORTED_TABLES = frozenset({"name", "map", "pack", "sensing", "comm", "planner", "trajopt", "run", "expect"})
+"""The scenario tables the environments model: a pack on its own, without a base station or
+scripted events (issue #16's ``[base]`` and ``[[events]]``: the shield keeps no link to a base
+and assumes a fixed pack)."""
 
 MAP_DRAWS = 16
 """How many map seeds a random-map reset tries before it gives up (a draw whose start
@@ -95,6 +99,7 @@ class ShieldedPack:
         if max_steps is not None:
             changes.setdefault("run", {})["max_iterations"] = max_steps
         self.scenario = base.replace(source="environment", **changes) if changes else base
+        check_supported(self.scenario)
         if random_map and self.scenario.world.path is not None:
             raise ScenarioError(f"random_map: the map is the file {self.scenario.world.path!r}; give a generated map")
         self.random_map = random_map
@@ -197,6 +202,24 @@ class ShieldedPack:
         raise ScenarioError(f"random_map: no start area free in {MAP_DRAWS} maps of {self.scenario.name!r}")
 
 
-def requested_targets(positions: Points2D, size: tuple[int, int]) -> npt.NDArray[np.float32]:
-    """``(N, 2)`` the action that asks every robot to stay where it stands."""
-    return (np.asarray(positions, dtype=np.float64) / np.asarray(size, float)).astype(np.float32)
+def check_supported(scenario: Scenario) -> None:
+    """Raise :class:`ScenarioError` for what the shield cannot keep connected.
+
+    The shield judges links with the disc model (as the pack planner's DFS does without a
+    known-obstacle model) and keeps no link to a base station, so a scenario with another
+    comm model, a base (``[base]``, or the ``fixed-base`` planner's implicit one) or scripted
+    events is refused rather than run unshielded.
+    """
+    data = scenario.to_dict()
+    for table in sorted(set(data) - SUPPORTED_TABLES):
+        raise ScenarioError(f"environment: scenario {scenario.name!r} has [{table}]: the learning environments "
+                            "drive a pack without a base station or scripted events; leave it out")  # fmt: skip
+    comm = data.get("comm", {})
+    for key in ("model", "monitor_model"):
+        if comm.get(key, "disc") != "disc":
+            raise ScenarioError(f"environment: [comm] {key} = {comm[key]!r}: the shield judges links with the "
+                                "disc model only; give \"disc\"")  # fmt: skip
+    if scenario.run.planner == "fixed-base":
+        raise ScenarioError("environment: [run] planner = 'fixed-base' ties the pack to a base station, which "
+                            "the environments do not model; give another planner (they do not plan)")
+

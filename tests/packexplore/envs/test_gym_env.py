@@ -147,3 +147,23 @@ def test_bad_keywords_and_actions_get_one_clear_line():
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action has shape \(4,\); expected \(3, 2\)"):
         env.step(np.zeros(4, dtype=np.float32))
+
+
+@pytest.mark.parametrize(
+    ("scenario", "overrides", "message"),
+    [
+        ("paper-sparse", {"run": {"planner": "fixed-base"}}, r"planner = 'fixed-base' ties the pack to a base"),
+        # issue #16's and #15's scenarios, where they exist: a base, scripted events, a wall-aware radio
+        ("base-centre", {}, r"has \[base\]"),
+        ("relay-failure", {}, r"has \[events\]"),
+        ("office-line-of-sight", {}, r"\[comm\] model = 'line-of-sight': the shield judges links with the disc"),
+    ],
+)
+def test_what_the_shield_cannot_keep_connected_is_refused(scenario, overrides, message):
+    from packexplore.envs.gym_env import PackEnv
+    from sim.scenario import SCENARIO_DIR, ScenarioError
+
+    if not (SCENARIO_DIR / f"{scenario}.toml").is_file():
+        pytest.skip(f"no scenario {scenario!r} on this branch")
+    with pytest.raises(ScenarioError, match=message):
+        PackEnv(scenario=scenario, overrides=overrides)
