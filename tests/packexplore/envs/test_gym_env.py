@@ -115,3 +115,55 @@ def test_the_speed_benchmark_runs_the_readme_loop_on_both_envs():
     rows = {line.split()[0]: line.split() for line in done.stdout.splitlines()[2:]}
     assert set(rows) == {"gymnasium", "pettingzoo"}
     assert all(float(row[1]) > 0 and row[-1] == "2" for row in rows.values())
+
+
+def test_a_seeded_episode_is_the_same_every_time():
+    from gymnasium.utils.env_checker import data_equivalence
+
+    def rollout(seed: int) -> list:
+        env = _env(random_map=True)
+        trace = [env.reset(seed=seed)]
+        env.action_space.seed(seed)
+        done = False
+        while not done:
+            step = env.step(env.action_space.sample())
+            trace.append(step)
+            done = step[2] or step[3]
+        return trace
+
+    first, second = rollout(11), rollout(11)
+    assert len(first) == 5
+    assert data_equivalence(first, second)
+    assert not data_equivalence(first, rollout(12))
+
+
+def test_bad_keywords_and_actions_get_one_clear_line():
+    from packexplore.envs.gym_env import PackEnv
+    from sim.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"\[pack\]: unknown key 'cont'; did you mean 'count'"):
+        PackEnv(overrides={"pack": {"cont": 3}})
+    env = _env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action has shape \(4,\); expected \(3, 2\)"):
+        env.step(np.zeros(4, dtype=np.float32))
+
+
+@pytest.mark.parametrize(
+    ("scenario", "overrides", "message"),
+    [
+        ("paper-sparse", {"run": {"planner": "fixed-base"}}, r"planner = 'fixed-base' ties the pack to a base"),
+        # issue #16's and #15's scenarios, where they exist: a base, scripted events, a wall-aware radio
+        ("base-centre", {}, r"has \[base\]"),
+        ("relay-failure", {}, r"has \[events\]"),
+        ("office-line-of-sight", {}, r"\[comm\] model = 'line-of-sight': the shield judges links with the disc"),
+    ],
+)
+def test_what_the_shield_cannot_keep_connected_is_refused(scenario, overrides, message):
+    from packexplore.envs.gym_env import PackEnv
+    from sim.scenario import SCENARIO_DIR, ScenarioError
+
+    if not (SCENARIO_DIR / f"{scenario}.toml").is_file():
+        pytest.skip(f"no scenario {scenario!r} on this branch")
+    with pytest.raises(ScenarioError, match=message):
+        PackEnv(scenario=scenario, overrides=overrides)
