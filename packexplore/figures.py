@@ -15,7 +15,7 @@ stops at the iteration cap, and the table writes the mean as ``>= mean``. Figure
                 so the coverage they did reach is drawn instead of a cap posing as a count
 ``fig9``        pack vs population, 5 robots: the fraction of runs at 80 % by each iteration
                 (Kaplan-Meier; a run cut at the cap counts as "not yet"), per R_c (Fig. 9)
-``metrics``     pack: T_90 [s] and the overlap ratio vs N, per R_c (``sim/metrics.py``);
+``metrics``     T_90 [s] and the overlap ratio vs N, per planner and R_c (``sim/metrics.py``);
                 rows of an earlier layout lack them, and the panel says so
 ``table.md``    the same numbers, and the frontier / fixed-base baselines
 =============== =================================================================
@@ -279,6 +279,8 @@ MISSING_HANDLES = (
            label="open: some runs lack it (T_90: they never reached 90 %)"),  # fmt: skip
     Line2D([], [], marker="|", color="0.3", linestyle="none", markersize=10, label="bars: ± 1 std over seeds"),
 )
+METRIC_PLANNERS = ("pack", "pack-paper", "frontier", "fixed-base")
+"""The planners the metrics figure draws (the population baseline's runs seldom reach 90 %)."""
 METRIC_PANELS = (
     ("t90_s", "T_90: simulated time\nto 90 % coverage [s]"),
     ("overlap_ratio", "overlap ratio [1]: per-robot cells\nsummed / team cells - 1"),
@@ -294,16 +296,16 @@ def _metric_stat(rows: list[dict[str, Any]], column: str) -> Stat | None:
 
 
 def _metrics(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
-    chosen = [row for row in rows if row["planner"] == "pack"]
+    chosen = [row for row in rows if row["planner"] in METRIC_PLANNERS]
     maps = _maps(chosen)
     if not any(row.get(column) is not None for row in chosen for column, _ in METRIC_PANELS):
         figure = plt.figure(figsize=(6.4, 1.6))
-        figure.text(0.5, 0.5, f"pack: no {' or '.join(c for c, _ in METRIC_PANELS)} in these {len(chosen)} rows:\n"
+        figure.text(0.5, 0.5, f"no {' or '.join(c for c, _ in METRIC_PANELS)} in these {len(chosen)} rows:\n"
                     "they were written before sim/metrics.py existed; re-run the sweep to fill them",
                     ha="center", va="center", fontsize=9)  # fmt: skip
         save(figure, path, fmt)
         return
-    figure, panels = _panels(len(maps), "pack: the field's metrics (Explore-Bench; definitions in sim/metrics.py)",
+    figure, panels = _panels(len(maps), "the field's metrics (Explore-Bench; definitions in sim/metrics.py)",
                              rows=len(METRIC_PANELS))  # fmt: skip
     if not maps:
         _empty(panels[0][0], "pack")
@@ -317,11 +319,11 @@ def _metrics(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
                           transform=axes.transAxes)  # fmt: skip
                 axes.set_axis_off()
                 continue
-            groups = group_by(here, "rc")
+            groups = group_by(here, "planner", "rc")
             drawn_robots = []
-            for shift, ((rc,), group) in zip(offsets(len(groups)), groups.items(), strict=True):
+            for shift, ((planner, rc), group) in zip(offsets(len(groups)), groups.items(), strict=True):
                 robots, stats = _by_robots(group, partial(_metric_stat, column=column))
-                handles.append(_points(axes, robots, stats, shift, f"R_c = {rc:g} map units"))
+                handles.append(_points(axes, robots, stats, shift, f"{planner}, R_c = {rc:g} map units"))
                 drawn_robots += robots.tolist()
             integer_ticks(axes, drawn_robots)
             axes.set_title(map_label(scenario), fontsize=9)

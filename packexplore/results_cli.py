@@ -2,15 +2,16 @@
 
 ::
 
-    packexplore results diff A B [--common] [--all-columns]
+    packexplore results diff A B [--common] [--ignore COLUMN,...]
     packexplore results convert OLD.csv --out NEW.parquet
 
 ``diff`` reads two results tables (CSV or Parquet, any layout :mod:`packexplore.results`
 reads) and compares them row by row, by key, on the deterministic columns (not ``wall_s``
 and ``nlp_median_ms``, which measure the machine). A column that one of the two tables
 cannot hold, because its layout came before it (the metrics of :mod:`sim.metrics` in a
-table of the earlier layout), is left out and named. ``--common`` compares only the keys
-both tables hold. Exit status 0 when every compared row is equal, 1 otherwise.
+table of the earlier layout), is left out and named, as are the ``--ignore`` columns
+(a parameter such as ``wall_limit`` that two sweeps set differently). ``--common``
+compares only the keys both tables hold. Exit status 0 when every compared row is equal, 1 otherwise.
 
 ``convert`` writes a table in the current layout (the format from ``--out``'s suffix);
 it runs nothing and never writes the file it reads.
@@ -21,6 +22,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any, TypeVar
+
+from sim.scenario import ScenarioError
 
 ParserT = TypeVar("ParserT", bound=argparse.ArgumentParser)
 SHOWN_DIFFERENCES = 20
@@ -35,6 +38,7 @@ def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
     diff.add_argument("first", type=Path, help="a results table (.csv or .parquet, any layout)")
     diff.add_argument("second", type=Path, help="another one")
     diff.add_argument("--common", action="store_true", help="compare only the keys both tables hold")
+    diff.add_argument("--ignore", default="", help="more columns to leave out, comma-separated (e.g. wall_limit)")
     diff.set_defaults(handler=diff_command)
     convert = verbs.add_parser("convert", help="write a results table in the current layout")
     convert.add_argument("source", type=Path, help="a results table (.csv or .parquet, any layout)")
@@ -78,18 +82,23 @@ def _short(value: Any) -> str:
 
 def diff_command(args: argparse.Namespace) -> int:
     """Print the differing rows and a count; 0 if every compared row is equal, else 1."""
-    from packexplore.results import DETERMINISTIC_COLUMNS, read_rows
+    from packexplore.results import COLUMNS, DETERMINISTIC_COLUMNS, read_rows
 
+    ignored = {name.strip() for name in args.ignore.split(",") if name.strip()}
+    unknown = sorted(ignored - set(COLUMNS))
+    if unknown:
+        raise ScenarioError(f"--ignore {args.ignore!r}: no column {unknown[0]!r}; columns: {', '.join(COLUMNS)}")
     first, second = read_rows(args.first), read_rows(args.second)
-    held = _layout_columns(args.first) & _layout_columns(args.second)
+    held = (_layout_columns(args.first) & _layout_columns(args.second)) - ignored
     columns = tuple(column for column in DETERMINISTIC_COLUMNS if column in held)
-    skipped = [column for column in DETERMINISTIC_COLUMNS if column not in held]
+    skipped = [column for column in DETERMINISTIC_COLUMNS if column not in held and column not in ignored]
     same, lines = compare(first, second, columns, args.common)
     for line in lines[:SHOWN_DIFFERENCES]:
         print(line)
     if len(lines) > SHOWN_DIFFERENCES:
         print(f"... and {len(lines) - SHOWN_DIFFERENCES} more")
     left_out = f"; not compared (an earlier layout lacks them): {', '.join(skipped)}" if skipped else ""
+    left_out += f"; ignored: {', '.join(sorted(ignored))}" if ignored else ""
     print(f"{same} rows equal, {len(lines)} different or on one side only, on {len(columns)} columns "
           f"(wall_s and nlp_median_ms never compared{left_out})")  # fmt: skip
     return 0 if not lines else 1

@@ -98,3 +98,15 @@ def test_a_list_column_that_is_not_a_list_of_numbers_is_one_line(tmp_path: Path,
     _legacy_csv(path, trace=json.dumps(["a"]))
     assert main(["results", "diff", str(path), str(path)]) == 2
     assert "line 2: coverage_trace = '[\"a\"]': expected a JSON list of numbers" in capsys.readouterr().err
+
+
+def test_diff_can_ignore_a_parameter_two_sweeps_set_differently(tmp_path: Path, capsys):
+    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
+    ResultsTable(first).append({**ROW, "wall_limit": 120.0})
+    ResultsTable(second).append({**ROW, "wall_limit": 0.0})
+    assert main(["results", "diff", str(first), str(second)]) == 1
+    assert "wall_limit 120.0 -> 0.0" in capsys.readouterr().out
+    assert main(["results", "diff", str(first), str(second), "--ignore", "wall_limit"]) == 0
+    assert "ignored: wall_limit" in capsys.readouterr().out
+    assert main(["results", "diff", str(first), str(second), "--ignore", "wall_limt"]) == 2
+    assert "--ignore 'wall_limt': no column 'wall_limt'" in capsys.readouterr().err
