@@ -90,31 +90,19 @@ TIME_SERIES = (
     ("metrics/min_link_margin", "link margin [comm model's unit; disc: map units]", None),
     ("metrics/nlp_ms", "trajectory solve [ms]", None),
 )
-"""One time-series view per unit: entity, view name, fixed y range (coverage: 0 to 1)."""
+"""One time-series view per unit (they share no y axis): entity, view name, fixed y range."""
 
 
 def blueprint() -> rrb.Blueprint:
-    """The default layout: the 2D world beside one time series per unit, the events and the config.
-
-    Coverage (0 to 1), the link margin (map units under the disc) and solve times (ms) share
-    no y axis, so each has its own view; the resolved scenario is a text view beside the events.
-    """
-    series = [
-        rrb.TimeSeriesView(origin=entity, name=name,
-                           axis_y=rrb.ScalarAxis(range=span) if span is not None else None)  # fmt: skip
-        for entity, name, span in TIME_SERIES
-    ]
+    """The default layout: the 2D world beside the time series, the events and the resolved config."""
+    series = [rrb.TimeSeriesView(origin=entity, name=name, axis_y=rrb.ScalarAxis(range=span) if span else None)
+              for entity, name, span in TIME_SERIES]  # fmt: skip
+    texts = rrb.Tabs(rrb.TextLogView(origin="events", name="events"),
+                     rrb.TextDocumentView(origin="config", name="config (resolved scenario)"))  # fmt: skip
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="/", contents=["world/**", "belief/**", "plan/**"], name="pack"),
-            rrb.Vertical(
-                *series,
-                rrb.Tabs(
-                    rrb.TextLogView(origin="events", name="events"),
-                    rrb.TextDocumentView(origin="config", name="config (resolved scenario)"),
-                ),
-                row_shares=[2, 2, 2, 3],
-            ),
+            rrb.Vertical(*series, texts, row_shares=[2, 2, 2, 3]),
             column_shares=[3, 2],
         ),
         collapse_panels=True,

@@ -63,6 +63,9 @@ def test_a_sweep_writes_one_row_per_run_and_a_rerun_runs_nothing(tiny, tmp_path)
     population = [row for row in rows if row["planner"] == "population"]
     assert all(row["stalls"] is not None and row["max_iterations"] == 8 for row in population)
     assert all(isinstance(row["coverage_trace"], list) and row["coverage_trace"] for row in rows)
+    # the field's metrics ride along: a per-robot share for every robot, an overlap ratio
+    assert all(len(row["coverage_per_robot"]) == row["robots"] and row["overlap_ratio"] >= 0 for row in rows)
+    assert all((row["t90_s"] is None) == (row["it90"] is None) for row in rows)
     again = sweep([grid], out, make_executor("serial"), quiet=True)
     assert (again.skipped, again.ran) == (4, 0)
     assert len(read_rows(out)) == 4
