@@ -70,6 +70,7 @@ def print_summary(summary: Summary, recording: Path | None) -> None:
                          f"min link margin {summary.min_link_margin:.2f}"),
         ("motion", f"sim time {summary.sim_time:.1f} s, path length {summary.path_length_total:.0f}, "
                    f"{summary.halts} halts, {summary.collisions} obstacle contacts"),
+        ("metrics", _metrics_line(summary)),
         ("trajectories", f"{nlp.solves} solves, {nlp.failures} failures, {nlp.fallbacks} fallbacks, median {median}"),
         ("wall time", f"{summary.wall_s:.1f} s"),
     ]  # fmt: skip
@@ -77,6 +78,17 @@ def print_summary(summary: Summary, recording: Path | None) -> None:
         print(f"{name:>13}  {text}")
     if recording is not None:
         print(f"\nview the run:  rerun {recording}")
+
+
+def _metrics_line(summary: Summary) -> str:
+    """T_90, T_total, path to 90 %, overlap ratio and coverage spread (``sim/metrics.py``)."""
+
+    def shown(value: float | None, form: str) -> str:
+        return "-" if value is None else format(value, form)
+
+    return (f"T_90 {shown(summary.t90_s, '.1f')} s, T_total {shown(summary.t_total_s, '.1f')} s, "
+            f"path to 90 % {shown(summary.path_length_90, '.0f')}, overlap ratio "
+            f"{shown(summary.overlap_ratio, '.2f')}, coverage std {shown(summary.coverage_std, '.3f')}")  # fmt: skip
 
 
 def _inputs(args: argparse.Namespace, scenario: Scenario, source: str) -> list[Path]:
