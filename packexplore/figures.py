@@ -185,7 +185,7 @@ def _coverage_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
         axes.set_ylabel("area explored\n[% of the reachable free area]", fontsize=8)
         axes.set_ylim(0, 100)
         axes.grid(alpha=0.3)
-        axes.legend(fontsize=7)
+        axes.legend(fontsize=7, loc="lower right")  # the curves rise from lower left to upper right
     figure.tight_layout()
     save(figure, path, fmt)
 
