@@ -6,8 +6,8 @@
                       [--robots 2,5,7] [--rc 30,35,40] [--seeds 0-4] [--max-iterations N]
                       [--coverage-target F] [--wall-limit S] [--executor local|ray|serial]
                       [--address ADDR] [--workers K] [--retry-errors] [--quiet]
-    packexplore sweep --preset paper-quick [--out results/paper-quick/results.csv]   # sweep, then figures
-    packexplore figures RESULTS --out DIR
+    packexplore sweep --preset paper-quick [--out results/paper-quick/results.csv] [--format png|pdf|svg]
+    packexplore figures RESULTS --out DIR [--format png|pdf|svg]
 """
 
 from __future__ import annotations
