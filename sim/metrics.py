@@ -42,6 +42,9 @@ from planner.belief import BLOCK, BeliefMap
 from sim.summary import SWATH_LEVEL, Summary
 
 TARGET_REACHED = "coverage target reached"
+MASK_CELL_BUDGET = 2**28
+"""Most cells the N stacked masks may hold (one byte each: 256 MiB). Past it (e.g. 14 robots on
+a 4600 x 4600 map) the per-robot fields are null rather than the run running out of memory."""
 
 
 @dataclass
@@ -62,13 +65,17 @@ class ExplorationMetrics:
 
     def __post_init__(self) -> None:
         self.stride = -(-(self.height + 2) // BLOCK) * BLOCK
-        self._stacked = BeliefMap.empty(self.width, self.robots * self.stride)
+        self.measured = self.robots * self.stride * self.width <= MASK_CELL_BUDGET
+        """False when the masks would exceed ``MASK_CELL_BUDGET``: no per-robot fields then."""
+        self._stacked = BeliefMap.empty(self.width, self.robots * self.stride if self.measured else 0)
         self._shift: np.ndarray | None = None
         self.t90_s: float | None = None
         self.path_length_90: float | None = None
 
     def apply_scan(self, scan: Scan) -> None:
         """Mark each robot's share of ``scan`` (rays grouped robot by robot, as the lidar returns them)."""
+        if not self.measured:
+            return
         if self._shift is None or len(self._shift) != len(scan.origins):
             rays = len(scan.origins) // self.robots
             shift = np.zeros((len(scan.origins), 2))
@@ -106,6 +113,9 @@ class ExplorationMetrics:
         summary.t90_s = self.t90_s
         summary.path_length_90 = self.path_length_90
         summary.t_total_s = summary.sim_time if summary.termination == TARGET_REACHED else None
+        if not self.measured:
+            summary.coverage_per_robot, summary.coverage_std, summary.overlap_ratio = [], None, None
+            return
         per_robot = self.coverage_per_robot()
         summary.coverage_per_robot = per_robot
         summary.coverage_std = float(np.std(per_robot)) if per_robot else None

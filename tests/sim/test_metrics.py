@@ -97,3 +97,12 @@ def test_a_run_cut_before_the_target_has_no_total_time():
     assert summary.termination == "max iterations"
     assert summary.t_total_s is None and summary.t90_s is None and summary.path_length_90 is None
     assert summary.overlap_ratio is not None and summary.coverage_std is not None
+
+
+def test_masks_past_the_memory_budget_are_not_kept_and_their_fields_are_null(monkeypatch):
+    import sim.metrics
+
+    monkeypatch.setattr(sim.metrics, "MASK_CELL_BUDGET", 1000)
+    summary = Episode(prepare(load_scenario("paper-sparse").replace(run={"max_iterations": 2}))).run()
+    assert summary.coverage_per_robot == [] and summary.overlap_ratio is None and summary.coverage_std is None
+    assert summary.iterations == 2 and summary.coverage_final > 0  # the run itself is unchanged
