@@ -6,7 +6,23 @@ counts with its last iteration (a lower bound), the point is an open marker, its
 stops at the iteration cap, and the table writes the mean as ``>= mean``. Figures are
 300 dpi, in the format asked for (PNG by default).
 
-=============== ==========================================================
+=======
+=============== =================================================================
+``fig5``        pack: iterations to 90 % coverage vs N, one line per R_c (paper Fig. 5)
+``fig6``        pack, R_c 35: coverage vs normalised time, N = 2, 5, 7, 10, 14 (Fig. 6);
+                normalised time = iteration / the run's last iteration
+``fig8``        population: coverage when its runs ended vs N, per R_c. The paper's Fig. 8
+                counts iterations to 80 %, which almost none of our runs reach before the cap,
+                so the coverage they did reach is drawn instead of a cap posing as a count
+``fig9``        pack vs population, 5 robots: the fraction of runs at 80 % by each iteration
+                (Kaplan-Meier; a run cut at the cap counts as "not yet"), per R_c (Fig. 9)
+``metrics``     T_90 [s] and the overlap ratio vs N, per planner and R_c (``sim/metrics.py``);
+                rows of an earlier layout lack them, and the panel says so
+``table.md``    the same numbers, and the frontier / fixed-base baselines
+``base_speed``  only with rows of a ``base_speeds`` sweep (issue #16): coverage vs iteration,
+                one line per base speed, per scenario
+=============== =================================================================
+
 One iteration is one planning round, the paper's "time step", for every planner.
 """
 
@@ -172,7 +188,7 @@ def _coverage_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
         axes.set_ylabel("area explored\n[% of the reachable free area]", fontsize=8)
         axes.set_ylim(0, 100)
         axes.grid(alpha=0.3)
-        axes.legend(fontsize=7)
+        axes.legend(fontsize=7, loc="lower right")  # the curves rise from lower left to upper right
     figure.tight_layout()
     save(figure, path, fmt)
 
@@ -266,6 +282,8 @@ MISSING_HANDLES = (
            label="open: some runs lack it (T_90: they never reached 90 %)"),  # fmt: skip
     Line2D([], [], marker="|", color="0.3", linestyle="none", markersize=10, label="bars: ± 1 std over seeds"),
 )
+METRIC_PLANNERS = ("pack", "pack-paper", "frontier", "fixed-base")
+"""The planners the metrics figure draws (the population baseline's runs seldom reach 90 %)."""
 METRIC_PANELS = (
     ("t90_s", "T_90: simulated time\nto 90 % coverage [s]"),
     ("overlap_ratio", "overlap ratio [1]: per-robot cells\nsummed / team cells - 1"),
@@ -281,16 +299,16 @@ def _metric_stat(rows: list[dict[str, Any]], column: str) -> Stat | None:
 
 
 def _metrics(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
-    chosen = [row for row in rows if row["planner"] == "pack"]
+    chosen = [row for row in rows if row["planner"] in METRIC_PLANNERS]
     maps = _maps(chosen)
     if not any(row.get(column) is not None for row in chosen for column, _ in METRIC_PANELS):
         figure = plt.figure(figsize=(6.4, 1.6))
-        figure.text(0.5, 0.5, f"pack: no {' or '.join(c for c, _ in METRIC_PANELS)} in these {len(chosen)} rows:\n"
+        figure.text(0.5, 0.5, f"no {' or '.join(c for c, _ in METRIC_PANELS)} in these {len(chosen)} rows:\n"
                     "they were written before sim/metrics.py existed; re-run the sweep to fill them",
                     ha="center", va="center", fontsize=9)  # fmt: skip
         save(figure, path, fmt)
         return
-    figure, panels = _panels(len(maps), "pack: the field's metrics (Explore-Bench; definitions in sim/metrics.py)",
+    figure, panels = _panels(len(maps), "the field's metrics (Explore-Bench; definitions in sim/metrics.py)",
                              rows=len(METRIC_PANELS))  # fmt: skip
     if not maps:
         _empty(panels[0][0], "pack")
@@ -304,11 +322,11 @@ def _metrics(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
                           transform=axes.transAxes)  # fmt: skip
                 axes.set_axis_off()
                 continue
-            groups = group_by(here, "rc")
+            groups = group_by(here, "planner", "rc")
             drawn_robots = []
-            for shift, ((rc,), group) in zip(offsets(len(groups)), groups.items(), strict=True):
+            for shift, ((planner, rc), group) in zip(offsets(len(groups)), groups.items(), strict=True):
                 robots, stats = _by_robots(group, partial(_metric_stat, column=column))
-                handles.append(_points(axes, robots, stats, shift, f"R_c = {rc:g} map units"))
+                handles.append(_points(axes, robots, stats, shift, f"{planner}, R_c = {rc:g} map units"))
                 drawn_robots += robots.tolist()
             integer_ticks(axes, drawn_robots)
             axes.set_title(map_label(scenario), fontsize=9)
