@@ -19,3 +19,9 @@ def test_bench_planner_wraps_the_plan_seam() -> None:
     done = _bench("planner", "--counts", "2", "--iterations", "3")
     assert done.returncode == 0, done.stderr
     assert "median" in done.stdout
+
+
+def test_bench_replan_replays_the_recorded_calls() -> None:
+    done = _bench("replan", "--counts", "2", "--iterations", "3", "--repeats", "2")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1].split()[0] == "2" and done.stdout.splitlines()[-1].split()[-1] == "3"
