@@ -87,7 +87,10 @@ def _pair_counts(cells: Grid) -> npt.NDArray[np.int32]:
     unknown = np.zeros((rows * FINE, cols * FINE), dtype=bool)
     unknown[:height, :width] = cells == UNKNOWN
     fine = np.zeros((rows + 2, cols + 2), dtype=np.int32)
-    fine[1:-1, 1:-1] = unknown.reshape(rows, FINE, cols, FINE).sum(axis=(1, 3))
+    inner = fine[1:-1, 1:-1]
+    for row in range(FINE):  # strided sums: a sum over small reshaped axes is slow in numpy
+        for col in range(FINE):
+            inner += unknown[row::FINE, col::FINE]
     return fine[:-1, :-1] + fine[1:, :-1] + fine[:-1, 1:] + fine[1:, 1:]
 
 
@@ -308,20 +311,23 @@ class BeliefMap:
         corner[0] += 1
         wanted = pairs.reshape(-1).take(corner[1] + corner[0]) > 0
         wanted &= at[:-1] < limit  # a stretch whose first sample is past the ray's end holds none
-        stretch, ray = np.divmod(np.flatnonzero(wanted), rays)
         # ---- their samples ----
-        k = anchor.take(stretch) + np.arange(STRIDE)[:, None]  # (STRIDE, K)
-        fraction = (k * RAY_SAMPLE_STEP) / safe.take(ray)
-        inside = fraction < limit.take(ray)
-        point = fraction * delta.take(ray, axis=1)[:, None]  # (2, STRIDE, K)
-        point += origins.take(ray, axis=1)[:, None]
-        # truncation equals floor once clipped (they differ only on (-1, 0), which clips to 0)
-        cell = point.astype(np.intp)
-        if clip:
-            np.clip(cell, 0, last[..., None], out=cell)
-        flat = cell[1] * width
-        flat += cell[0]
-        flat = flat[inside]
+        if 2 * np.count_nonzero(wanted) > wanted.size:  # mostly unknown (a first scan): every sample
+            flat = self._all_samples(origins, delta, safe, limit, samples, clip)
+        else:
+            stretch, ray = np.divmod(np.flatnonzero(wanted), rays)
+            k = anchor.take(stretch) + np.arange(STRIDE)[:, None]  # (STRIDE, K)
+            fraction = (k * RAY_SAMPLE_STEP) / safe.take(ray)
+            inside = fraction < limit.take(ray)
+            point = fraction * delta.take(ray, axis=1)[:, None]  # (2, STRIDE, K)
+            point += origins.take(ray, axis=1)[:, None]
+            # truncation equals floor once clipped (they differ only on (-1, 0), which clips to 0)
+            cell = point.astype(np.intp)
+            if clip:
+                np.clip(cell, 0, last[..., None], out=cell)
+            flat = cell[1] * width
+            flat += cell[0]
+            flat = flat[inside]
         fresh = flat[flat_cells.take(flat) == UNKNOWN]
         flat_cells[fresh] = FREE
         # a ray that did not hit also marks the cell of its end point
@@ -331,6 +337,31 @@ class BeliefMap:
         fresh_ends = end_cells[flat_cells.take(end_cells) == UNKNOWN]
         flat_cells[fresh_ends] = FREE
         return _distinct(np.concatenate([fresh, fresh_ends]))
+
+    def _all_samples(
+        self, origins: np.ndarray, delta: np.ndarray, safe: np.ndarray, limit: np.ndarray, samples: int, clip: bool
+    ) -> np.ndarray:
+        """Flat cells of every sample of every ray, in ``(samples, R)`` buffers kept between
+        scans (fresh arrays this size cost more in page faults than the arithmetic); the
+        same float operations as the stretches'. Samples past a ray's end repeat its origin."""
+        height, width = self.cells.shape
+        work = self._workspace(samples, len(safe))
+        distance = np.arange(samples) * RAY_SAMPLE_STEP
+        fraction = np.divide(distance[:, None], safe[None, :], out=work.fraction)
+        inside = np.less(fraction, limit[None, :], out=work.inside)
+        cells = []
+        for axis, size, coordinate, index in ((0, width, work.x, work.cols), (1, height, work.y, work.rows)):
+            np.multiply(fraction, delta[axis][None, :], out=coordinate)
+            coordinate += origins[axis][None, :]
+            np.copyto(index, coordinate, casting="unsafe")  # truncation: floor once clipped
+            if clip:
+                np.clip(index, 0, size - 1, out=index)
+            cells.append(index)
+        cols, rows = cells
+        rows *= width
+        rows += cols
+        np.copyto(rows, rows[:1], where=~inside)  # sample 0, the origin, is inside every ray
+        return rows.reshape(-1)
 
     def _unknown_blocks(self) -> _UnknownBlocks:
         if self._blocks is None or self._blocks.cells is not self.cells:
