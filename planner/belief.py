@@ -103,6 +103,10 @@ class _UnknownBlocks:
     from its origin to its endpoint, so within that segment's bounding box; the box is
     grown by a cell on each side to absorb rounding, then clipped to the grid exactly as
     samples are, so the test never skips a ray that would have marked a cell.
+
+    ``pairs`` (see :func:`_pair_counts`) counts them finer, per 2 x 2 of ``FINE``-cell
+    blocks, for the stretches of a ray that :meth:`BeliefMap._mark_free` skips. Both
+    counts change only through :meth:`forget`, cell by cell, so they stay exact.
     """
 
     cells: Grid
