@@ -68,7 +68,8 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 
-from core.radio import KnownClearance, ObstacleCrossings
+from core.radio import KnownClearance, ObstacleCrossings, as_pairs, sight_costs
+from core.radio import RadioParams as RadioParams  # re-exported: the models' parameters belong to the seam
 from core.types import Edges, Mask, Points2D
 
 Floats = npt.NDArray[np.float64]
@@ -223,43 +224,6 @@ class DiscModel(CostModel):
 
 
 @dataclass(frozen=True)
-class RadioParams:
-    """The path-loss models' parameters (``[comm]`` keys of the same names).
-
-    Attributes:
-        exponent: n, the path-loss exponent (2 in free space, 2.5 a typical indoor value).
-        wall_loss_db: WAF, the loss per wall the link passes through [dB].
-        thickness_loss_db: the thickness variant's loss per map unit inside obstacles [dB / map unit].
-        threshold_db: the least signal a link needs, relative to P_ref = 0 dB, the free-space
-            signal at R_c [dB]; below 0 lengthens the range.
-    """
-
-    exponent: float = 2.5
-    wall_loss_db: float = 20.0
-    thickness_loss_db: float = 10.0
-    threshold_db: float = 0.0
-
-
-BLOCKED = 1.0
-"""A blocked link's cost is its length plus ``BLOCKED * R_c``: beyond R_c, so unlinked [map units / R_c]."""
-
-
-def _sight_costs(distance: Floats, comm_range: float, blocked_within: Callable[[Booleans], Booleans]) -> Floats:
-    """Distances, raised by ``BLOCKED * R_c`` where a pair within R_c is blocked (only those are tested)."""
-    near = distance <= comm_range
-    costs = np.array(distance, dtype=np.float64)
-    if near.any():
-        costs[near] += BLOCKED * comm_range * blocked_within(near)
-    return costs
-
-
-def _as_pairs(first: Points2D, second: Points2D) -> tuple[Points2D, Points2D, Floats]:
-    first = np.asarray(first, dtype=np.float64).reshape(-1, 2)
-    second = np.asarray(second, dtype=np.float64).reshape(-1, 2)
-    return first, second, np.linalg.norm(first - second, axis=-1)
-
-
-@dataclass(frozen=True)
 class LineOfSightModel(CostModel):
     """Linked iff at most R_c apart and the segment between passes through no obstacle.
 
@@ -277,8 +241,8 @@ class LineOfSightModel(CostModel):
     crossings: ObstacleCrossings = field(compare=False, repr=False)
 
     def costs(self, first: Points2D, second: Points2D) -> Floats:
-        first, second, distance = _as_pairs(first, second)
-        return _sight_costs(distance, self.comm_range, lambda near: self._blocked(first[near], second[near]))
+        first, second, distance = as_pairs(first, second)
+        return sight_costs(distance, self.comm_range, lambda near: self._blocked(first[near], second[near]))
 
     def margin_of(self, costs: Floats | float) -> Floats | float:
         return self.comm_range - costs
@@ -288,7 +252,7 @@ class LineOfSightModel(CostModel):
         rows, cols = pair_indices(len(positions))
         distance = pair_distances(positions) if distances is None else distances
         first, second = positions[rows], positions[cols]
-        return _sight_costs(distance, self.comm_range, lambda near: self._blocked(first[near], second[near]))
+        return sight_costs(distance, self.comm_range, lambda near: self._blocked(first[near], second[near]))
 
     def _blocked(self, first: Points2D, second: Points2D) -> Booleans:
         return self.crossings.through(first, second)[0] > 0
@@ -319,8 +283,8 @@ class KnownSightModel(CostModel):
         return cls(comm_range, KnownClearance(free))
 
     def costs(self, first: Points2D, second: Points2D) -> Floats:
-        first, second, distance = _as_pairs(first, second)
-        return _sight_costs(distance, self.comm_range, lambda near: self.clearance.blocked(first[near], second[near]))
+        first, second, distance = as_pairs(first, second)
+        return sight_costs(distance, self.comm_range, lambda near: self.clearance.blocked(first[near], second[near]))
 
     def margin_of(self, costs: Floats | float) -> Floats | float:
         return self.comm_range - costs
@@ -362,7 +326,7 @@ class PathLossModel(CostModel):
         return np.asarray(self.radio.wall_loss_db * walls, dtype=np.float64)
 
     def costs(self, first: Points2D, second: Points2D) -> Floats:
-        first, second, distance = _as_pairs(first, second)
+        first, second, distance = as_pairs(first, second)
         return self._costs(first, second, distance)
 
     def pair_costs(self, positions: Points2D, distances: Floats | None = None) -> Floats:

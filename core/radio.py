@@ -33,12 +33,21 @@ the robots' own bodies (radius >= ``END_SKIP`` + the tracking error), which are 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 import shapely
 from scipy.ndimage import minimum_filter
 
 from core.types import Mask, Points2D
+
+Floats = npt.NDArray[np.float64]
+"""``(M,)`` one number per pair."""
+
+Booleans = npt.NDArray[np.bool_]
+"""``(M,)`` one flag per pair."""
 
 MARGIN_CELLS = 2
 """Chebyshev radius of FREE cells a clear cell needs around it [cells] (module docstring)."""
@@ -51,6 +60,46 @@ TOLERANCE = 1.0 - STEP / 2
 
 END_SKIP = 1.0
 """Length at each end of a link left unchecked: inside the robots' bodies [map units]."""
+
+
+@dataclass(frozen=True)
+class RadioParams:
+    """The path-loss models' parameters (``[comm]`` keys of the same names).
+
+    Attributes:
+        exponent: n, the path-loss exponent (2 in free space, 2.5 a typical indoor value).
+        wall_loss_db: WAF, the loss per wall the link passes through [dB].
+        thickness_loss_db: the thickness variant's loss per map unit inside obstacles [dB / map unit].
+        threshold_db: the least signal a link needs, relative to P_ref = 0 dB, the free-space
+            signal at R_c [dB]; below 0 lengthens the range.
+    """
+
+    exponent: float = 2.5
+    wall_loss_db: float = 20.0
+    thickness_loss_db: float = 10.0
+    threshold_db: float = 0.0
+
+
+BLOCKED = 1.0
+"""A blocked link's cost is its length plus ``BLOCKED * R_c``: beyond R_c, so unlinked [map units / R_c]."""
+
+
+def sight_costs(distance: Floats, comm_range: float, blocked_within: Callable[[Booleans], Booleans]) -> Floats:
+    """Distances, raised by ``BLOCKED * R_c`` where a pair within R_c is blocked (only those are tested)."""
+    near = distance <= comm_range
+    costs = np.array(distance, dtype=np.float64)
+    if near.any():
+        costs[near] += BLOCKED * comm_range * blocked_within(near)
+    return costs
+
+
+def as_pairs(first: Points2D, second: Points2D) -> tuple[Points2D, Points2D, Floats]:
+    """``(M, 2)`` float copies of both ends and ``(M,)`` their distances [map units]."""
+    first = np.asarray(first, dtype=np.float64).reshape(-1, 2)
+    second = np.asarray(second, dtype=np.float64).reshape(-1, 2)
+    return first, second, np.linalg.norm(first - second, axis=-1)
+
+
 
 
 class ObstacleCrossings:
