@@ -94,7 +94,7 @@ def _joint_node_problem(shape: tuple[int, ...]) -> Problem:
     return _build(*shape)
 
 
-def _build(robots: int, intervals: int, edges: int, slots: int, node_edges: int = 0) -> Problem:
+def _build(robots: int, intervals: int, edges: int, slots: int, node_edges: int = 0, paced: int = 0) -> Problem:
     knots = intervals + 1
     # ---- parameters ----
     offset_x, offset_y = ca.SX.sym("offset_x", robots, knots), ca.SX.sym("offset_y", robots, knots)
@@ -132,15 +132,19 @@ def _build(robots: int, intervals: int, edges: int, slots: int, node_edges: int 
         node_robot = ca.SX.sym("node_robot", node_edges, robots)  # one 1 per row: the link's robot
         origin_x, origin_y = ca.SX.sym("origin_x", node_edges), ca.SX.sym("origin_y", node_edges)
         velocity_x, velocity_y = ca.SX.sym("velocity_x", node_edges), ca.SX.sym("velocity_y", node_edges)
-        horizon, node_range, least = ca.SX.sym("horizon"), ca.SX.sym("node_range"), ca.SX.sym("min_duration")
-        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon, node_range, least]
+        horizon, node_range = ca.SX.sym("horizon"), ca.SX.sym("node_range")
+        node_parameters = [ca.vec(node_robot), origin_x, origin_y, velocity_x, velocity_y, horizon, node_range]
         knot_time = ca.cumsum(duration).T  # (1, M): t_1 ... t_M
         # every tree link to a node stays within range at every knot, the last one too
         link_x = ca.mtimes(node_robot, position_x)[:, 1:] - ca.repmat(origin_x, 1, intervals) - velocity_x @ knot_time
         link_y = ca.mtimes(node_robot, position_y)[:, 1:] - ca.repmat(origin_y, 1, intervals) - velocity_y @ knot_time
         constraints += [ca.vec(node_range**2 - link_x**2 - link_y**2)]
-        # the move ends before the node's next corner, and keeps pace with it
-        constraints += [horizon - ca.sum1(duration), ca.sum1(duration) - least]
+        # the move ends before the node's next corner
+        constraints += [horizon - ca.sum1(duration)]
+        if paced:  # ... and lasts long enough to keep pace with a moving node
+            least = ca.SX.sym("min_duration")
+            node_parameters.append(least)
+            constraints += [ca.sum1(duration) - least]
     g = ca.vertcat(*constraints)
     return Problem(
         x=ca.vertcat(ca.vec(progress), duration, ca.vec(normal_x), ca.vec(normal_y)),
@@ -295,10 +299,10 @@ def _solve_once(
         origins, velocities = nodes.origins[links[:, 1]], nodes.velocities[links[:, 1]]
         parameters = np.concatenate([
             parameters, node_robot.ravel(order="F"), origins[:, 0], origins[:, 1], velocities[:, 0], velocities[:, 1],
-            [min(nodes.horizon, HORIZON_CAP), nodes.limit(transit_range) - NLP_SLACK,
-             min(nodes.min_duration, nodes.horizon)],
+            [min(nodes.horizon, HORIZON_CAP), nodes.limit(transit_range) - NLP_SLACK],
+            [min(nodes.min_duration, nodes.horizon)] if nodes.min_duration > 0 else [],
         ])
-        builder, shape = _joint_node_problem, (*shape, len(links))
+        builder, shape = _joint_node_problem, (*shape, len(links), int(nodes.min_duration > 0))
         # start no later than the horizon allows
         x0[knots_of(robots, intervals)] = _fit_horizon(x0[knots_of(robots, intervals)], nodes.horizon,
                                                        nodes.min_duration)  # fmt: skip

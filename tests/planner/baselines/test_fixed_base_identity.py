@@ -5,6 +5,11 @@ episodes, recorded with the fixed-base planner of before issue #12 (a ``PackPlan
 subclass with four overridden private methods). The planner now hands one fixed
 external node to the pack planner's public ``plan``; the plans must not change.
 
+Regenerated once, for issue #16: trajopt now holds the links to the base in transit too
+(``trajopt.NodeMotion``), which changes some timings and so later plans; with the base's
+links left out of trajopt the plans were the old golden's to the last digit (checked
+when the file was regenerated).
+
 Regenerate (only for an intended change of behaviour, and say so in the commit):
 ``PACKEXPLORE_REGENERATE_GOLDEN=1 pytest tests/planner/baselines/test_fixed_base_identity.py``.
 """
