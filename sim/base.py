@@ -19,13 +19,16 @@ evaluated at that clock, so the base resumes where it stopped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import pymunk
 import shapely
 
 from core.nodes import ExternalNode, Fixed, Schedule, Waypoints
 from core.types import Point2D
 from sim.config import MAX_LENGTH, require
+
+if TYPE_CHECKING:
+    import pymunk
 
 BASE_CATEGORY = 0b100
 """pymunk category of the base's shape; nothing collides with it and the lidar ignores it."""
@@ -163,6 +166,7 @@ class _Shifted:
 
 def add_base_body(space: pymunk.Space, config: BaseConfig, position: Point2D) -> pymunk.Body:
     """A kinematic body with a non-colliding circle of ``config.radius`` at ``position``."""
+    import pymunk  # here: the scenario parser imports this module, and needs no physics
     body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
     body.position = float(position[0]), float(position[1])
     shape = pymunk.Circle(body, config.radius)
