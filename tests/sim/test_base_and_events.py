@@ -240,3 +240,22 @@ def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks()
     summary = Episode(prepare(scenario)).run()
     assert summary.connectivity_violations == 0
     assert summary.termination.startswith("the pack cannot keep up with the base"), summary.termination
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 50), robot=st.integers(0, 3), when=st.floats(0.0, 10.0), drop=st.floats(28.0, 35.0))
+def test_on_random_worlds_a_fault_is_never_a_violation_and_the_rest_stays_connected(seed, robot, when, drop):
+    scenario = load_scenario("paper-sparse").replace(
+        map={"width": 160, "height": 160, "generator": "sparse", "seed": seed}, pack={"count": 4},
+        run={"max_iterations": 12},
+        events=[{"kind": "robot_failure", "robot": robot, "at": when},
+                {"kind": "comm_range", "range": drop, "at_iteration": 6}],
+    )  # fmt: skip
+    episode = Episode(prepare(scenario, "random.toml"))
+    summary = episode.run()
+    assert summary.connectivity_violations == 0, summary
+    assert len(summary.events) == 2 and not episode.network.working[robot]
+    if when == 0.0:
+        assert summary.path_length_per_robot[robot] == 0.0  # a robot failed at t = 0 never moved
+    # every window the faults opened closed again, or the run ended inside it
+    assert all(event["time_to_reconnect_s"] is not None for event in summary.events) or episode.network.split
