@@ -76,6 +76,14 @@ class PlannerConfig:
             again instead. It un-wedges the ``dense-wedge`` and ``office-wedge`` scenarios but
             makes 14 robots on paper-dense slower and ends some office runs early with
             "every reachable frontier failed" (README, "Liveness"), so it is off by default.
+        refuse_repeats: the narrower rule of issue #11 (``planner/pack.py``, "No repeated
+            move"), opt-in: since the known cells last grew, a move already made from
+            the same place is never proposed again; the pack walks further back along the
+            moves that brought it instead, and only when there is nothing left to walk back
+            does the goal count one failure (at most one per iteration). Holds are left to
+            the K rule. ``refuse_futile`` includes it. Either rule also turns on the convoy's
+            merge move (``convoy.merge_move``). It lifts office soak draws but makes 14 robots
+            on paper-dense slower (README, "Liveness"), so it is off by default.
     """
 
     angles: int = 12
@@ -92,9 +100,11 @@ class PlannerConfig:
     start_robot: str = "max-gain"
     resume_gain: float = 0.05
     refuse_futile: bool = False
+    refuse_repeats: bool = False
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
+        _require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -22,8 +22,9 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   trail its parent. So a long journey is a sequence of connected configurations of
   about one hop each, and ``leader_path`` carries the whole route for the recorder.
   When even the shortest hop cannot be followed (a corridor, a doorway), the pack moves
-  as a convoy along the leader's trail, gathers, or walks back out of a tether
-  (``planner/convoy.py``, issue #11) before it draws in.
+  as a convoy along the leader's trail, gathers, merges its path groups (robots linked
+  through a wall walk round to the others, keeping one radio bridge), or walks back out of
+  a tether (``planner/convoy.py``, issue #11) before it draws in.
 * **Done**: no frontier goal is reachable at all (``"no reachable frontier"``), or every
   reachable one failed again after the blacklist was cleared on a map that has not changed
   since (``"every reachable frontier failed"``); the plan holds every robot.
@@ -47,6 +48,13 @@ failed"``) unless the map grows meanwhile, which clears the memory of moves. So 
 either learns something new or ends, instead of cycling. What it does not prove: that a
 reachable frontier is always *reached* (a goal may be given up when only a longer detour,
 which no move of this planner proposes, would get the pack through).
+
+**No repeated move (issue #11, opt-in: ``refuse_repeats``).** The narrower rule:
+since the known cells last grew by ``gain_threshold`` of a sensor disc, a move already made
+from the same place is replaced by a walk further back, else by one escalation, else by a
+hold (``_unrepeated`` argues it); holds and the creeping plans that move nobody
+``MIN_STEP`` are left to ``_unstick`` and the K rule. It is what ended the forward-move /
+retreat cycles of the office soak draws without failing up to five goals an iteration.
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -84,7 +92,16 @@ from core.nodes import ExternalNode
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.convoy import ConvoyMove, best_chain, convoy_move, gather_move, path_joined, retreat_move
+from planner.convoy import (
+    MIN_STEP,
+    ConvoyMove,
+    best_chain,
+    convoy_move,
+    gather_move,
+    merge_move,
+    path_joined,
+    retreat_move,
+)
 from planner.frontier import Blacklist
 from planner.gain import VisibilityGain
 from planner.goal import FrontierGoal
@@ -125,6 +142,7 @@ class PackPlanner:
         self.goal = FrontierGoal(config, spec)
         self._stall = 0
         self._last_known: int | None = None
+        self._memory_known = 0  # known cells when the move memory was last cleared (refuse_repeats)
         self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
         self._retreated = False
         self._moves: list[tuple[Points2D, Points2D]] = []  # (starts, targets) since the known cells grew
@@ -188,6 +206,8 @@ class PackPlanner:
             node_count=len(nodes),
         )
         plan = self._plan_once(round_)
+        if self.config.refuse_repeats and not self.config.refuse_futile:
+            plan = self._unrepeated(round_, plan)
         for _ in range(REPLANS if self.config.refuse_futile else 0):
             if not self._futile(vertices, plan):
                 break
@@ -201,7 +221,7 @@ class PackPlanner:
         if refuse and plan.termination is None and not separated(plan.targets, vertices, self.min_separation):
             self.motion = "hold"  # never hand the trajectory stage targets it would refuse
             plan = self.placement.hold(round_, 0, plan.mode, None)
-        if refuse and not still(plan, vertices):  # only the refuse_futile rule reads the moves
+        if (refuse or self.config.refuse_repeats) and not still(plan, vertices):  # only these rules read the moves
             self._moves.append((vertices.copy(), plan.targets.copy()))
         if not len(nodes) and not self._retreated and not still(plan, positions):  # a hold has nothing to undo
             self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
@@ -212,9 +232,63 @@ class PackPlanner:
         self._retreated = False
         self.motion = "dfs"
         plan = self._plan(round_)
-        if plan.termination is None and still(plan, round_.positions):
+        if plan.termination is None and (still(plan, round_.positions) or self._creeps(plan, round_.positions)):
             plan = self._unstick(round_, plan)
         return plan
+
+    @property
+    def _issue11(self) -> bool:
+        """Whether one of issue 11's opt-in rules is on (they add the merge move and skip tiny
+        moves in the retreat; without them the planner is exactly the one before)."""
+        return self.config.refuse_repeats or self.config.refuse_futile
+
+    def _creeps(self, plan: PackPlan, positions: Points2D) -> bool:
+        """With ``refuse_repeats``: True when no robot of ``plan`` moves ``MIN_STEP`` (a creep that
+        sees nothing new but, once in a while one cell, keeps the K rule from ever counting to K)."""
+        if not self.config.refuse_repeats or self.config.refuse_futile:
+            return False
+        return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < MIN_STEP))
+
+    def _unrepeated(self, round_: Round, plan: PackPlan) -> PackPlan:
+        """``plan``, or instead of a move already made from here (``_repeats``) a walk further back,
+        else one escalation and a fresh plan, else a hold (the ``refuse_repeats`` rule).
+
+        **Liveness.** The forward moves and the retreats that undid them were the cycle that
+        kept 19 of 28 office soak draws at the iteration limit: a chain hop (or an ``_unstick``
+        DFS) walks the pack into a tether, the retreat walks it back, the same hop follows, and
+        the stall counter fails goal after goal without anything else happening. With the map
+        unchanged a repeated move can only lead where it led before, so it is replaced:
+
+        1. by the retreat (``_retreat``): the moves that brought the pack here are popped one by
+           one and each was a connected, collision-free motion, so successive repeats walk the
+           pack further back, at most ``HISTORY`` moves, instead of back and forth;
+        2. with nothing left to walk back, by one escalation (the goal counts one failure, or
+           the DFS hands over to Algorithm 3) and one fresh plan; at most one per iteration, so
+           the blacklist fills no faster than the pack can look for a way round;
+        3. if that repeats too, by a hold: the K rule then fails the goal after K iterations.
+
+        Every step either moves the pack somewhere it has not moved from since the map last
+        grew or spends one of finitely many goal attempts, so the pack cannot cycle: it learns
+        something new (which clears the memory) or ends honestly (``goal.py``).
+        """
+        vertices = round_.positions
+        if plan.termination is not None or not self._repeats(vertices, plan):
+            return plan
+        move = None if round_.node_count else self._retreat(round_)
+        if move is not None:
+            leader = plan.start_robot if plan.start_robot is not None else 0
+            debug = {k: v for k, v in (("frontier_goal", plan.frontier_goal), ("leader_path", plan.leader_path))
+                     if v is not None}  # fmt: skip
+            back = replace(self.placement.package_move(round_, leader, move, debug), mode=plan.mode)
+            if not self._repeats(vertices, back):
+                self.motion = "retreat"
+                return back
+        self._escalate()
+        plan = self._plan_once(round_)
+        if plan.termination is not None or not self._repeats(vertices, plan):
+            return plan
+        self.motion = "hold"
+        return self.placement.hold(round_, 0, plan.mode, None)
 
     def _futile(self, vertices: Points2D, plan: PackPlan) -> bool:
         """True when ``plan`` cannot help: a repeated move (``_repeats``), or no motion at all.
@@ -254,6 +328,10 @@ class PackPlanner:
 
     def _retreat(self, round_: Round) -> ConvoyMove | None:
         """Undo the latest move still on record (``convoy.retreat_move``), forgetting it."""
+        # a move of less than MIN_STEP has nothing to walk back: skip it (retreat_move would
+        # refuse it, and the older moves behind it would be forgotten)
+        while self._issue11 and self._history and all(path_length(p) < MIN_STEP for p in self._history[-1][1]):
+            self._history.pop()
         if not self._history:
             return None
         earlier, paths, edges = self._history.pop()
@@ -324,9 +402,16 @@ class PackPlanner:
         known = int(np.count_nonzero(belief.known))
         grew = self._last_known is None or known > self._last_known
         self._stall = 0 if grew else self._stall + 1
-        self._last_known = known
-        if grew:
+        if self.config.refuse_repeats and not self.config.refuse_futile:
+            # the move memory outlives growth below what the DFS counts as gain (a few cells seen
+            # past a corner as the pack creeps): such a map leads a repeated move where it led before
+            disc = np.pi * self.spec.sensing_range**2
+            if self._last_known is None or known - self._memory_known >= self.config.gain_threshold * disc:
+                self._moves.clear()
+                self._memory_known = known
+        elif grew:
             self._moves.clear()  # a changed map may make an old move lead somewhere new
+        self._last_known = known
 
     # ---- Algorithm 3 ----
 
@@ -363,6 +448,10 @@ class PackPlanner:
             if move is None:
                 move = gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
                 self.motion = "gather"
+            if move is None and self._issue11:  # linked by radio, split by paths: one group walks to another
+                move = merge_move(round_.positions, round_.distances, self.transit_range, self.step_radius,
+                                  self.min_separation, self.comm_model)  # fmt: skip
+                self.motion = "merge"
             if move is not None:
                 return self.placement.package_move(round_, leader, move, debug)
             if not self.config.refuse_futile:

@@ -101,7 +101,8 @@ TABLES: dict[str, str] = {
 }
 """TOML table name -> Scenario attribute."""
 
-HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {("comm", "model"): "disc", ("planner", "refuse_futile"): False}
+HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {("comm", "model"): "disc", ("planner", "refuse_futile"): False,
+                                               ("planner", "refuse_repeats"): False}
 """``(table, key)`` -> default of keys added after results were published: the resolved
 scenario leaves them out while they hold that default, so an unchanged scenario keeps its
 text, hence its recording id and its sweep ``scenario_hash``."""

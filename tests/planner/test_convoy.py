@@ -4,6 +4,8 @@
   with) at every synchronous sample, keeps the spacing, and brings the leader closer to
   its goal by the step;
 * a gather move keeps every tree link within the range and brings the leaves in;
+* a merge move (a path group walks to another, keeping one radio bridge) keeps every tree
+  link within the range at every sample, spans the pack, keeps the spacing, and moves;
 * every path is clear of the inflated known obstacles.
 """
 
@@ -12,11 +14,14 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
-from planner.convoy import best_chain, convoy_move, gather_move
+from core.comm import make_comm_model
+from planner.convoy import MIN_STEP, best_chain, convoy_move, gather_move, merge_move
 from planner.motion import synchronous_samples
 from planner.paths import build_roadmap, path_length
-from tests.planner.worlds import known_belief, random_boxes
+from tests.planner.worlds import boxes_world, known_belief, random_boxes
 
 RADIUS, CLEARANCE = 2.0, 1.0
 SPACING = 2 * RADIUS + CLEARANCE
@@ -110,3 +115,74 @@ def test_a_gather_move_keeps_every_link_within_the_range(seed, count, boxes):
         assert link.max() <= LINK + 1e-6
         assert link[-1] <= link[0] + 1e-6 or link[-1] <= SPACING + 1e-6  # the leaf came in
     assert all(_clear(roadmap, path) for path in move.paths)
+
+
+def _radio_pack(rng: np.random.Generator, roadmap, count: int) -> np.ndarray | None:
+    """``count`` spaced robots, each within ``LINK`` of an earlier one, walls between them allowed."""
+    free = np.argwhere(np.ones((96, 96), dtype=bool))[:, ::-1] + 0.5
+    free = free[roadmap.is_clear(free)]
+    if len(free) == 0:
+        return None
+    placed = [free[rng.integers(len(free))]]
+    for _ in range(count - 1):
+        for _attempt in range(200):
+            anchor = placed[rng.integers(len(placed))]
+            point = anchor + rng.uniform(-LINK, LINK, size=2)
+            if np.linalg.norm(point - anchor) > LINK or not roadmap.is_clear(point[None])[0]:
+                continue
+            if np.min(np.linalg.norm(np.asarray(placed) - point, axis=1)) >= SPACING:
+                placed.append(point)
+                break
+        else:
+            return None
+    return np.asarray(placed)
+
+
+def _check_merge(roadmap, positions, move) -> None:
+    """Every tree link within LINK at every sample, the tree spans the pack, spacing kept, paths clear."""
+    count = len(positions)
+    samples = _samples(move.paths)
+    assert len(move.edges) == count - 1
+    assert connected_components(
+        coo_matrix((np.ones(len(move.edges)), (move.edges[:, 0], move.edges[:, 1])), shape=(count, count)),
+        directed=False,
+    )[0] == 1
+    for parent, child in move.edges:
+        assert np.linalg.norm(samples[parent] - samples[child], axis=1).max() <= LINK + 1e-6
+    for i in range(count):
+        for j in range(i + 1, count):
+            gaps = np.linalg.norm(samples[i] - samples[j], axis=1)
+            assert gaps.min() >= min(SPACING, gaps[0]) - 1e-6
+    assert all(_clear(roadmap, path) for path in move.paths)
+    assert max(path_length(path) for path in move.paths) >= MIN_STEP
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6), st.integers(2, 6), st.integers(0, 8))
+def test_a_merge_move_keeps_every_link_within_the_range(seed, count, boxes):
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, 96, 96, boxes, size=30)
+    roadmap = build_roadmap(known_belief(occupied), RADIUS + CLEARANCE, RADIUS)
+    positions = _radio_pack(rng, roadmap, count)
+    if positions is None:
+        return
+    move = merge_move(positions, roadmap.distances_from(positions), LINK, 20.0, SPACING, make_comm_model("disc", 35.0))
+    if move is not None:
+        _check_merge(roadmap, positions, move)
+
+
+def test_a_pack_split_by_a_wall_merges_along_the_corridor():
+    """Two robots in a corridor below a wall, linked through it to two in the room above (the
+    office wedge of issue #11): no path of LINK joins the groups, so neither a chain nor a gather
+    holds them; the merge walks the corridor pair toward the room's door, keeping a bridge."""
+    occupied = boxes_world(120, 60, [(0, 28, 100, 30)])  # a wall from x 0 to 100; the door is x > 100
+    roadmap = build_roadmap(known_belief(occupied), RADIUS + CLEARANCE, RADIUS)
+    positions = np.array([[60.0, 40.0], [80.0, 40.0], [60.0, 18.0], [40.0, 18.0]])
+    distances = roadmap.distances_from(positions)
+    assert gather_move(positions, distances, 0, LINK, SPACING) is None
+    move = merge_move(positions, distances, LINK, 20.0, SPACING, make_comm_model("disc", 35.0))
+    assert move is not None
+    _check_merge(roadmap, positions, move)
+    before = distances.to_all(positions)[0]
+    after = roadmap.distances_from(move.targets).to_all(move.targets)[0]
+    assert np.min(np.minimum(after, after.T)[:2, 2:]) < np.min(np.minimum(before, before.T)[:2, 2:])

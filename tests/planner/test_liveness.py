@@ -153,3 +153,41 @@ def test_a_refused_plan_is_never_proposed_again_unchanged(seed, count, boxes):
         if again.termination is not None:
             break
         positions = _jump(clearance, again.paths)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9))
+def test_with_refuse_repeats_no_move_is_made_twice_from_one_place_on_one_map(seed, count, boxes):
+    """With ``refuse_repeats``: every plan is planned twice on the same map and positions (as
+    after a halt that left the pack where it stood); the second is never the first move again,
+    and no moving plan ever repeats a move made since the known cells last grew by the memory's
+    threshold (the forward move / retreat cycle of the office soak draws)."""
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, SIZE, SIZE, boxes, size=36)
+    clearance = _clearance(occupied)
+    starts = _starts(clearance, count, rng)
+    if starts is None:
+        return
+    config = PlannerConfig(refuse_repeats=True)
+    planner = PackPlanner(config, PackSpec(COMM, SENSING, RADIUS))
+    belief = BeliefMap.empty(SIZE, SIZE)
+    positions = starts.copy()
+    threshold = config.gain_threshold * np.pi * SENSING**2
+    made: list[tuple[np.ndarray, np.ndarray]] = []
+    cleared_at = -np.inf
+    for _iteration in range(12):
+        belief.apply_scan(grid_scan(occupied, positions, SENSING))
+        known = int(np.count_nonzero(belief.known))
+        if known - cleared_at >= threshold:
+            made, cleared_at = [], known
+        for _attempt in range(2):
+            plan = planner.plan(belief, positions)
+            if plan.termination is not None:
+                return
+            if np.abs(plan.targets - positions).max() > 1e-9:
+                assert not any(
+                    np.abs(start - positions).max() <= 1e-9 and np.abs(end - plan.targets).max() <= 1e-9
+                    for start, end in made
+                ), "a move made again from the same place on the same map"
+                made.append((positions.copy(), plan.targets.copy()))
+        positions = _jump(clearance, plan.paths)
