@@ -141,6 +141,7 @@ def test_the_kinematic_base_follows_its_route_and_the_pack_keeps_it():
     assert np.linalg.norm(episode.network.base_at(sim_time) - [30.0, 30.0]) > 20  # it drove on
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 50), speed=st.floats(0.5, 6.0), heading=st.floats(0.0, 2 * np.pi))
 def test_on_random_worlds_the_pack_and_a_moving_base_stay_connected_at_every_step(seed, speed, heading):
@@ -242,6 +243,7 @@ def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks()
     assert summary.termination.startswith("the pack cannot keep up with the base"), summary.termination
 
 
+@pytest.mark.slow
 @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 50), robot=st.integers(0, 3), when=st.floats(0.0, 10.0), drop=st.floats(28.0, 35.0))
 def test_on_random_worlds_a_fault_is_never_a_violation_and_the_rest_stays_connected(seed, robot, when, drop):
