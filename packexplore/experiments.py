@@ -146,8 +146,9 @@ def _checked(key: str, value: Any, source: str) -> Any:
     if key == "comm_models":
         from core.comm import COMM_MODELS
 
-        if not isinstance(value, list | tuple) or not all(isinstance(v, str) and v in COMM_MODELS for v in value):
-            raise bad(f"a list of comm models, each one of {', '.join(sorted(COMM_MODELS))}")
+        if not isinstance(value, list | tuple) or not value or not all(
+                isinstance(v, str) and v in COMM_MODELS for v in value):
+            raise bad(f"a list of comm models (at least one), each one of {', '.join(sorted(COMM_MODELS))}")
         return tuple(value)
     if key in ("robots", "seeds"):
         if not isinstance(value, list | tuple) or not value or not all(type(v) is int for v in value):

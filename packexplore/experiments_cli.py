@@ -96,14 +96,14 @@ def _grids(args: argparse.Namespace) -> list[Grid]:
     if args.preset and args.grid:
         raise ScenarioError("sweep: give a grid file or --preset, not both")
     grids = preset_grids(args.preset) if args.preset else [load_grid(args.grid) if args.grid else Grid()]
-    changes = {
-        "planners": parse_list(args.planners, str, "--planners") if args.planners else None,
-        "maps": parse_list(args.maps, str, "--maps") if args.maps else None,
-        "robots": parse_list(args.robots, int, "--robots") if args.robots else None,
-        "rc": parse_list(args.rc, float, "--rc") if args.rc else None,
-        "seeds": parse_list(args.seeds, int, "--seeds") if args.seeds else None,
-        "comm_models": parse_list(args.comm_models, str, "--comm-models") if args.comm_models else None,
-        "base_speeds": parse_list(args.base_speeds, float, "--base-speeds") if args.base_speeds else None,
+    changes = {  # an empty value ("--robots ''") is refused, not taken for the flag's absence
+        "planners": parse_list(args.planners, str, "--planners") if args.planners is not None else None,
+        "maps": parse_list(args.maps, str, "--maps") if args.maps is not None else None,
+        "robots": parse_list(args.robots, int, "--robots") if args.robots is not None else None,
+        "rc": parse_list(args.rc, float, "--rc") if args.rc is not None else None,
+        "seeds": parse_list(args.seeds, int, "--seeds") if args.seeds is not None else None,
+        "comm_models": parse_list(args.comm_models, str, "--comm-models") if args.comm_models is not None else None,
+        "base_speeds": parse_list(args.base_speeds, float, "--base-speeds") if args.base_speeds is not None else None,
         "coverage_target": args.coverage_target,
         "wall_limit": args.wall_limit,
     }

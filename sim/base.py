@@ -57,6 +57,11 @@ class BaseConfig:
         require(0 <= self.speed <= MAX_LENGTH, "speed", self.speed, f"map units per second in [0, {MAX_LENGTH:g}]")
         require(0 <= self.start_time <= MAX_LENGTH, "start_time", self.start_time, f"seconds in [0, {MAX_LENGTH:g}]")
         require(0 < self.radius <= MAX_LENGTH, "radius", self.radius, f"a number in (0, {MAX_LENGTH:g}]")
+        if not self.route:  # a [base] with settings but no route would silently be no base at all
+            given = [f"{key} = {getattr(self, key)!r}" for key in ("speed", "start_time", "loop", "radius")
+                     if getattr(self, key) != getattr(BaseConfig, key)]  # fmt: skip
+            require(not given, "route", [],
+                    f"expected at least one [x, y] waypoint (the table sets {', '.join(given)})")  # fmt: skip
 
     @property
     def present(self) -> bool:

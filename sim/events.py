@@ -27,6 +27,7 @@ that time as the event's ``time_to_reconnect_s``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from sim.config import MAX_ITERATIONS, MAX_LENGTH, MAX_ROBOTS, require
 
@@ -54,6 +55,9 @@ class EventConfig:
         range: ``comm_range``: the new R_c [map units].
         position: ``robot_join``: where the new robot appears [map units].
     """
+
+    ACCEPTED: ClassVar[dict[str, str]] = {"kind": f", one of {', '.join(EVENT_KINDS)}"}
+    """Shown after the type when a required key is missing."""
 
     kind: str
     at: float | None = None

@@ -212,6 +212,11 @@ def _build_table(cls: type, values: Any, where: str) -> Any:
             kwargs[key] = _coerce(value, hints[key])
         except TypeError:
             raise ScenarioError(f"{where} {key} = {value!r}: expected {_type_name(hints[key])}") from None
+    for required in dataclasses.fields(cls):  # e.g. an [[events]] table without its kind
+        missing = required.default is dataclasses.MISSING and required.default_factory is dataclasses.MISSING
+        if missing and required.name not in kwargs:
+            raise ScenarioError(f"{where}: missing key {required.name!r}; expected {_type_name(hints[required.name])}"
+                                f"{getattr(cls, 'ACCEPTED', {}).get(required.name, '')}")  # fmt: skip
     try:
         return cls(**kwargs)
     except ValueError as error:

@@ -48,15 +48,19 @@ def check_scenario(scenario: Scenario, source: str) -> None:
         )
     # The margins grow with the physics (planner.config.physical_margins); only an R_c below
     # the physical minimum is refused, here, so that `check` refuses what `run` would.
-    halt_slack = 2 * (run.deviation_limit + step)
-    try:
-        spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
-        physical_margins(scenario.planner, spec, halt_slack)
-    except ValueError as error:
-        raise ScenarioError(
-            f"{source}: [comm] range = {scenario.comm.range:g} with [run] deviation_limit = {run.deviation_limit:g}: "
-            f"a halt could break a link; {str(error).split(': ', 1)[1]}"
-        ) from None
+    ranges = [("[comm] range", scenario.comm.range)] + [
+        (f"[[events]][{index}] range", event.range) for index, event in enumerate(scenario.events)
+        if event.range is not None
+    ]  # a comm_range event rebuilds the margins at its range (sim.loop), so it is checked alike
+    for key, comm_range in ranges:
+        try:
+            spec = PackSpec(comm_range, scenario.sensing.range, pack.radius, scenario.comm.model)
+            physical_margins(scenario.planner, spec, halt_slack(scenario))
+        except ValueError as error:
+            raise ScenarioError(
+                f"{source}: {key} = {comm_range:g} with [run] deviation_limit = {run.deviation_limit:g}: "
+                f"a halt could break a link; {str(error).split(': ', 1)[1]}"
+            ) from None
     if world.path is None:
         check_sensing_range(scenario, world.width, world.height, source)
     check_events(scenario, source)
@@ -73,6 +77,14 @@ def check_scenario(scenario: Scenario, source: str) -> None:
         )
 
 
+def halt_slack(scenario: Scenario) -> float:
+    """How much further apart a halt can leave two linked robots than planned [map units]: both
+    ends off by delta plus one step of travel, and a moving base drives on for that step."""
+    run = scenario.run
+    base_speed = scenario.base.speed if scenario.base.present else 0.0
+    return 2 * (run.deviation_limit + (scenario.pack.max_speed + base_speed) * run.physics_dt)
+
+
 FOLLOW_SPEED_FRACTION = 0.9
 """A moving base drives slower than this fraction of the robots' top speed: trajectories are timed
 for 0.95 of it, and the pack needs some speed in hand to catch up after a halt."""
@@ -84,6 +96,8 @@ FOLLOWS_SCHEDULES = ("pack", "pack-paper", "fixed-base", "frontier")
 def check_events(scenario: Scenario, source: str) -> None:
     """Events that name a robot the pack does not have, or a base the scenario does not have."""
     count = scenario.pack.count
+    robots = count + sum(1 for event in scenario.events if event.kind == "robot_join")
+    failed: dict[int, int] = {}  # robot -> the event that fails it
     for index, event in enumerate(scenario.events):
         where = f"{source}: [[events]][{index}]"
         joined_before = sum(
@@ -92,6 +106,14 @@ def check_events(scenario: Scenario, source: str) -> None:
         if event.robot is not None and event.robot >= count + joined_before:
             raise ScenarioError(f"{where} robot = {event.robot}: expected a robot index from 0 to "
                                 f"{count + joined_before - 1} ([pack] count = {count})")  # fmt: skip
+        if event.robot is not None:
+            if event.robot in failed:
+                raise ScenarioError(f"{where} robot = {event.robot}: [[events]][{failed[event.robot]}] already "
+                                    "fails it; expected each robot to fail at most once")  # fmt: skip
+            failed[event.robot] = index
+            if len(failed) == robots:
+                raise ScenarioError(f"{where} robot = {event.robot}: every robot would have failed; expected "
+                                    "at least one to keep working")  # fmt: skip
         if event.kind in ("base_stop", "base_resume") and not scenario.base.present:
             raise ScenarioError(f"{where} kind = {event.kind!r}: needs a [base] table with a route")
 

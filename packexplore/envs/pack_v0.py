@@ -17,6 +17,8 @@ with :class:`~packexplore.envs.shielded.ShieldedPack`'s keywords plus ``cell_rew
 
 from __future__ import annotations
 
+import difflib
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -84,6 +86,16 @@ class PackParallelEnv(ParallelEnv[str, Observation, np.ndarray]):
         dict[str, Observation], dict[str, float], dict[str, bool], dict[str, bool], dict[str, dict[str, Any]]
     ]:  # fmt: skip
         """Every robot's target through the shield, one planning iteration, sense."""
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions={actions!r}: expected a dict of agent -> (2,) target")
+        unknown = sorted(set(actions) - set(self.possible_agents))
+        if unknown:
+            raise ValueError(f"actions for {unknown[0]!r}: no such agent; agents: {', '.join(self.possible_agents)}")
+        shapes = {agent: np.shape(action) for agent, action in actions.items()}
+        wrong = [agent for agent, shape in shapes.items() if shape != (2,)]
+        if wrong:
+            raise ValueError(f"actions[{wrong[0]!r}] has shape {shapes[wrong[0]]}; expected (2,): a target in map "
+                             "fractions")  # fmt: skip
         here = self.pack.episode.physics.positions / np.asarray(self.pack.size, float)
         joint = np.array([actions.get(agent, here[index]) for index, agent in enumerate(self.possible_agents)],
                          dtype=np.float64).reshape(-1, 2)  # fmt: skip
@@ -109,4 +121,11 @@ class PackParallelEnv(ParallelEnv[str, Observation, np.ndarray]):
 
 def parallel_env(**kwargs: Any) -> PackParallelEnv:
     """The PettingZoo environment, as ``pettingzoo.<family>.<name>.parallel_env(**kwargs)`` makes theirs."""
+    known = [name for name in inspect.signature(PackParallelEnv).parameters]
+    for name in kwargs:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else f"it takes {', '.join(known)}"
+            raise ValueError(f"parallel_env({name}=...): unknown argument; {hint} (the pack's size: "
+                             "overrides={'pack': {'count': N}})")  # fmt: skip
     return PackParallelEnv(**kwargs)

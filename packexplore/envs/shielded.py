@@ -51,6 +51,12 @@ class Reward:
     cell_reward: float = 1.0
     distance_cost: float = 0.1
 
+    def __post_init__(self) -> None:
+        for name in ("cell_reward", "distance_cost"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+                raise ValueError(f"{name}={value!r}: expected a finite number")
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -94,6 +100,13 @@ class ShieldedPack:
         max_steps: int | None = None,
         reward: Reward = Reward(),
     ) -> None:
+        if not isinstance(scenario, str | Scenario):
+            raise ScenarioError(f"scenario={scenario!r}: expected a scenario name, a scenario file or a Scenario")
+        if not isinstance(overrides, Mapping | None) or not all(
+                isinstance(values, Mapping) for values in (overrides or {}).values()):
+            raise ScenarioError(f"overrides={overrides!r}: expected tables of keys, e.g. {{'pack': {{'count': 3}}}}")
+        if not isinstance(random_map, bool):
+            raise ScenarioError(f"random_map={random_map!r}: expected True or False")
         base = load_scenario(scenario) if isinstance(scenario, str) else scenario
         changes = {table: dict(values) for table, values in (overrides or {}).items()}
         if max_steps is not None:
@@ -131,9 +144,18 @@ class ShieldedPack:
     def step(self, action: npt.ArrayLike) -> Outcome:
         """Shield ``action`` (``(N, 2)`` map fractions) and execute it for one iteration."""
         episode = self.episode
-        fractions = np.asarray(action, dtype=np.float64)
+        accepted = f"expected ({self.count}, 2) finite map fractions: a target per robot"
+        try:
+            given = np.asarray(action)
+            fractions = given.astype(np.float64) if given.dtype.kind in "biuf" else None
+        except ValueError:  # ragged
+            fractions = None
+        if fractions is None:
+            raise ValueError(f"action {action!r}: {accepted}")
         if fractions.size != 2 * self.count:
-            raise ValueError(f"action has shape {fractions.shape}; expected ({self.count}, 2): a target per robot")
+            raise ValueError(f"action has shape {fractions.shape}; {accepted}")
+        if not np.isfinite(fractions).all():  # the shield cannot project a NaN target anywhere
+            raise ValueError(f"action holds {float(fractions[~np.isfinite(fractions)][0])!r}; {accepted}")
         requested = fractions.reshape(self.count, 2) * np.asarray(self.size, float)
         if episode.done:  # the coverage target was met at reset, or a step after the end: nothing moves
             held = Shielded(self.shield.hold(episode.physics.positions), requested, held=True)

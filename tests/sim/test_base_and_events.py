@@ -104,6 +104,25 @@ def test_a_loop_checks_its_closing_leg():
         ({"events": [{"kind": "comm_range", "range": 30.0, "robot": 1, "at": 1.0}]}, r"robot=1: not a key of kind"),
         ({"events": [{"kind": "robot_crash", "robot": 1, "at": 1.0}]}, r"kind='robot_crash': one of robot_failure"),
         ({"events": [{"kind": "base_stop", "at": 1.0, "when": 2}]}, r"unknown key 'when'"),
+        # a table without its kind: one line, not a TypeError
+        ({"events": [{"at": 1.0, "robot": 0}]}, r"\[\[events\]\]\[0\]: missing key 'kind'; .* one of robot_failure"),
+        ({"events": [{}]}, r"missing key 'kind'"),
+        # every robot failing would leave no pack to plan for (the planner's start robot of nothing)
+        ({"events": [{"kind": "robot_failure", "robot": k, "at": 0.0} for k in range(3)]},
+         r"\[\[events\]\]\[2\] robot = 2: every robot would have failed"),
+        ({"events": [{"kind": "robot_failure", "robot": 1, "at": 0.0}, {"kind": "robot_failure", "robot": 1,
+                                                                         "at_iteration": 2}]},
+         r"\[\[events\]\]\[1\] robot = 1: \[\[events\]\]\[0\] already fails it"),
+        # a comm_range event is held to the physical minimum of R_c as [comm] range is (check = run)
+        ({"events": [{"kind": "comm_range", "range": 0.5, "at": 1.0}]},
+         r"\[\[events\]\]\[0\] range = 0.5 with \[run\] deviation_limit = 0.35: a halt could break a link"),
+        # a moving base widens the halt slack: refused by check, not by a ValueError once the run starts
+        ({"pack": {"count": 2, "spacing": 6.0}, "comm": {"range": 8.5},
+          "base": {"route": [[40.0, 40.0], [70.0, 40.0]], "speed": 8.0}},
+         r"\[comm\] range = 8.5 .* a halt could break a link; .* = 8.9"),
+        # a [base] with settings but no route is not silently no base
+        ({"base": {"speed": 2.0}}, r"\[base\] route=\[\]: expected at least one \[x, y\] waypoint .*speed = 2.0"),
+        ({"base": {"route": [], "loop": True}}, r"\[base\] route=\[\]: .*loop = True"),
     ],
 )
 def test_bad_bases_and_events_get_one_line_naming_the_key(tables, message):

@@ -150,6 +150,43 @@ def test_bad_keywords_and_actions_get_one_clear_line():
 
 
 @pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        (np.full((3, 2), np.nan), r"action holds nan; expected \(3, 2\) finite map fractions"),
+        (np.full((3, 2), np.inf), r"action holds inf"),
+        ([["a", "b"]] * 3, r"action .*: expected \(3, 2\) finite map fractions"),
+        ([[0.1], [0.2, 0.3], [0.4, 0.5]], r"action .*: expected \(3, 2\)"),
+        (np.ones((3, 2), dtype=complex), r"expected \(3, 2\) finite map fractions"),
+    ],
+)
+def test_an_action_that_is_no_target_is_a_clear_value_error(action, message):
+    env = _env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(action)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"cell_reward": float("nan")}, r"cell_reward=nan: expected a finite number"),
+        ({"distance_cost": "a"}, r"distance_cost='a': expected a finite number"),
+        ({"random_map": 3}, r"random_map=3: expected True or False"),
+        ({"overrides": {"pack": 3}}, r"overrides=\{'pack': 3\}: expected tables of keys"),
+        ({"overrides": [1]}, r"overrides=\[1\]: expected tables of keys"),
+        ({"scenario": 3}, r"scenario=3: expected a scenario name"),
+    ],
+)
+def test_bad_keyword_values_are_a_clear_value_error(kwargs, message):
+    from packexplore.envs.gym_env import PackEnv
+    from packexplore.envs.pack_v0 import parallel_env
+
+    for make in (PackEnv, parallel_env):
+        with pytest.raises(ValueError, match=message):
+            make(**kwargs)
+
+
+@pytest.mark.parametrize(
     ("scenario", "overrides", "message"),
     [
         ("paper-sparse", {"run": {"planner": "fixed-base"}}, r"planner = 'fixed-base' ties the pack to a base"),

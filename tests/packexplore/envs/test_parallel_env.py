@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests.packexplore.envs.conftest import SMALL, require
 
@@ -61,3 +62,23 @@ def test_one_agent_per_robot_each_paying_its_own_distance():
         assert rewards[agent] == np.float64(new_cells - distance[index])
     assert distance[0] > 4 * max(distance[1], distance[2])
     assert infos["robot_0"]["connectivity_violations"] == 0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "actions", "message"),
+    [
+        ({"robots": 0}, None, r"parallel_env\(robots=...\): unknown argument; .*'count'"),
+        ({"max_step": 3}, None, r"parallel_env\(max_step=...\): unknown argument; did you mean 'max_steps'"),
+        ({}, {"robot_9": np.array([0.5, 0.5])}, r"actions for 'robot_9': no such agent"),
+        ({}, [0.5, 0.5], r"actions=\[0.5, 0.5\]: expected a dict"),
+        ({}, {"robot_0": np.array([0.5, 0.5, 0.5])}, r"actions\['robot_0'\] has shape \(3,\); expected \(2,\)"),
+        ({}, {"robot_1": np.array([np.nan, 0.5])}, r"action holds nan"),
+    ],
+)
+def test_bad_arguments_and_actions_are_a_clear_value_error(kwargs, actions, message):
+    from packexplore.envs.pack_v0 import parallel_env
+
+    with pytest.raises(ValueError, match=message):
+        env = parallel_env(overrides=SMALL, **kwargs)
+        env.reset(seed=0)
+        env.step(actions)
