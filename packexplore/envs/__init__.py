@@ -15,4 +15,4 @@ import gymnasium
 ENV_ID = "packexplore/Pack-v0"
 
 if ENV_ID not in gymnasium.registry:  # importlib.reload must not register twice
-    gymnasium.register(id=ENV_ID, entry_point="packexplore.envs.gym_env:PackEnv", disable_env_checker=False)
+    gymnasium.register(id=ENV_ID, entry_point="packexplore.envs.gym_env:make_env", disable_env_checker=False)

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from packexplore.envs.shielded import Reward, ShieldedPack
+from packexplore.envs.shielded import Reward, ShieldedPack, check_arguments
 from sim.scenario import Scenario
 
 Observation = dict[str, Any]
@@ -81,3 +81,10 @@ class PackEnv(gym.Env[Observation, np.ndarray]):
         terminated = outcome.step.termination == COVERAGE_TARGET
         truncated = outcome.step.done and not terminated
         return self.pack.observation(), self.pack.reward_of(outcome), terminated, truncated, self.pack.info(outcome)
+
+
+def make_env(**kwargs: Any) -> PackEnv:
+    """``gymnasium.make``'s entry point: :class:`PackEnv`, with an unknown keyword a ``ValueError``
+    naming it (Gymnasium would pass on Python's ``TypeError``)."""
+    check_arguments(PackEnv, kwargs, "gymnasium.make")
+    return PackEnv(**kwargs)

@@ -17,8 +17,6 @@ with :class:`~packexplore.envs.shielded.ShieldedPack`'s keywords plus ``cell_rew
 
 from __future__ import annotations
 
-import difflib
-import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -27,7 +25,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from packexplore.envs.gym_env import COVERAGE_TARGET, observation_space
-from packexplore.envs.shielded import Reward, ShieldedPack
+from packexplore.envs.shielded import Reward, ShieldedPack, check_arguments
 from sim.scenario import Scenario
 
 Observation = dict[str, Any]
@@ -121,11 +119,5 @@ class PackParallelEnv(ParallelEnv[str, Observation, np.ndarray]):
 
 def parallel_env(**kwargs: Any) -> PackParallelEnv:
     """The PettingZoo environment, as ``pettingzoo.<family>.<name>.parallel_env(**kwargs)`` makes theirs."""
-    known = [name for name in inspect.signature(PackParallelEnv).parameters]
-    for name in kwargs:
-        if name not in known:
-            close = difflib.get_close_matches(name, known, n=1)
-            hint = f"did you mean {close[0]!r}?" if close else f"it takes {', '.join(known)}"
-            raise ValueError(f"parallel_env({name}=...): unknown argument; {hint} (the pack's size: "
-                             "overrides={'pack': {'count': N}})")  # fmt: skip
+    check_arguments(PackParallelEnv, kwargs, "parallel_env")
     return PackParallelEnv(**kwargs)

@@ -15,7 +15,9 @@ observation, apply the same shield and pay the same reward.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import difflib
+import inspect
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -222,6 +224,17 @@ class ShieldedPack:
             except ScenarioError:
                 continue
         raise ScenarioError(f"random_map: no start area free in {MAP_DRAWS} maps of {self.scenario.name!r}")
+
+
+def check_arguments(factory: Callable[..., Any], kwargs: Mapping[str, Any], where: str) -> None:
+    """A ``ValueError`` naming the first of ``kwargs`` that ``factory`` does not take, with a hint."""
+    known = list(inspect.signature(factory).parameters)
+    for name in kwargs:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else f"it takes {', '.join(known)}"
+            raise ValueError(f"{where}({name}=...): unknown argument; {hint} (the pack's size: "
+                             "overrides={'pack': {'count': N}})")  # fmt: skip
 
 
 def check_supported(scenario: Scenario) -> None:

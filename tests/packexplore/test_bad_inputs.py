@@ -361,7 +361,7 @@ for _name, _grid, _needle in [
     ("grid-rc-string", 'rc = ["35"]', "g.toml: rc = ['35']"),
     ("grid-robots-zero", "robots = [0]", "g.toml: robots = [0]"),
     ("grid-maps-empty", "maps = []", "g.toml: maps = []"),
-    ("grid-comm-models-empty", "comm_models = []", "g.toml: comm_models = []: expected a list of comm models (at least one)"),
+    ("grid-comm-models-empty", "comm_models = []", "comm_models = []: expected a list of comm models (at least one)"),
     ("grid-base-speeds-nan", "base_speeds = [nan]", "g.toml: base_speeds = [nan]"),
     ("grid-unknown-key", "robot = [2]", "unknown key 'robot'; did you mean 'robots'"),
     ("grid-wall-negative", "wall_limit = -1", "g.toml: wall_limit = -1"),

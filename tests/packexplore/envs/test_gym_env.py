@@ -166,6 +166,27 @@ def test_an_action_that_is_no_target_is_a_clear_value_error(action, message):
         env.step(action)
 
 
+def test_an_unknown_keyword_of_make_is_a_clear_value_error():
+    with pytest.raises(ValueError, match=r"gymnasium.make\(max_step=...\): unknown argument; did you mean 'max_steps'"):
+        gymnasium.make(ENV_ID, max_step=3)
+    with pytest.raises(ValueError, match=r"gymnasium.make\(robots=...\): unknown argument; .*'count'"):
+        gymnasium.make(ENV_ID, robots=2)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"cell_reward": float("nan")}, r"cell_reward=nan: expected a finite number"),
+        ({"distance_cost": "a"}, r"distance_cost='a': expected a finite number"),
+        ({"random_map": 3}, r"random_map=3: expected True or False"),
+        ({"overrides": {"pack": 3}}, r"overrides=\{'pack': 3\}: expected tables of keys"),
+    ],
+)
+def test_bad_keyword_values_of_make_are_a_clear_value_error(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        gymnasium.make(ENV_ID, **kwargs)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
