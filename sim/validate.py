@@ -145,6 +145,12 @@ def check_base(scenario: Scenario, width: float, height: float, obstacles: shape
             if obstacles is not None and shapely.Point(x, y).distance(obstacles) < radius:
                 raise ScenarioError(f"{source}: [[events]][{index}] position = [{x:g}, {y:g}]: expected a point "
                                     f"at least [pack] radius = {radius:g} from every obstacle")  # fmt: skip
+            at_start = event.at == 0 or event.at_iteration == 0  # later, where the robots stand is not known here
+            gap = float(np.linalg.norm(np.asarray(starts, dtype=np.float64) - (x, y), axis=1).min())
+            if at_start and gap < 2 * radius:
+                raise ScenarioError(f"{source}: [[events]][{index}] position = [{x:g}, {y:g}]: a robot starts "
+                                    f"{gap:.3g} from it; expected at least 2 * [pack] radius = "
+                                    f"{2 * radius:g}")  # fmt: skip
 
 
 def check_sensing_range(scenario: Scenario, width: int, height: int, source: str) -> None:

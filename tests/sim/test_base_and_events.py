@@ -120,6 +120,9 @@ def test_a_loop_checks_its_closing_leg():
         ({"pack": {"count": 2, "spacing": 6.0}, "comm": {"range": 8.5},
           "base": {"route": [[40.0, 40.0], [70.0, 40.0]], "speed": 8.0}},
          r"\[comm\] range = 8.5 .* a halt could break a link; .* = 8.9"),
+        # a robot that joins at the start on top of a starting robot
+        ({"events": [{"kind": "robot_join", "position": [38.0, 37.0], "at_iteration": 0}]},
+         r"\[\[events\]\]\[0\] position = \[38, 37\]: a robot starts 1.37 from it"),
         # a [base] with settings but no route is not silently no base
         ({"base": {"speed": 2.0}}, r"\[base\] route=\[\]: expected at least one \[x, y\] waypoint .*speed = 2.0"),
         ({"base": {"route": [], "loop": True}}, r"\[base\] route=\[\]: .*loop = True"),
