@@ -49,20 +49,21 @@ def main(argv: list[str]) -> int:
     import sim.physics as physics
     import sim.record as record
     import sim.sensing as sensing
+    import sim.tracking as tracking
     from sim.scenario import load_scenario
     from sim.setup import prepare
 
     totals: dict[str, float] = {}
     parts = [
-        (loop, "plan_motion", "trajectory optimisation"), (loop, "check_trajectory", "trajectory check"),
+        (tracking, "plan_motion", "trajectory optimisation"), (tracking, "check_trajectory", "trajectory check"),
         (physics.Physics, "step", "physics"), (sensing.Lidar, "scan", "lidar"),
         (belief.BeliefMap, "apply_scan", "belief update"), (monitor.ConnectivityMonitor, "observe", "monitor"),
-        (loop, "links", "links"), (loop.Episode, "_blocked_robot", "execution guard"),
+        (tracking.Tracker, "vertex_links", "links"), (tracking.Tracker, "blocked_robot", "execution guard"),
         (coverage.Coverage, "of", "coverage"),
     ] + [(record.Recorder, name, "recording") for name in ("physics_step", "iteration", "plan", "flush", "event",
                                                              "nlp_ms", "start", "close")]  # fmt: skip
-    if hasattr(loop, "pair_distances"):
-        parts.append((loop, "pair_distances", "pair distances"))
+    if hasattr(tracking, "pair_distances"):
+        parts.append((tracking, "pair_distances", "pair distances"))
     for owner, name, label in parts:
         _timed(owner, name, label, totals)
     scenario = load_scenario(args.scenario)
