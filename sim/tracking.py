@@ -67,6 +67,8 @@ class Tracker:
         self.previous_motion: MotionPlan | None = None
         self.nlp_ms: list[float] = []
         self.base_lost = False
+        self.fired = False
+        """A scripted event fired on the last physics step (the move under way assumed the old network)."""
 
     def physics_step(self, velocities: Points2D, previous: Points2D) -> Points2D:
         """One physics step at ``velocities`` from ``previous``; monitor, record, sense and fire
@@ -96,6 +98,7 @@ class Tracker:
             ep.sense(positions)
         for event in network.due(sim_time, None):
             ep.faults.fire(event, sim_time)
+            self.fired = True
         return positions
 
     def vertex_links(self, vertices: Points2D, distances: np.ndarray | None = None) -> np.ndarray:
@@ -122,9 +125,10 @@ class Tracker:
     def execute(self, trajectory: Trajectory) -> bool:
         """Track ``trajectory`` in physics; return False if the guard halted the pack.
 
-        Two guards stop the whole pack on one step: a robot more than
-        ``deviation_limit`` off its trajectory, and a path that a scan on the way
-        shows running into an obstacle (the plan treated unknown space as free).
+        Three guards stop the whole pack on one step: a robot more than
+        ``deviation_limit`` off its trajectory, a path that a scan on the way
+        shows running into an obstacle (the plan treated unknown space as free), and a
+        scripted event firing during the move (the move was timed for the old network).
         """
         ep = self.episode
         dt = ep.physics.dt
@@ -132,9 +136,16 @@ class Tracker:
         steps = int(np.ceil(trajectory.duration / dt - 1e-9))
         plan_ahead = trajectory.positions_at(np.minimum((np.arange(steps) + 1) * dt, trajectory.duration))
         every = ep.scenario.sensing.every
+        self.fired = False
         for k in range(steps):
             desired = plan_ahead[k]
             positions = self.physics_step((desired - positions) / dt, positions)
+            if self.fired:
+                # The rest of this move was timed for the network before the event (a relay that
+                # moves, the old R_c, the base's old schedule): carrying it on can split the pack,
+                # so the pack stops here and the next iteration plans for the network as it is.
+                self.halt(positions, "a scripted event changed the network during the move")
+                return False
             deviation = np.linalg.norm(positions - desired, axis=1) * ep.network.working
             if deviation.max() > ep.scenario.run.deviation_limit:
                 robot = int(np.argmax(deviation))

@@ -79,11 +79,10 @@ def test_a_split_across_a_wall_is_counted_and_an_event_window_is_counted_apart()
     "when",
     [
         "at_iteration = 2",
-        # Found by this check: a robot that fails mid-move while the network still holds closes
-        # its window at once, but the move in progress (planned with the robot as a relay) goes
-        # on and splits the pack 17 steps later, counted as violations (the summary agrees).
-        pytest.param("at = 2.0", marks=pytest.mark.xfail(strict=True, reason="issue #16: a move in progress "
-                                                                             "outlives a relay that failed")),
+        # Found by this check: a robot that failed mid-move while the network still held closed
+        # its window at once, but the move in progress (planned with the robot as a relay) went
+        # on and split the pack 17 steps later. The pack now halts when an event fires mid-move.
+        "at = 2.0",
     ],
 )  # fmt: skip
 def test_a_recorded_run_with_a_moving_base_and_a_failure_passes_and_agrees_with_its_summary(tmp_path, when):
