@@ -12,7 +12,7 @@ why each choice was made; only the recorder logs them.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -133,6 +133,28 @@ PlannerFactory = Callable[[PlannerConfig, PackSpec, np.random.Generator], Planne
 _REGISTRY: dict[str, PlannerFactory] = {}
 
 
+def robots_only(plan: PackPlan, vertices: Points2D, count: int) -> PackPlan:
+    """``plan`` over robots and external nodes as a plan of the ``count`` robots, its links
+    to the nodes moved to ``external_edges``; asserts that no node moved."""
+    if np.any(plan.targets[count:] != vertices[count:]):
+        raise AssertionError(f"an external node moved to {plan.targets[count:].tolist()}")
+    inside = np.all(plan.tree_edges < count, axis=1)
+    robots = plan.candidate_robot < count
+    return replace(
+        plan,
+        targets=plan.targets[:count].copy(),
+        paths=list(plan.paths[:count]),
+        tree_edges=plan.tree_edges[inside].copy(),
+        start_robot=plan.start_robot if plan.start_robot is not None and plan.start_robot < count else None,
+        candidates=plan.candidates[robots],
+        candidate_visibility=plan.candidate_visibility[robots],
+        candidate_metric=plan.candidate_metric[robots],
+        candidate_robot=plan.candidate_robot[robots],
+        candidate_admissible=plan.candidate_admissible[robots],
+        external_edges=plan.tree_edges[~inside].copy(),
+    )
+
+
 def register_planner(name: str, factory: PlannerFactory) -> None:
     """Make ``make_planner(name, ...)`` build planners with ``factory(config, spec, rng)``."""
     if name in _REGISTRY:
@@ -159,8 +181,6 @@ def _make_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) 
 
 
 def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) -> Planner:
-    from dataclasses import replace
-
     from planner.pack import PackPlanner
 
     # The paper's Algorithm 3 (the leader hops, the DFS chains the rest) and its mode switch.

@@ -34,27 +34,9 @@ an explored one the DFS resumes only when its best candidate sees ``resume_gain`
 a failed one the next goal is chosen at once. K = ``stall_iterations``: an iteration whose
 known cells did not grow is stalled, and K in a row hand the DFS over to Algorithm 3.
 
-**No futile plan (issue #11).** Since the known cells last grew, the planner never proposes
-a move it already made from the same place (``REPEAT``), nor a plan that moves nobody: it
-escalates instead (``_escalate``: the frontier goal counts a failure and another is chosen,
-or the DFS hands over to Algorithm 3 at once) and plans again, up to ``REPLANS`` times,
-then holds. *Why this is live:* with the map and the positions unchanged the planner's
-inputs are the same, so a repeated move can only lead where it led before; a refused
-plan (the trajectory stage halted, nobody moved) is the one-step case, and a move and the
-retreat that undoes it the two-step one. Each escalation spends one failed attempt of a
-goal, goals are finite and blacklisted after ``blacklist_after`` failures, and a blacklist
-that holds every reachable goal ends the run honestly (``"every reachable frontier
-failed"``) unless the map grows meanwhile, which clears the memory of moves. So a pack
-either learns something new or ends, instead of cycling. What it does not prove: that a
-reachable frontier is always *reached* (a goal may be given up when only a longer detour,
-which no move of this planner proposes, would get the pack through).
-
-**No repeated move (issue #11, opt-in: ``refuse_repeats``).** The narrower rule:
-since the known cells last grew by ``gain_threshold`` of a sensor disc, a move already made
-from the same place is replaced by a walk further back, else by one escalation, else by a
-hold (``_unrepeated`` argues it); holds and the creeping plans that move nobody
-``MIN_STEP`` are left to ``_unstick`` and the K rule. It is what ended the forward-move /
-retreat cycles of the office soak draws without failing up to five goals an iteration.
+**No futile plan, no repeated move (issue #11, opt-in: ``refuse_futile``, ``refuse_repeats``).**
+Since the known cells last grew the planner does not make a move it already made from the same
+place; ``planner/repeats.py`` keeps the moves and argues why this is live.
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -98,7 +80,6 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
-import numpy.typing as npt
 
 from core.comm import CommModel
 from core.nodes import ExternalNode, node_positions
@@ -107,34 +88,25 @@ from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.convoy import (
     MIN_STEP,
-    ConvoyMove,
     best_chain,
     convoy_move,
     gather_move,
     merge_move,
     path_joined,
-    retreat_move,
 )
 from planner.frontier import Blacklist
 from planner.gain import VisibilityGain
 from planner.goal import FrontierGoal
-from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions
-from planner.motion import links_hold
+from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions, robots_only
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.reconnect import reconnect_plan
+from planner.repeats import MoveMemory
 from planner.round import Round, separated, still
 
 TETHER = 2.0
 """A pack counts as tethered when no path shorter than this many transit ranges joins its
 groups: a wall between two linked robots, not a corner the path goes round."""
-
-HISTORY = 40
-"""How many past moves the pack remembers to walk back out of a tether [iterations]."""
-
-REPEAT = 1.0
-"""Two moves are the same when every robot's start and target are this close [map units]
-(a few times the tracking error of a robot that followed its trajectory)."""
 
 REPLANS = 4
 """How many times one call plans again after a futile plan (``_futile``), before it holds."""
@@ -157,10 +129,7 @@ class PackPlanner:
         self.goal = FrontierGoal(config, spec)
         self._stall = 0
         self._last_known: int | None = None
-        self._memory_known = 0  # known cells when the move memory was last cleared (refuse_repeats)
-        self._history: list[tuple[Points2D, list[Points2D], npt.NDArray[np.int64]]] = []
-        self._retreated = False
-        self._moves: list[tuple[Points2D, Points2D]] = []  # (starts, targets) since the known cells grew
+        self.memory = MoveMemory(config, spec, self.placement)
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
@@ -226,15 +195,15 @@ class PackPlanner:
         reconnect = reconnect_plan(self.placement, round_, current)
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
             self.motion = "reconnect"
-            return _robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
+            return robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
         plan = self._plan_once(round_)
         if self.config.refuse_repeats and not self.config.refuse_futile:
-            plan = self._unrepeated(round_, plan)
+            plan, motion = self.memory.unrepeated(round_, plan, lambda: self._replan(round_))
+            self.motion = motion or self.motion
         for _ in range(REPLANS if self.config.refuse_futile else 0):
             if not self._futile(vertices, plan):
                 break
-            self._escalate()
-            plan = self._plan_once(round_)
+            plan = self._replan(round_)
         else:
             if self.config.refuse_futile and self._futile(vertices, plan) and not still(plan, vertices):
                 self.motion = "hold"
@@ -243,15 +212,12 @@ class PackPlanner:
         if refuse and plan.termination is None and not separated(plan.targets, vertices, self.min_separation):
             self.motion = "hold"  # never hand the trajectory stage targets it would refuse
             plan = self.placement.hold(round_, 0, plan.mode, None)
-        if (refuse or self.config.refuse_repeats) and not still(plan, vertices):  # only these rules read the moves
-            self._moves.append((vertices.copy(), plan.targets.copy()))
-        if not len(nodes) and not self._retreated and not still(plan, positions):  # a hold has nothing to undo
-            self._history = [*self._history[-HISTORY + 1 :], (positions, list(plan.paths), plan.tree_edges)]
-        return _robots_only(plan, vertices, len(positions)) if len(nodes) else plan
+        self.memory.remember(vertices, positions, plan, len(nodes))
+        return robots_only(plan, vertices, len(positions)) if len(nodes) else plan
 
     def _plan_once(self, round_: Round) -> PackPlan:
         """One attempt: Algorithms 1-3, then ``_unstick`` if nobody would move."""
-        self._retreated = False
+        self.memory.retreated = False
         self.motion = "dfs"
         plan = self._plan(round_)
         if plan.termination is None and (
@@ -260,11 +226,10 @@ class PackPlanner:
             plan = self._unstick(round_, plan)
         return plan
 
-    @property
-    def _issue11(self) -> bool:
-        """Whether one of issue 11's opt-in rules is on (they add the merge move and skip tiny
-        moves in the retreat; without them the planner is exactly the one before)."""
-        return self.config.refuse_repeats or self.config.refuse_futile
+    def _replan(self, round_: Round) -> PackPlan:
+        """After a futile or repeated plan: escalate (``_escalate``), then one fresh attempt."""
+        self._escalate()
+        return self._plan_once(round_)
 
     def _creeps(self, plan: PackPlan, positions: Points2D) -> bool:
         """With ``refuse_repeats``: True when no robot of ``plan`` moves ``MIN_STEP`` (a creep that
@@ -273,49 +238,8 @@ class PackPlanner:
             return False
         return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < MIN_STEP))
 
-    def _unrepeated(self, round_: Round, plan: PackPlan) -> PackPlan:
-        """``plan``, or instead of a move already made from here (``_repeats``) a walk further back,
-        else one escalation and a fresh plan, else a hold (the ``refuse_repeats`` rule).
-
-        **Liveness.** The forward moves and the retreats that undid them were the cycle that
-        kept 19 of 28 office soak draws at the iteration limit: a chain hop (or an ``_unstick``
-        DFS) walks the pack into a tether, the retreat walks it back, the same hop follows, and
-        the stall counter fails goal after goal without anything else happening. With the map
-        unchanged a repeated move can only lead where it led before, so it is replaced:
-
-        1. by the retreat (``_retreat``): the moves that brought the pack here are popped one by
-           one and each was a connected, collision-free motion, so successive repeats walk the
-           pack further back, at most ``HISTORY`` moves, instead of back and forth;
-        2. with nothing left to walk back, by one escalation (the goal counts one failure, or
-           the DFS hands over to Algorithm 3) and one fresh plan; at most one per iteration, so
-           the blacklist fills no faster than the pack can look for a way round;
-        3. if that repeats too, by a hold: the K rule then fails the goal after K iterations.
-
-        Every step either moves the pack somewhere it has not moved from since the map last
-        grew or spends one of finitely many goal attempts, so the pack cannot cycle: it learns
-        something new (which clears the memory) or ends honestly (``goal.py``).
-        """
-        vertices = round_.positions
-        if plan.termination is not None or not self._repeats(vertices, plan):
-            return plan
-        move = None if round_.node_count else self._retreat(round_)
-        if move is not None:
-            leader = plan.start_robot if plan.start_robot is not None else 0
-            debug = {k: v for k, v in (("frontier_goal", plan.frontier_goal), ("leader_path", plan.leader_path))
-                     if v is not None}  # fmt: skip
-            back = replace(self.placement.package_move(round_, leader, move, debug), mode=plan.mode)
-            if not self._repeats(vertices, back):
-                self.motion = "retreat"
-                return back
-        self._escalate()
-        plan = self._plan_once(round_)
-        if plan.termination is not None or not self._repeats(vertices, plan):
-            return plan
-        self.motion = "hold"
-        return self.placement.hold(round_, 0, plan.mode, None)
-
     def _futile(self, vertices: Points2D, plan: PackPlan) -> bool:
-        """True when ``plan`` cannot help: a repeated move (``_repeats``), or no motion at all.
+        """True when ``plan`` cannot help: a repeated move (``MoveMemory.repeats``), or no motion at all.
 
         A hold scans nothing new, so the next call would see the same map and positions and
         hold again: with a frontier goal the goal fails at once (not after K held iterations)
@@ -325,21 +249,7 @@ class PackPlanner:
             return False
         if still(plan, vertices):
             return self.goal.point is not None or self._stall < self.config.stall_iterations
-        return self._repeats(vertices, plan)
-
-    def _repeats(self, vertices: Points2D, plan: PackPlan) -> bool:
-        """True when ``plan`` is a move already made from here since the known cells last grew.
-
-        **Liveness.** The belief has not changed since then and the pack stands where it stood,
-        so the move can only lead where it led before, and the pack would cycle (a move the
-        trajectory stage refused, a chain hop and the retreat that undoes it, ...).
-        """
-        if still(plan, vertices):
-            return False
-        return any(
-            np.abs(start - vertices).max() <= REPEAT and np.abs(end - plan.targets).max() <= REPEAT
-            for start, end in self._moves
-        )
+        return self.memory.repeats(vertices, plan)
 
     def _escalate(self) -> None:
         """The next plan must differ: the frontier goal counts one failure and is given up (the
@@ -349,32 +259,6 @@ class PackPlanner:
             self.goal.fail()
         else:
             self._stall = self.config.stall_iterations
-
-    def _retreat(self, round_: Round) -> ConvoyMove | None:
-        """Undo the latest move still on record (``convoy.retreat_move``), forgetting it."""
-        # a move of less than MIN_STEP has nothing to walk back: skip it (retreat_move would
-        # refuse it, and the older moves behind it would be forgotten)
-        while self._issue11 and self._history and all(path_length(p) < MIN_STEP for p in self._history[-1][1]):
-            self._history.pop()
-        if not self._history:
-            return None
-        earlier, paths, edges = self._history.pop()
-        move = retreat_move(
-            round_.positions, earlier, paths, self.transit_range, self.comm_model, self.min_separation, edges,
-            restore_gaps=not self.config.refuse_futile,
-        )
-        move = self._holding(move)
-        if move is None:
-            self._history.clear()  # an older move does not start where the pack stands now
-        self._retreated = move is not None
-        return move
-
-    def _holding(self, move: ConvoyMove | None) -> ConvoyMove | None:
-        """``move`` if each of its links holds under the comm model all the way (``links_hold``;
-        always, for the disc: the moves argue their own distance bound), else None."""
-        if move is None or links_hold(move.paths, move.edges, self.comm_model):
-            return move
-        return None
 
     def _plan(self, round_: Round) -> PackPlan:
         """The paper's iteration: Algorithms 1-2, or Algorithm 3 when they find nothing new."""
@@ -434,15 +318,7 @@ class PackPlanner:
         known = int(np.count_nonzero(belief.known))
         grew = self._last_known is None or known > self._last_known
         self._stall = 0 if grew else self._stall + 1
-        if self.config.refuse_repeats and not self.config.refuse_futile:
-            # the move memory outlives growth below what the DFS counts as gain (a few cells seen
-            # past a corner as the pack creeps): such a map leads a repeated move where it led before
-            disc = np.pi * self.spec.sensing_range**2
-            if self._last_known is None or known - self._memory_known >= self.config.gain_threshold * disc:
-                self._moves.clear()
-                self._memory_known = known
-        elif grew:
-            self._moves.clear()  # a changed map may make an old move lead somewhere new
+        self.memory.map_grew(known, self._last_known, grew)
         self._last_known = known
 
     # ---- Algorithm 3 ----
@@ -471,18 +347,18 @@ class PackPlanner:
         if convoy:
             # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
             chain = best_chain(round_.positions, round_.distances, leader, goal.point, self.transit_range)
-            move = self._holding(convoy_move(chain, self.step_radius, self.min_separation, round_.positions))
+            move = self.memory.holding(convoy_move(chain, self.step_radius, self.min_separation, round_.positions))
             if move is not None and chain.order[0] != leader:  # another head strings them all
                 goal.leader = leader = chain.order[0]
                 goal.best, goal.stall = path_length(chain.trails[0]), 0
                 debug["leader_path"] = chain.trails[0]
             self.motion = "convoy"
             if move is None:
-                move = self._holding(
+                move = self.memory.holding(
                     gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
                 )
                 self.motion = "gather"
-            if move is None and self._issue11:  # linked by radio, split by paths: one group walks to another
+            if move is None and self.memory.issue11:  # linked by radio, split by paths: one group walks to another
                 move = merge_move(round_.positions, round_.distances, self.transit_range, self.step_radius,
                                   self.min_separation, self.comm_model)  # fmt: skip
                 self.motion = "merge"
@@ -492,7 +368,7 @@ class PackPlanner:
                 # No chain and no gather. If a robot is linked through a wall it cannot walk round
                 # (no path within TETHER times the transit range), walk the last moves back.
                 joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
-                move = None if joined else self._retreat(round_)
+                move = None if joined else self.memory.retreat(round_)
                 if move is not None:
                     self.motion = "retreat"
                     return self.placement.package_move(round_, leader, move, debug)
@@ -508,13 +384,13 @@ class PackPlanner:
         # retreat from where the chain can still hop would be undone by that hop on the next
         # iteration (a two-iteration cycle that wedged the office of issue #11). A retreat
         # that leads back to a place the pack already moved on from is refused as a repeat
-        # (``_repeats``), so walking back and forth cannot cycle either.
+        # (``MoveMemory.repeats``), so walking back and forth cannot cycle either.
         joined = not convoy or path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
-        if not joined and (move := self._retreat(round_)) is not None:
+        if not joined and (move := self.memory.retreat(round_)) is not None:
             self.motion = "retreat"
             return self.placement.package_move(round_, leader, move, debug)
         plan = self.placement.contract(round_, leader, "frontier", **debug)
-        if convoy and joined and still(plan, round_.positions) and (move := self._retreat(round_)) is not None:
+        if convoy and joined and still(plan, round_.positions) and (move := self.memory.retreat(round_)) is not None:
             self.motion = "retreat"
             return self.placement.package_move(round_, leader, move, debug)
         self.motion = "contract"
@@ -534,24 +410,3 @@ class PackPlanner:
                 return plan
         return None
 
-
-def _robots_only(plan: PackPlan, vertices: Points2D, count: int) -> PackPlan:
-    """``plan`` over robots and external nodes as a plan of the ``count`` robots, its links
-    to the nodes moved to ``external_edges``; asserts that no node moved."""
-    if np.any(plan.targets[count:] != vertices[count:]):
-        raise AssertionError(f"an external node moved to {plan.targets[count:].tolist()}")
-    inside = np.all(plan.tree_edges < count, axis=1)
-    robots = plan.candidate_robot < count
-    return replace(
-        plan,
-        targets=plan.targets[:count].copy(),
-        paths=list(plan.paths[:count]),
-        tree_edges=plan.tree_edges[inside].copy(),
-        start_robot=plan.start_robot if plan.start_robot is not None and plan.start_robot < count else None,
-        candidates=plan.candidates[robots],
-        candidate_visibility=plan.candidate_visibility[robots],
-        candidate_metric=plan.candidate_metric[robots],
-        candidate_robot=plan.candidate_robot[robots],
-        candidate_admissible=plan.candidate_admissible[robots],
-        external_edges=plan.tree_edges[~inside].copy(),
-    )
