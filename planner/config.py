@@ -72,19 +72,19 @@ class PlannerConfig:
             best candidate sees at least this visibility gain, else the next frontier
             goal is chosen at once (no dfs/frontier flapping on scraps) [fraction of the
             sensor disc, 0..1].
-        refuse_futile: issue #11's no-futile-plan rule (``planner/pack.py``), opt-in: since
+        refuse_futile: issue #11's no-futile-plan rule (``planner/repeats.py``), opt-in: since
             the known cells last grew, never propose a move already made from the same place
             nor a plan that moves nobody; escalate (fail the goal, hand the DFS over) and plan
             again instead. It un-wedges the ``dense-wedge`` and ``office-wedge`` scenarios but
             makes 14 robots on paper-dense slower and ends some office runs early with
             "every reachable frontier failed" (README, "Liveness"), so it is off by default.
-        refuse_repeats: the narrower rule of issue #11 (``planner/pack.py``, "No repeated
+        refuse_repeats: the narrower rule of issue #11 (``planner/repeats.py``, "No repeated
             move"), opt-in: since the known cells last grew, a move already made from
             the same place is never proposed again; the pack walks further back along the
             moves that brought it instead, and only when there is nothing left to walk back
             does the goal count one failure (at most one per iteration). Holds are left to
             the K rule. ``refuse_futile`` includes it. Either rule also turns on the convoy's
-            merge move (``convoy.merge_move``). It lifts office soak draws but makes 14 robots
+            merge move (``merge.merge_move``). It lifts office soak draws but makes 14 robots
             on paper-dense slower (README, "Liveness"), so it is off by default.
     """
 

@@ -24,7 +24,7 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   When even the shortest hop cannot be followed (a corridor, a doorway), the pack moves
   as a convoy along the leader's trail, gathers, merges its path groups (robots linked
   through a wall walk round to the others, keeping one radio bridge), or walks back out of
-  a tether (``planner/convoy.py``, issue #11) before it draws in.
+  a tether (``planner/convoy.py``, ``planner/merge.py``, issue #11) before it draws in.
 * **Done**: no frontier goal is reachable at all (``"no reachable frontier"``), or every
   reachable one failed again after the blacklist was cleared on a map that has not changed
   since (``"every reachable frontier failed"``); the plan holds every robot.
@@ -91,13 +91,13 @@ from planner.convoy import (
     best_chain,
     convoy_move,
     gather_move,
-    merge_move,
     path_joined,
 )
 from planner.frontier import Blacklist
 from planner.gain import VisibilityGain
 from planner.goal import FrontierGoal
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions, robots_only
+from planner.merge import merge_move
 from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.reconnect import reconnect_plan

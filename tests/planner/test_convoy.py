@@ -1,4 +1,4 @@
-"""The convoy's promises (planner/convoy.py), on random box worlds the pack knows.
+"""The convoy's promises (planner/convoy.py, the merge planner/merge.py), on random box worlds the pack knows.
 
 * a convoy move keeps every chain link within its path gap (<= the range it was built
   with) at every synchronous sample, keeps the spacing, and brings the leader closer to
@@ -18,7 +18,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from core.comm import make_comm_model
-from planner.convoy import MIN_STEP, best_chain, convoy_move, gather_move, merge_move
+from planner.convoy import MIN_STEP, best_chain, convoy_move, gather_move
+from planner.merge import merge_move
 from planner.motion import synchronous_samples
 from planner.paths import build_roadmap, path_length
 from tests.planner.worlds import boxes_world, known_belief, random_boxes
