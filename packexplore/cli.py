@@ -197,7 +197,7 @@ def _picture(args: argparse.Namespace) -> int:
     from core.comm import COMM_MODELS, DiscModel, RadioParams, make_comm_model
     from packexplore.render import PICTURE_SUFFIXES, render_run
     from sim.outputs import check_output, replacing
-    from sim.record import read_recording
+    from sim.recording_io import read_recording
 
     shown = f"recording {str(args.recording)!r}"
     if not args.recording.exists():

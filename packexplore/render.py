@@ -19,7 +19,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 
 from core.comm import CommModel
 from packexplore.chart import save
-from sim.record import RecordedRun
+from sim.recording_io import RecordedRun
 from sim.setup import Setup
 
 BELIEF_COLOURS = ["#6e6e7a", "#e8e6dc", "#111111", "#f07820"]

@@ -108,7 +108,7 @@ def test_picture_renders_a_recording(tmp_path):
     text = vector.read_text(encoding="utf-8")
     assert text.startswith("<?xml")
     from packexplore.render import _title
-    from sim.record import read_recording
+    from sim.recording_io import read_recording
 
     run = read_recording(recording)
     assert run.iterations == 2 and 0 < run.coverage < 1
@@ -120,7 +120,7 @@ def test_picture_renders_a_recording(tmp_path):
 
 @pytest.mark.slow
 def test_a_killed_run_leaves_a_readable_recording_of_every_flushed_step(tmp_path):
-    from sim.record import read_recording
+    from sim.recording_io import read_recording
 
     out = tmp_path / "killed.rrd"
     out.write_bytes(b"an earlier recording")

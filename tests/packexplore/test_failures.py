@@ -20,7 +20,7 @@ import pytest
 from packexplore.cli import main
 from packexplore.sweep import read_rows
 from sim.outputs import OutputError, OutputLock, replacing
-from sim.record import read_recording
+from sim.recording_io import read_recording
 from tests.sim.rrd import rrd
 
 ROOT = Path(__file__).resolve().parents[2]

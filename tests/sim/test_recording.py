@@ -97,7 +97,7 @@ def test_same_seed_gives_recordings_rerun_finds_equal(tmp_path, recorded):
 
 
 def test_read_recording_gives_back_the_logged_run(recorded):
-    from sim.record import read_recording
+    from sim.recording_io import read_recording
 
     path, scenario, episode, _ = recorded
     run = read_recording(path)
@@ -160,7 +160,7 @@ def _entity_rows(path, entity: str, column: str) -> list:
 
 
 def test_the_base_its_route_its_links_and_the_events_are_recorded(tmp_path):
-    from sim.record import read_recording
+    from sim.recording_io import read_recording
 
     path = tmp_path / "base.rrd"
     base = {"route": [[37.0, 40.0], [120.0, 40.0]], "speed": 3.0}
