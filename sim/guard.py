@@ -1,4 +1,4 @@
-"""The bounds of one move and the execution guard's obstacle check (``sim/loop.py``).
+"""The bounds of one move and the execution guard's obstacle check (``sim/tracking.py``).
 
 The run loop hands the trajectory stage the transit range and the separation of each
 move (:func:`move_transit_range`, :func:`move_min_separation`) and, while it tracks the
