@@ -21,6 +21,7 @@ from sim.connectivity import bottleneck_edge
 from sim.events import EventConfig
 from sim.network import Window, mark_wreck
 from sim.scenario import ScenarioError
+from sim.validate import halt_slack
 
 if TYPE_CHECKING:
     from sim.loop import Episode
@@ -86,11 +87,10 @@ class Faults:
     def rebuild_ranges(self, comm_range: float) -> None:
         """R_c is now ``comm_range``: the comm models, the margins and the ranges anew."""
         ep = self.episode
-        scenario, run, pack = ep.scenario, ep.scenario.run, ep.scenario.pack
-        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + ep.base.speed) * run.physics_dt)
+        scenario, pack = ep.scenario, ep.scenario.pack
         spec = PackSpec(comm_range, scenario.sensing.range, pack.radius, scenario.comm.model)
         try:
-            ep.planner_config = physical_margins(scenario.planner, spec, halt_slack)
+            ep.planner_config = physical_margins(scenario.planner, spec, halt_slack(scenario))
         except ValueError as error:
             raise ScenarioError(f"[[events]] comm_range = {comm_range:g}: {error}") from None
         ep.spec = spec

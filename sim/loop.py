@@ -84,7 +84,7 @@ from sim.setup import Setup
 from sim.step import Progress, Step
 from sim.summary import COVERAGE_LEVELS, SWATH_LEVEL, Summary, comm_summary, swath_bound
 from sim.tracking import Tracker
-from sim.validate import check_scenario
+from sim.validate import check_scenario, halt_slack
 from trajopt import MotionPlan
 
 __all__ = ["Disturbance", "Episode", "Progress", "Step"]
@@ -133,10 +133,8 @@ class Episode:
         run, pack = scenario.run, scenario.pack
         check_scenario(scenario, "scenario")  # parsing checked it; a Scenario built in code may not be
         self.base = base_config(scenario, setup.starts)
-        # a halt stops the robots for a step while the base drives on
-        halt_slack = 2 * (run.deviation_limit + (pack.max_speed + self.base.speed) * run.physics_dt)
         spec = PackSpec(scenario.comm.range, scenario.sensing.range, pack.radius, scenario.comm.model)
-        self.planner_config = physical_margins(scenario.planner, spec, halt_slack)
+        self.planner_config = physical_margins(scenario.planner, spec, halt_slack(scenario))
         self.ranges = Ranges.of(self.planner_config, spec)
         # the ground truth judges links among the true obstacles (the disc ignores them), with
         # [comm] monitor_model when the pack is planned with one model and judged by another
