@@ -306,8 +306,9 @@ class Episode:
             self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
             if self.tracker.base_lost or (self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time)):
+                why = "" if self.tracker.no_column is None else f" (no column on its road: {self.tracker.no_column})"
                 self._finish(f"the pack cannot keep up with the base: no motion found that keeps the link after "
-                             f"t = {sim_time:.1f} s")  # fmt: skip
+                             f"t = {sim_time:.1f} s{why}")  # fmt: skip
                 return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)
             return self._observe(plan, motion)
         except KeyboardInterrupt:

@@ -133,6 +133,36 @@ class Network:
         ahead = corners[corners > driven + CORNER_SLACK]
         return sim_time + (float(ahead[0]) - driven if len(ahead) else np.inf)
 
+    def base_road(self, sim_time: float, duration: float) -> tuple[Points2D, float] | None:
+        """The ``(K, 2)`` route the base drives from ``sim_time`` for ``duration`` seconds (its
+        corners included, cut where a route without ``loop`` ends) and how long it drives it [s];
+        None when the base is not driving now (none, fixed, stopped, not started, at its end)."""
+        clock = self.clock
+        if clock is None or clock.stopped or self.base.speed == 0 or len(self.base.route) == 1:
+            return None
+        config = self.base
+        driven = clock.driven(sim_time)
+        if driven < config.start_time:
+            return None
+        points = np.asarray(config.route + ((config.route[0],) if config.loop else ()), dtype=np.float64)
+        cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        period = float(cumulative[-1])
+        start = config.speed * (driven - config.start_time)
+        end = start + config.speed * duration
+        if config.loop:  # unroll the laps the drive covers
+            laps = int(np.floor(end / period)) + 1
+            points = np.vstack([points[:1]] + [points[1:]] * laps)
+            cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        else:
+            end = min(end, period)
+        if end - start <= CORNER_SLACK * config.speed:
+            return None
+        inside = (cumulative > start) & (cumulative < end)
+        ends = [np.array([np.interp(arc, cumulative, points[:, 0]), np.interp(arc, cumulative, points[:, 1])])
+                for arc in (start, end)]  # fmt: skip
+        road = np.vstack([ends[0][None], points[inside], ends[1][None]])
+        return road, (end - start) / config.speed
+
     def nodes(self, sim_time: float, beat: float) -> tuple[ExternalNode, ...]:
         """The external nodes for the planner at ``sim_time``, with the move's horizon."""
         if self.clock is None:

@@ -23,7 +23,9 @@ import numpy as np
 from core.comm import pair_distances
 from core.log import get_logger
 from core.types import Points2D
+from planner.column import NoColumn, build_column, column_positions, column_reach
 from planner.interface import PackPlan
+from planner.paths import RoadmapCache
 from sim import interrupt
 from sim.connectivity import bottleneck_edge
 from sim.guard import (
@@ -67,6 +69,12 @@ class Tracker:
         self.previous_motion: MotionPlan | None = None
         self.nlp_ms: list[float] = []
         self.base_lost = False
+        self.no_column: str | None = None
+        """Why the last move that could not keep up with the base found no column (None: it did, or none was needed)."""
+        self.in_column = False
+        ranges = episode.ranges
+        self._roadmaps = RoadmapCache(ranges.inflation, episode.scenario.pack.radius,
+                                      episode.planner_config.simplify_tolerance)  # fmt: skip
         self.fired = False
         """A scripted event fired on the last physics step (the move under way assumed the old network)."""
 
@@ -176,11 +184,26 @@ class Tracker:
             model=model, nodes=nodes,
         )  # fmt: skip
         short = motion.trajectory.duration < ep.beat / 4  # a fallback that leaves the pack standing
-        if nodes is not None and nodes.moving and motion.method.startswith("fallback") and short:
-            escort = self.escort(positions, nodes)
+        self.no_column = None
+        column = False
+        if nodes is not None and nodes.moving and motion.method.startswith("fallback"):
+            # no timing of the exploring move keeps the link: escort the base (a short fallback
+            # only, as before), else follow it in a column on its road
+            escort = self.escort(positions, nodes) if short else None
             if escort is not None:
                 motion = replace(motion, trajectory=escort, method="fallback:escort")
-        self.previous_motion = motion
+            else:
+                found = self.column(positions)
+                if isinstance(found, NoColumn):
+                    self.no_column = found.reason
+                    log.info("no column on the base's road: %s", found.reason)
+                else:
+                    motion, column = replace(motion, trajectory=found, method="column"), True
+        if column != self.in_column:
+            self.in_column = column
+            ep.log_event("the pack follows the base in a column on its road" if column
+                         else "the pack leaves the column")  # fmt: skip
+        self.previous_motion = None if column else motion  # a column's knots are no warm start
         log.debug("trajectory: %s, T %.2f s, solved in %.1f ms", motion.method, motion.trajectory.duration,
                   motion.solve_ms)  # fmt: skip
         if interrupt.requested():  # ipopt caught the Ctrl-C and reported a failed solve
@@ -197,6 +220,9 @@ class Tracker:
             nlp.fallbacks += 1
             reason = motion.failure.reason if motion.failure is not None else ""
             ep.log_event(f"fallback {motion.method}: {reason}", "WARN")
+        if column:  # checked on its own links as it was built (``Tracker.column``)
+            self.execute(motion.trajectory)
+            return motion
         verdict = check_trajectory(motion.trajectory, plan.tree_edges, transit_range=transit_range,
                                    min_separation=min_separation - 1e-6, model=model,
                                    nodes=nodes)  # fmt: skip
@@ -242,6 +268,51 @@ class Tracker:
         if np.any(ahead < radius) or np.any(ahead > size) or self.blocked_robot(ahead) is not None:
             return None
         return Trajectory(np.array([0.0, duration]), np.stack([positions, positions + duration * velocity]))
+
+    def column(self, positions: Points2D) -> Trajectory | NoColumn:
+        """The column move (``planner/column.py``): every working robot strung behind the base
+        on its road, advancing at the base's speed for a beat (or to the road's end); or why not.
+
+        The column's own links hold by its construction (and its samples are checked for
+        spacing and, under a wall-aware model, for the links); here the robots' footprints
+        are checked against the known obstacles and the map's edge along the way, since the
+        road is clear of obstacles by the base's radius only."""
+        ep = self.episode
+        dt = ep.physics.dt
+        sim_time = ep.physics.steps * dt
+        road = ep.network.base_road(sim_time, ep.beat)
+        if road is None:
+            return NoColumn("the base is not driving")
+        points, duration = road
+        steps = int(np.floor(duration / dt + 1e-9))
+        if steps == 0:
+            return NoColumn("the base is at the end of its road")
+        alive = ep.network.vertex_robots()
+        reach = column_reach(np.vstack([positions[alive], points[:1]]), ep.ranges.transit_range,
+                             ep.network.comm_range)  # fmt: skip
+        column = build_column(positions[alive], points[0], points, self._roadmaps(ep.belief), reach)
+        if isinstance(column, NoColumn):
+            return column
+        model = ep.spec.belief_model(ep.belief.cells)
+        found = column_positions(column, points, ep.base.speed, np.arange(steps + 1, dtype=np.float64) * float(dt),
+                                 move_min_separation(positions, ep.ranges), model)  # fmt: skip
+        if isinstance(found, NoColumn):
+            return found
+        times, ahead = found
+        if len(times) < 2:
+            return NoColumn("the base is at the end of its road")
+        full = np.repeat(np.asarray(positions, dtype=np.float64)[None], len(times), axis=0)
+        full[:, alive] = ahead
+        radius = ep.scenario.pack.radius
+        size = (ep.setup.world.width - radius, ep.setup.world.height - radius)
+        if np.any(full < radius) or np.any(full > size):
+            return NoColumn("the road runs closer to the map's edge than a robot's radius")
+        blocked = self.blocked_robot(full[1:])
+        if blocked is not None:
+            point = ahead[-1, int(np.flatnonzero(alive == blocked)[0])]
+            return NoColumn(f"r{blocked}'s footprint meets a known obstacle on the road "
+                            f"toward ({point[0]:.0f}, {point[1]:.0f})")  # fmt: skip
+        return Trajectory(times, full)
 
     def wait_for_corner(self, sim_time: float) -> bool:
         """Hold the pack while the base rounds a corner just ahead (``Network.corner_wait``)."""

@@ -256,13 +256,33 @@ def test_a_robot_joins_where_the_event_says_and_the_pack_takes_it_in():
 
 
 @pytest.mark.slow
-def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks():
-    # convoy-sparse at 8 map units/s: the pack escorts the base along the road, until
-    # obstacles on the way north leave no motion that keeps the link
-    scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 120})
-    summary = Episode(prepare(scenario)).run()
+def test_a_base_too_fast_to_explore_with_is_followed_in_a_column_on_its_road(caplog):
+    # convoy-sparse at 8 map units/s: exploring cannot keep up on the way north, between
+    # obstacles; the pack strings itself behind the base on its road (it used to end the run
+    # "cannot keep up" at iteration 22, t = 75 s)
+    scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 30})
+    with caplog.at_level("INFO", logger="packexplore.sim.loop"):
+        summary = Episode(prepare(scenario)).run()
     assert summary.connectivity_violations == 0
+    assert summary.termination == "max iterations", summary.termination
+    assert "the pack follows the base in a column on its road" in caplog.messages
+
+
+@pytest.mark.slow
+def test_a_road_the_robots_cannot_pass_ends_the_run_with_the_reason_before_a_link_breaks():
+    # the base (radius 1) drives through a slot 3 wide in a wall; a robot (radius 2) does not fit
+    wall = [[[60.0, 0.0], [64.0, 0.0], [64.0, 60.0], [60.0, 60.0]], [[60.0, 63.0], [64.0, 63.0], [64.0, 128.0],
+            [60.0, 128.0]]]  # fmt: skip
+    scenario = _scenario(map={"polygons": wall}, base={"route": [[40.0, 61.5], [124.0, 61.5]], "speed": 3.0},
+                         pack={"starts": [[30.0, 61.5], [30.0, 51.5], [30.0, 71.5]]},
+                         run={"max_iterations": 40})  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert summary.connectivity_violations == 0 and probe.worst >= 0
     assert summary.termination.startswith("the pack cannot keep up with the base"), summary.termination
+    assert "no column on its road" in summary.termination
 
 
 @pytest.mark.slow
