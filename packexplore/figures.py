@@ -19,8 +19,8 @@ stops at the iteration cap, and the table writes the mean as ``>= mean``. Figure
 ``metrics``     T_90 [s] and the overlap ratio vs N, per planner and R_c (``sim/metrics.py``);
                 rows of an earlier layout lack them, and the panel says so
 ``table.md``    the same numbers, and the frontier / fixed-base baselines
-``base_speed``  only with rows of a ``base_speeds`` sweep (issue #16): coverage vs iteration,
-                one line per base speed, per scenario
+``base_speed``  only with rows of a ``base_speeds`` sweep (issue #16): coverage over sim time
+                (the rows' ``time_trace``), one line per base speed, per scenario
 =============== =================================================================
 
 One iteration is one planning round, the paper's "time step", for every planner.
@@ -344,20 +344,30 @@ def base_speed_of(row: dict[str, Any]) -> float | None:
 
 
 def _base_speed_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
+    """Coverage over sim time per base speed: each run's trace on a common time grid (a run
+    that ended keeps its last coverage; its end is marked, a cross when it lost the base)."""
     chosen = [row for row in rows if base_speed_of(row) is not None]
+    timed = [row for row in chosen if row.get("time_trace")]
     maps = _maps(chosen)
-    figure, panels = _panels(len(maps), "pack with a moving base: coverage per base speed")
+    figure, panels = _panels(len(maps), "pack with a moving base: coverage over time per base speed")
     for axes, scenario in zip(panels[0], maps, strict=False):
-        group = [row for row in chosen if row["scenario"] == scenario]
+        group = [row for row in timed if row["scenario"] == scenario]
+        untimed = sum(row["scenario"] == scenario for row in chosen) - len(group)
+        robots = sorted({row["robots"] for row in group})
+        end = max((row["time_trace"][-1] for row in group), default=0.0)
+        grid = np.linspace(0.0, end, 400)
         for speed in sorted({base_speed_of(row) for row in group}):  # type: ignore[type-var]
-            traces = [np.asarray(row["coverage_trace"] or [], dtype=float) * 100
-                      for row in group if base_speed_of(row) == speed]  # fmt: skip
-            longest = max(len(trace) for trace in traces)
-            padded = np.array([np.pad(trace, (0, longest - len(trace)), mode="edge") for trace in traces])
-            robots = sorted({row["robots"] for row in group})
-            axes.plot(np.arange(longest), padded.mean(axis=0), label=f"base {speed:g} map units/s")
-        axes.set_title(f"{map_label(scenario)}, N = {', '.join(map(str, robots))}", fontsize=9)
-        axes.set_xlabel("iteration (the paper's time step)")
+            runs = [row for row in group if base_speed_of(row) == speed]
+            traces = [np.interp(grid, row["time_trace"], np.asarray(row["coverage_trace"], dtype=float) * 100)
+                      for row in runs]  # fmt: skip
+            (line,) = axes.plot(grid, np.mean(traces, axis=0), label=f"base {speed:g} map units/s")
+            for row in runs:
+                lost = str(row.get("termination") or "").startswith("the pack cannot keep up")
+                axes.plot(row["time_trace"][-1], row["coverage_trace"][-1] * 100, "x" if lost else "o",
+                          color=line.get_color(), markersize=5)  # fmt: skip
+        note = f" ({untimed} rows without a time trace left out)" if untimed else ""
+        axes.set_title(f"{map_label(scenario)}, N = {', '.join(map(str, robots))}{note}", fontsize=9)
+        axes.set_xlabel("sim time [s] (o: the run's end, x: it could not keep up with the base)")
         axes.set_ylabel("area explored [%]")
         axes.grid(alpha=0.3)
         axes.legend(fontsize=8)

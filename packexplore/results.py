@@ -2,7 +2,7 @@
 
 **Layout.** Column names are plain identifiers (``it90``: the first iteration at 90 %
 coverage). In Parquet the lists (``path_length_per_robot``, ``coverage_per_robot``,
-``coverage_trace``) are native ``list<double>`` columns; a CSV, having no lists, holds
+``coverage_trace``, ``time_trace``) are native ``list<double>`` columns; a CSV, having no lists, holds
 them as JSON text. :func:`read_results` returns a :class:`pyarrow.Table` (pyarrow is
 already a dependency, through rerun-sdk and the Parquet files; ``table.to_pandas()`` or
 ``polars.from_arrow(table)`` hand it to either library, and neither is needed here).
@@ -49,12 +49,16 @@ PARAMETER_COLUMNS = ("coverage_target", "wall_limit", "scenario_hash")
 METRIC_COLUMNS = ("t90_s", "t_total_s", "path_length_90", "overlap_ratio", "coverage_std", "coverage_per_robot")
 """The field's metrics (:mod:`sim.metrics`); null in rows read from an earlier layout."""
 COLUMNS = (*KEY_COLUMNS, "status", "error", *SUMMARY_COLUMNS, "max_iterations", "stalls", "coverage_trace",
-           *PARAMETER_COLUMNS, *METRIC_COLUMNS, "comm_model")  # fmt: skip
+           *PARAMETER_COLUMNS, *METRIC_COLUMNS, "comm_model", "time_trace")  # fmt: skip
 """Every row's columns, in file order."""
-METRICS_LAYOUT = COLUMNS[:-1]
+COMM_LAYOUT = COLUMNS[:-1]
+"""The layout before rows carried ``time_trace`` (issue #16): still read, ``time_trace`` then empty."""
+METRICS_LAYOUT = COLUMNS[:-2]
 """The layout before rows named their comm model (issue 15): still read, ``comm_model`` then
 empty (the disc)."""
-LIST_COLUMNS = ("path_length_per_robot", "coverage_trace", "coverage_per_robot")
+CURRENT_LAYOUTS = (COLUMNS, COMM_LAYOUT, METRICS_LAYOUT)
+"""The layouts with native lists and the metrics, the current one first."""
+LIST_COLUMNS = ("path_length_per_robot", "coverage_trace", "coverage_per_robot", "time_trace")
 STATUSES = ("ok", "error")
 
 LEGACY_NAMES = {f"it_{level}": column for level, column in LEVEL_COLUMNS.items()}
@@ -204,7 +208,7 @@ class ResultsTable:
             header = next(reader, None)
             if header is None:
                 return []
-            if tuple(header) not in (COLUMNS, METRICS_LAYOUT, *LEGACY_LAYOUTS):
+            if tuple(header) not in (*CURRENT_LAYOUTS, *LEGACY_LAYOUTS):
                 raise ScenarioError(f"{self.path}: not a sweep table of this version (columns {header[:4]}...)")
             self.current_layout = tuple(header) == COLUMNS
             self._clean = self._clean and self.current_layout
@@ -298,7 +302,7 @@ def _read_parquet(path: Path) -> tuple[list[dict[str, Any]], bool]:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ScenarioError(f"{path}: not a readable Parquet results table ({reason})") from None
     names = tuple(table.column_names)
-    if names not in (COLUMNS, METRICS_LAYOUT, *LEGACY_LAYOUTS):
+    if names not in (*CURRENT_LAYOUTS, *LEGACY_LAYOUTS):
         raise ScenarioError(f"{path}: not a sweep table of this version (columns {table.column_names[:4]}...)")
     current = names == COLUMNS
     schema = _parquet_schema(names, lists_as_text=names in LEGACY_LAYOUTS)

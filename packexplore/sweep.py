@@ -6,7 +6,8 @@ Each row is one :class:`~packexplore.experiments.RunKey` with the run's
 ``t90_s``, ``t_total_s``, ``path_length_90``, ``overlap_ratio``, ``coverage_std`` and the
 list ``coverage_per_robot``), plus ``status`` (``ok`` / ``error``), ``error`` (one line),
 ``max_iterations``, ``stalls`` (planners that count them: population) and
-``coverage_trace`` (a list: the coverage after every iteration, for Fig. 6).
+``coverage_trace`` (a list: the coverage after every iteration, for Fig. 6) and
+``time_trace`` (the sim time then [s], for coverage over time).
 
 Rows are appended, and synced, as runs finish; a restart skips every key already in
 the table, so a killed sweep resumes where it stopped. A run that raises is a row with
@@ -165,11 +166,13 @@ def _run(key: RunKey, task: dict[str, Any]) -> dict[str, Any]:
     if task.get("scenario_hash") not in (None, scenario_hash(scenario)):
         raise ScenarioError(f"{key.scenario}: the scenario file changed while the sweep ran")
     trace: list[float] = []
+    times: list[float] = []
     limit = float(task.get("wall_limit") or 0.0)
     began = time.perf_counter()
 
     def note(progress: Progress) -> None:
         trace.append(round(progress.coverage, 4))
+        times.append(round(progress.sim_time, 3))
         if limit and time.perf_counter() - began > limit:
             raise _WallLimit
 
@@ -185,6 +188,7 @@ def _run(key: RunKey, task: dict[str, Any]) -> dict[str, Any]:
     row.update({f"nlp_{name}": value for name, value in data["nlp"].items()})
     row["path_length_per_robot"] = [round(length, 3) for length in data["path_length_per_robot"]]
     row["coverage_trace"] = trace
+    row["time_trace"] = times
     row["comm_model"] = data["comm_model"]["name"]  # the model run, also when the key names none
     stalls = getattr(episode.planner, "stalls", None)
     row["stalls"] = int(stalls) if stalls is not None else None

@@ -327,7 +327,7 @@ class Episode:
             self.recorder.iteration(iteration, self.belief, coverage)
             self.recorder.flush()
         if self.on_progress is not None:
-            self.on_progress(Progress(iteration, coverage))
+            self.on_progress(Progress(iteration, coverage, self.physics.steps * self.physics.dt))
         if coverage >= run.coverage_target:
             self._finish("coverage target reached")
         elif iteration == run.max_iterations:

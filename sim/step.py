@@ -14,6 +14,8 @@ class Progress:
 
     iteration: int
     coverage: float
+    sim_time: float = 0.0
+    """The physics clock then [s]."""
 
 
 @dataclass(frozen=True)

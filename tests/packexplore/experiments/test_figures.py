@@ -89,3 +89,32 @@ def test_censored_runs_count_as_lower_bounds():
 def test_a_missing_results_file_is_one_line_and_status_2(tmp_path: Path, capsys):
     assert main(["figures", str(tmp_path / "none.csv"), "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip().count("\n") == 0
+
+
+def test_the_base_speed_figure_is_coverage_over_sim_time(tmp_path: Path, monkeypatch):
+    import packexplore.figures as figures
+
+    results = tmp_path / "results.csv"
+    table = ResultsTable(results)
+    for speed, seconds in ((0.0, 1.0), (5.0, 3.0)):  # seconds per iteration
+        row = _row("pack", 5, 35.0, 1, 10)
+        row.update(key=f"pack|convoy-sparse|N5|rc35|s1|base{speed:g}", scenario="convoy-sparse",
+                   time_trace=json.dumps([seconds * i for i in range(11)]))  # fmt: skip
+        table.append(row)
+    drawn: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    plot = figures.plt.Axes.plot
+
+    def spy(axes, *args, **kwargs):  # every line the figure draws, by label
+        if "label" in kwargs:
+            drawn[kwargs["label"]] = (np.asarray(args[0]), np.asarray(args[1]))
+        return plot(axes, *args, **kwargs)
+
+    monkeypatch.setattr(figures.plt.Axes, "plot", spy)
+    out = tmp_path / "figures"
+    assert main(["figures", str(results), "--out", str(out)]) == 0
+    assert (out / "base_speed.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    times, fixed = drawn["base 0 map units/s"]
+    assert times[-1] == pytest.approx(30.0)  # the longest run's sim time, not its iterations
+    assert fixed[-1] == pytest.approx(100.0)  # 10 iterations in 10 s, then held
+    _, moving = drawn["base 5 map units/s"]
+    assert moving[np.searchsorted(times, 15.0)] == pytest.approx(50.0, abs=1.0)  # 5 of 10 iterations by 15 s

@@ -63,6 +63,10 @@ def test_a_sweep_writes_one_row_per_run_and_a_rerun_runs_nothing(tiny, tmp_path)
     population = [row for row in rows if row["planner"] == "population"]
     assert all(row["stalls"] is not None and row["max_iterations"] == 8 for row in population)
     assert all(isinstance(row["coverage_trace"], list) and row["coverage_trace"] for row in rows)
+    # the sim time after every iteration, from 0 s at the start (for coverage over time)
+    assert all(len(row["time_trace"]) == len(row["coverage_trace"]) and row["time_trace"][0] == 0.0 for row in rows)
+    assert all(row["time_trace"] == sorted(row["time_trace"]) and row["time_trace"][-1] > 0 for row in rows)
+    assert all(row["time_trace"][-1] == pytest.approx(row["sim_time"], abs=1e-3) for row in rows)
     # the field's metrics ride along: a per-robot share for every robot, an overlap ratio
     assert all(len(row["coverage_per_robot"]) == row["robots"] and row["overlap_ratio"] >= 0 for row in rows)
     assert all((row["t90_s"] is None) == (row["it90"] is None) for row in rows)
@@ -214,16 +218,18 @@ def test_the_comm_model_axis_runs_each_model_and_keys_the_default_as_before(tiny
         grid_from_dict({"comm_models": ["walls"]}, "g.toml")
 
 
-def test_a_table_from_before_the_comm_model_column_is_still_read(tmp_path):
-    from packexplore.results import METRICS_LAYOUT as PREVIOUS_COLUMNS
+@pytest.mark.parametrize("layout", ["METRICS_LAYOUT", "COMM_LAYOUT"])
+def test_a_table_from_before_the_comm_model_or_time_trace_column_is_still_read(tmp_path, layout):
+    import packexplore.results
 
+    PREVIOUS_COLUMNS = getattr(packexplore.results, layout)
     path = tmp_path / "old.csv"
     values = {column: "" for column in PREVIOUS_COLUMNS} | {
         "key": "a", "planner": "pack", "scenario": "s", "robots": "2", "rc": "35.0", "seed": "0", "status": "ok",
         "iterations": "3", "coverage_final": "0.5", "connectivity_violations": "0", "wall_s": "1.0"}  # fmt: skip
     path.write_text(",".join(PREVIOUS_COLUMNS) + "\n" + ",".join(values[c] for c in PREVIOUS_COLUMNS) + "\n")
     rows = read_rows(path)
-    assert rows[0]["key"] == "a" and rows[0]["comm_model"] is None
+    assert rows[0]["key"] == "a" and rows[0]["comm_model"] is None and rows[0]["time_trace"] is None
 
 
 def test_a_base_speed_axis_gives_one_key_and_scenario_per_speed():
