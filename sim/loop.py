@@ -40,9 +40,11 @@ and the base; the planner is handed the base as an external node on its schedule
 trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
 so the pack plus the base is connected at every physics step (the argument:
 ``Network._base_links``). A halt costs one step in which the base drives on, so the
-margins also cover ``2 * base speed * dt``. When a move cannot keep up, the pack escorts
-the base (``Tracker.escort``: every distance kept); when no motion keeps the link, the run ends
-with that reason before it breaks. Scripted events (``sim/events.py``) fire between
+margins also cover ``2 * base speed * dt``. When no timing of a move keeps up, the pack escorts
+the base (``Tracker.escort``: every distance kept) or follows it in a column on its road
+(``Tracker.column``, ``planner/column.py``: every link within its path gap at every instant);
+when neither exists and no motion keeps the link, the run ends with that reason (and why there
+is no column) before it breaks. Scripted events (``sim/events.py``) fire between
 physics steps; a split they cause is counted apart (``disconnected_by_event_steps``).
 
 **Parts.** The Episode owns a :class:`sim.tracking.Tracker`, which times, checks and tracks

@@ -7,7 +7,8 @@ the trajectory, feeds the connectivity monitor the real positions, scans every
 ``sensing.every`` steps and fires the scripted events that fall due. The guard halts the
 pack on one step when a robot drifts more than ``deviation_limit`` or a path runs into an
 obstacle just seen. With a moving base the tracker also waits for it at a corner just ahead
-and, when a move cannot keep up, escorts it (every distance kept).
+and, when no timing of a move keeps up with it, escorts it (every distance kept) or strings the
+pack behind it in a column on its road (``planner/column.py``: every link within its path gap).
 
 The Episode builds a fresh Tracker with every episode; it reads the Episode's state (physics,
 network, belief, ranges), which scripted events may replace between steps.

@@ -148,6 +148,30 @@ def test_the_base_clock_stops_and_resumes_where_it_stopped():
     assert node.position.tolist() == [8.0, 0.0] and node.position_after(1.0).tolist() == [10.0, 0.0]
 
 
+def test_the_road_ahead_is_the_route_the_base_drives_corners_laps_and_end_included():
+    from sim.network import Network
+
+    def road(config: BaseConfig, at: float, duration: float, stop: float | None = None):
+        network = Network(config, 35.0, np.ones(1, dtype=bool))
+        if stop is not None:
+            network.clock.stop(stop)
+        return network.base_road(at, duration)
+
+    corner = BaseConfig(route=((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), speed=2.0)
+    points, seconds = road(corner, 3.0, 4.0)
+    np.testing.assert_allclose(points, [[6.0, 0.0], [10.0, 0.0], [10.0, 4.0]])
+    assert seconds == pytest.approx(4.0)
+    points, seconds = road(corner, 8.0, 10.0)  # cut where the route ends
+    np.testing.assert_allclose(points, [[10.0, 6.0], [10.0, 10.0]])
+    assert seconds == pytest.approx(2.0)
+    assert road(corner, 11.0, 1.0) is None and road(corner, 3.0, 1.0, stop=2.0) is None
+    lap = BaseConfig(route=((0.0, 0.0), (10.0, 0.0)), speed=2.0, loop=True)
+    points, seconds = road(lap, 9.0, 2.0)  # across the end of a lap
+    np.testing.assert_allclose(points, [[2.0, 0.0], [0.0, 0.0], [2.0, 0.0]])
+    late = BaseConfig(route=((0.0, 0.0), (10.0, 0.0)), speed=2.0, start_time=5.0)
+    assert road(late, 1.0, 2.0) is None  # not driving yet
+
+
 def test_the_kinematic_base_follows_its_route_and_the_pack_keeps_it():
     episode = Episode(prepare(_scenario(base={"route": [[30.0, 30.0], [100.0, 30.0], [100.0, 100.0]],
                                                 "speed": 3.0}), "test.toml"))  # fmt: skip
