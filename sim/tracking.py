@@ -187,10 +187,10 @@ class Tracker:
         short = motion.trajectory.duration < ep.beat / 4  # a fallback that leaves the pack standing
         self.no_column = None
         column = False
-        if nodes is not None and nodes.moving and motion.method.startswith("fallback"):
-            # no timing of the exploring move keeps the link: escort the base (a short fallback
-            # only, as before), else follow it in a column on its road
-            escort = self.escort(positions, nodes) if short else None
+        if nodes is not None and nodes.moving and motion.method.startswith("fallback") and short:
+            # no timing of the exploring move keeps up with the base: escort it, else follow it
+            # in a column on its road
+            escort = self.escort(positions, nodes)
             if escort is not None:
                 motion = replace(motion, trajectory=escort, method="fallback:escort")
             else:
