@@ -344,8 +344,8 @@ def base_speed_of(row: dict[str, Any]) -> float | None:
 
 
 def _base_speed_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None:
-    """Coverage over sim time per base speed: each run's trace on a common time grid (a run
-    that ended keeps its last coverage; its end is marked, a cross when it lost the base)."""
+    """Coverage over sim time per base speed: the mean of the runs' traces up to the first run's
+    end (nothing drawn past a run's end); each run's end is marked, a cross when it lost the base."""
     chosen = [row for row in rows if base_speed_of(row) is not None]
     timed = [row for row in chosen if row.get("time_trace")]
     maps = _maps(chosen)
@@ -354,10 +354,9 @@ def _base_speed_curves(rows: list[dict[str, Any]], path: Path, fmt: str) -> None
         group = [row for row in timed if row["scenario"] == scenario]
         untimed = sum(row["scenario"] == scenario for row in chosen) - len(group)
         robots = sorted({row["robots"] for row in group})
-        end = max((row["time_trace"][-1] for row in group), default=0.0)
-        grid = np.linspace(0.0, end, 400)
         for speed in sorted({base_speed_of(row) for row in group}):  # type: ignore[type-var]
             runs = [row for row in group if base_speed_of(row) == speed]
+            grid = np.linspace(0.0, min(row["time_trace"][-1] for row in runs), 400)
             traces = [np.interp(grid, row["time_trace"], np.asarray(row["coverage_trace"], dtype=float) * 100)
                       for row in runs]  # fmt: skip
             (line,) = axes.plot(grid, np.mean(traces, axis=0), label=f"base {speed:g} map units/s")

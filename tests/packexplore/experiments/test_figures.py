@@ -114,7 +114,7 @@ def test_the_base_speed_figure_is_coverage_over_sim_time(tmp_path: Path, monkeyp
     assert main(["figures", str(results), "--out", str(out)]) == 0
     assert (out / "base_speed.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     times, fixed = drawn["base 0 map units/s"]
-    assert times[-1] == pytest.approx(30.0)  # the longest run's sim time, not its iterations
-    assert fixed[-1] == pytest.approx(100.0)  # 10 iterations in 10 s, then held
-    _, moving = drawn["base 5 map units/s"]
+    assert times[-1] == pytest.approx(10.0) and fixed[-1] == pytest.approx(100.0)  # 10 iterations in 10 s
+    times, moving = drawn["base 5 map units/s"]
+    assert times[-1] == pytest.approx(30.0)  # the run's sim time, not its iterations
     assert moving[np.searchsorted(times, 15.0)] == pytest.approx(50.0, abs=1.0)  # 5 of 10 iterations by 15 s
