@@ -213,6 +213,35 @@ def test_on_random_worlds_the_pack_and_a_moving_base_stay_connected_at_every_ste
     assert summary.termination in ("max iterations", "coverage target reached") or "base" in summary.termination
 
 
+@pytest.mark.slow
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 50), speed=st.floats(6.0, 8.9), turn=st.floats(-2.0, 2.0))
+def test_on_random_worlds_a_base_too_fast_to_explore_with_never_costs_a_link(seed, speed, turn):
+    # a road with a corner, driven near the speed limit: the pack escorts it, follows it in a
+    # column, or ends the run saying why, but never breaks a link
+    scenario = load_scenario("paper-sparse").replace(
+        map={"width": 160, "height": 160, "generator": "sparse", "seed": seed}, pack={"count": 3},
+        run={"max_iterations": 12},
+    )  # fmt: skip
+    setup = prepare(scenario, "random.toml")
+    start = setup.starts.mean(axis=0)
+    heading = float(np.arctan2(80.0 - start[1], 80.0 - start[0]))  # toward the middle, then turn
+    corner = np.clip(start + 60.0 * np.array([np.cos(heading), np.sin(heading)]), 5.0, 155.0)
+    end = np.clip(corner + 60.0 * np.array([np.cos(heading + turn), np.sin(heading + turn)]), 5.0, 155.0)
+    route = [list(start), list(corner), list(end)]
+    try:
+        check_route(BaseConfig(route=tuple(map(tuple, route)), speed=speed), 160, 160, setup.world.obstacle_union)
+    except ValueError:
+        assume(False)
+    episode = Episode(prepare(scenario.replace(base={"route": route, "speed": speed}), "random.toml"))
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert summary.connectivity_violations == 0, summary
+    assert probe.worst >= 0
+    assert summary.termination in ("max iterations", "coverage target reached") or "base" in summary.termination
+
+
 def test_the_fixed_base_baseline_is_a_base_of_speed_zero():
     scenario = load_scenario("paper-sparse").replace(
         map={"width": 160, "height": 160, "generator": "sparse", "seed": 2}, pack={"count": 3},
