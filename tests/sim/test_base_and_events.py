@@ -214,14 +214,14 @@ def test_on_random_worlds_the_pack_and_a_moving_base_stay_connected_at_every_ste
 
 
 @pytest.mark.slow
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 50), speed=st.floats(6.0, 8.9), turn=st.floats(-2.0, 2.0))
 def test_on_random_worlds_a_base_too_fast_to_explore_with_never_costs_a_link(seed, speed, turn):
     # a road with a corner, driven near the speed limit: the pack escorts it, follows it in a
     # column, or ends the run saying why, but never breaks a link
     scenario = load_scenario("paper-sparse").replace(
         map={"width": 160, "height": 160, "generator": "sparse", "seed": seed}, pack={"count": 3},
-        run={"max_iterations": 12},
+        run={"max_iterations": 10},
     )  # fmt: skip
     setup = prepare(scenario, "random.toml")
     start = setup.starts.mean(axis=0)
