@@ -301,7 +301,7 @@ class Tracker:
             return found
         times, ahead = found
         if len(times) < 2:
-            return NoColumn("the base is at the end of its road")
+            return NoColumn("less than a physics step of road is left")
         full = np.repeat(np.asarray(positions, dtype=np.float64)[None], len(times), axis=0)
         full[:, alive] = ahead
         radius = ep.scenario.pack.radius
