@@ -169,7 +169,7 @@ def knots_of(robots: int, intervals: int) -> slice:
     return slice(start, start + intervals)
 
 
-def _fit_horizon(durations: np.ndarray, horizon: float, least: float = 0.0) -> np.ndarray:
+def fit_horizon(durations: np.ndarray, horizon: float, least: float = 0.0) -> np.ndarray:
     """Durations scaled to sum to between ``least`` and ``horizon`` (a start point, not a solution)."""
     total = float(durations.sum())
     if np.isfinite(horizon) and total > horizon > 0:
@@ -304,7 +304,7 @@ def _solve_once(
         ])
         builder, shape = _joint_node_problem, (*shape, len(links), int(nodes.min_duration > 0))
         # start no later than the horizon allows
-        x0[knots_of(robots, intervals)] = _fit_horizon(x0[knots_of(robots, intervals)], nodes.horizon,
+        x0[knots_of(robots, intervals)] = fit_horizon(x0[knots_of(robots, intervals)], nodes.horizon,
                                                        nodes.min_duration)  # fmt: skip
     solution = solve(
         builder, shape, x0=x0, parameters=parameters,

@@ -67,10 +67,10 @@ def plan_motion(
             that holds at the start holds throughout (``check_trajectory``), and the prefix
             fallback is cut before the model drops one. The NLPs keep the distance bound only.
         nodes: nodes whose motion is given (a base station) and the tree links to them:
-            the joint NLP constrains those links at every knot, the check and the prefix
-            fallback test them, and no motion outlasts their horizon. The straight solve
-            is tried only when no node moves (its T ignores them); the decomposed NLP does
-            not know them, so its result stands only if the check passes.
+            the joint NLP and each solve of the decomposed one constrain those links at
+            every knot, the check and the prefix fallback test them, and no motion outlasts
+            their horizon. The straight solve is tried only when no node moves (its T
+            ignores them).
 
     Returns:
         The plan; ``failure`` is set whenever a fallback was used.
@@ -163,7 +163,7 @@ def _solve(
         }
         solved: tuple[Trajectory, SolverState | None] | SolveFailure
         if config.method == "decomposed":
-            result = solve_decomposed(paths, edges, **arguments)
+            result = solve_decomposed(paths, edges, nodes=nodes, **arguments)
             solved = result if isinstance(result, SolveFailure) else (result, None)
         else:
             solved = solve_joint_state(paths, edges, warm_start=state, nodes=nodes, **arguments)
