@@ -19,6 +19,7 @@ from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import make_planner
 from sim.connectivity import bottleneck_edge
 from sim.events import EventConfig
+from sim.joins import join_spot
 from sim.network import Window, mark_wreck
 from sim.scenario import ScenarioError
 from sim.validate import halt_slack
@@ -58,7 +59,7 @@ class Faults:
             network.comm_range = event.range
         elif event.kind == "robot_join":
             assert event.position is not None
-            self.join(np.asarray(event.position, dtype=np.float64))
+            self.join(self.join_position(event, sim_time))
         elif event.kind == "base_stop" and network.clock is not None:
             network.clock.stop(sim_time)
         elif event.kind == "base_resume" and network.clock is not None:
@@ -71,6 +72,27 @@ class Faults:
         network.windows.append(Window(event.label, sim_time, sim_time if whole else None))
         state = "the network holds" if whole else "the network is split; reconnecting"
         ep.log_event(f"event {event.label}: {state}", "INFO" if whole else "WARN")
+
+    def join_position(self, event: EventConfig, sim_time: float) -> Points2D:
+        """Where ``event``'s robot appears: its position, or the nearest clear point when a robot
+        stands there (``sim/joins.py``); the event log says so, and when it is out of range."""
+        ep = self.episode
+        assert event.position is not None
+        world, pack = ep.setup.world, ep.scenario.pack
+        try:
+            spot, why = join_spot(event.position, ep.physics.positions, world.obstacle_union, world.width,
+                                  world.height, pack.radius, ep.ranges.inflation, ep.ranges.min_separation,
+                                  ep.network.comm_range)  # fmt: skip
+        except ValueError as error:
+            raise ScenarioError(f"[[events]] {event.label} at t = {sim_time:g} s: {error}") from None
+        if why is not None:
+            ep.log_event(f"event {event.label}: {why}; it joins at ({spot[0]:.4g}, {spot[1]:.4g})", "WARN")
+        others = ep.network.vertices(ep.physics.positions, sim_time)
+        gap = float(np.linalg.norm(others - spot, axis=1).min(initial=np.inf))
+        if gap > ep.network.comm_range:
+            ep.log_event(f"event {event.label}: it joins {gap:.3g} from the nearest robot or base, beyond R_c = "
+                         f"{ep.network.comm_range:g}; the pack reconnects it", "WARN")  # fmt: skip
+        return spot
 
     def join(self, position: Points2D) -> None:
         """A new robot at ``position``: a body in the physics, a working radio, a row in the summary

@@ -28,6 +28,7 @@ import shapely
 from core.types import Points2D
 from planner.config import PackSpec, physical_margins
 from sim.base import check_route
+from sim.joins import check_join_reach
 from sim.scenario import Scenario, ScenarioError
 
 
@@ -121,7 +122,7 @@ def check_events(scenario: Scenario, source: str) -> None:
 def check_base(scenario: Scenario, width: float, height: float, obstacles: shapely.Geometry | None,
                starts: Points2D, source: str) -> None:  # fmt: skip
     """The base's route against the built world, the start pack's link to the base, and
-    where robots join (inside the map)."""
+    where robots join (inside the map, clear, within the radio's reach: ``sim/joins.py``)."""
     base = scenario.base
     if base.present:
         try:
@@ -151,6 +152,7 @@ def check_base(scenario: Scenario, width: float, height: float, obstacles: shape
                 raise ScenarioError(f"{source}: [[events]][{index}] position = [{x:g}, {y:g}]: a robot starts "
                                     f"{gap:.3g} from it; expected at least 2 * [pack] radius = "
                                     f"{2 * radius:g}")  # fmt: skip
+            check_join_reach(scenario, index, width, height, obstacles, starts, source)
 
 
 def check_sensing_range(scenario: Scenario, width: int, height: int, source: str) -> None:

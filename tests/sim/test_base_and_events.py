@@ -283,3 +283,71 @@ def test_on_random_worlds_a_fault_is_never_a_violation_and_the_rest_stays_connec
         assert summary.path_length_per_robot[robot] == 0.0  # a robot failed at t = 0 never moved
     # every window the faults opened closed again, or the run ended inside it
     assert all(event["time_to_reconnect_s"] is not None for event in summary.events) or episode.network.split
+
+
+# ---- where a robot joins (sim/joins.py) ----
+
+POCKET = {"width": 256, "height": 256, "generator": "empty",
+          "polygons": [[[150.0, 150.0], [256.0, 150.0], [256.0, 200.0], [200.0, 200.0], [200.0, 256.0],
+                        [150.0, 256.0]]]}  # fmt: skip
+"""An L-shaped wall 50 thick closing off the map's top right corner: a pocket no robot can drive into."""
+
+
+def test_a_join_the_radio_can_never_reach_is_refused_in_one_line():
+    scenario = _scenario(map=POCKET, events=[{"kind": "robot_join", "position": [230.0, 230.0], "at": 5.0}])
+    with pytest.raises(ScenarioError, match=r"\[\[events\]\]\[0\] position = \[230, 230\]: its free pocket is 54 "
+                                            r"from wherever the pack or the base can go") as raised:  # fmt: skip
+        prepare(scenario, "test.toml")
+    assert "\n" not in str(raised.value)
+    # a range event that lengthens the radio past the wall makes it reachable; so does a thinner wall
+    join = {"kind": "robot_join", "position": [230.0, 230.0], "at": 5.0}
+    prepare(_scenario(map=POCKET, events=[{"kind": "comm_range", "range": 60.0, "at": 1.0}, join]), "t")
+    thin = dict(POCKET, polygons=[[[180.0, 180.0], [256.0, 180.0], [256.0, 200.0], [200.0, 200.0], [200.0, 256.0],
+                                   [180.0, 256.0]]])  # fmt: skip
+    prepare(_scenario(map=thin, events=[join]), "t")
+
+
+def test_a_join_on_a_wreck_appears_at_the_nearest_clear_point_and_says_so(caplog):
+    # r1 fails at once where it starts; a robot is then asked to join exactly there
+    starts = prepare(_scenario(), "t").starts
+    scenario = _scenario(run={"max_iterations": 3}, events=[
+        {"kind": "robot_failure", "robot": 1, "at": 0.0},
+        {"kind": "robot_join", "position": [float(starts[1][0]), float(starts[1][1])], "at_iteration": 1}])  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    with caplog.at_level("INFO", logger="packexplore"):
+        summary = episode.run()
+    said = [message for message in caplog.messages if "robot_join" in message and "it joins at" in message]
+    assert len(said) == 1 and "r1 stands 0 from it" in said[0]
+    x, y = (float(v) for v in said[0].rsplit("(", 1)[1].rstrip(")").split(", "))
+    gap = np.linalg.norm(np.array([x, y]) - starts[1])
+    spacing = episode.ranges.min_separation
+    assert spacing <= gap <= spacing + scenario.pack.radius  # the nearest ring that is clear
+    assert len(episode.physics.bodies) == 4 and summary.connectivity_violations == 0
+
+
+def test_join_spot_keeps_a_clear_position_and_moves_a_blocked_one_to_the_nearest_clear_point():
+    from sim.joins import join_spot
+
+    robots = np.array([[50.0, 50.0], [56.0, 50.0]])
+    args = dict(obstacles=shapely.box(0.0, 60.0, 100.0, 100.0), width=100.0, height=100.0, radius=2.0,
+                inflation=3.0, min_separation=5.0, search=35.0)  # fmt: skip
+    spot, why = join_spot((20.0, 20.0), robots, **args)
+    assert why is None and np.array_equal(spot, [20.0, 20.0])
+    spot, why = join_spot((53.0, 50.0), robots, **args)  # between the two robots
+    assert why is not None and "stands 3 from it" in why
+    assert np.linalg.norm(robots - spot, axis=1).min() >= 5.0 and np.linalg.norm(spot - [53.0, 50.0]) <= 5.0
+    assert shapely.distance(args["obstacles"], shapely.Point(*spot)) >= 3.0
+    crowd = np.array([[x, y] for x in np.arange(0.0, 101.0, 4.0) for y in np.arange(0.0, 61.0, 4.0)])
+    with pytest.raises(ValueError, match="no clear point within 35"):
+        join_spot((50.0, 30.0), crowd, **args)
+
+
+def test_a_join_out_of_range_joins_where_asked_and_says_how_far_it_is(caplog):
+    scenario = _scenario(run={"max_iterations": 2},
+                         events=[{"kind": "robot_join", "position": [110.0, 110.0], "at_iteration": 1}])  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    with caplog.at_level("INFO", logger="packexplore"):
+        episode.run()
+    said = [message for message in caplog.messages if "beyond R_c = 35" in message]
+    assert len(said) == 1 and "the pack reconnects it" in said[0]
+    assert not any("it joins at" in message for message in caplog.messages)  # not moved

@@ -114,7 +114,6 @@ def test_a_later_robot_of_the_decomposition_holds_its_node_link_and_the_earlier_
 
 def test_robots_linked_only_through_the_node_are_each_solved_with_their_link():
     # a forest: two robots that reach each other only through a fixed base between them
-    starts = np.array([[-15.0, 0.0], [15.0, 0.0]])
     paths = [np.array([[-15.0, 0.0], [-10.0, 10.0], [-18.0, 8.0]]), np.array([[15.0, 0.0], [12.0, -9.0]])]
     nodes = NodeMotion(np.array([[0.0, 0.0]]), np.zeros((1, 2)), np.array([[0, 0], [1, 0]]))
     solved = solve_decomposed(paths, np.empty((0, 2), dtype=np.int64), transit_range=TRANSIT, max_speed=SPEED,
