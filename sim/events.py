@@ -9,8 +9,10 @@ round (``at_iteration``), and is one ``kind``:
 ``robot_failure`` ``robot = k``                robot k stops where it is and its radio goes
                                               silent: it leaves the network for good
 ``comm_range``   ``range = R``                R_c becomes R for everyone
-``robot_join``   ``position = [x, y]``        a new robot appears there (it must be free and
-                                              within R_c of a working robot or the base)
+``robot_join``   ``position = [x, y]``        a new robot appears there, or at the nearest
+                                              clear point if a robot stands there (it must be
+                                              free and within the radio's reach of where the
+                                              pack can go: ``sim/joins.py``)
 ``base_stop``                                 the base stops where it is
 ``base_resume``                               the base drives on from there
 ================ ============================ ==============================================
