@@ -234,17 +234,14 @@ def shortest_joining(
                 candidates.append(anchored)
     robots = positions[:robot_count]
     spacing = min(min_separation, closest_approach(robots, robots))  # never ask for more than there is now
-    chosen: tuple[tuple[float, float], Points2D] | None = None
-    for shifts in sorted(candidates, key=lambda s: cost(s, sizes)):
+    for shifts in sorted(candidates, key=lambda s: cost(s, sizes)):  # the shortest feasible one
         targets = positions + shifts[labels]
         moving = np.flatnonzero(np.any(shifts[labels][:robot_count] != 0.0, axis=1))
-        if not (
+        if (
             np.all(roadmap.is_clear(targets[moving]))
             and np.all(roadmap.segments_clear(positions[moving], targets[moving]))
             and closest_approach(robots, targets[:robot_count]) >= spacing - 1e-9
             and is_connected(targets, model, link_range)
         ):
-            continue
-        chosen = (cost(shifts, sizes), targets)
-        break
-    return None if chosen is None else chosen[1]
+            return targets
+    return None
