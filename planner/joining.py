@@ -7,8 +7,7 @@ makes it one network again. This module finds the shortest one in a precise fami
 * every group G moves by one straight translation ``v_G`` (all its robots by the same
   vector, synchronously), so every link and every spacing inside a group stays exactly
   as it is at every instant of the move; a group that holds an external node (the base)
-  stays, ``v_G = 0`` (for a base that drives on, the caller hands in that group where its
-  own move takes it, and the others meet it there);
+  stays, ``v_G = 0``;
 * the groups are joined along a *group tree*: for each of its edges (G, H), the bridge is
   the closest pair (a in G, b in H) now, and it must end within the link range,
   ``|a + v_G - b - v_H| <= link_range``;
@@ -204,25 +203,19 @@ def shortest_joining(
     model: CommModel,
     link_range: float,
     min_separation: float,
-    starts: Points2D | None = None,
 ) -> Points2D | None:
     """``(V, 2)`` the targets of the shortest feasible joining (module docstring), or None.
 
     Args:
-        positions: ``(V, 2)`` where every vertex stands now, robots then nodes; for a group that
-            holds a moving node, where its move takes it (it translates no further) [map units].
+        positions: ``(V, 2)`` where every vertex stands now: robots, then fixed nodes [map units].
         labels: ``(V,)`` each vertex's group.
         robot_count: how many vertices are robots (the first ones); the others never move.
         roadmap: the known inflated obstacles.
         model: the comm model the targets must be one network under.
         link_range: the longest link at the targets [map units].
         min_separation: the least distance between two robots, at the targets and on the way [map units].
-        starts: ``(V, 2)`` where every vertex stands now, when not ``positions``: the spacing on the
-            way is then checked from there, along straight lines (a moving node's group follows
-            polylines: the trajectory stage keeps its spacing) [map units].
     """
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
-    starts = positions if starts is None else np.asarray(starts, dtype=np.float64).reshape(-1, 2)
     count = int(labels.max(initial=0)) + 1
     if count < 2:
         return None
@@ -239,7 +232,7 @@ def shortest_joining(
             anchored = anchored_shifts(positions, tree, pair, mobile, int(root), reach)
             if anchored is not None:
                 candidates.append(anchored)
-    robots = starts[:robot_count]
+    robots = positions[:robot_count]
     spacing = min(min_separation, closest_approach(robots, robots))  # never ask for more than there is now
     for shifts in sorted(candidates, key=lambda s: cost(s, sizes)):  # the shortest feasible one
         targets = positions + shifts[labels]

@@ -20,10 +20,9 @@ The joining is taken when the draw-in does not rejoin the network at its targets
 when it is no longer than the draw-in: (longest path, total path length) compared in that
 order, a robot's path length being what it drives. So the chosen move is never longer
 than the draw-in whenever the draw-in rejoins the network, and it rejoins the network
-whenever either does. Decision: while a node moves (a base driving its road), its group
-must follow it, which no rigid translation does: that group keeps its draw-in move (toward
-where the base will be), and the other groups translate to meet it where the draw-in takes
-it (the joining's ``positions`` are then those targets for the base's group).
+whenever either does. Decision: while a node moves (a base driving its road), only the
+draw-in is used: the base's group must then follow the base, which no rigid translation
+of it does.
 
 Safety: the links that hold stay held. The plan's ``tree_edges`` keep only the links
 inside a group (a forest), which the trajectory stage holds within the transit range as
@@ -81,20 +80,16 @@ def reconnect_plan(placement: Placement, round_: Round, current: Points2D) -> Pa
     draw_in = placement.contract(round_, root, "frontier")
     inside = labels[draw_in.tree_edges[:, 0]] == labels[draw_in.tree_edges[:, 1]]
     draw_in = replace(draw_in, tree_edges=draw_in.tree_edges[inside].copy())
-    robots = round_.robot_count
-    here = round_.positions
-    # a node that drives on: its group follows it by the draw-in, the others meet it there
-    follows = np.zeros(len(here), dtype=bool)
-    if round_.node_targets is not None and np.any(round_.node_targets != here[robots:]):
-        follows = np.isin(labels, labels[robots:])
-    ends = np.where(follows[:, None], draw_in.targets, here)
+    if round_.node_targets is not None and np.any(round_.node_targets != round_.positions[round_.robot_count :]):
+        return draw_in  # a node drives on: its group follows it (module docstring)
     targets = shortest_joining(
-        ends, labels, robots, round_.roadmap, placement.comm_model, placement.link_range,
-        placement.min_separation, starts=here,
+        round_.positions, labels, round_.robot_count, round_.roadmap, placement.comm_model,
+        placement.link_range, placement.min_separation,
     )  # fmt: skip
     if targets is None:
         return draw_in
-    joining = _translation_plan(placement, round_, root, labels, targets, draw_in, follows)
+    joining = _translation_plan(placement, round_, root, labels, targets)
+    robots = round_.robot_count
     if rejoins(draw_in, placement) and motion_cost(draw_in, robots) < motion_cost(joining, robots):
         return draw_in
     return joining
@@ -112,23 +107,19 @@ def rejoins(plan: PackPlan, placement: Placement) -> bool:
 
 
 def _translation_plan(
-    placement: Placement, round_: Round, root: int, labels: npt.NDArray[np.intp], targets: Points2D,
-    draw_in: PackPlan, follows: npt.NDArray[np.bool_],
-) -> PackPlan:  # fmt: skip
-    """The joining's ``targets`` as a plan: straight paths (``draw_in``'s for the vertices that
-    ``follows`` a moving node), the links inside each group kept."""
+    placement: Placement, round_: Round, root: int, labels: npt.NDArray[np.intp], targets: Points2D
+) -> PackPlan:
+    """The joining's ``targets`` as a plan: straight paths, the links inside each group kept."""
     round_.reset()
     here = round_.positions
     round_.targets = np.asarray(targets, dtype=np.float64).copy()
     round_.paths = [
-        draw_in.paths[v].copy() if follows[v]
-        else np.stack([here[v], targets[v]]) if np.any(targets[v] != here[v]) else here[v][None].copy()
+        np.stack([here[v], targets[v]]) if np.any(targets[v] != here[v]) else here[v][None].copy()
         for v in range(len(here))
-    ]  # fmt: skip
+    ]
     order, parent = spanning_tree(here, root, placement.link_range, placement.comm_model)
     edges = tree_edges(order, parent)
     edges = edges[labels[edges[:, 0]] == labels[edges[:, 1]]]
     # a translated group keeps every inner link as long as it is now, which may exceed the link range
-    longest = max(placement.link_range, draw_in.link_range if follows.any() else 0.0,
-                  float(edge_lengths(here, edges[~follows[edges[:, 0]]]).max(initial=0.0)))  # fmt: skip
+    longest = max(placement.link_range, float(edge_lengths(here, edges).max(initial=0.0)))
     return package(round_, root, "frontier", None, edges, longest)

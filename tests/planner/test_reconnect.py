@@ -28,13 +28,10 @@ RANGES = Ranges.of(CONFIG, SPEC)
 LINK = RANGES.link_range
 
 
-def _round(
-    belief: BeliefMap, vertices: np.ndarray, node_count: int = 0, node_targets: np.ndarray | None = None
-) -> Round:
+def _round(belief: BeliefMap, vertices: np.ndarray, node_count: int = 0) -> Round:
     roadmap = PackPlanner(CONFIG, SPEC).roadmap(belief)
     gain = VisibilityGain(belief, SPEC.sensing_range)
-    return Round(belief, vertices, roadmap, gain, roadmap.distances_from(vertices), node_count=node_count,
-                 node_targets=node_targets)  # fmt: skip
+    return Round(belief, vertices, roadmap, gain, roadmap.distances_from(vertices), node_count=node_count)
 
 
 def _draw_in(round_: Round, vertices: np.ndarray) -> tuple[tuple[float, float], bool]:
@@ -72,20 +69,6 @@ def test_a_group_with_the_base_stays_and_the_other_walks_the_whole_gap() -> None
     assert rejoins(plan, Placement(CONFIG, SPEC))
 
 
-def test_with_a_base_that_drives_on_its_group_follows_it_and_the_other_group_meets_it_there() -> None:
-    # robots 0, 1 linked to the base (vertex 4), which drives 4 units along +x; robots 2, 3 cut off
-    vertices = np.array([[40.0, 50.0], [70.0, 50.0], [130.0, 50.0], [160.0, 50.0], [40.0, 40.0]])
-    planned = np.array([[44.0, 40.0]])
-    placement = Placement(CONFIG, SPEC)
-    plan = reconnect_plan(placement, _round(BeliefMap.empty(200, 200), vertices, 1, planned), vertices)
-    draw_in = placement.contract(_round(BeliefMap.empty(200, 200), vertices, 1, planned), 4, "frontier")
-    assert plan is not None and rejoins(plan, placement)
-    np.testing.assert_allclose(plan.targets[[0, 1, 4]], draw_in.targets[[0, 1, 4]])  # the base's group follows
-    shift = plan.targets[[2, 3]] - vertices[[2, 3]]
-    np.testing.assert_allclose(shift[0], shift[1], atol=1e-9)  # the other translates rigidly to meet it
-    assert motion_cost(plan, 4) < motion_cost(draw_in, 4)
-
-
 def test_three_groups_join_in_one_move_of_the_least_time() -> None:
     # three lone robots on a line 50 apart: the middle one stays, the outer ones walk 50 - L each
     vertices = np.array([[20.0, 50.0], [70.0, 50.0], [120.0, 50.0]])
@@ -111,11 +94,10 @@ def test_a_block_across_the_straight_line_leaves_the_draw_in() -> None:
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(st.integers(0, 10**6), st.integers(2, 6), st.integers(2, 4), st.sampled_from(["none", "fixed", "driving"]))
+@given(st.integers(0, 10**6), st.integers(2, 6), st.integers(2, 4), st.booleans())
 def test_on_random_worlds_the_chosen_move_is_no_longer_than_the_draw_in_and_rejoins(
-    seed: int, count: int, groups: int, node: str
+    seed: int, count: int, groups: int, base: bool
 ) -> None:
-    base = node != "none"
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 200, 200, 5, size=30)
     # groups of robots around random centres, far enough apart to be split
@@ -130,22 +112,18 @@ def test_on_random_worlds_the_chosen_move_is_no_longer_than_the_draw_in_and_rejo
     labels = network_groups(vertices, placement.comm_model)
     assume(labels.max() > 0)
     belief = known_belief(occupied)
-    planned = vertices[robots:] + rng.uniform(-6, 6, size=(1, 2)) if node == "driving" else None
-    plan = reconnect_plan(placement, _round(belief, vertices, int(base), planned), vertices)
+    plan = reconnect_plan(placement, _round(belief, vertices, int(base)), vertices)
     assert plan is not None
-    draw_in, draw_in_rejoins = _draw_in(_round(belief, vertices, int(base), planned), vertices)
+    draw_in, draw_in_rejoins = _draw_in(_round(belief, vertices, int(base)), vertices)
     chosen = motion_cost(plan, robots)
     if draw_in_rejoins:
         assert rejoins(plan, placement) and chosen <= draw_in
     roadmap = _round(belief, vertices, int(base)).roadmap
-    moved = np.flatnonzero(np.any(plan.targets[:robots] != vertices[:robots], axis=1))
+    moved = np.flatnonzero(np.any(plan.targets != vertices, axis=1))
     assert np.all(roadmap.is_clear(plan.targets[moved]))
-    # the base is where its schedule puts it, never moved by the plan
-    assert np.all(plan.targets[robots:] == (vertices[robots:] if planned is None else planned))
+    assert np.all(plan.targets[robots:] == vertices[robots:])  # the base never moves
     # the links it keeps are links inside a group
     assert np.all(labels[plan.tree_edges[:, 0]] == labels[plan.tree_edges[:, 1]])
-    if planned is not None:
-        return
     joined = shortest_joining(vertices, labels, robots, roadmap, placement.comm_model, LINK, RANGES.min_separation)
     if joined is not None:  # a joining rejoins, translates every group rigidly and keeps the spacing
         assert rejoins(plan, placement)
