@@ -22,7 +22,10 @@ order, a robot's path length being what it drives. So the chosen move is never l
 than the draw-in whenever the draw-in rejoins the network, and it rejoins the network
 whenever either does. Decision: while a node moves (a base driving its road), only the
 draw-in is used: the base's group must then follow the base, which no rigid translation
-of it does.
+of it does. (Tried: the base's group on its draw-in and the others translating to meet it.
+Path length then misjudges time, since a move that rejoins only when the base arrives at
+the end of the horizon looks short; on ``convoy-sparse`` with R_c 35 -> 26 at 30 s it took
+5.2 s to reconnect, the draw-in 1.55 s.)
 
 Safety: the links that hold stay held. The plan's ``tree_edges`` keep only the links
 inside a group (a forest), which the trajectory stage holds within the transit range as

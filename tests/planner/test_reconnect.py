@@ -28,10 +28,13 @@ RANGES = Ranges.of(CONFIG, SPEC)
 LINK = RANGES.link_range
 
 
-def _round(belief: BeliefMap, vertices: np.ndarray, node_count: int = 0) -> Round:
+def _round(
+    belief: BeliefMap, vertices: np.ndarray, node_count: int = 0, node_targets: np.ndarray | None = None
+) -> Round:
     roadmap = PackPlanner(CONFIG, SPEC).roadmap(belief)
     gain = VisibilityGain(belief, SPEC.sensing_range)
-    return Round(belief, vertices, roadmap, gain, roadmap.distances_from(vertices), node_count=node_count)
+    return Round(belief, vertices, roadmap, gain, roadmap.distances_from(vertices), node_count=node_count,
+                 node_targets=node_targets)  # fmt: skip
 
 
 def _draw_in(round_: Round, vertices: np.ndarray) -> tuple[tuple[float, float], bool]:
@@ -94,10 +97,11 @@ def test_a_block_across_the_straight_line_leaves_the_draw_in() -> None:
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(st.integers(0, 10**6), st.integers(2, 6), st.integers(2, 4), st.booleans())
+@given(st.integers(0, 10**6), st.integers(2, 6), st.integers(2, 4), st.sampled_from(["none", "fixed", "driving"]))
 def test_on_random_worlds_the_chosen_move_is_no_longer_than_the_draw_in_and_rejoins(
-    seed: int, count: int, groups: int, base: bool
+    seed: int, count: int, groups: int, node: str
 ) -> None:
+    base = node != "none"
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 200, 200, 5, size=30)
     # groups of robots around random centres, far enough apart to be split
@@ -112,18 +116,24 @@ def test_on_random_worlds_the_chosen_move_is_no_longer_than_the_draw_in_and_rejo
     labels = network_groups(vertices, placement.comm_model)
     assume(labels.max() > 0)
     belief = known_belief(occupied)
-    plan = reconnect_plan(placement, _round(belief, vertices, int(base)), vertices)
+    planned = vertices[robots:] + rng.uniform(-6, 6, size=(1, 2)) if node == "driving" else None
+    plan = reconnect_plan(placement, _round(belief, vertices, int(base), planned), vertices)
     assert plan is not None
-    draw_in, draw_in_rejoins = _draw_in(_round(belief, vertices, int(base)), vertices)
+    draw_in, draw_in_rejoins = _draw_in(_round(belief, vertices, int(base), planned), vertices)
     chosen = motion_cost(plan, robots)
     if draw_in_rejoins:
         assert rejoins(plan, placement) and chosen <= draw_in
+    if planned is not None:
+        assert chosen == draw_in  # a base that drives on: the draw-in (planner/reconnect.py)
     roadmap = _round(belief, vertices, int(base)).roadmap
-    moved = np.flatnonzero(np.any(plan.targets != vertices, axis=1))
+    moved = np.flatnonzero(np.any(plan.targets[:robots] != vertices[:robots], axis=1))
     assert np.all(roadmap.is_clear(plan.targets[moved]))
-    assert np.all(plan.targets[robots:] == vertices[robots:])  # the base never moves
+    # the base is where its schedule puts it, never moved by the plan
+    assert np.all(plan.targets[robots:] == (vertices[robots:] if planned is None else planned))
     # the links it keeps are links inside a group
     assert np.all(labels[plan.tree_edges[:, 0]] == labels[plan.tree_edges[:, 1]])
+    if planned is not None:
+        return
     joined = shortest_joining(vertices, labels, robots, roadmap, placement.comm_model, LINK, RANGES.min_separation)
     if joined is not None:  # a joining rejoins, translates every group rigidly and keeps the spacing
         assert rejoins(plan, placement)
