@@ -19,6 +19,8 @@ from core.types import Grid
 from planner.belief import FREE
 
 FOLLOW_MODES = ("convoy", "dfs")
+TRAVEL_PRICES = ("path", "move")
+HOP_GAINS = ("robot", "pack")
 START_ROBOTS = ("max-gain", "max-degree")
 
 
@@ -86,6 +88,18 @@ class PlannerConfig:
             the K rule. ``refuse_futile`` includes it. Either rule also turns on the convoy's
             merge move (``merge.merge_move``). It lifts office soak draws but makes 14 robots
             on paper-dense slower (README, "Liveness"), so it is off by default.
+        union_gain: Algorithm 2 scores a child's candidate by the unknown cells a scan there
+            would see that no robot placed before it in the same plan will see (the union of
+            new area grows most), not by all it would see (the paper's V).
+        travel_price: the distance d of Algorithm 2's metric gain M = V / d: ``"path"`` (the
+            paper's: the candidate's shortest-path length) or ``"move"`` (the length, but at
+            least the longest path placed so far in the same plan: the pack waits for its
+            slowest robot, so a shorter path saves no time).
+        hop_gain: how Algorithm 1's start robot picks its hop on its circle: ``"robot"`` (the
+            paper's: the best V of its own disc) or ``"pack"`` (the largest union of unknown
+            cells the whole pack would see, every robot moved by the same hop).
+        keep_formation: Algorithm 2 also offers each child the spot that keeps its offset from
+            its parent (the pack moves as one), besides the circle around the parent.
     """
 
     angles: int = 12
@@ -103,6 +117,10 @@ class PlannerConfig:
     resume_gain: float = 0.05
     refuse_futile: bool = False
     refuse_repeats: bool = False
+    union_gain: bool = False
+    travel_price: str = "path"
+    hop_gain: str = "robot"
+    keep_formation: bool = False
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -138,6 +156,15 @@ class PlannerConfig:
             self.transit_margin,
             f"a number in [0, margin = {self.margin}]",
         )
+        _require(isinstance(self.union_gain, bool), "union_gain", self.union_gain, "true or false")
+        _require(
+            self.travel_price in TRAVEL_PRICES,
+            "travel_price",
+            self.travel_price,
+            f"one of {', '.join(TRAVEL_PRICES)}",
+        )
+        _require(self.hop_gain in HOP_GAINS, "hop_gain", self.hop_gain, f"one of {', '.join(HOP_GAINS)}")
+        _require(isinstance(self.keep_formation, bool), "keep_formation", self.keep_formation, "true or false")
         _require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
         _require(
             self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"

@@ -71,6 +71,10 @@ class VisibilityGain:
         self._cell_samples, self._disc_cells = _window(self.sensing_range)
         self._steps = np.arange(ray_cells.shape[1])
         self._known: dict[int, float] = {}  # padded flat index of a cell -> its V
+        reach = int(math.ceil(self.sensing_range)) + 1
+        window_y, window_x = np.divmod(np.arange((2 * reach + 1) ** 2), 2 * reach + 1)
+        self._window_offsets = (window_y - reach) * self._padded_width + (window_x - reach)
+        self._seen: dict[int, npt.NDArray[np.intp]] = {}  # padded flat index of a cell -> the cells it sees
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
         """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
@@ -92,8 +96,52 @@ class VisibilityGain:
         gains[inside] = [known[o] for o in origin.tolist()]
         return gains
 
+    def claimed(self) -> npt.NDArray[np.bool_]:
+        """A fresh mask of the cells a round's placed robots will see (none yet), for
+        :meth:`fresh` and :meth:`claim`: flat over the padded grid."""
+        return np.zeros(len(self._codes), dtype=bool)
+
+    def fresh(self, points: Points2D, claimed: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
+        """``(M,)`` V of each point counting only the unknown cells not in ``claimed``: what a
+        robot there adds to what the robots already placed will see. With nothing claimed it
+        is exactly :meth:`__call__`."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        gains = np.zeros(len(points))
+        index, origin = self._origins(points)
+        self._remember_seen(origin)
+        for i, o in zip(index.tolist(), origin.tolist(), strict=True):
+            gains[i] = np.count_nonzero(~claimed[self._seen[o]]) / self._disc_cells
+        return gains
+
+    def claim(self, point: Points2D, claimed: npt.NDArray[np.bool_]) -> None:
+        """Add the unknown cells a scan from ``(2,)`` ``point`` would see to ``claimed``."""
+        _, origin = self._origins(np.asarray(point, dtype=np.float64).reshape(-1, 2))
+        self._remember_seen(origin)
+        for o in origin.tolist():
+            claimed[self._seen[o]] = True
+
+    def _origins(self, points: Points2D) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """``(K,)`` indices of the ``points`` inside the map and ``(K,)`` their padded flat cells."""
+        height, width = self._shape
+        inside = (points[:, 0] >= 0) & (points[:, 0] < width) & (points[:, 1] >= 0) & (points[:, 1] < height)
+        cells = np.floor(points[inside]).astype(np.intp)
+        return np.flatnonzero(inside), (cells[:, 1] + self._pad) * self._padded_width + (cells[:, 0] + self._pad)
+
+    def _remember_seen(self, origin: npt.NDArray[np.intp]) -> None:
+        """Trace, in one batch, which unknown cells each new cell of ``origin`` sees."""
+        missing = np.unique([o for o in origin.tolist() if o not in self._seen]).astype(np.intp)
+        if len(missing) == 0:
+            return
+        per_cell = self._per_cell(missing)  # (window cells, M)
+        for column, o in enumerate(missing.tolist()):
+            self._seen[o] = o + self._window_offsets[np.flatnonzero(per_cell[:, column])]
+
     def _trace(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float64]:
         """``(M,)`` V of the cells at padded flat indices ``origin``, traced now."""
+        return np.count_nonzero(self._per_cell(origin), axis=0) / self._disc_cells
+
+    def _per_cell(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float32]:
+        """``(window cells, M)`` how many ray samples of each origin see each window cell unknown."""
         codes = self._codes[origin[:, None, None] + self._flat_offsets[None]]  # (M, rays, S)
         # A ray sees everything before its first blocking cell (S if none: a blocked end column).
         blocked = np.ones((*codes.shape[:2], codes.shape[2] + 1), dtype=bool)
@@ -101,8 +149,7 @@ class VisibilityGain:
         first = blocked.argmax(axis=2)
         seen = (self._steps < first[..., None]) & (codes == _UNKNOWN)
         # Many rays cross the same cell near the origin: count each cell once.
-        per_cell = self._cell_samples @ seen.reshape(len(origin), -1).T.astype(np.float32)  # (cells, M)
-        return np.count_nonzero(per_cell, axis=0) / self._disc_cells
+        return self._cell_samples @ seen.reshape(len(origin), -1).T.astype(np.float32)  # (cells, M)
 
 
 @functools.lru_cache(maxsize=8)
@@ -147,14 +194,18 @@ def _ray_cells(sensing_range: float) -> npt.NDArray[np.intp]:
     return cells
 
 
-def metric_gain(visibility: npt.NDArray[np.float64], distance: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+def metric_gain(
+    visibility: npt.NDArray[np.float64], distance: npt.NDArray[np.float64], free_travel: float = 0.0
+) -> npt.NDArray[np.float64]:
     """M = V / d (paper section II-B), elementwise.
 
     ``d`` is the shortest-path length to the point; ``d = 0`` (staying put) is priced as
-    ``MIN_TRAVEL``, and an unreachable point (``d = inf``) has M = 0.
+    ``MIN_TRAVEL``, and an unreachable point (``d = inf``) has M = 0. ``free_travel``: a
+    travel the move takes anyway (the pack waits for its slowest robot), priced as that
+    travel: ``M = V / max(d, free_travel)`` (0, the paper's price, prices every unit).
     """
     visibility = np.asarray(visibility, dtype=np.float64)
     distance = np.asarray(distance, dtype=np.float64)
     reachable = np.isfinite(distance)
-    safe = np.where(reachable, np.maximum(distance, MIN_TRAVEL), 1.0)
+    safe = np.where(reachable, np.maximum(np.maximum(distance, MIN_TRAVEL), free_travel), 1.0)
     return np.where(reachable, visibility / safe, 0.0)

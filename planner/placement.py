@@ -134,7 +134,8 @@ class Placement:
             )
             round_.record(start, candidates, visibility, visibility, admissible)
             if admissible.any() and not round_.is_node(start):  # a node's circle counts its gain; it stays
-                chosen = best(visibility, distance, admissible)
+                score = self._pack_gain(round_, start, candidates) if self.config.hop_gain == "pack" else visibility
+                chosen = best(score, distance, admissible)
                 round_.assign(start, candidates[chosen], round_.distances.path(start, candidates[chosen], via[chosen]))
             else:
                 round_.assign(start, round_.settled[start], round_.paths[start])
@@ -143,6 +144,20 @@ class Placement:
             if plan is not None:
                 return plan, best_visibility
         return self.contract(round_, start, "dfs"), best_visibility
+
+    def _pack_gain(self, round_: Round, start: int, candidates: Points2D) -> npt.NDArray[np.float64]:
+        """``(M,)`` for each hop of ``start`` to one of ``candidates``: the union of the unknown
+        cells the whole pack would see if every robot moved by the same hop (``hop_gain = "pack"``)
+        [sensor discs]. It prices a direction by the swath the pack sweeps, not by one robot's disc."""
+        robots = [start] + [r for r in range(round_.robot_count) if r != start]
+        scores = np.zeros(len(candidates))
+        for index, shift in enumerate(candidates - round_.positions[start]):
+            claimed = round_.gain.claimed()
+            for robot in robots:
+                spot = round_.positions[robot] + shift
+                scores[index] += round_.gain.fresh(spot[None], claimed)[0]
+                round_.gain.claim(spot, claimed)
+        return scores
 
     def start_robot(self, round_: Round) -> int:
         """Algorithm 1's start robot: the largest visibility gain where it stands (the paper),
@@ -276,6 +291,10 @@ class Placement:
             round_.assign(robot, given, round_.paths[robot].copy())
             return
         candidates = circle(centre, self.link_range, self.config.angles)
+        offset = round_.positions[robot] - round_.positions[parent]
+        if self.config.keep_formation and not round_.following and np.linalg.norm(offset) <= self.link_range:
+            # the spot that keeps its place beside its parent: the pack moves as one, no detour
+            candidates = np.concatenate([candidates, (centre + offset)[None]])
         if round_.following:
             # Algorithm 3's chain: nothing new is in sight, so a robot keeps up with its
             # parent by the shortest admissible move, staying put if it can.
@@ -308,7 +327,9 @@ class Placement:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
-        metric = metric_gain(visibility, distance)
+        # travel_price "move": the move lasts as long as its longest path so far anyway
+        free_travel = round_.longest_travel() if self.config.travel_price == "move" else 0.0
+        metric = metric_gain(round_.fresh_gain(candidates), distance, free_travel)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)

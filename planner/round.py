@@ -25,7 +25,7 @@ from planner.gain import VisibilityGain
 from planner.graph import edge_lengths
 from planner.interface import PackPlan
 from planner.motion import synchronous_samples
-from planner.paths import Roadmap, SourceDistances
+from planner.paths import Roadmap, SourceDistances, path_length
 
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""
@@ -64,6 +64,9 @@ class Round:
     following: bool = False
     node_count: int = 0
     node_targets: Points2D | None = None
+    union_gain: bool = False
+    """Count a candidate's gain only on cells the robots placed so far will not see (``fresh_gain``)."""
+    claimed: npt.NDArray[np.bool_] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         self.reset()
@@ -108,6 +111,19 @@ class Round:
         self.assigned = np.zeros(len(self.positions), dtype=bool)
         self.candidates, self.visibility, self.metric, self.robot, self.admissible = [], [], [], [], []
         self.parent, self.motions = {}, {}
+        self.claimed = self.gain.claimed() if self.union_gain else None
+
+    def fresh_gain(self, points: Points2D) -> npt.NDArray[np.float64]:
+        """``(M,)`` V of ``points`` counting only cells the robots placed so far will not see
+        (``union_gain``; otherwise plain V): placing a robot there adds that much to the union."""
+        if self.claimed is None:
+            return self.gain(points)
+        return self.gain.fresh(points, self.claimed)
+
+    def longest_travel(self) -> float:
+        """The longest path of the robots placed so far [map units]: the move takes at least that long."""
+        lengths = [path_length(self.paths[r]) for r in np.flatnonzero(self.assigned).tolist() if not self.is_node(r)]
+        return max(lengths, default=0.0)
 
     def record(
         self, robot: int, points: Points2D, visibility: np.ndarray, metric: np.ndarray, admissible: np.ndarray
@@ -130,6 +146,8 @@ class Round:
         self.paths[robot] = path
         self.assigned[robot] = True
         self.motions[robot] = synchronous_samples(path)
+        if self.claimed is not None and not self.is_node(robot):
+            self.gain.claim(target, self.claimed)
 
 
 def package(

@@ -107,3 +107,51 @@ def test_gain_equals_the_reference_on_speckled_maps(seed: int, free: float, occu
     expected = _reference_gain(belief, 12.0, points)
     assert np.array_equal(gain(points[:10]), expected[:10])
     assert np.array_equal(gain(points), expected)
+
+
+def _reference_seen(belief: BeliefMap, sensing_range: float, point: np.ndarray) -> set[tuple[int, int]]:
+    """The map cells ``(x, y)`` a scan from ``point`` sees UNKNOWN, ray by ray (as ``_reference_gain``)."""
+    from planner.gain import _ray_cells
+
+    height, width = belief.cells.shape
+    if not (0 <= point[0] < width and 0 <= point[1] < height):
+        return set()
+    x, y = np.floor(point).astype(int)
+    seen = set()
+    for ray in _ray_cells(sensing_range):
+        for dx, dy in ray:
+            cx, cy = x + int(dx), y + int(dy)
+            if not (0 <= cx < width and 0 <= cy < height) or belief.cells[cy, cx] == OCCUPIED:
+                break
+            if belief.cells[cy, cx] != FREE:
+                seen.add((cx, cy))
+    return seen
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.4), st.floats(0.0, 0.1))
+def test_fresh_gain_counts_only_cells_nobody_placed_sees(seed: int, free: float, occupied: float) -> None:
+    from planner.gain import _ray_cells
+
+    rng = np.random.default_rng(seed)
+    belief = BeliefMap.empty(80, 60)
+    belief.cells[rng.random(belief.cells.shape) < free] = FREE
+    belief.cells[rng.random(belief.cells.shape) < occupied] = OCCUPIED
+    gain = VisibilityGain(belief, 12.0)
+    placed, points = rng.uniform(-3, 83, size=(3, 2)), rng.uniform(-3, 83, size=(12, 2))
+    claimed = gain.claimed()
+    assert np.array_equal(gain.fresh(points, claimed), gain(points))  # nothing claimed: plain V
+    taken: set[tuple[int, int]] = set()
+    for point in placed:
+        gain.claim(point, claimed)
+        taken |= _reference_seen(belief, 12.0, point)
+    disc = len({(int(dx), int(dy)) for dx, dy in _ray_cells(12.0).reshape(-1, 2)})
+    expected = [len(_reference_seen(belief, 12.0, point) - taken) / disc for point in points]
+    assert gain.fresh(points, claimed) == pytest.approx(expected, abs=1e-12)
+
+
+def test_metric_gain_prices_a_travel_the_move_takes_anyway() -> None:
+    visibility = np.array([0.6, 0.3, 0.6])
+    distance = np.array([10.0, 30.0, 60.0])
+    assert np.array_equal(metric_gain(visibility, distance, 0.0), metric_gain(visibility, distance))
+    assert metric_gain(visibility, distance, 40.0) == pytest.approx([0.6 / 40, 0.3 / 40, 0.6 / 60])
