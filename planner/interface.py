@@ -183,8 +183,10 @@ def _make_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) 
 def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Generator) -> Planner:
     from planner.pack import PackPlanner
 
-    # The paper's Algorithm 3 (the leader hops, the DFS chains the rest) and its mode switch.
-    paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain")
+    # The paper's Algorithm 3 (the leader hops, the DFS chains the rest) and its mode switch,
+    # and its Algorithms 1-2 scoring (each robot's own V, priced by its own path)
+    paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain",
+                    union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False)  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

@@ -21,6 +21,9 @@ from tests.planner.worlds import boxes_world, grid_scan, known_belief, random_bo
 
 SPEC = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0)
 CONFIG = PlannerConfig()
+SPREAD = replace(CONFIG, union_gain=True, travel_price="move", hop_gain="pack", keep_formation=True)
+"""Issue #11's coverage-speed scoring (``config.py``) all on: it only chooses among admissible candidates,
+so every promise of a plan must hold with it too."""
 INFLATION = SPEC.robot_radius + CONFIG.clearance
 SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 
@@ -72,27 +75,29 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
     return positions
 
 
+@pytest.mark.parametrize("config", [CONFIG, SPREAD], ids=["default", "spread"])
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
-def test_random_configurations_keep_every_promise(seed, count, known_share, tight) -> None:
+def test_random_configurations_keep_every_promise(config, seed, count, known_share, tight) -> None:
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
     link = Ranges.of(CONFIG, SPEC).link_range if tight else SPEC.comm_range
     positions = pack_positions(rng, occupied, count, link)
     assume(positions is not None)
     belief = known_belief(occupied, rng.random(occupied.shape) < known_share)
-    planner = PackPlanner(CONFIG, SPEC)
+    planner = PackPlanner(config, SPEC)
     plan = planner.plan(belief, positions)
     check_plan(plan, positions, belief)
 
 
-def test_explores_a_small_world_with_teleports() -> None:
+@pytest.mark.parametrize("config", [CONFIG, SPREAD], ids=["default", "spread"])
+def test_explores_a_small_world_with_teleports(config) -> None:
     rng = np.random.default_rng(3)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
     occupied[:50, :50] = False
     belief = BeliefMap.empty(160, 160)
     positions = np.array([[20.0, 20.0], [40.0, 20.0], [20.0, 40.0], [40.0, 40.0]])
-    planner = PackPlanner(CONFIG, SPEC)
+    planner = PackPlanner(config, SPEC)
     free = ~occupied
     for _ in range(60):
         belief.apply_scan(grid_scan(occupied, positions, SPEC.sensing_range))
@@ -239,7 +244,8 @@ def test_registry() -> None:
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0)],
+    [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0),
+     ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes")],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
@@ -260,6 +266,11 @@ def test_the_papers_method_is_available_by_name() -> None:
     assert paper.config.follow == "dfs" and paper.config.start_robot == "max-gain"
     assert paper.config.resume_gain == paper.config.gain_threshold
     assert make_planner("pack", CONFIG, SPEC, np.random.default_rng(0)).config.follow == "convoy"
+    # the paper's scoring of Algorithms 1-2, whatever the pack's defaults and the scenario say
+    paper = make_planner("pack-paper", SPREAD, SPEC, np.random.default_rng(0))
+    assert isinstance(paper, PackPlanner)
+    assert not paper.config.union_gain and not paper.config.keep_formation
+    assert paper.config.travel_price == "path" and paper.config.hop_gain == "robot"
 
 
 @pytest.mark.parametrize("start_robot", ["max-gain", "max-degree"])
