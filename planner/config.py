@@ -19,7 +19,7 @@ from core.types import Grid
 from planner.belief import FREE
 
 FOLLOW_MODES = ("convoy", "dfs")
-TRAVEL_PRICES = ("path", "move")
+TRAVEL_PRICES = ("path", "move", "rate")
 HOP_GAINS = ("robot", "pack")
 START_ROBOTS = ("max-gain", "max-degree")
 
@@ -94,7 +94,9 @@ class PlannerConfig:
         travel_price: the distance d of Algorithm 2's metric gain M = V / d: ``"path"`` (the
             paper's: the candidate's shortest-path length) or ``"move"`` (the length, but at
             least the longest path placed so far in the same plan: the pack waits for its
-            slowest robot, so a shorter path saves no time).
+            slowest robot, so a shorter path saves no time) or ``"rate"`` (the plan's gain per
+            unit of travel: what the robots placed so far see plus the candidate's V, over that
+            distance; a detour makes every robot wait, so it must pay for the whole pack).
         hop_gain: how Algorithm 1's start robot picks its hop on its circle: ``"robot"`` (the
             paper's: the best V of its own disc) or ``"pack"`` (the largest union of unknown
             cells the whole pack would see, every robot moved by the same hop).

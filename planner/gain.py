@@ -96,6 +96,10 @@ class VisibilityGain:
         gains[inside] = [known[o] for o in origin.tolist()]
         return gains
 
+    def disc_share(self, cells: int) -> float:
+        """``cells`` as a share of the sensor disc (V's unit)."""
+        return cells / self._disc_cells
+
     def claimed(self) -> npt.NDArray[np.bool_]:
         """A fresh mask of the cells a round's placed robots will see (none yet), for
         :meth:`fresh` and :meth:`claim`: flat over the padded grid."""

@@ -327,9 +327,7 @@ class Placement:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
-        # travel_price "move": the move lasts as long as its longest path so far anyway
-        free_travel = round_.longest_travel() if self.config.travel_price == "move" else 0.0
-        metric = metric_gain(round_.fresh_gain(candidates), distance, free_travel)
+        metric = self._metric(round_, candidates, distance)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
@@ -343,6 +341,24 @@ class Placement:
         chosen = best(metric, distance, admissible)
         round_.assign(robot, candidates[chosen], paths[chosen])
         return True
+
+    def _metric(
+        self, round_: Round, candidates: Points2D, distance: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """``(M,)`` Algorithm 2's score of each candidate (``travel_price``; ``union_gain`` for V).
+
+        ``"path"``: the paper's M = V / d. ``"move"``: M = V / max(d, D), D the longest path
+        placed so far: the move lasts that long anyway. ``"rate"``: the plan's gain per unit of
+        travel with the candidate, (G + V) / max(d, D), G what the robots placed so far see:
+        a detour that makes the whole pack wait is worth it only for what it adds to all of it.
+        """
+        fresh = round_.fresh_gain(candidates)
+        if self.config.travel_price == "path":
+            return metric_gain(fresh, distance)
+        longest = round_.longest_travel()
+        if self.config.travel_price == "move":
+            return metric_gain(fresh, distance, longest)
+        return metric_gain(round_.placed_gain() + fresh, distance, longest)
 
     def _trackable(self, round_: Round, robot: int, path: Points2D, strict: bool = True) -> bool:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link

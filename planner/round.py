@@ -120,6 +120,14 @@ class Round:
             return self.gain(points)
         return self.gain.fresh(points, self.claimed)
 
+    def placed_gain(self) -> float:
+        """What the robots placed so far will see that is unknown now [sensor discs]: their union
+        with ``union_gain``, else the sum of their V."""
+        if self.claimed is not None:
+            return self.gain.disc_share(int(np.count_nonzero(self.claimed)))
+        placed = [r for r in np.flatnonzero(self.assigned).tolist() if not self.is_node(r)]
+        return float(self.gain(self.targets[placed]).sum()) if placed else 0.0
+
     def longest_travel(self) -> float:
         """The longest path of the robots placed so far [map units]: the move takes at least that long."""
         lengths = [path_length(self.paths[r]) for r in np.flatnonzero(self.assigned).tolist() if not self.is_node(r)]

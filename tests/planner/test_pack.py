@@ -24,6 +24,7 @@ CONFIG = PlannerConfig()
 SPREAD = replace(CONFIG, union_gain=True, travel_price="move", hop_gain="pack", keep_formation=True)
 """Issue #11's coverage-speed scoring (``config.py``) all on: it only chooses among admissible candidates,
 so every promise of a plan must hold with it too."""
+RATE = replace(SPREAD, travel_price="rate")
 INFLATION = SPEC.robot_radius + CONFIG.clearance
 SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 
@@ -75,7 +76,7 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
     return positions
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD], ids=["default", "spread"])
+@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE], ids=["default", "spread", "rate"])
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
 def test_random_configurations_keep_every_promise(config, seed, count, known_share, tight) -> None:
@@ -90,7 +91,7 @@ def test_random_configurations_keep_every_promise(config, seed, count, known_sha
     check_plan(plan, positions, belief)
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD], ids=["default", "spread"])
+@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE], ids=["default", "spread", "rate"])
 def test_explores_a_small_world_with_teleports(config) -> None:
     rng = np.random.default_rng(3)
     occupied = random_boxes(rng, 160, 160, 6, size=30)

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.paths import point_along
-from planner.round import PATH_SAMPLE_STEP, samples_near_end
+from planner.belief import BeliefMap
+from planner.gain import VisibilityGain
+from planner.paths import RoadmapCache, point_along
+from planner.round import PATH_SAMPLE_STEP, Round, samples_near_end
 
 
 @settings(max_examples=60, deadline=None)
@@ -24,3 +27,20 @@ def test_samples_near_end_are_point_along_samples(seed: int, points: int, reach:
     expected = np.array([point_along(reversed_path, arc)[0] for arc in arcs]).reshape(-1, 2)
     expected = expected[np.linalg.norm(expected - path[-1], axis=1) <= reach]
     assert np.array_equal(samples_near_end(path, reach), expected)
+
+
+def test_union_gain_counts_what_the_robots_placed_so_far_do_not_see() -> None:
+    belief = BeliefMap.empty(120, 120)
+    gain = VisibilityGain(belief, 20.0)
+    roadmap = RoadmapCache(3.0, 2.0, 1.0)(belief)
+    positions = np.array([[40.0, 60.0], [80.0, 60.0]])
+    round_ = Round(belief, positions, roadmap, gain, roadmap.distances_from(positions), union_gain=True)
+    here, beside, apart = np.array([[40.5, 60.5]]), np.array([[50.5, 60.5]]), np.array([[90.5, 60.5]])
+    assert round_.fresh_gain(beside)[0] == gain(beside)[0] and round_.placed_gain() == 0.0
+    round_.assign(0, here[0], here)
+    assert round_.placed_gain() == pytest.approx(gain(here)[0])
+    # a disc 10 units away overlaps the first one; one 50 units away does not
+    assert round_.fresh_gain(beside)[0] < 0.5 * gain(beside)[0]
+    assert round_.fresh_gain(apart)[0] == gain(apart)[0]
+    round_.reset()
+    assert round_.fresh_gain(beside)[0] == gain(beside)[0]
