@@ -102,6 +102,9 @@ class PlannerConfig:
             cells the whole pack would see, every robot moved by the same hop).
         keep_formation: Algorithm 2 also offers each child the spot that keeps its offset from
             its parent (the pack moves as one), besides the circle around the parent.
+        rate_switch: Algorithm 3 also takes over when the best (robot, frontier goal) pair
+            earns more per unit of travel (V / d) than the DFS's best candidate over its hop
+            (V / ``step_radius``): the pack leaves scraps for a large frontier.
     """
 
     angles: int = 12
@@ -123,6 +126,7 @@ class PlannerConfig:
     travel_price: str = "path"
     hop_gain: str = "robot"
     keep_formation: bool = False
+    rate_switch: bool = False
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -167,6 +171,7 @@ class PlannerConfig:
         )
         _require(self.hop_gain in HOP_GAINS, "hop_gain", self.hop_gain, f"one of {', '.join(HOP_GAINS)}")
         _require(isinstance(self.keep_formation, bool), "keep_formation", self.keep_formation, "true or false")
+        _require(isinstance(self.rate_switch, bool), "rate_switch", self.rate_switch, "true or false")
         _require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
         _require(
             self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"

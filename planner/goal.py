@@ -99,6 +99,17 @@ class FrontierGoal:
         round_.record(self.leader, points, visibility, metric[leader], reachable[leader])
         return True
 
+    def best_rate(self, round_: Round) -> float:
+        """The largest metric gain V / d of any allowed (robot, frontier goal) pair [1 / map unit]:
+        what travelling to the best frontier earns per unit of travel (0 if none is reachable)."""
+        goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
+        if len(goals.points) == 0:
+            return 0.0
+        distance, _ = round_.distances.to_all(goals.points)  # (N, G)
+        distance[round_.robot_count :] = np.inf  # an external node never leads
+        metric = metric_gain(round_.gain(goals.points)[None, :], distance)
+        return float(metric[:, self.blacklist.allowed(goals.points)].max(initial=0.0))
+
     def review(self, round_: Round) -> None:
         """Drop the goal when it is explored, reached, unreachable or stalled."""
         assert self.point is not None

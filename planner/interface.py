@@ -186,7 +186,8 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
     # The paper's Algorithm 3 (the leader hops, the DFS chains the rest) and its mode switch,
     # and its Algorithms 1-2 scoring (each robot's own V, priced by its own path)
     paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain",
-                    union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False)  # fmt: skip
+                    union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False,
+                    rate_switch=False)  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

@@ -272,7 +272,9 @@ class PackPlanner:
                 plan, best_visibility = self.placement.dfs_plan(round_)
                 # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
                 enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
-                if best_visibility >= enough and self._stall < self.config.stall_iterations:
+                # rate_switch: Algorithm 3 also when the best frontier earns more per unit of travel
+                slow = self.config.rate_switch and self.goal.best_rate(round_) > best_visibility / self.step_radius
+                if best_visibility >= enough and self._stall < self.config.stall_iterations and not slow:
                     self._travelling = False
                     return plan
             self._travelling = True

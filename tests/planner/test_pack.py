@@ -24,7 +24,7 @@ CONFIG = PlannerConfig()
 SPREAD = replace(CONFIG, union_gain=True, travel_price="move", hop_gain="pack", keep_formation=True)
 """Issue #11's coverage-speed scoring (``config.py``) all on: it only chooses among admissible candidates,
 so every promise of a plan must hold with it too."""
-RATE = replace(SPREAD, travel_price="rate")
+RATE = replace(SPREAD, travel_price="rate", rate_switch=True)
 INFLATION = SPEC.robot_radius + CONFIG.clearance
 SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 
@@ -246,7 +246,8 @@ def test_registry() -> None:
 @pytest.mark.parametrize(
     ("field", "value"),
     [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0),
-     ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes")],
+     ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes"),
+     ("rate_switch", 0)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
@@ -271,7 +272,7 @@ def test_the_papers_method_is_available_by_name() -> None:
     paper = make_planner("pack-paper", SPREAD, SPEC, np.random.default_rng(0))
     assert isinstance(paper, PackPlanner)
     assert not paper.config.union_gain and not paper.config.keep_formation
-    assert paper.config.travel_price == "path" and paper.config.hop_gain == "robot"
+    assert paper.config.travel_price == "path" and paper.config.hop_gain == "robot" and not paper.config.rate_switch
 
 
 @pytest.mark.parametrize("start_robot", ["max-gain", "max-degree"])
