@@ -48,12 +48,12 @@ import numpy.typing as npt
 from core.types import Point2D, Points2D
 from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
-from planner.gain import metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
 from planner.motion import admissible_motions, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
+from planner.scoring import candidate_metric, pack_gain
 
 Debug = npt.NDArray[np.float64]
 """A plan's optional debug arrays (``frontier_goal``, ``leader_path``), passed through to :class:`PackPlan`."""
@@ -134,7 +134,7 @@ class Placement:
             )
             round_.record(start, candidates, visibility, visibility, admissible)
             if admissible.any() and not round_.is_node(start):  # a node's circle counts its gain; it stays
-                score = self._pack_gain(round_, start, candidates) if self.config.hop_gain == "pack" else visibility
+                score = pack_gain(round_, start, candidates) if self.config.hop_gain == "pack" else visibility
                 chosen = best(score, distance, admissible)
                 round_.assign(start, candidates[chosen], round_.distances.path(start, candidates[chosen], via[chosen]))
             else:
@@ -144,20 +144,6 @@ class Placement:
             if plan is not None:
                 return plan, best_visibility
         return self.contract(round_, start, "dfs"), best_visibility
-
-    def _pack_gain(self, round_: Round, start: int, candidates: Points2D) -> npt.NDArray[np.float64]:
-        """``(M,)`` for each hop of ``start`` to one of ``candidates``: the union of the unknown
-        cells the whole pack would see if every robot moved by the same hop (``hop_gain = "pack"``)
-        [sensor discs]. It prices a direction by the swath the pack sweeps, not by one robot's disc."""
-        robots = [start] + [r for r in range(round_.robot_count) if r != start]
-        scores = np.zeros(len(candidates))
-        for index, shift in enumerate(candidates - round_.positions[start]):
-            claimed = round_.gain.claimed()
-            for robot in robots:
-                spot = round_.positions[robot] + shift
-                scores[index] += round_.gain.fresh(spot[None], claimed)[0]
-                round_.gain.claim(spot, claimed)
-        return scores
 
     def start_robot(self, round_: Round) -> int:
         """Algorithm 1's start robot: the largest visibility gain where it stands (the paper),
@@ -327,7 +313,7 @@ class Placement:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
-        metric = self._metric(round_, candidates, distance)
+        metric = candidate_metric(self.config.travel_price, round_, candidates, distance)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
@@ -341,24 +327,6 @@ class Placement:
         chosen = best(metric, distance, admissible)
         round_.assign(robot, candidates[chosen], paths[chosen])
         return True
-
-    def _metric(
-        self, round_: Round, candidates: Points2D, distance: npt.NDArray[np.float64]
-    ) -> npt.NDArray[np.float64]:
-        """``(M,)`` Algorithm 2's score of each candidate (``travel_price``; ``union_gain`` for V).
-
-        ``"path"``: the paper's M = V / d. ``"move"``: M = V / max(d, D), D the longest path
-        placed so far: the move lasts that long anyway. ``"rate"``: the plan's gain per unit of
-        travel with the candidate, (G + V) / max(d, D), G what the robots placed so far see:
-        a detour that makes the whole pack wait is worth it only for what it adds to all of it.
-        """
-        fresh = round_.fresh_gain(candidates)
-        if self.config.travel_price == "path":
-            return metric_gain(fresh, distance)
-        longest = round_.longest_travel()
-        if self.config.travel_price == "move":
-            return metric_gain(fresh, distance, longest)
-        return metric_gain(round_.placed_gain() + fresh, distance, longest)
 
     def _trackable(self, round_: Round, robot: int, path: Points2D, strict: bool = True) -> bool:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link

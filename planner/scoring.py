@@ -1,0 +1,52 @@
+"""How Algorithms 1-2 score the admissible candidates for coverage speed (issue #11 item 4, opt-in).
+
+The paper scores the start robot's hop by its own V and a child's candidate by M = V / d.
+These scores answer what the pack as a whole gains per unit of time instead (``PlannerConfig``:
+``union_gain``, ``travel_price``, ``hop_gain``): the pack waits for its slowest robot, and two
+robots that see the same cells see them once. They only choose among candidates that
+``planner/placement.py`` has already admitted, so no safety argument depends on them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from core.types import Points2D
+from planner.gain import metric_gain
+from planner.round import Round
+
+
+def pack_gain(round_: Round, start: int, candidates: Points2D) -> npt.NDArray[np.float64]:
+    """``(M,)`` for each hop of ``start`` to one of ``(M, 2)`` ``candidates``: the union of the
+    unknown cells the whole pack would see if every robot moved by the same hop
+    (``hop_gain = "pack"``) [sensor discs]. It prices a direction by the swath the pack
+    sweeps, not by one robot's disc."""
+    robots = [start] + [r for r in range(round_.robot_count) if r != start]
+    scores = np.zeros(len(candidates))
+    for index, shift in enumerate(candidates - round_.positions[start]):
+        claimed = round_.gain.claimed()
+        for robot in robots:
+            spot = round_.positions[robot] + shift
+            scores[index] += round_.gain.fresh(spot[None], claimed)[0]
+            round_.gain.claim(spot, claimed)
+    return scores
+
+
+def candidate_metric(
+    travel_price: str, round_: Round, candidates: Points2D, distance: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """``(M,)`` Algorithm 2's score of each candidate (V as ``Round.fresh_gain``: ``union_gain``).
+
+    ``"path"``: the paper's M = V / d. ``"move"``: M = V / max(d, D), D the longest path
+    placed so far: the move lasts that long anyway. ``"rate"``: the plan's gain per unit of
+    travel with the candidate, (G + V) / max(d, D), G what the robots placed so far see:
+    a detour that makes the whole pack wait is worth it only for what it adds to all of it.
+    """
+    fresh = round_.fresh_gain(candidates)
+    if travel_price == "path":
+        return metric_gain(fresh, distance)
+    longest = round_.longest_travel()
+    if travel_price == "move":
+        return metric_gain(fresh, distance, longest)
+    return metric_gain(round_.placed_gain() + fresh, distance, longest)
