@@ -48,12 +48,12 @@ import numpy.typing as npt
 from core.types import Point2D, Points2D
 from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
-from planner.gain import metric_gain
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
 from planner.motion import admissible_motions, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
+from planner.scoring import candidate_metric, pack_gain
 
 Debug = npt.NDArray[np.float64]
 """A plan's optional debug arrays (``frontier_goal``, ``leader_path``), passed through to :class:`PackPlan`."""
@@ -134,7 +134,8 @@ class Placement:
             )
             round_.record(start, candidates, visibility, visibility, admissible)
             if admissible.any() and not round_.is_node(start):  # a node's circle counts its gain; it stays
-                chosen = best(visibility, distance, admissible)
+                score = pack_gain(round_, start, candidates) if self.config.hop_gain == "pack" else visibility
+                chosen = best(score, distance, admissible)
                 round_.assign(start, candidates[chosen], round_.distances.path(start, candidates[chosen], via[chosen]))
             else:
                 round_.assign(start, round_.settled[start], round_.paths[start])
@@ -276,6 +277,10 @@ class Placement:
             round_.assign(robot, given, round_.paths[robot].copy())
             return
         candidates = circle(centre, self.link_range, self.config.angles)
+        offset = round_.positions[robot] - round_.positions[parent]
+        if self.config.keep_formation and not round_.following and np.linalg.norm(offset) <= self.link_range:
+            # the spot that keeps its place beside its parent: the pack moves as one, no detour
+            candidates = np.concatenate([candidates, (centre + offset)[None]])
         if round_.following:
             # Algorithm 3's chain: nothing new is in sight, so a robot keeps up with its
             # parent by the shortest admissible move, staying put if it can.
@@ -308,7 +313,7 @@ class Placement:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
-        metric = metric_gain(visibility, distance)
+        metric = candidate_metric(self.config.travel_price, round_, candidates, distance)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
