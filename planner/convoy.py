@@ -58,7 +58,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, mini
 from core.comm import CommModel
 from core.types import Points2D
 from planner.graph import spanning_tree, tree_edges
-from planner.motion import motion_admissible, synchronous_samples
+from planner.motion import links_hold, motion_admissible, synchronous_samples
 from planner.paths import SourceDistances, path_length, point_along
 
 STEP_FRACTIONS = (1.0, 0.5, 0.25)
@@ -214,12 +214,19 @@ def path_joined(positions: Points2D, distances: SourceDistances, max_gap: float)
     return bool(connected_components(joined, directed=False)[0] == 1)
 
 
-def convoy_move(chain: Chain, step: float, min_separation: float, positions: Points2D) -> ConvoyMove | None:
+def convoy_move(
+    chain: Chain, step: float, min_separation: float, positions: Points2D, model: CommModel | None = None
+) -> ConvoyMove | None:
     """Advance the whole chain ``step`` (or less) along its trails; None if it cannot.
 
     None when a robot was left out of the chain, when the leader has no route left, or
     when even the shortest step would bring two robots closer than ``min_separation`` (or closer
-    than they already stand).
+    than they already stand). Given a ``model`` that is not convex (line of sight, path loss),
+    a step is also shortened until every chain link holds under it at every refined instant
+    (``links_hold``): the arc-gap bound above is a distance bound, and a chord between two
+    robots on a bent trail cuts the corner the trail goes round (or, near the frontier,
+    passes unknown cells, which count as wall). The links hold where the chain stands, so a
+    shorter step keeps them more often; the disc's links always hold (the bound suffices).
     """
     if chain.left_out:
         return None
@@ -241,6 +248,9 @@ def convoy_move(chain: Chain, step: float, min_separation: float, positions: Poi
                 ordered[robot] = path
             edges = np.array([(chain.order[k - 1], chain.order[k]) for k in range(1, len(chain.order))],
                              dtype=np.int64).reshape(-1, 2)  # fmt: skip
+            if model is not None and not links_hold(paths, np.array(
+                    [(k - 1, k) for k in range(1, len(paths))], dtype=np.int64), model):  # fmt: skip
+                continue
             return ConvoyMove(targets, ordered, edges, advance)
     return None
 

@@ -49,6 +49,10 @@ The placement itself (admissible candidates, trackable motions, the fallbacks of
 robot with no candidate, holding) is ``planner/placement.py``; the frontier goal's
 choice and review are ``planner/goal.py``.
 
+**Wall-aware models (issue 15).** Under line of sight or path loss every move is checked
+under ``core.comm.KnownSightModel`` on the belief, and three rules keep such a pack from
+standing still for good; ``planner/sight.py`` argues safety and liveness.
+
 **External nodes** (``plan(..., external_nodes)``: a base station, ``core/nodes.py``)
 join the round as vertices after the robots whose targets are where they stand
 (``planner/placement.py`` says how the DFS treats them). They are never Algorithm 3's
@@ -103,6 +107,7 @@ from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.reconnect import reconnect_plan
 from planner.repeats import MoveMemory
 from planner.round import Round, separated, still
+from planner.sight import walk_back_when_held, wall_aware_config
 
 TETHER = 2.0
 """A pack counts as tethered when no path shorter than this many transit ranges joins its
@@ -123,6 +128,7 @@ class PackPlanner:
     name = "pack"
 
     def __init__(self, config: PlannerConfig, spec: PackSpec) -> None:
+        config = wall_aware_config(config, spec)  # rule 3 of planner/sight.py
         self.config = config
         self.spec = spec
         self.placement = Placement(config, spec)
@@ -347,7 +353,7 @@ class PackPlanner:
         if convoy:
             # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
             chain = best_chain(round_.positions, round_.distances, leader, goal.point, self.transit_range)
-            move = self.memory.holding(convoy_move(chain, self.step_radius, self.min_separation, round_.positions))
+            move = convoy_move(chain, self.step_radius, self.min_separation, round_.positions, self.comm_model)
             if move is not None and chain.order[0] != leader:  # another head strings them all
                 goal.leader = leader = chain.order[0]
                 goal.best, goal.stall = path_length(chain.trails[0]), 0
@@ -377,7 +383,12 @@ class PackPlanner:
             if plan is not None:
                 return plan
         if not self.config.refuse_futile:
-            return self.placement.contract(round_, leader, "frontier", **debug)
+            plan = self.placement.contract(round_, leader, "frontier", **debug)
+            move = walk_back_when_held(self.memory, round_, plan)  # rule 2 of planner/sight.py
+            if move is not None:
+                self.motion = "retreat"
+                return self.placement.package_move(round_, leader, move, debug)
+            return plan
         # refuse_futile: nothing moves the pack forward. If a robot is linked through a wall it cannot walk
         # round (no path within TETHER times the transit range), walk the last moves back;
         # otherwise draw in, and walk back only if that moves nobody either. Only now: a

@@ -1,0 +1,78 @@
+"""The pack planner under the wall-aware comm models (issue 15): why no link breaks, why the run ends.
+
+Under line of sight or path loss the pack plans with ``core.comm.KnownSightModel`` on the
+belief: a link holds only if it is at most R_c long and runs through cells known FREE with
+a two-cell FREE margin, so no wall the pack has not seen can fall between two linked
+robots (``core/radio.py`` argues it; the path-loss models plan the same way, since a
+known-clear link within R_c passes through no wall at all).
+
+**Safety** (the pack is never split under the true walls). Every move is checked under
+that model at every instant of its synchronous schedule refined to ``motion.MODEL_GAP``:
+the DFS and chain candidates (``motion.admissible_motions``), the convoy step
+(``convoy.convoy_move``), the gather, the merge's bridge and the retreat
+(``motion.links_hold``), the draw-in (``Placement.contract``); the trajectory stage's
+checker asks the same model again before execution. A move that fails is not made.
+
+**Liveness** (every run ends). The disc's moves (chain, convoy, gather, merge) still make
+progress whenever their links hold. Under line of sight they often do not: a chord
+between two robots on a bent trail cuts the corner the trail goes round, near the
+frontier it passes unknown cells, and a robot can be linked to the others through a gap
+that the roadmap's inflated obstacles close. Three rules keep such a pack from standing
+still for good (each found by hypothesis as a draw of ``tests/planner/test_radio_liveness.py``):
+
+1. *The convoy shortens its step until every chain link holds* (``convoy_move``'s
+   ``model``). The links hold where the chain stands, so the short steps that stop before
+   the corner (or the unknown) are taken. Draw 753513: the full step cut a corner, the
+   gather that followed was undone by the next DFS, back and forth.
+2. *A pack that cannot even draw in walks back* its last move (:func:`walk_back_when_held`,
+   ``MoveMemory.retreat``, re-checked under the model of today's belief), not only when it is
+   tethered by the disc's rule (no path within two transit ranges). A robot linked round a
+   corner, or through a gap the inflated roadmap closes, can be neither chained nor gathered.
+   Draw 221: the pack held still in frontier mode for good at 65 % of its footprint.
+3. *The no-repeated-move rule is always on* (:func:`wall_aware_config`: ``refuse_repeats``,
+   ``planner/repeats.py``, which also enables the merge move), so a chain hop and the
+   retreat that undoes it cannot alternate on an unchanged map. Draw 62020.
+
+With them every iteration either moves the pack by a checked move somewhere it has not
+moved from since the map last grew, or holds; a hold spends one of finitely many goal
+attempts (the K rule fails a goal whose leader makes no progress, ``blacklist_after``
+failures blacklist it, and the blacklist ends in "no reachable frontier" or "every
+reachable frontier failed", ``planner/goal.py``), so the run ends. **Not proved, and not
+always true:** that such an end leaves no cell unknown that a robot could reach. A robot
+that stands inside an obstacle's inflation leaves it the short way (``Roadmap.escape``),
+which can be the far side of a gap the inflation closes; the merge then walks it further
+away and the retreat back, the repeat rule refuses both, and the pack holds until every
+goal has failed (draw 538143, two robots, two rooms, the gap between them seen only from
+inside; 1 of about 100 random draws). ``tests/planner/test_radio_liveness.py`` tests the
+guarantee on a fixed set of random worlds and on the draws named here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+from core.comm import DiscModel
+from planner.config import PackSpec, PlannerConfig
+from planner.convoy import ConvoyMove
+from planner.interface import PackPlan
+from planner.round import Round, still
+
+if TYPE_CHECKING:
+    from planner.repeats import MoveMemory
+
+
+def wall_aware_config(config: PlannerConfig, spec: PackSpec) -> PlannerConfig:
+    """Rule 3: ``config`` with the no-repeated-move rule on under a wall-aware model (unless the
+    broader ``refuse_futile``, which includes it, is on); ``config`` itself for the disc."""
+    if spec.comm_model == DiscModel.name or config.refuse_futile or config.refuse_repeats:
+        return config
+    return replace(config, refuse_repeats=True)
+
+
+def walk_back_when_held(memory: MoveMemory, round_: Round, plan: PackPlan) -> ConvoyMove | None:
+    """Rule 2: the last move walked back (checked) when the draw-in ``plan`` moves nobody under a
+    wall-aware model; None for the disc (``plan`` stands), or when there is nothing to walk back."""
+    if memory.placement.comm_model.convex or not still(plan, round_.positions):
+        return None
+    return memory.retreat(round_)
