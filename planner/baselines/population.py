@@ -22,13 +22,18 @@ step (-3) is worse than any legal one, and a disconnected or colliding member
 "Connected" uses the plan's link range R_c (1 - margin), like the pack planner: a
 member keeps the links that hold now (under the comm model) and end within it; a
 link already longer than that but within R_c (tracking drift) may be kept if it
-does not grow. "The same place"
+does not grow. Under a wall-aware model (line of sight, path loss) the comm model is
+the pack planner's, ``KnownSightModel`` rebuilt on the belief at every call (unknown
+counts as wall), and a kept link must also hold under it at every instant of the
+straight synchronous move, sampled ``MODEL_GAP`` apart (``planner.motion``), since line
+of sight is not convex in time (issue 15). "The same place"
 means closer than ``2 radius + clearance + SEPARATION_CUSHION``: the trajectory stage
 refuses robots closer than ``2 radius + clearance``, and tracking puts a robot up to
 the loop's deviation limit off its plan.
 
 The plan's tree is a minimum spanning tree of the links kept at both ends of the
-move, so straight synchronous motion keeps it connected (convexity).
+move, so straight synchronous motion keeps it connected (convexity for the disc, the
+sampled check above for the wall-aware models).
 
 Path distances come from a Dijkstra over a grid of ``FIELD_CELL``-cell blocks, from
 every frontier block at once, recomputed every iteration; unknown space counts as
@@ -50,6 +55,7 @@ from core.types import Edges, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.interface import PackPlan, fixed_node_positions
+from planner.motion import MODEL_GAP
 
 STEP = 4.0
 """s: length of one compass step [map units]."""
@@ -134,6 +140,8 @@ class PopulationPlanner:
         """
         positions = np.array(positions, dtype=np.float64).reshape(-1, 2)
         nodes = fixed_node_positions(external_nodes, self.name)
+        if not self.comm_model.convex:  # a wall-aware model: judged on what the pack knows now
+            self.comm_model = self.spec.belief_model(belief.cells)
         count = len(positions)
         moves = self.rng.integers(0, len(COMPASS), size=(self.members, count))
         moves[0] = STAY
@@ -176,14 +184,39 @@ class PopulationPlanner:
     # ---- validity and the tree ----
 
     def _admissible_links(
-        self, positions: Points2D, now: npt.NDArray[np.float64], new: npt.NDArray[np.float64]
+        self,
+        positions: Points2D,
+        targets: npt.NDArray[np.float64],
+        now: npt.NDArray[np.float64],
+        new: npt.NDArray[np.float64],
     ) -> npt.NDArray[np.bool_]:
-        """Links a move may keep: pairs linked now (under the comm model) that end within the
-        link range, or that do not grow (a drifted link). A pair not linked at the start is no
-        link to keep, even if the move brings it within range: a tree holding it would be
-        broken at its start."""
+        """Links a move from ``(V, 2)`` positions to ``(..., V, 2)`` targets may keep: pairs linked
+        now (under the comm model) that end within the link range, or that do not grow (a
+        drifted link). A pair not linked at the start is no link to keep, even if the move
+        brings it within range: a tree holding it would be broken at its start. Under a model
+        that is not convex the pair must stay linked at every sampled instant too."""
         linked = squareform(np.asarray(self.comm_model.margin_of(self.comm_model.pair_costs(positions))) >= 0.0)
-        return ((new <= self.link_range) | (new <= now)) & linked
+        kept = ((new <= self.link_range) | (new <= now)) & linked
+        if self.comm_model.convex:
+            return kept
+        return kept & self._held_throughout(positions, targets)
+
+    def _held_throughout(self, positions: Points2D, targets: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        """``(..., V, V)`` True where a pair stays linked under the comm model at every instant of
+        the straight synchronous move, no vertex moving more than ``MODEL_GAP`` between two."""
+        shape = targets.shape
+        ends = targets.reshape(-1, *positions.shape)  # (k, V, 2)
+        count = len(positions)
+        longest = float(np.linalg.norm(ends - positions[None], axis=2).max(initial=0.0))
+        taus = np.linspace(0.0, 1.0, max(int(np.ceil(longest / MODEL_GAP)), 1) + 1)
+        rows, cols = np.triu_indices(count, 1)
+        at = positions[None, None] + taus[None, :, None, None] * (ends - positions[None])[:, None]  # (k, T, V, 2)
+        held = self.comm_model.linked(at[:, :, rows].reshape(-1, 2), at[:, :, cols].reshape(-1, 2))
+        pairs = held.reshape(len(ends), len(taus), len(rows)).all(axis=1)  # (k, P)
+        out = np.ones((len(ends), count, count), dtype=bool)
+        out[:, rows, cols] = pairs
+        out[:, cols, rows] = pairs
+        return out.reshape(*shape[:-2], count, count)
 
     def _valid(self, positions: Points2D, targets: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """``(k,)`` True where a member keeps the pack (with its external nodes, the last
@@ -195,7 +228,7 @@ class PopulationPlanner:
         new = np.linalg.norm(targets[:, :, None, :] - targets[:, None, :, :], axis=3)  # (k, N, N)
         eye = np.eye(count, dtype=bool)
         apart = np.all((new >= self.cushioned_separation) | (new >= now) | eye, axis=(1, 2))
-        reach = self._admissible_links(positions, now, new) | eye
+        reach = self._admissible_links(positions, targets, now, new) | eye
         closure = reach.astype(np.int32)
         for _ in range(int(np.ceil(np.log2(count))) + 1):  # transitive closure by squaring
             closure = np.minimum(closure @ closure, 1)
@@ -210,7 +243,7 @@ class PopulationPlanner:
         now = squareform(pdist(positions))
         new = squareform(pdist(targets))
         weight = np.maximum(np.maximum(now, new), 1e-12)
-        kept = self._admissible_links(positions, now, new) & ~np.eye(count, dtype=bool)
+        kept = self._admissible_links(positions, targets, now, new) & ~np.eye(count, dtype=bool)
         tree = minimum_spanning_tree(csr_matrix(np.where(kept, weight, 0.0)))
         order, parent = depth_first_order(tree, 0, directed=False, return_predecessors=True)
         if len(order) < count:  # cannot happen for a valid member; keep the loop safe anyway

@@ -6,12 +6,14 @@ import numpy as np
 import pytest
 
 import planner.baselines  # noqa: F401  (registers the baselines)
-from core.comm import DiscModel
+from core.comm import DiscModel, KnownSightModel
+from planner.baselines.fixed_base import FixedBasePlanner
 from planner.baselines.population import PopulationPlanner
-from planner.belief import BeliefMap
+from planner.belief import FREE, OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.graph import edge_lengths, is_connected
 from planner.interface import known_planners
+from planner.motion import links_hold
 from sim.loop import Episode
 from sim.scenario import load_scenario
 from sim.setup import prepare
@@ -116,3 +118,61 @@ def test_fixed_base_keeps_its_base_and_stays_within_reach_of_it():
         assert np.all(edge_lengths(network, edges) <= plan.link_range + 1e-9)
         assert is_connected(network, DiscModel(plan.link_range + 1e-9))
     assert summary.coverage_final < 0.9  # the 200x200 map reaches past what a tethered pack can see
+
+
+def _walled_belief() -> BeliefMap:
+    """Known free west of x = 40 (unknown east: the frontier pulls east), a known wall
+    two cells thick along y = 24..26 from x = 24 to 40."""
+    belief = BeliefMap.empty(96, 64)
+    belief.cells[:, :40] = FREE
+    belief.cells[24:26, 24:40] = OCCUPIED
+    return belief
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_population_under_line_of_sight_keeps_only_links_known_clear_throughout(seed):
+    """Issue 15: robots at (20, 20) and (20, 30) see each other past the wall's end; a compass
+    step east would put the wall between them at some instant. The population, planned with
+    line of sight, executes only members whose tree link the belief's known-sight model keeps
+    at every instant (the next test shows the disc's choice on the same draws does not)."""
+    belief = _walled_belief()
+    positions = np.array([[20.0, 20.0], [20.0, 30.0]])
+    known = KnownSightModel.of(35.0, belief.cells == FREE)
+    assert known.linked(positions[:1], positions[1:])[0]
+    spec = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0, comm_model="line-of-sight")
+    planner = PopulationPlanner(PlannerConfig(), spec, np.random.default_rng(seed), members=200)
+    plan = planner.plan(belief, positions)
+    assert isinstance(planner.comm_model, KnownSightModel)
+    assert len(plan.tree_edges) == 1
+    assert links_hold(plan.paths, plan.tree_edges, known), "a member whose link crosses the known wall was executed"
+
+
+def test_population_with_the_disc_does_cross_the_wall_on_some_draw():
+    """The check above can fail: with the disc the same draws pick a member through the wall."""
+    belief = _walled_belief()
+    positions = np.array([[20.0, 20.0], [20.0, 30.0]])
+    known = KnownSightModel.of(35.0, belief.cells == FREE)
+    spec = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0)
+    crossed = 0
+    for seed in range(6):
+        planner = PopulationPlanner(PlannerConfig(), spec, np.random.default_rng(seed), members=200)
+        plan = planner.plan(belief, positions)
+        crossed += not links_hold(plan.paths, plan.tree_edges, known)
+    assert crossed > 0
+
+
+def test_fixed_base_plans_with_the_known_sight_model_under_line_of_sight():
+    spec = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0, comm_model="line-of-sight")
+    planner = FixedBasePlanner(PlannerConfig(), spec)
+    belief = _walled_belief()
+    plan = planner.plan(belief, np.array([[20.0, 20.0], [20.0, 30.0]]))
+    assert isinstance(planner.pack.comm_model, KnownSightModel)
+    known = KnownSightModel.of(35.0, belief.cells == FREE)
+    assert links_hold(plan.paths, plan.tree_edges, known)
+
+
+def test_population_end_to_end_under_line_of_sight_is_never_split():
+    episode = Episode(prepare(_small("population", comm={"model": "line-of-sight"}, run={"max_iterations": 30})))
+    summary = episode.run()
+    assert summary.comm_model["name"] == "line-of-sight"
+    assert summary.connectivity_violations == 0
