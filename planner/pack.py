@@ -50,7 +50,7 @@ robot with no candidate, holding) is ``planner/placement.py``; the frontier goal
 choice and review are ``planner/goal.py``.
 
 **Wall-aware models (issue 15).** Under line of sight or path loss every move is checked
-under ``core.comm.KnownSightModel`` on the belief, and three rules keep such a pack from
+under ``core.comm.KnownSightModel`` on the belief, and four rules keep such a pack from
 standing still for good; ``planner/sight.py`` argues safety and liveness.
 
 **External nodes** (``plan(..., external_nodes)``: a base station, ``core/nodes.py``)
@@ -364,7 +364,8 @@ class PackPlanner:
                     gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
                 )
                 self.motion = "gather"
-            if move is None and self.memory.issue11:  # linked by radio, split by paths: one group walks to another
+            # linked by radio, split by paths: one group walks to another (not under a wall-aware model: sight.py)
+            if move is None and self.memory.issue11 and self.comm_model.convex:
                 move = merge_move(round_.positions, round_.distances, self.transit_range, self.step_radius,
                                   self.min_separation, self.comm_model)  # fmt: skip
                 self.motion = "merge"

@@ -17,7 +17,7 @@ checker asks the same model again before execution. A move that fails is not mad
 progress whenever their links hold. Under line of sight they often do not: a chord
 between two robots on a bent trail cuts the corner the trail goes round, near the
 frontier it passes unknown cells, and a robot can be linked to the others through a gap
-that the roadmap's inflated obstacles close. Three rules keep such a pack from standing
+that the roadmap's inflated obstacles close. Four rules keep such a pack from standing
 still for good (each found by hypothesis as a draw of ``tests/planner/test_radio_liveness.py``):
 
 1. *The convoy shortens its step until every chain link holds* (``convoy_move``'s
@@ -27,24 +27,31 @@ still for good (each found by hypothesis as a draw of ``tests/planner/test_radio
 2. *A pack that cannot even draw in walks back* its last move (:func:`walk_back_when_held`,
    ``MoveMemory.retreat``, re-checked under the model of today's belief), not only when it is
    tethered by the disc's rule (no path within two transit ranges). A robot linked round a
-   corner, or through a gap the inflated roadmap closes, can be neither chained nor gathered.
-   Draw 221: the pack held still in frontier mode for good at 65 % of its footprint.
+   corner, or through a gap the inflated roadmap closes, can be neither chained nor gathered,
+   and the move that brought it there is the one motion known to lead back. Draw 221: the
+   pack held still in frontier mode for good at 65 % of its footprint.
 3. *The no-repeated-move rule is always on* (:func:`wall_aware_config`: ``refuse_repeats``,
-   ``planner/repeats.py``, which also enables the merge move), so a chain hop and the
-   retreat that undoes it cannot alternate on an unchanged map. Draw 62020.
+   ``planner/repeats.py``), so a chain hop and the retreat that undoes it cannot alternate
+   on an unchanged map. Draw 62020.
+4. *No merge* (``planner/merge.py``, which that rule would turn on). A pack split by paths
+   but linked under line of sight is linked through a gap the inflation closes, or round a
+   corner, not through a wall; the merge walks one group the long way round, away from the
+   gap, until its one bridge fails, and leaves it on the far side (the merge and the
+   retreat then alternate, the repeat rule refuses both, and the pack holds until every goal
+   has failed: draws 538143 and 726442). Walking back the way it came (rule 2) is shorter.
 
 With them every iteration either moves the pack by a checked move somewhere it has not
 moved from since the map last grew, or holds; a hold spends one of finitely many goal
 attempts (the K rule fails a goal whose leader makes no progress, ``blacklist_after``
 failures blacklist it, and the blacklist ends in "no reachable frontier" or "every
-reachable frontier failed", ``planner/goal.py``), so the run ends. **Not proved, and not
-always true:** that such an end leaves no cell unknown that a robot could reach. A robot
-that stands inside an obstacle's inflation leaves it the short way (``Roadmap.escape``),
-which can be the far side of a gap the inflation closes; the merge then walks it further
-away and the retreat back, the repeat rule refuses both, and the pack holds until every
-goal has failed (draw 538143, two robots, two rooms, the gap between them seen only from
-inside; 1 of about 100 random draws). ``tests/planner/test_radio_liveness.py`` tests the
-guarantee on a fixed set of random worlds and on the draws named here.
+reachable frontier failed", ``planner/goal.py``), so the run ends. **Tested, not proved:**
+that such an end leaves no cell unknown that a robot's footprint could reach. A frontier
+behind a gap wide enough for a robot but whose links the known-clear margin refuses, or a
+retreat history used up before the pack is out, would leave cells unknown; so does a
+chain hop that puts the robots inside the inflation of a wall seen only after it (no goal
+is then reachable from where they stand, and the planner says "no reachable frontier":
+draw 258, kept as a strict xfail). ``tests/planner/test_radio_liveness.py`` checks safety
+and the end on a fixed set of random worlds, and the honest end on the draws named here.
 """
 
 from __future__ import annotations

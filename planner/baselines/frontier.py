@@ -14,9 +14,10 @@ and goals are re-assigned as the map grows, as explore_lite re-plans every cycle
 The plan has no tree edges and an unbounded link range: the pack may disconnect,
 and the run loop's monitor counts the physics steps at which it is (it reports,
 it does not prevent). So the comm model does not matter to this planner: under a
-wall-aware one (issue 15) it plans the same, and only the monitor's count changes. Goals whose frontier survives ``stall_iterations`` iterations
-without coverage growing count as failed attempts and are blacklisted after
-``blacklist_after``; when no reachable goal is left the planner is done.
+wall-aware one (issue 15) it plans the same, and only the monitor's count changes.
+Goals whose frontier survives ``stall_iterations`` iterations without coverage growing
+count as failed attempts and are blacklisted after ``blacklist_after``; when no
+reachable goal is left the planner is done.
 """
 
 from __future__ import annotations

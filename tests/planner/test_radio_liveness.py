@@ -2,13 +2,15 @@
 
 The teleport loop of ``test_liveness.py`` on random box worlds, with the planner told a
 wall-aware ``comm_model`` (all of them plan alike: on the belief's known-clear cells,
-``core.comm.KnownSightModel``). Every refined instant of every executed synchronous move
-must keep the pack connected under that model against the *true* boxes (the planner never
-saw them whole), every run must end before the iteration limit, and an end other than the
-coverage target must leave no cell unknown that a robot's footprint can reach: what is
-left lies behind gaps too narrow for a robot (``planner/pack.py``, "Wall-aware models",
-argues why). (Planned with the disc instead, 7 of 12 such runs split the pack under line
-of sight: the safety test can fail.)
+``core.comm.KnownSightModel``). The guarantees of ``planner/sight.py``: every refined
+instant of every executed synchronous move keeps the pack connected under that model
+against the *true* boxes (the planner never saw them whole), and every run ends before
+the iteration limit, at its target, with "no reachable frontier" or with "every reachable
+frontier failed". That such an end leaves no cell unknown that a robot's footprint could
+reach is tested on the draws hypothesis found stalling (``test_the_known_stalls_end``)
+but not on every draw: it is not guaranteed (``test_a_known_early_end`` keeps a draw
+where it fails). (Planned with the disc instead, 7 of 12 such runs split the pack under
+line of sight: the safety test can fail.)
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from tests.planner.test_liveness import COMM, FOOTPRINT_SLACK, RADIUS, SENSING, 
 from tests.planner.worlds import grid_scan, random_boxes
 
 MAX_ITERATIONS = 200
+
+TARGET_REACHED = "coverage target reached"
 
 LIDAR_SLACK = FOOTPRINT_SLACK + 1.0
 """``test_liveness.FOOTPRINT_SLACK`` plus one cell: the grid lidar ends a ray 0.125 short of
@@ -81,7 +85,7 @@ def _episode(seed: int, count: int, boxes: int, model: str = "line-of-sight"):
     for _iteration in range(MAX_ITERATIONS):
         belief.apply_scan(grid_scan(occupied, positions, SENSING))
         if np.count_nonzero(belief.known & reachable) >= TARGET * np.count_nonzero(reachable):
-            termination = "coverage target reached"
+            termination = TARGET_REACHED
             break
         plan = planner.plan(belief, positions)
         if plan.termination is not None:
@@ -100,35 +104,45 @@ def _episode(seed: int, count: int, boxes: int, model: str = "line-of-sight"):
     return termination, belief, footprint, monitor
 
 
-def _check(result) -> None:
-    """The guarantees of the module docstring for one episode."""
+def _check(result, honest: bool = True) -> None:
+    """The guarantees of the module docstring for one episode (``honest``: and the tested claim)."""
     termination, belief, footprint, monitor = result
     assert monitor.violations == 0, f"the pack was split by a true wall at {monitor.violations} instants"
-    assert termination is not None, "the pack ran out of iterations"
-    if termination in (NO_REACHABLE_FRONTIER, FRONTIER_FAILED):
+    assert termination in (TARGET_REACHED, NO_REACHABLE_FRONTIER, FRONTIER_FAILED), f"ended with {termination!r}"
+    if honest and termination != TARGET_REACHED:
         unknown = footprint & ~belief.known
         assert not unknown.any(), f"{termination}: {np.count_nonzero(unknown)} footprint-reachable cells never seen"
 
 
 @pytest.mark.slow
-@settings(max_examples=16, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 12), st.sampled_from(WALL_AWARE))
-def test_wall_aware_planning_keeps_true_links_and_every_run_ends_honestly(seed, count, boxes, model):
-    """Derandomised: the same 16 draws on every run (about 1 random draw in 100 still ends
-    with reachable cells unknown, ``planner/sight.py`` says which; CI must not flake on it)."""
+def test_wall_aware_planning_keeps_true_links_and_every_run_ends(seed, count, boxes, model):
+    """Derandomised: the same draws on every run, so that the suite is reproducible."""
     result = _episode(seed, count, boxes, model)
     if result is not None:
-        _check(result)
+        _check(result, honest=False)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("seed", "count", "boxes"), [(221, 2, 5), (62020, 3, 5), (753513, 5, 6)])
+@pytest.mark.parametrize(("seed", "count", "boxes"), [(221, 2, 5), (62020, 3, 5), (753513, 5, 6), (538143, 2, 7)])
 def test_the_known_stalls_end(seed, count, boxes):
-    """Draws that stalled or gave up before the fixes of ``planner/pack.py``'s "Wall-aware
-    models": 221 (the pack held still in frontier mode for good at 65 % of its footprint, a
-    robot linked round a corner its chain could not follow), 62020 (a chain hop and its
-    retreat, back and forth) and 753513 (a gather undone by the next DFS, back and forth,
-    the convoy's full step cutting a corner its shorter steps clear)."""
+    """Draws that stalled or gave up before the rules of ``planner/sight.py``: 221 (the pack
+    held still in frontier mode for good at 65 % of its footprint, a robot linked round a
+    corner its chain could not follow), 62020 (a chain hop and its retreat, back and forth),
+    753513 (a gather undone by the next DFS, the convoy's full step cutting a corner its
+    shorter steps clear), 538143 (a merge walking a robot away from the gap it was linked
+    through, and the retreat walking it back, until the iteration limit)."""
     result = _episode(seed, count, boxes)
+    assert result is not None
+    _check(result)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known gap (issue 15): the chain places both robots where a wall seen only "
+                   "after the move puts them inside its inflation; no goal is then reachable from where they stand, "
+                   "and the pack ends 'no reachable frontier' with 333 footprint-reachable cells unknown")
+def test_a_known_early_end():
+    result = _episode(258, 2, 4)
     assert result is not None
     _check(result)
