@@ -86,6 +86,11 @@ class PlannerConfig:
             the K rule. ``refuse_futile`` includes it. Either rule also turns on the convoy's
             merge move (``merge.merge_move``). It lifts office soak draws but makes 14 robots
             on paper-dense slower (README, "Liveness"), so it is off by default.
+        rewind_after: K of issue #11's liveness fallback (``planner/rewind.py``): when the known
+            cells have grown by less than ``gain_threshold`` of a sensor disc over this many
+            iterations while a frontier goal is reachable, the pack walks its moves back until a
+            convoy can form and convoys to the nearest frontier; 0 turns it off (``pack-paper``)
+            [iterations].
     """
 
     angles: int = 12
@@ -103,6 +108,7 @@ class PlannerConfig:
     resume_gain: float = 0.05
     refuse_futile: bool = False
     refuse_repeats: bool = False
+    rewind_after: int = 15
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -126,6 +132,12 @@ class PlannerConfig:
             "gain_threshold",
             self.gain_threshold,
             "a number in [0, 1]",
+        )
+        _require(
+            isinstance(self.rewind_after, int) and not isinstance(self.rewind_after, bool) and self.rewind_after >= 0,
+            "rewind_after",
+            self.rewind_after,
+            "an integer >= 0 (0 turns the fallback off)",
         )
         for name in ("stall_iterations", "blacklist_after", "min_frontier_cells"):
             value = getattr(self, name)

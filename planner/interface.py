@@ -184,7 +184,7 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
     from planner.pack import PackPlanner
 
     # The paper's Algorithm 3 (the leader hops, the DFS chains the rest) and its mode switch.
-    paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain")
+    paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain", rewind_after=0)
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

@@ -22,9 +22,8 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
   trail its parent. So a long journey is a sequence of connected configurations of
   about one hop each, and ``leader_path`` carries the whole route for the recorder.
   When even the shortest hop cannot be followed (a corridor, a doorway), the pack moves
-  as a convoy along the leader's trail, gathers, merges its path groups (robots linked
-  through a wall walk round to the others, keeping one radio bridge), or walks back out of
-  a tether (``planner/convoy.py``, ``planner/merge.py``, issue #11) before it draws in.
+  as a convoy along the leader's trail, gathers, merges its path groups, or walks back out
+  of a tether (``planner/convoy.py``, ``planner/merge.py``, issue #11) before it draws in.
 * **Done**: no frontier goal is reachable at all (``"no reachable frontier"``), or every
   reachable one failed again after the blacklist was cleared on a map that has not changed
   since (``"every reachable frontier failed"``); the plan holds every robot.
@@ -34,9 +33,10 @@ an explored one the DFS resumes only when its best candidate sees ``resume_gain`
 a failed one the next goal is chosen at once. K = ``stall_iterations``: an iteration whose
 known cells did not grow is stalled, and K in a row hand the DFS over to Algorithm 3.
 
-**No futile plan, no repeated move (issue #11, opt-in: ``refuse_futile``, ``refuse_repeats``).**
-Since the known cells last grew the planner does not make a move it already made from the same
-place; ``planner/repeats.py`` keeps the moves and argues why this is live.
+**Liveness fallback (issue #11, ``rewind_after``).** When the known cells stop growing for K
+iterations the pack walks its moves back until a convoy can form and convoys to the nearest
+frontier (``planner/rewind.py`` argues why this ends). Opt-in: no futile plan, no repeated
+move (``refuse_futile``, ``refuse_repeats``, ``planner/repeats.py``).
 
 A frontier goal is dropped when its neighbourhood stops being frontier (explored on
 the way), and counted as a failed attempt when the leader reaches it and the
@@ -77,7 +77,6 @@ reconnect move of ``planner/reconnect.py`` until it is whole again.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 
@@ -102,7 +101,9 @@ from planner.paths import Roadmap, RoadmapCache, path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.reconnect import reconnect_plan
 from planner.repeats import MoveMemory
+from planner.rewind import Rewind
 from planner.round import Round, separated, still
+from planner.unstick import unstick
 
 TETHER = 2.0
 """A pack counts as tethered when no path shorter than this many transit ranges joins its
@@ -130,6 +131,7 @@ class PackPlanner:
         self._stall = 0
         self._last_known: int | None = None
         self.memory = MoveMemory(config, spec, self.placement)
+        self.rewind = Rewind(config, spec, self.placement)
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
@@ -196,6 +198,18 @@ class PackPlanner:
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
             self.motion = "reconnect"
             return robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
+        plan = self.rewind.plan(round_)  # issue #11's liveness fallback, when the loop has stalled
+        if plan is not None:  # the loop chooses a goal afresh after it; its retreat does not walk back a rewind
+            self.motion, self.goal.point = self.rewind.motion, None
+            self.memory.retreated = self.rewind.motion == "rewind"
+        else:
+            plan = self._loop_plan(round_, vertices)
+        self.rewind.remember(positions, plan, len(nodes))
+        self.memory.remember(vertices, positions, plan, len(nodes))
+        return robots_only(plan, vertices, len(positions)) if len(nodes) else plan
+
+    def _loop_plan(self, round_: Round, vertices: Points2D) -> PackPlan:
+        """The planner's loop: one attempt, then the opt-in rules of ``planner/repeats.py``."""
         plan = self._plan_once(round_)
         if self.config.refuse_repeats and not self.config.refuse_futile:
             plan, motion = self.memory.unrepeated(round_, plan, lambda: self._replan(round_))
@@ -212,18 +226,18 @@ class PackPlanner:
         if refuse and plan.termination is None and not separated(plan.targets, vertices, self.min_separation):
             self.motion = "hold"  # never hand the trajectory stage targets it would refuse
             plan = self.placement.hold(round_, 0, plan.mode, None)
-        self.memory.remember(vertices, positions, plan, len(nodes))
-        return robots_only(plan, vertices, len(positions)) if len(nodes) else plan
+        return plan
 
     def _plan_once(self, round_: Round) -> PackPlan:
-        """One attempt: Algorithms 1-3, then ``_unstick`` if nobody would move."""
+        """One attempt: Algorithms 1-3, then ``planner/unstick.py`` if nobody would move."""
         self.memory.retreated = False
         self.motion = "dfs"
         plan = self._plan(round_)
         if plan.termination is None and (
             still(plan, round_.settled) or self._creeps(plan, round_.settled[: len(plan.targets)])
         ):
-            plan = self._unstick(round_, plan)
+            plan, moved = unstick(self.placement, round_, plan)
+            self.motion = "unstick" if moved else self.motion
         return plan
 
     def _replan(self, round_: Round) -> PackPlan:
@@ -281,27 +295,6 @@ class PackPlanner:
                 reason = FRONTIER_FAILED if self.goal.exhausted else NO_REACHABLE_FRONTIER
                 return self.placement.hold(round_, 0, "done", reason)
         return self._frontier_plan(round_)
-
-    def _unstick(self, round_: Round, held: PackPlan) -> PackPlan:
-        """No robot would move: re-run the DFS from every other start robot in turn, then
-        from every robot staying where it is while the others move.
-
-        A pack can wedge itself, typically with a robot standing inside a known
-        obstacle's inflation that nobody can lead out. Rooted at that robot the DFS
-        lets it move first. If no root helps, the pack holds (and the stall counter
-        and the blacklist move it on to another goal, or to "done").
-        """
-        tried = held.start_robot
-        robots = range(len(round_.positions))
-        # every other start robot moving as usual, then every start robot staying put
-        attempts = [(root, HOP_FRACTIONS) for root in robots if root != tried] + [(root, (0.0,)) for root in robots]
-        for root, fractions in attempts:
-            plan, _ = self.placement.dfs_plan(round_, start=root, fractions=fractions)
-            if not still(plan, round_.settled):
-                self.motion = "unstick"
-                # a fallback motion: the planner stays in the mode it is in
-                return replace(plan, mode=held.mode, frontier_goal=held.frontier_goal, leader_path=held.leader_path)
-        return held
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of ``belief``'s known obstacles, reused while they do not change."""
@@ -409,4 +402,3 @@ class PackPlanner:
             if plan is not None:
                 return plan
         return None
-

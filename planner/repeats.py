@@ -23,7 +23,7 @@ proposes, would get the pack through).
 last grew by ``gain_threshold`` of a sensor disc, a move already made from the same place is
 replaced by a walk further back, else by one escalation, else by a hold (``unrepeated`` argues
 it); holds and the creeping plans that move nobody ``MIN_STEP`` are left to
-``PackPlanner._unstick`` and the K rule. It is what ended the forward-move / retreat cycles of
+``planner/unstick.py`` and the K rule. It is what ended the forward-move / retreat cycles of
 the office soak draws without failing up to five goals an iteration.
 """
 
@@ -120,7 +120,7 @@ class MoveMemory:
         plan's own (``plan``, or the fresh one).
 
         **Liveness.** The forward moves and the retreats that undid them were the cycle that
-        kept 19 of 28 office soak draws at the iteration limit: a chain hop (or an ``_unstick``
+        kept 19 of 28 office soak draws at the iteration limit: a chain hop (or an ``unstick``
         DFS) walks the pack into a tether, the retreat walks it back, the same hop follows, and
         the stall counter fails goal after goal without anything else happening. With the map
         unchanged a repeated move can only lead where it led before, so it is replaced:

@@ -1,0 +1,296 @@
+"""The liveness fallback of the pack planner (issue #11): rewind to a convoy, then convoy on.
+
+The paper's loop and its convoy (``planner/pack.py``) explore, but they can wedge: a hop and
+the retreat that undoes it for ever, robots linked by radio through a wall with no short path
+between them (*tethered*), creeping moves that see a cell now and then. ``Rewind`` is what the
+pack does when the known cells have not grown by ``growth`` (``gain_threshold`` of a sensor
+disc) over ``K = rewind_after`` iterations while a frontier goal is reachable by a robot's
+footprint on the known map. It has two phases.
+
+1. **Rewind.** The pack is *sound* when a convoy can form: a chain (``convoy.build_chain``)
+   strings every robot behind a head that has a route to the goal, consecutive robots joined
+   by known paths of at most the transit range. While it is not, the latest recorded move is
+   walked back exactly (``convoy.retreat_move``: the same paths reversed, each link checked
+   at every synchronous sample). The moves walked back are every move since the last sound
+   configuration the fallback stood in (or since the start), so the rewind never gives up
+   early; it ends at the first sound configuration on the way back.
+2. **Convoy.** The head walks its shortest known route to the nearest reachable frontier
+   goal and every other robot the same arc length along its trail (``convoy.convoy_move``),
+   the chain's order kept from one iteration to the next, until the goal stops being
+   frontier (explored: the fallback ends, the planner's own loop takes over again). A goal the
+   convoy reaches, or cannot step toward, while it is still frontier is *tried* and the next
+   nearest is taken; the tried goals are forgotten when the known cells grow.
+
+**Safety.** Every move keeps every link: a convoy link is at most its arc gap along one
+trail at every instant (``convoy.py``), and a rewind step is checked sample by sample before
+it is handed over. Every path is a piece of a roadmap path or of a path already driven.
+
+**Liveness (argued on the known map, with the moves carried out as planned).** Take the
+potential (known cells, tried goals, -remaining) lexicographically, *remaining* being the
+stack of moves to walk back in the rewind and the head's route length in the convoy. While
+the map does not change: a rewind step pops one move (the stack is finite); a convoy step
+from a sound configuration leaves it sound (each robot stays at its arc gap behind the one
+ahead on the same trail, so the kept order still chains) and shortens the head's route by at
+least ``MIN_STEP``, so it never returns to the rewind; a goal reached or refused is tried, and
+the goals on an unchanged map are finite. So within finitely many iterations the known cells
+grow (which may change paths, and the argument starts again on a larger map) or every
+reachable goal is tried, and the fallback hands back to the planner's loop, whose own rules
+end the run (``goal.py``: a blacklist that holds every reachable goal ends it honestly).
+The map is finite, so the run ends at its target or with "no reachable frontier".
+
+**What it does not cover, said plainly.** A rewind step the check refuses (in the full loop
+the robots stand up to the tracking error off their recorded paths, and the reversed
+synchronous timing is not the forward timing), or a stack walked back to its bottom without
+a sound configuration (a bottom that was sound on the map of then may be tethered on the map
+of now): the fallback then gathers (``convoy.gather_move``) if it can and otherwise hands
+back to the planner's loop. The fallback is off while the pack has external nodes (a base):
+its moves move every vertex.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from core.types import Point2D, Points2D
+from planner.config import PackSpec, PlannerConfig
+from planner.convoy import (
+    LINK_SLACK,
+    MIN_STEP,
+    Chain,
+    ConvoyMove,
+    best_chain,
+    convoy_move,
+    gather_move,
+    retreat_move,
+    robot_distances,
+    robot_path,
+)
+from planner.frontier import frontier_goals
+from planner.goal import GOAL_FRONTIER_RADIUS
+from planner.interface import PackPlan
+from planner.paths import SourceDistances, path_length
+from planner.placement import Placement
+from planner.round import Round, still
+
+GOALS_PER_CALL = 4
+"""How many frontier goals one call tries (nearest first) before it hands back [goals]."""
+
+HISTORY = 1000
+"""The most moves kept to walk back (more than any run's iterations) [moves]."""
+
+AT = 0.5
+"""The pack stands where a recorded move started when every robot is this close to its start
+(about the tracking error of a robot that halted) [map units]."""
+
+TRIED_RADIUS = 2.0
+"""A frontier goal this close to a tried one counts as tried [map units]."""
+
+
+@dataclass(frozen=True)
+class _Move:
+    """A recorded move: where the robots stood, each one's path, and the tree it kept."""
+
+    start: Points2D
+    paths: list[Points2D]
+    edges: npt.NDArray[np.int64]
+
+
+class Rewind:
+    """The fallback's state between planning calls (module docstring).
+
+    Args:
+        config: tuning (``rewind_after``: K, 0 = off; ``gain_threshold``: the growth that counts).
+        spec: the pack's sensing range.
+        placement: the planner's placement (ranges, comm model, packaging of a move).
+
+    Attributes:
+        phase: None (the planner's loop plans), ``"rewind"`` or ``"convoy"``.
+        motion: how the last fallback plan moved the pack (rewind, convoy, gather).
+    """
+
+    def __init__(self, config: PlannerConfig, spec: PackSpec, placement: Placement) -> None:
+        self.after = config.rewind_after
+        self.growth = config.gain_threshold * np.pi * spec.sensing_range**2
+        self.spec = spec
+        self.config = config
+        self.placement = placement
+        self.phase: str | None = None
+        self.motion = "rewind"
+        self._moves: list[_Move] = []
+        self._known: list[int] = []  # known cells at the latest calls, oldest first
+        self._tried: list[Point2D] = []
+        self._tried_at = -1  # known cells when the tried goals were last forgotten
+        self._goal: Point2D | None = None
+        self._order: list[int] | None = None  # the convoy's chain, head first
+        self._popped = False
+
+    @property
+    def enabled(self) -> bool:
+        return self.after > 0
+
+    def plan(self, round_: Round) -> PackPlan | None:
+        """The fallback's plan for this call, or None when the planner's loop plans."""
+        if not self.enabled or round_.node_count:
+            return None
+        self._erase_loops(round_.positions)
+        known = int(np.count_nonzero(round_.belief.known))
+        self._known = [*self._known[-self.after :], known]
+        if known != self._tried_at:
+            self._tried, self._tried_at = [], known
+        if self.phase is None:
+            window = self._known
+            if len(window) <= self.after or window[-1] - window[0] >= self.growth:
+                return None
+            self.phase = "rewind"
+        plan = self._fallback(round_)
+        if plan is None:
+            self.stop()
+        return plan
+
+    def stop(self) -> None:
+        """Hand back to the planner's loop; the flat window starts afresh."""
+        self.phase, self._goal, self._order = None, None, None
+        self._known = self._known[-1:]
+
+    def remember(self, start: Points2D, plan: PackPlan, node_count: int = 0) -> None:
+        """Record the move ``plan`` makes from ``start`` (a rewind step is not recorded: it was popped)."""
+        if not self.enabled or node_count:
+            return
+        if self._popped:
+            self._popped = False
+            return
+        if plan.termination is None and not still(plan, start):
+            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges)
+            self._moves = [*self._moves[-HISTORY + 1 :], move]
+
+    def _erase_loops(self, positions: Points2D) -> None:
+        """Drop the recorded moves since the pack last stood where it stands now: they form a loop
+        (a move cut short at its start by a halt, a hop and the retreat that undid it), and the moves
+        before it still lead here from the bottom of the stack."""
+        for index in range(len(self._moves) - 1, -1, -1):
+            if np.abs(self._moves[index].start - positions).max() <= AT:
+                del self._moves[index:]
+                return
+
+    # ---- the two phases ----
+
+    def _fallback(self, round_: Round) -> PackPlan | None:
+        for _ in range(GOALS_PER_CALL):
+            if self._goal is not None and self._explored(round_, self._goal):
+                return None  # done: the planner's loop takes over again
+            if self._goal is None or not self._reachable(round_, self._goal):
+                self._goal, self._order = self._nearest_goal(round_), None
+                if self._goal is None:
+                    return None  # every reachable goal tried: the loop's own rules end the run
+            chain = self._chain(round_, self._goal)
+            if chain is None:
+                self.phase = "rewind"
+                return self._rewind(round_)
+            self.phase = "convoy"
+            if self._order is None:
+                self._moves.clear()  # sound here: no rewind need walk back further
+            self._order = chain.order
+            move = convoy_move(chain, self.placement.step_radius, self.placement.min_separation, round_.positions)
+            if move is not None:
+                self.motion = "convoy"
+                return self._package(round_, chain.order[0], move, chain.trails[0])
+            self._tried.append(self._goal)  # reached, or no step is spaced: try the next goal
+            self._goal, self._order = None, None
+        return None
+
+    def _rewind(self, round_: Round) -> PackPlan | None:
+        """Walk the latest recorded move back, or gather when there is none to walk back."""
+        placement = self.placement
+        while self._moves:
+            last = self._moves.pop()
+            if all(path_length(p) < MIN_STEP for p in last.paths):
+                continue  # a creep: nothing to walk back
+            move = retreat_move(
+                round_.positions, last.start, last.paths, placement.transit_range, placement.comm_model,
+                placement.min_separation, last.edges, restore_gaps=False,
+            )  # fmt: skip
+            if move is None:
+                self._moves.clear()
+                break
+            self.motion, self._popped = "rewind", True
+            return self._package(round_, 0, move, None)
+        move = gather_move(round_.positions, round_.distances, 0, placement.transit_range, placement.min_separation)
+        if move is None:
+            return None
+        self.motion = "gather"
+        return self._package(round_, 0, move, None)
+
+    def _package(self, round_: Round, leader: int, move: ConvoyMove, route: Points2D | None) -> PackPlan:
+        debug = {"frontier_goal": np.array(self._goal)} if self._goal is not None else {}
+        if route is not None:
+            debug["leader_path"] = route
+        return self.placement.package_move(round_, leader, move, debug)
+
+    # ---- goals and chains ----
+
+    def _nearest_goal(self, round_: Round) -> Point2D | None:
+        """The reachable frontier goal nearest to any robot, not tried on this map."""
+        goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
+        if len(goals.points) == 0:
+            return None
+        distance, _ = round_.distances.to_all(goals.points)
+        nearest = distance.min(axis=0)
+        for index in np.argsort(nearest, kind="stable"):
+            point = goals.points[index]
+            if not np.isfinite(nearest[index]):
+                break
+            if all(np.linalg.norm(point - tried) > TRIED_RADIUS for tried in self._tried):
+                return np.array(point, copy=True)
+        return None
+
+    @staticmethod
+    def _reachable(round_: Round, goal: Point2D) -> bool:
+        return bool(np.isfinite(round_.distances.to_all(np.asarray(goal).reshape(1, 2))[0]).any())
+
+    @staticmethod
+    def _explored(round_: Round, goal: Point2D) -> bool:
+        """The goal's neighbourhood is no longer frontier (``goal.py``'s test)."""
+        rows, cols = np.floor(np.asarray(goal)[::-1]).astype(int)
+        near = round_.belief.frontier_mask()[
+            max(rows - GOAL_FRONTIER_RADIUS, 0) : rows + GOAL_FRONTIER_RADIUS + 1,
+            max(cols - GOAL_FRONTIER_RADIUS, 0) : cols + GOAL_FRONTIER_RADIUS + 1,
+        ]
+        return not near.any()
+
+    def _chain(self, round_: Round, goal: Point2D) -> Chain | None:
+        """The convoy's chain in its kept order if it still holds, else the best one; None if
+        none strings every robot (the pack is not sound)."""
+        transit = self.placement.transit_range
+        positions = round_.positions
+        if self._order is not None:
+            kept = ordered_chain(positions, round_.distances, self._order, goal, transit)
+            if kept is not None:
+                return kept
+        to_goal, _ = round_.distances.to_all(np.asarray(goal).reshape(1, 2))
+        leader = int(np.argmin(to_goal[:, 0]))
+        chain = best_chain(positions, round_.distances, leader, goal, transit)
+        return None if chain.left_out else chain
+
+
+def ordered_chain(
+    positions: Points2D, distances: SourceDistances, order: list[int], goal: Point2D, transit_range: float
+) -> Chain | None:
+    """The chain of ``order`` (head first) toward ``goal``, or None if a gap exceeds ``transit_range``
+    or the head has no route."""
+    goal = np.asarray(goal, dtype=np.float64)
+    distance, via = distances.to(order[0], goal.reshape(1, 2))
+    if not np.isfinite(distance[0]):
+        return None
+    between, between_via, launch = robot_distances(positions, distances)
+    if any(between[order[k], order[k - 1]] > transit_range + LINK_SLACK for k in range(1, len(order))):
+        return None
+    trails = [distances.path(order[0], goal, int(via[0]))]
+    gaps = [0.0]
+    for k in range(1, len(order)):
+        connector = robot_path(distances, order[k], positions, launch, between_via, order[k - 1])
+        trails.append(np.concatenate([connector, trails[-1][1:]]))
+        gaps.append(float(path_length(connector)))
+    return Chain(list(order), trails, gaps, [])
