@@ -1,0 +1,71 @@
+"""The liveness fallback (``planner/rewind.py``) on random worlds, in the teleport loop.
+
+With K = ``rewind_after`` set low and no growth counting as progress, the fallback plans most
+moves. Every move it plans must keep
+every tree link within the transit range at every synchronous sample, and on a map that has not
+changed its potential must fall: a rewind step pops a recorded move, a convoy step shortens the
+head's route to the goal, and a goal it gives up is tried (``module docstring``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from planner.belief import BeliefMap
+from planner.config import PackSpec, PlannerConfig
+from planner.convoy import MIN_STEP
+from planner.motion import synchronous_samples
+from planner.pack import PackPlanner
+from planner.paths import path_length
+from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE, _clearance, _jump, _starts
+from tests.planner.worlds import grid_scan, random_boxes
+
+ITERATIONS = 60
+
+
+def _links_hold(plan, transit_range: float) -> bool:
+    samples = np.stack([synchronous_samples(path) for path in plan.paths])  # (N, S, 2)
+    for up, down in plan.tree_edges:
+        if np.linalg.norm(samples[up] - samples[down], axis=1).max() > transit_range + 1e-6:
+            return False
+    return True
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3))
+def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after):
+    rng = np.random.default_rng(seed)
+    occupied = random_boxes(rng, SIZE, SIZE, boxes, size=36)
+    clearance = _clearance(occupied)
+    starts = _starts(clearance, count, rng)
+    if starts is None:
+        return
+    planner = PackPlanner(PlannerConfig(rewind_after=after), PackSpec(COMM, SENSING, RADIUS))
+    rewind = planner.rewind
+    rewind.growth = np.inf  # every window of K iterations counts as flat: the fallback plans most moves
+    belief = BeliefMap.empty(SIZE, SIZE)
+    positions = starts.copy()
+    last = None  # (known, tried, phase, measure) of the previous fallback plan
+    for _iteration in range(ITERATIONS):
+        belief.apply_scan(grid_scan(occupied, positions, SENSING))
+        known = int(np.count_nonzero(belief.known))
+        stack = len(rewind._moves)
+        plan = planner.plan(belief, positions)
+        if plan.termination is not None:
+            break
+        if rewind.phase is not None and planner.motion in ("rewind", "convoy"):
+            # every move of the fallback keeps every link at every instant
+            assert _links_hold(plan, planner.transit_range), f"a {planner.motion} move stretched a link"
+            route = plan.leader_path
+            measure = len(rewind._moves) if planner.motion == "rewind" else path_length(route)
+            state = (known, len(rewind._tried), planner.motion, measure)
+            if planner.motion == "rewind":
+                assert len(rewind._moves) < stack, "a rewind step that popped nothing"
+            if last is not None and last[:3] == state[:3] and planner.motion == "convoy":
+                assert measure <= last[3] - MIN_STEP + 1e-6, "the convoy's head did not get closer"
+            last = state
+        else:
+            last = None
+        positions = _jump(clearance, plan.paths)
