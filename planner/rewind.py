@@ -12,8 +12,11 @@ footprint on the known map. It has two phases.
    by known paths of at most the transit range. While it is not, the latest recorded move is
    walked back exactly (``convoy.retreat_move``: the same paths reversed, each link checked
    at every synchronous sample). The moves walked back are every move since the last sound
-   configuration the fallback stood in (or since the start), so the rewind never gives up
-   early; it ends at the first sound configuration on the way back.
+   configuration the fallback stood in (or since the start), loop-erased: when the pack stands
+   where a recorded move started, that move and the ones after it form a loop (a hop and the
+   retreat that undid it, a move the trajectory stage held at its start) and are dropped. So
+   the rewind never gives up early, never walks a cycle, and ends at the first sound
+   configuration on the way back. A step cut short stays on the stack and is walked on.
 2. **Convoy.** The head walks its shortest known route to the nearest reachable frontier
    goal and every other robot the same arc length along its trail (``convoy.convoy_move``),
    the chain's order kept from one iteration to the next, until the goal stops being
@@ -22,8 +25,11 @@ footprint on the known map. It has two phases.
    nearest is taken; the tried goals are forgotten when the known cells grow.
 
 **Safety.** Every move keeps every link: a convoy link is at most its arc gap along one
-trail at every instant (``convoy.py``), and a rewind step is checked sample by sample before
-it is handed over. Every path is a piece of a roadmap path or of a path already driven.
+trail at every instant (``convoy.py``), and a rewind step is checked sample by sample on the
+synchronous schedule before it is handed over; a step that schedule refuses (the forward move
+was timed by the trajectory stage, not synchronously) is handed over for the stage to time, since
+the forward timing run backwards is a connected one, and the stage carries out only timings it
+has checked. Every path is a piece of a roadmap path or of a path already driven.
 
 **Liveness (argued on the known map, with the moves carried out as planned).** Take the
 potential (known cells, tried goals, -remaining) lexicographically, *remaining* being the
@@ -38,8 +44,10 @@ reachable goal is tried, and the fallback hands back to the planner's loop, whos
 end the run (``goal.py``: a blacklist that holds every reachable goal ends it honestly).
 The map is finite, so the run ends at its target or with "no reachable frontier".
 
-**What it does not cover, said plainly.** A rewind step the check refuses (in the full loop
-the robots stand up to the tracking error off their recorded paths, and the reversed
+**What it does not cover, said plainly.** Moves the trajectory stage does not carry out: after
+``IDLE`` fallback moves in a row that left the pack where it stood, it hands back to the loop.
+A rewind step the check refuses (in the full
+loop the robots stand up to the tracking error off their recorded paths, and the reversed
 synchronous timing is not the forward timing), or a stack walked back to its bottom without
 a sound configuration (a bottom that was sound on the map of then may be tethered on the map
 of now): the fallback then gathers (``convoy.gather_move``) if it can and otherwise hands
@@ -73,7 +81,7 @@ from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
-from planner.round import Round, still
+from planner.round import Round, separated, still
 
 GOALS_PER_CALL = 4
 """How many frontier goals one call tries (nearest first) before it hands back [goals]."""
@@ -84,6 +92,10 @@ HISTORY = 1000
 AT = 0.5
 """The pack stands where a recorded move started when every robot is this close to its start
 (about the tracking error of a robot that halted) [map units]."""
+
+IDLE = 3
+"""After this many fallback moves in a row that the pack did not carry out (the trajectory stage
+held it), the fallback hands back to the planner's loop [calls]."""
 
 TRIED_RADIUS = 2.0
 """A frontier goal this close to a tried one counts as tried [map units]."""
@@ -119,6 +131,8 @@ class Rewind:
         self.placement = placement
         self.phase: str | None = None
         self.motion = "rewind"
+        self.reason = ""
+        """Why the fallback last handed back to the planner's loop (for the trace and the log)."""
         self._moves: list[_Move] = []
         self._known: list[int] = []  # known cells at the latest calls, oldest first
         self._tried: list[Point2D] = []
@@ -126,6 +140,8 @@ class Rewind:
         self._goal: Point2D | None = None
         self._order: list[int] | None = None  # the convoy's chain, head first
         self._popped = False
+        self._last: Points2D | None = None  # where the pack stood at the last fallback plan
+        self._idle = 0  # fallback plans in a row after which the pack stood where it stood
 
     @property
     def enabled(self) -> bool:
@@ -140,6 +156,13 @@ class Rewind:
         self._known = [*self._known[-self.after :], known]
         if known != self._tried_at:
             self._tried, self._tried_at = [], known
+        if self.phase is not None and self._last is not None and np.abs(self._last - round_.positions).max() <= AT:
+            self._idle += 1  # the trajectory stage did not carry the last fallback move out
+        else:
+            self._idle = 0
+        if self._idle >= IDLE:
+            self.reason = f"{IDLE} fallback moves in a row not carried out"
+            self.stop()
         if self.phase is None:
             window = self._known
             if len(window) <= self.after or window[-1] - window[0] >= self.growth:
@@ -148,15 +171,16 @@ class Rewind:
         plan = self._fallback(round_)
         if plan is None:
             self.stop()
+        self._last = None if plan is None else np.array(round_.positions, copy=True)
         return plan
 
     def stop(self) -> None:
         """Hand back to the planner's loop; the flat window starts afresh."""
         self.phase, self._goal, self._order = None, None, None
-        self._known = self._known[-1:]
+        self._known, self._last, self._idle = self._known[-1:], None, 0
 
     def remember(self, start: Points2D, plan: PackPlan, node_count: int = 0) -> None:
-        """Record the move ``plan`` makes from ``start`` (a rewind step is not recorded: it was popped)."""
+        """Record the move ``plan`` makes from ``start`` (a rewind step is not: it walks one back)."""
         if not self.enabled or node_count:
             return
         if self._popped:
@@ -180,10 +204,12 @@ class Rewind:
     def _fallback(self, round_: Round) -> PackPlan | None:
         for _ in range(GOALS_PER_CALL):
             if self._goal is not None and self._explored(round_, self._goal):
+                self.reason = "goal explored"
                 return None  # done: the planner's loop takes over again
             if self._goal is None or not self._reachable(round_, self._goal):
                 self._goal, self._order = self._nearest_goal(round_), None
                 if self._goal is None:
+                    self.reason = "no untried reachable goal"
                     return None  # every reachable goal tried: the loop's own rules end the run
             chain = self._chain(round_, self._goal)
             if chain is None:
@@ -199,29 +225,50 @@ class Rewind:
                 return self._package(round_, chain.order[0], move, chain.trails[0])
             self._tried.append(self._goal)  # reached, or no step is spaced: try the next goal
             self._goal, self._order = None, None
+        self.reason = f"{GOALS_PER_CALL} goals tried"
         return None
 
     def _rewind(self, round_: Round) -> PackPlan | None:
         """Walk the latest recorded move back, or gather when there is none to walk back."""
         placement = self.placement
         while self._moves:
-            last = self._moves.pop()
+            # the move stays on the stack until the pack stands where it started (``_erase_loops``
+            # pops it then): a step the trajectory stage cut short is walked back on the next call
+            last = self._moves[-1]
             if all(path_length(p) < MIN_STEP for p in last.paths):
+                self._moves.pop()
                 continue  # a creep: nothing to walk back
             move = retreat_move(
                 round_.positions, last.start, last.paths, placement.transit_range, placement.comm_model,
-                placement.min_separation, last.edges, restore_gaps=False,
+                placement.min_separation, last.edges,
             )  # fmt: skip
             if move is None:
+                move = self._timed_back(round_, last)
+            if move is None:
                 self._moves.clear()
+                self.reason = "a rewind step refused"
                 break
             self.motion, self._popped = "rewind", True
             return self._package(round_, 0, move, None)
+        else:
+            self.reason = "nothing left to walk back"
         move = gather_move(round_.positions, round_.distances, 0, placement.transit_range, placement.min_separation)
         if move is None:
             return None
         self.motion = "gather"
         return self._package(round_, 0, move, None)
+
+    def _timed_back(self, round_: Round, last: _Move) -> ConvoyMove | None:
+        """The recorded move walked back with its timing left to the trajectory stage, when the
+        synchronous schedule of the reversed paths is refused: the move was carried out under the
+        stage's timing, and that timing run backwards keeps every link of it, so a connected timing
+        of the reversed paths exists; the stage checks whatever timing it carries out. None when the
+        targets are closer than the spacing allows (``round.separated``)."""
+        placement = self.placement
+        move = retreat_move(round_.positions, last.start, last.paths, np.inf, placement.comm_model, 0.0, last.edges)
+        if move is None or not separated(move.targets, round_.positions, placement.min_separation):
+            return None
+        return move
 
     def _package(self, round_: Round, leader: int, move: ConvoyMove, route: Points2D | None) -> PackPlan:
         debug = {"frontier_goal": np.array(self._goal)} if self._goal is not None else {}

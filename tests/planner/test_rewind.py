@@ -48,10 +48,10 @@ def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxe
     belief = BeliefMap.empty(SIZE, SIZE)
     positions = starts.copy()
     last = None  # (known, tried, phase, measure) of the previous fallback plan
+    carried = False  # whether the previous plan's move was carried out in full
     for _iteration in range(ITERATIONS):
         belief.apply_scan(grid_scan(occupied, positions, SENSING))
         known = int(np.count_nonzero(belief.known))
-        stack = len(rewind._moves)
         plan = planner.plan(belief, positions)
         if plan.termination is not None:
             break
@@ -61,11 +61,15 @@ def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxe
             route = plan.leader_path
             measure = len(rewind._moves) if planner.motion == "rewind" else path_length(route)
             state = (known, len(rewind._tried), planner.motion, measure)
-            if planner.motion == "rewind":
-                assert len(rewind._moves) < stack, "a rewind step that popped nothing"
-            if last is not None and last[:3] == state[:3] and planner.motion == "convoy":
-                assert measure <= last[3] - MIN_STEP + 1e-6, "the convoy's head did not get closer"
+            # on the same map, with the same goals tried and in the same phase, after a move the
+            # teleport carried out in full (its guard may stop a robot short of a true obstacle)
+            if last is not None and last[:3] == state[:3] and carried:
+                if planner.motion == "rewind":
+                    assert measure < last[3], "a rewind step that walked back no recorded move"
+                else:
+                    assert measure <= last[3] - MIN_STEP + 1e-6, "the convoy's head did not get closer"
             last = state
         else:
             last = None
         positions = _jump(clearance, plan.paths)
+        carried = bool(np.abs(positions - plan.targets).max() <= 1e-6)
