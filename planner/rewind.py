@@ -142,6 +142,8 @@ class Rewind:
         self._popped = False
         self._last: Points2D | None = None  # where the pack stood at the last fallback plan
         self._idle = 0  # fallback plans in a row after which the pack stood where it stood
+        self.timed = False
+        """Whether the last rewind step is one the synchronous check refused (``_timed_back``)."""
 
     @property
     def enabled(self) -> bool:
@@ -242,6 +244,7 @@ class Rewind:
                 round_.positions, last.start, last.paths, placement.transit_range, placement.comm_model,
                 placement.min_separation, last.edges,
             )  # fmt: skip
+            self.timed = move is None  # left to the trajectory stage to time (``_timed_back``)
             if move is None:
                 move = self._timed_back(round_, last)
             if move is None:

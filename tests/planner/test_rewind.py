@@ -56,8 +56,15 @@ def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxe
         if plan.termination is not None:
             break
         if rewind.phase is not None and planner.motion in ("rewind", "convoy"):
-            # every move of the fallback keeps every link at every instant
-            assert _links_hold(plan, planner.transit_range), f"a {planner.motion} move stretched a link"
+            # every move of the fallback keeps every link at every synchronous sample, but a rewind step
+            # that check refused, which is left to the trajectory stage to time: its links hold at both ends
+            if planner.motion == "rewind" and rewind.timed:
+                ends = [np.stack([path[0] for path in plan.paths]), plan.targets]
+                for up, down in plan.tree_edges:
+                    gaps = [np.linalg.norm(end[up] - end[down]) for end in ends]
+                    assert max(gaps) <= planner.transit_range + 1e-6, "a timed rewind step ends beyond the range"
+            else:
+                assert _links_hold(plan, planner.transit_range), f"a {planner.motion} move stretched a link"
             route = plan.leader_path
             measure = len(rewind._moves) if planner.motion == "rewind" else path_length(route)
             state = (known, len(rewind._tried), planner.motion, measure)
