@@ -122,6 +122,7 @@ SCENARIO_KEYS = {
     "planner-clearance": ("[planner]\nclearance = -1", "[planner] clearance=-1"),
     "planner-gain": ("[planner]\ngain_threshold = 2", "[planner] gain_threshold=2"),
     "planner-stall": ("[planner]\nstall_iterations = 0", "[planner] stall_iterations=0"),
+    "planner-rewind": ("[planner]\nrewind_after = -1", "[planner] rewind_after=-1"),
     "planner-step-nan": ("[planner]\nstep_radius = nan", "[planner] step_radius = nan"),
     "trajopt-method": ("[trajopt]\nmethod = 'magic'", "[trajopt] TrajOptConfig.method: 'magic'"),
     "trajopt-intervals": ("[trajopt]\nintervals_per_segment = 0", "[trajopt] TrajOptConfig.intervals_per_segment"),
