@@ -105,6 +105,11 @@ class PlannerConfig:
         rate_switch: Algorithm 3 also takes over when the best (robot, frontier goal) pair
             earns more per unit of travel (V / d) than the DFS's best candidate over its hop
             (V / ``step_radius``): the pack leaves scraps for a large frontier.
+        rewind_after: K of issue #11's liveness fallback (``planner/rewind.py``): when the known
+            cells have grown by less than ``gain_threshold`` of a sensor disc over this many
+            iterations while a frontier goal is reachable, the pack walks its moves back until a
+            convoy can form and convoys to the nearest frontier; 0 turns it off (``pack-paper``)
+            [iterations].
     """
 
     angles: int = 12
@@ -127,6 +132,7 @@ class PlannerConfig:
     hop_gain: str = "robot"
     keep_formation: bool = False
     rate_switch: bool = False
+    rewind_after: int = 15
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -150,6 +156,12 @@ class PlannerConfig:
             "gain_threshold",
             self.gain_threshold,
             "a number in [0, 1]",
+        )
+        _require(
+            isinstance(self.rewind_after, int) and not isinstance(self.rewind_after, bool) and self.rewind_after >= 0,
+            "rewind_after",
+            self.rewind_after,
+            "an integer >= 0 (0 turns the fallback off)",
         )
         for name in ("stall_iterations", "blacklist_after", "min_frontier_cells"):
             value = getattr(self, name)
