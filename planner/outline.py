@@ -53,8 +53,11 @@ def _run_boxes(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.object_]:
     """
     padded = np.pad(mask, ((0, 0), (1, 1))).astype(np.int8)
     change = np.diff(padded, axis=1)
-    rows, starts = np.nonzero(change == 1)
-    _, ends = np.nonzero(change == -1)  # row-major order pairs each end with its start
+    # one flat scan for both edges (a 2-D nonzero is slow); row-major order pairs each end with its start
+    edges = np.flatnonzero(change)
+    kind = change.ravel()[edges]
+    rows, starts = np.divmod(edges[kind == 1], change.shape[1])
+    ends = edges[kind == -1] % change.shape[1]
     order = np.lexsort((rows, ends, starts))
     rows, starts, ends = rows[order], starts[order], ends[order]
     new_box = np.ones(len(rows), dtype=bool)
@@ -74,27 +77,28 @@ def convex_corners(parts: npt.NDArray[np.object_]) -> tuple[Points2D, npt.NDArra
         return np.empty((0, 2)), np.empty((0, 2, 2))
     rings = np.concatenate([shapely.get_exterior_ring(parts), *(_interiors(parts))])
     coords, ring_of = shapely.get_coordinates(rings, return_index=True)
-    corners, neighbour_list = [], []
     starts = np.searchsorted(ring_of, np.arange(len(rings)))
-    ends = np.append(starts[1:], len(coords))
-    for start, end in zip(starts, ends, strict=True):  # one iteration per ring, vectorised inside
-        ring = coords[start : end - 1]  # drop the closing repeat
-        if len(ring) < 3:
-            continue
-        previous, following = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
-        incoming, outgoing = ring - previous, following - ring
-        turn = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
-        convex = turn > 1e-9
-        unit_in = incoming / np.linalg.norm(incoming, axis=1, keepdims=True)
-        unit_out = outgoing / np.linalg.norm(outgoing, axis=1, keepdims=True)
-        # Outward normals are the right-hand normals of edges that have the obstacle on the left.
-        outward = np.stack([unit_in[:, 1] + unit_out[:, 1], -(unit_in[:, 0] + unit_out[:, 0])], axis=1)
-        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
-        corners.append(ring[convex] + VERTEX_PUSH * outward[convex])
-        neighbour_list.append(np.stack([previous[convex], following[convex]], axis=1))
-    if not corners:
+    sizes = np.append(starts[1:], len(coords)) - starts - 1  # without the closing repeat
+    # every ring at once, in ring order: each vertex with its previous and next on its ring
+    sizes = np.where(sizes >= 3, sizes, 0)
+    ring = np.repeat(np.arange(len(rings)), sizes)
+    if len(ring) == 0:
         return np.empty((0, 2)), np.empty((0, 2, 2))
-    return np.concatenate(corners), np.concatenate(neighbour_list)
+    first = starts[ring]
+    position = np.arange(len(ring)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    size = sizes[ring]
+    here = coords[first + position]
+    previous = coords[first + (position - 1) % size]
+    following = coords[first + (position + 1) % size]
+    incoming, outgoing = here - previous, following - here
+    turn = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
+    convex = turn > 1e-9
+    unit_in = incoming / np.linalg.norm(incoming, axis=1, keepdims=True)
+    unit_out = outgoing / np.linalg.norm(outgoing, axis=1, keepdims=True)
+    # Outward normals are the right-hand normals of edges that have the obstacle on the left.
+    outward = np.stack([unit_in[:, 1] + unit_out[:, 1], -(unit_in[:, 0] + unit_out[:, 0])], axis=1)
+    outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+    return here[convex] + VERTEX_PUSH * outward[convex], np.stack([previous[convex], following[convex]], axis=1)
 
 
 def _interiors(parts: npt.NDArray[np.object_]) -> list[npt.NDArray[np.object_]]:

@@ -361,8 +361,11 @@ def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_t
     )
     keep = roadmap.in_map(vertices) & (roadmap.part_containing(vertices) == _NO_PART)
     vertices, neighbours = vertices[keep], neighbours[keep]
-    # (V, V): tangent at row i toward column j; an edge needs both ends, i < j, row-major
-    tangent = _tangent_at(vertices[:, None, :], vertices[None, :, :], neighbours[:, None])
+    # (V, V): tangent at column i toward row j (``_tangent_planes``' layout); an edge needs
+    # both ends, i < j, row-major
+    dx = vertices[:, 0, None] - vertices[None, :, 0]
+    dy = vertices[:, 1, None] - vertices[None, :, 1]
+    tangent = _tangent_planes(dx, dy, neighbours - vertices[:, None, :])
     first, second = np.nonzero(np.triu(tangent & tangent.T, k=1))
     clear = roadmap._segments_miss(vertices[first], vertices[second]) if len(first) else np.ones(0, dtype=bool)
     first, second = first[clear], second[clear]
