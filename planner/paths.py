@@ -249,6 +249,7 @@ class SourceDistances:
             full, directed=True, indices=np.arange(vertex_count, size), return_predecessors=True
         )
         self._vertex_count = vertex_count
+        self._routes: dict[tuple[int, int], Points2D] = {}  # (source, last vertex) -> path without the target
 
     def to(self, source: int, targets: Points2D) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
         """Shortest distance from ``sources[source]`` to each target.
@@ -288,19 +289,24 @@ class SourceDistances:
 
     def path(self, source: int, target: Point2D, via: int) -> Points2D:
         """``(K, 2)`` polyline from ``sources[source]`` to ``target`` ending through ``via``."""
-        start = self.sources[source]
         target = np.asarray(target, dtype=np.float64)
-        head = [start] if self._escape_length[source] == 0 else [start, self._launch[source]]
-        chain = []
-        node = int(via)
-        predecessor = self._predecessor[source]
-        while 0 <= node < self._vertex_count:
-            chain.append(self.roadmap.vertices[node])
-            node = int(predecessor[node])
-        points = np.array([*head, *chain[::-1], target])
-        keep = np.ones(len(points), dtype=bool)
-        keep[1:] = np.any(points[1:] != points[:-1], axis=1)  # a robot that stays has a one-row path
-        return points[keep]
+        key = (source, int(via))
+        route = self._routes.get(key)
+        if route is None:  # the DFS asks for many targets through the same last vertex
+            start = self.sources[source]
+            head = [start] if self._escape_length[source] == 0 else [start, self._launch[source]]
+            chain = []
+            node = int(via)
+            predecessor = self._predecessor[source]
+            while 0 <= node < self._vertex_count:
+                chain.append(self.roadmap.vertices[node])
+                node = int(predecessor[node])
+            route = np.array([*head, *chain[::-1]])
+            keep = np.ones(len(route), dtype=bool)
+            keep[1:] = np.any(route[1:] != route[:-1], axis=1)
+            route = self._routes[key] = route[keep]
+        # a robot that stays has a one-row path
+        return route.copy() if np.all(target == route[-1]) else np.vstack([route, target[None]])
 
 
 def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:

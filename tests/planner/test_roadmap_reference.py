@@ -15,7 +15,7 @@ from scipy.sparse import csr_matrix
 
 from planner.belief import OCCUPIED, BeliefMap
 from planner.outline import VERTEX_PUSH, _grown_by_one, _interiors, _run_boxes, convex_corners
-from planner.paths import Roadmap, _tangent_at, build_roadmap
+from planner.paths import Roadmap, SourceDistances, _tangent_at, build_roadmap
 from tests.planner.worlds import random_boxes
 
 
@@ -118,3 +118,40 @@ def test_roadmap_graph_equals_the_reference(world) -> None:
     assert (graph != expected).nnz == 0
     assert np.array_equal(graph.indptr, expected.indptr) and np.array_equal(graph.indices, expected.indices)
     assert graph.data.tobytes() == expected.data.tobytes()
+
+
+def reference_path(distances: SourceDistances, source: int, target: np.ndarray, via: int) -> np.ndarray:
+    start = distances.sources[source]
+    head = [start] if distances._escape_length[source] == 0 else [start, distances._launch[source]]
+    chain, node = [], int(via)
+    while 0 <= node < len(distances.roadmap.vertices):
+        chain.append(distances.roadmap.vertices[node])
+        node = int(distances._predecessor[source][node])
+    points = np.array([*head, *chain[::-1], target])
+    keep = np.ones(len(points), dtype=bool)
+    keep[1:] = np.any(points[1:] != points[:-1], axis=1)
+    return points[keep]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(worlds, st.integers(0, 2**32 - 1))
+def test_remembered_routes_give_the_reference_paths(world, seed) -> None:
+    """Paths through a remembered (source, last vertex) route equal the ones built afresh, also
+    for a target on the last vertex or on the source, and a returned path is the caller's own."""
+    belief = BeliefMap.empty(96, 96)
+    belief.cells[lidar_like(world[0], 96, *world[1:])] = OCCUPIED
+    roadmap = build_roadmap(belief, 3.0, 2.0, 1.0)
+    rng = np.random.default_rng(seed)
+    sources = rng.uniform(0, 96, size=(3, 2))
+    distances = roadmap.distances_from(sources)
+    targets = rng.uniform(0, 96, size=(40, 2))
+    if len(roadmap.vertices):
+        targets[:5] = roadmap.vertices[rng.integers(0, len(roadmap.vertices), size=5)]
+    targets[5] = sources[0]
+    for _ in range(2):  # the second round is answered from the remembered routes
+        for source in range(3):
+            _, via = distances.to(source, targets)
+            for target, last in zip(targets, via, strict=True):
+                path = distances.path(source, target, int(last))
+                assert path.tobytes() == reference_path(distances, source, target, int(last)).tobytes()
+                path[:] = -1.0  # the caller may change it
