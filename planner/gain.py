@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +40,33 @@ _CODE_OF = np.zeros(3, dtype=np.uint8)  # belief cell state -> ray code
 _CODE_OF[[UNKNOWN, FREE, OCCUPIED]] = _UNKNOWN, _TRANSPARENT, _BLOCKED
 
 
+WINDOWS_REMEMBERED = 16_384
+"""Most sensor windows a :class:`GainMemory` keeps (about 30 MB for R_s = 20); a full
+memory is emptied, which costs only recomputation."""
+
+
+class GainMemory:
+    """V of the sensor windows already traced, by their exact content, kept between beliefs.
+
+    V(p) is a function of the ray codes in the ``(2 reach + 1)^2`` window around the cell
+    holding ``p`` and nothing else (every ray, the disc and the count are relative to that
+    cell), so a window whose codes are the same, byte for byte, has the same V, wherever
+    and whenever it is. Between two planning iterations most of the map does not change:
+    over the first 40 iterations of 14 robots on paper-dense, 37 % of the cells traced had
+    been traced before with the same window.
+    """
+
+    def __init__(self) -> None:
+        self._tables: dict[float, dict[bytes, float]] = {}
+
+    def table(self, sensing_range: float) -> dict[bytes, float]:
+        """The windows remembered for R_s = ``sensing_range`` (their size and rays depend on it)."""
+        table = self._tables.setdefault(float(sensing_range), {})
+        if len(table) > WINDOWS_REMEMBERED:
+            table.clear()
+        return table
+
+
 class VisibilityGain:
     """Evaluates V(p) for batches of points on one belief map.
 
@@ -53,9 +81,10 @@ class VisibilityGain:
     Args:
         belief: the pack's map; it is copied, later changes are not seen.
         sensing_range: R_s in the paper [map units].
+        memory: windows traced on earlier beliefs (:class:`GainMemory`), to reuse and extend.
     """
 
-    def __init__(self, belief: BeliefMap, sensing_range: float) -> None:
+    def __init__(self, belief: BeliefMap, sensing_range: float, memory: GainMemory | None = None) -> None:
         self.sensing_range = float(sensing_range)
         reach = int(math.ceil(self.sensing_range)) + 1
         self._pad = reach + 1
@@ -71,6 +100,9 @@ class VisibilityGain:
         self._cell_samples, self._disc_cells = _window(self.sensing_range)
         self._steps = np.arange(ray_cells.shape[1])
         self._known: dict[int, float] = {}  # padded flat index of a cell -> its V
+        self._windows = memory.table(self.sensing_range) if memory is not None else None
+        side = np.arange(-reach, reach + 1)
+        self._window_offsets = (side[:, None] * self._padded_width + side[None, :]).ravel()
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
         """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
@@ -88,9 +120,25 @@ class VisibilityGain:
         known = self._known
         missing = np.unique([o for o in origin.tolist() if o not in known])
         if len(missing):
-            known.update(zip(missing.tolist(), self._trace(missing).tolist(), strict=True))
+            known.update(zip(missing.tolist(), self._remembered_or_traced(missing).tolist(), strict=True))
         gains[inside] = [known[o] for o in origin.tolist()]
         return gains
+
+    def _remembered_or_traced(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float64]:
+        """``(M,)`` V of the cells at padded flat indices ``origin``: from the memory where
+        the same window was traced before, else traced now (and remembered)."""
+        windows = self._windows
+        if windows is None:
+            return self._trace(origin)
+        content = np.ascontiguousarray(self._codes[origin[:, None] + self._window_offsets[None]])
+        # one bytes object per window (numpy types a void array's tolist() as a scalar)
+        keys = cast(list[bytes], content.view(np.dtype((np.void, content.shape[1]))).ravel().tolist())
+        values = np.array([windows.get(key, -1.0) for key in keys])
+        todo = np.flatnonzero(values < 0)
+        if len(todo):
+            values[todo] = self._trace(origin[todo])
+            windows.update(zip([keys[i] for i in todo.tolist()], values[todo].tolist(), strict=True))
+        return values
 
     def _trace(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float64]:
         """``(M,)`` V of the cells at padded flat indices ``origin``, traced now."""

@@ -94,7 +94,7 @@ from planner.convoy import (
     path_joined,
 )
 from planner.frontier import Blacklist
-from planner.gain import VisibilityGain
+from planner.gain import GainMemory, VisibilityGain
 from planner.goal import FrontierGoal
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions, robots_only
 from planner.merge import merge_move
@@ -133,6 +133,7 @@ class PackPlanner:
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
+        self._gain_memory = GainMemory()  # V of sensor windows, reused while they do not change
         self._roadmaps = RoadmapCache(self.placement.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
 
     @property
@@ -187,7 +188,7 @@ class PackPlanner:
             belief,
             current if moving else vertices,
             roadmap,
-            VisibilityGain(belief, self.spec.sensing_range),
+            VisibilityGain(belief, self.spec.sensing_range, self._gain_memory),
             roadmap.distances_from(current if moving else vertices),
             node_count=len(nodes),
             node_targets=nodes if moving else None,

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.belief import FREE, OCCUPIED, BeliefMap
-from planner.gain import MIN_TRAVEL, VisibilityGain, metric_gain
+from planner.gain import MIN_TRAVEL, GainMemory, VisibilityGain, metric_gain
 
 SENSING_RANGE = 20.0
 
@@ -107,3 +107,26 @@ def test_gain_equals_the_reference_on_speckled_maps(seed: int, free: float, occu
     expected = _reference_gain(belief, 12.0, points)
     assert np.array_equal(gain(points[:10]), expected[:10])
     assert np.array_equal(gain(points), expected)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.4), st.floats(0.0, 0.1), st.sampled_from([7.0, 12.0, 12.5]))
+def test_remembered_windows_give_fresh_gains(seed: int, free: float, occupied: float, sensing_range: float) -> None:
+    """A memory of traced windows, carried over a sequence of changing beliefs (and shared with
+    another R_s), gives exactly the gains of a fresh trace on each belief."""
+    rng = np.random.default_rng(seed)
+    belief = BeliefMap.empty(70, 50)
+    belief.cells[rng.random(belief.cells.shape) < free] = FREE
+    memory = GainMemory()
+    VisibilityGain(belief, 9.0, memory)(rng.uniform(0, 50, size=(30, 2)))  # another R_s, same memory
+    points = rng.uniform(-2, 72, size=(40, 2))
+    for _ in range(4):
+        # a local change, as a scan makes: most windows stay the same, some do not
+        x, y = rng.integers(0, 60), rng.integers(0, 40)
+        patch = belief.cells[y : y + 10, x : x + 10]
+        patch[rng.random(patch.shape) < 0.5] = FREE
+        patch[rng.random(patch.shape) < occupied] = OCCUPIED
+        points = np.concatenate([points[10:], rng.uniform(-2, 72, size=(10, 2))])
+        remembered = VisibilityGain(belief, sensing_range, memory)(points)
+        assert remembered.tobytes() == VisibilityGain(belief, sensing_range)(points).tobytes()
+    assert np.array_equal(remembered, _reference_gain(belief, sensing_range, points))
