@@ -313,9 +313,6 @@ class Placement:
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
         reachable = np.flatnonzero(admissible)
-        if not record:  # only the best is wanted: try them best first, not all
-            return self._assign_first_trackable(round_, robot, candidates, via, reachable[
-                np.lexsort((distance[reachable], -metric[reachable]))])  # fmt: skip
         paths = {int(i): round_.distances.path(robot, candidates[i], via[i]) for i in reachable}
         admissible[reachable] = self._trackable_all(round_, robot, list(paths.values()))
         if record:
@@ -325,28 +322,6 @@ class Placement:
         chosen = best(metric, distance, admissible)
         round_.assign(robot, candidates[chosen], paths[chosen])
         return True
-
-    def _assign_first_trackable(
-        self, round_: Round, robot: int, candidates: Points2D, via: npt.NDArray[np.intp], order: npt.NDArray[np.intp]
-    ) -> bool:
-        """Assign ``robot`` the first trackable of ``candidates[order]``, if any.
-
-        ``best`` over the trackable ones, for ``order`` sorted as ``best`` sorts (a stable
-        sort, so its restriction to any subset is that subset's order), but lazy: the
-        candidates are tested in chunks that double, and the first chunk with a
-        trackable one ends the search. Each test is independent of the others in its batch.
-        """
-        rank, chunk = 0, 4
-        while rank < len(order):
-            tried = order[rank : rank + chunk]
-            paths = [round_.distances.path(robot, candidates[i], via[i]) for i in tried.tolist()]
-            trackable = self._trackable_all(round_, robot, paths)
-            if trackable.any():
-                first = int(np.argmax(trackable))
-                round_.assign(robot, candidates[tried[first]], paths[first])
-                return True
-            rank, chunk = rank + chunk, 2 * chunk
-        return False
 
     def _trackable(self, round_: Round, robot: int, path: Points2D, strict: bool = True) -> bool:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link
