@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+from itertools import repeat
 from typing import cast
 
 import numpy as np
@@ -121,7 +122,7 @@ class VisibilityGain:
         missing = np.unique([o for o in origin.tolist() if o not in known])
         if len(missing):
             known.update(zip(missing.tolist(), self._remembered_or_traced(missing).tolist(), strict=True))
-        gains[inside] = [known[o] for o in origin.tolist()]
+        gains[inside] = list(map(known.__getitem__, origin.tolist()))
         return gains
 
     def _remembered_or_traced(self, origin: npt.NDArray[np.intp]) -> npt.NDArray[np.float64]:
@@ -133,7 +134,7 @@ class VisibilityGain:
         content = np.ascontiguousarray(self._codes[origin[:, None] + self._window_offsets[None]])
         # one bytes object per window (numpy types a void array's tolist() as a scalar)
         keys = cast(list[bytes], content.view(np.dtype((np.void, content.shape[1]))).ravel().tolist())
-        values = np.array([windows.get(key, -1.0) for key in keys])
+        values = np.array(list(map(windows.get, keys, repeat(-1.0))))
         todo = np.flatnonzero(values < 0)
         if len(todo):
             values[todo] = self._trace(origin[todo])

@@ -27,6 +27,7 @@ not cut through the obstacle it stands in.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import repeat
 from typing import cast
 
 import numpy as np
@@ -139,7 +140,7 @@ class Roadmap:
         cache = self._clear
         if len(cache) > REMEMBERED:
             cache.clear()
-        known = np.array([cache.get(key, -1) for key in keys], dtype=np.int8)
+        known = np.array(list(map(cache.get, keys, repeat(-1))), dtype=np.int8)  # map: no Python loop
         todo = np.flatnonzero(known < 0)
         if len(todo):
             answer = self._segments_miss(starts[todo], ends[todo])
@@ -305,8 +306,12 @@ class SourceDistances:
             keep = np.ones(len(route), dtype=bool)
             keep[1:] = np.any(route[1:] != route[:-1], axis=1)
             route = self._routes[key] = route[keep]
-        # a robot that stays has a one-row path
-        return route.copy() if np.all(target == route[-1]) else np.vstack([route, target[None]])
+        last = route[-1]
+        if target[0] == last[0] and target[1] == last[1]:  # a robot that stays has a one-row path
+            return route.copy()
+        points = np.empty((len(route) + 1, 2))
+        points[:-1], points[-1] = route, target
+        return points
 
 
 def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:
