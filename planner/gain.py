@@ -41,18 +41,19 @@ _CODE_OF = np.zeros(3, dtype=np.uint8)  # belief cell state -> ray code
 _CODE_OF[[UNKNOWN, FREE, OCCUPIED]] = _UNKNOWN, _TRANSPARENT, _BLOCKED
 
 
-WINDOWS_REMEMBERED = 16_384
-"""Most sensor windows a :class:`GainMemory` keeps (about 30 MB for R_s = 20); a full
+WINDOWS_REMEMBERED = 65_536
+"""Most sensor windows a :class:`GainMemory` keeps (about 25 MB for R_s = 20); a full
 memory is emptied, which costs only recomputation."""
 
 
 class GainMemory:
     """V of the sensor windows already traced, by their exact content, kept between beliefs.
 
-    V(p) is a function of the ray codes in the ``(2 reach + 1)^2`` window around the cell
-    holding ``p`` and nothing else (every ray, the disc and the count are relative to that
-    cell), so a window whose codes are the same, byte for byte, has the same V, wherever
-    and whenever it is. Between two planning iterations most of the map does not change:
+    V(p) is a function of the ray codes of the cells its rays cross, around the cell holding
+    ``p``, and nothing else (every ray, the disc and the count are relative to that cell), so
+    a window whose codes are the same has the same V, wherever and whenever it is. The key
+    is those codes, 2 bits each, packed four to a byte: exact, and a quarter of the bytes to hash.
+    Between two planning iterations most of the map does not change:
     over the first 40 iterations of 14 robots on paper-dense, 37 % of the cells traced had
     been traced before with the same window.
     """
@@ -102,8 +103,11 @@ class VisibilityGain:
         self._steps = np.arange(ray_cells.shape[1])
         self._known: dict[int, float] = {}  # padded flat index of a cell -> its V
         self._windows = memory.table(self.sensing_range) if memory is not None else None
-        side = np.arange(-reach, reach + 1)
-        self._window_offsets = (side[:, None] * self._padded_width + side[None, :]).ravel()
+        # the cells the rays cross, padded to a multiple of 4 (a repeat changes no key): a
+        # window's key packs their 2-bit codes four to a byte
+        crossed = np.unique(self._flat_offsets)
+        crossed = np.concatenate([crossed, np.repeat(crossed[:1], -len(crossed) % 4)])
+        self._window_offsets = crossed.reshape(-1, 4).T  # (4, C / 4)
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
         """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
@@ -131,7 +135,8 @@ class VisibilityGain:
         windows = self._windows
         if windows is None:
             return self._trace(origin)
-        content = np.ascontiguousarray(self._codes[origin[:, None] + self._window_offsets[None]])
+        codes = self._codes[origin[:, None, None] + self._window_offsets[None]]  # (M, 4, C / 4), each < 4
+        content = codes[:, 0] | (codes[:, 1] << 2) | (codes[:, 2] << 4) | (codes[:, 3] << 6)
         # one bytes object per window (numpy types a void array's tolist() as a scalar)
         keys = cast(list[bytes], content.view(np.dtype((np.void, content.shape[1]))).ravel().tolist())
         values = np.array(list(map(windows.get, keys, repeat(-1.0))))
