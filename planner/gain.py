@@ -103,11 +103,7 @@ class VisibilityGain:
         self._steps = np.arange(ray_cells.shape[1])
         self._known: dict[int, float] = {}  # padded flat index of a cell -> its V
         self._windows = memory.table(self.sensing_range) if memory is not None else None
-        # the cells the rays cross, padded to a multiple of 4 (a repeat changes no key): a
-        # window's key packs their 2-bit codes four to a byte
-        crossed = np.unique(self._flat_offsets)
-        crossed = np.concatenate([crossed, np.repeat(crossed[:1], -len(crossed) % 4)])
-        self._window_offsets = crossed.reshape(-1, 4).T  # (4, C / 4)
+        self._window_offsets = _crossed(self.sensing_range, self._padded_width)
 
     def __call__(self, points: Points2D) -> npt.NDArray[np.float64]:
         """``(M,)`` visibility gain of each of the ``(M, 2)`` points, in [0, 1].
@@ -157,6 +153,18 @@ class VisibilityGain:
         # Many rays cross the same cell near the origin: count each cell once.
         per_cell = self._cell_samples @ seen.reshape(len(origin), -1).T.astype(np.float32)  # (cells, M)
         return np.count_nonzero(per_cell, axis=0) / self._disc_cells
+
+
+@functools.lru_cache(maxsize=8)
+def _crossed(sensing_range: float, padded_width: int) -> npt.NDArray[np.intp]:
+    """``(4, C / 4)`` flat offsets of the cells the rays cross, padded to a multiple of 4 (a
+    repeat changes no key): a window's key packs their 2-bit codes four to a byte."""
+    ray_cells = _ray_cells(sensing_range)
+    crossed = np.unique(ray_cells[..., 1] * padded_width + ray_cells[..., 0])
+    crossed = np.concatenate([crossed, np.repeat(crossed[:1], -len(crossed) % 4)])
+    offsets = np.ascontiguousarray(crossed.reshape(-1, 4).T)
+    offsets.flags.writeable = False  # shared by every VisibilityGain through the cache
+    return offsets
 
 
 @functools.lru_cache(maxsize=8)
