@@ -40,9 +40,11 @@ and the base; the planner is handed the base as an external node on its schedule
 trajopt holds every tree link to it at every instant of the move (``trajopt.NodeMotion``),
 so the pack plus the base is connected at every physics step (the argument:
 ``Network._base_links``). A halt costs one step in which the base drives on, so the
-margins also cover ``2 * base speed * dt``. When a move cannot keep up, the pack escorts
-the base (``Tracker.escort``: every distance kept); when no motion keeps the link, the run ends
-with that reason before it breaks. Scripted events (``sim/events.py``) fire between
+margins also cover ``2 * base speed * dt``. When no timing of a move keeps up, the pack escorts
+the base (``Tracker.escort``: every distance kept) or follows it in a column on its road
+(``Tracker.column``, ``planner/column.py``: every link within its path gap at every instant);
+when neither exists and no motion keeps the link, the run ends with that reason (and why there
+is no column) before it breaks. Scripted events (``sim/events.py``) fire between
 physics steps; a split they cause is counted apart (``disconnected_by_event_steps``).
 
 **Parts.** The Episode owns a :class:`sim.tracking.Tracker`, which times, checks and tracks
@@ -306,8 +308,9 @@ class Episode:
             self._stuck = 0 if motion.trajectory.duration > 0 else self._stuck + 1
             self.iteration += 1
             if self.tracker.base_lost or (self._stuck >= BASE_STUCK_ROUNDS and self.network.base_moving(sim_time)):
+                why = "" if self.tracker.no_column is None else f" (no column on its road: {self.tracker.no_column})"
                 self._finish(f"the pack cannot keep up with the base: no motion found that keeps the link after "
-                             f"t = {sim_time:.1f} s")  # fmt: skip
+                             f"t = {sim_time:.1f} s{why}")  # fmt: skip
                 return Step(self.iteration, self.summary.coverage_final, True, self.summary.termination, plan, motion)
             return self._observe(plan, motion)
         except KeyboardInterrupt:
@@ -326,7 +329,7 @@ class Episode:
             self.recorder.iteration(iteration, self.belief, coverage)
             self.recorder.flush()
         if self.on_progress is not None:
-            self.on_progress(Progress(iteration, coverage))
+            self.on_progress(Progress(iteration, coverage, self.physics.steps * self.physics.dt))
         if coverage >= run.coverage_target:
             self._finish("coverage target reached")
         elif iteration == run.max_iterations:

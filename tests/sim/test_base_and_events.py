@@ -148,6 +148,30 @@ def test_the_base_clock_stops_and_resumes_where_it_stopped():
     assert node.position.tolist() == [8.0, 0.0] and node.position_after(1.0).tolist() == [10.0, 0.0]
 
 
+def test_the_road_ahead_is_the_route_the_base_drives_corners_laps_and_end_included():
+    from sim.network import Network
+
+    def road(config: BaseConfig, at: float, duration: float, stop: float | None = None):
+        network = Network(config, 35.0, np.ones(1, dtype=bool))
+        if stop is not None:
+            network.clock.stop(stop)
+        return network.base_road(at, duration)
+
+    corner = BaseConfig(route=((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), speed=2.0)
+    points, seconds = road(corner, 3.0, 4.0)
+    np.testing.assert_allclose(points, [[6.0, 0.0], [10.0, 0.0], [10.0, 4.0]])
+    assert seconds == pytest.approx(4.0)
+    points, seconds = road(corner, 8.0, 10.0)  # cut where the route ends
+    np.testing.assert_allclose(points, [[10.0, 6.0], [10.0, 10.0]])
+    assert seconds == pytest.approx(2.0)
+    assert road(corner, 11.0, 1.0) is None and road(corner, 3.0, 1.0, stop=2.0) is None
+    lap = BaseConfig(route=((0.0, 0.0), (10.0, 0.0)), speed=2.0, loop=True)
+    points, seconds = road(lap, 9.0, 2.0)  # across the end of a lap
+    np.testing.assert_allclose(points, [[2.0, 0.0], [0.0, 0.0], [2.0, 0.0]])
+    late = BaseConfig(route=((0.0, 0.0), (10.0, 0.0)), speed=2.0, start_time=5.0)
+    assert road(late, 1.0, 2.0) is None  # not driving yet
+
+
 def test_the_kinematic_base_follows_its_route_and_the_pack_keeps_it():
     episode = Episode(prepare(_scenario(base={"route": [[30.0, 30.0], [100.0, 30.0], [100.0, 100.0]],
                                                 "speed": 3.0}), "test.toml"))  # fmt: skip
@@ -181,6 +205,35 @@ def test_on_random_worlds_the_pack_and_a_moving_base_stay_connected_at_every_ste
         assume(False)
     scenario = scenario.replace(base={"route": [list(start), list(end)], "speed": speed})
     episode = Episode(prepare(scenario, "random.toml"))
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert summary.connectivity_violations == 0, summary
+    assert probe.worst >= 0
+    assert summary.termination in ("max iterations", "coverage target reached") or "base" in summary.termination
+
+
+@pytest.mark.slow
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 50), speed=st.floats(6.0, 8.9), turn=st.floats(-2.0, 2.0))
+def test_on_random_worlds_a_base_too_fast_to_explore_with_never_costs_a_link(seed, speed, turn):
+    # a road with a corner, driven near the speed limit: the pack escorts it, follows it in a
+    # column, or ends the run saying why, but never breaks a link
+    scenario = load_scenario("paper-sparse").replace(
+        map={"width": 160, "height": 160, "generator": "sparse", "seed": seed}, pack={"count": 3},
+        run={"max_iterations": 10},
+    )  # fmt: skip
+    setup = prepare(scenario, "random.toml")
+    start = setup.starts.mean(axis=0)
+    heading = float(np.arctan2(80.0 - start[1], 80.0 - start[0]))  # toward the middle, then turn
+    corner = np.clip(start + 60.0 * np.array([np.cos(heading), np.sin(heading)]), 5.0, 155.0)
+    end = np.clip(corner + 60.0 * np.array([np.cos(heading + turn), np.sin(heading + turn)]), 5.0, 155.0)
+    route = [list(start), list(corner), list(end)]
+    try:
+        check_route(BaseConfig(route=tuple(map(tuple, route)), speed=speed), 160, 160, setup.world.obstacle_union)
+    except ValueError:
+        assume(False)
+    episode = Episode(prepare(scenario.replace(base={"route": route, "speed": speed}), "random.toml"))
     probe = NetworkProbe(episode)
     episode.disturbance = probe
     summary = episode.run()
@@ -256,13 +309,33 @@ def test_a_robot_joins_where_the_event_says_and_the_pack_takes_it_in():
 
 
 @pytest.mark.slow
-def test_a_base_the_pack_cannot_keep_up_with_ends_the_run_before_a_link_breaks():
-    # convoy-sparse at 8 map units/s: the pack escorts the base along the road, until
-    # obstacles on the way north leave no motion that keeps the link
-    scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 120})
-    summary = Episode(prepare(scenario)).run()
+def test_a_base_too_fast_to_explore_with_is_followed_in_a_column_on_its_road(caplog):
+    # convoy-sparse at 8 map units/s: exploring cannot keep up on the way north, between
+    # obstacles; the pack strings itself behind the base on its road (it used to end the run
+    # "cannot keep up" at iteration 22, t = 75 s)
+    scenario = load_scenario("convoy-sparse").replace(base={"speed": 8.0}, run={"max_iterations": 30})
+    with caplog.at_level("INFO", logger="packexplore.sim.loop"):
+        summary = Episode(prepare(scenario)).run()
     assert summary.connectivity_violations == 0
+    assert summary.termination == "max iterations", summary.termination
+    assert "the pack follows the base in a column on its road" in caplog.messages
+
+
+@pytest.mark.slow
+def test_a_road_the_robots_cannot_pass_ends_the_run_with_the_reason_before_a_link_breaks():
+    # the base (radius 1) drives through a slot 3 wide in a wall; a robot (radius 2) does not fit
+    wall = [[[60.0, 0.0], [64.0, 0.0], [64.0, 60.0], [60.0, 60.0]], [[60.0, 63.0], [64.0, 63.0], [64.0, 128.0],
+            [60.0, 128.0]]]  # fmt: skip
+    scenario = _scenario(map={"polygons": wall}, base={"route": [[40.0, 61.5], [124.0, 61.5]], "speed": 3.0},
+                         pack={"starts": [[30.0, 61.5], [30.0, 51.5], [30.0, 71.5]]},
+                         run={"max_iterations": 40})  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    probe = NetworkProbe(episode)
+    episode.disturbance = probe
+    summary = episode.run()
+    assert summary.connectivity_violations == 0 and probe.worst >= 0
     assert summary.termination.startswith("the pack cannot keep up with the base"), summary.termination
+    assert "no column on its road" in summary.termination
 
 
 @pytest.mark.slow
@@ -283,3 +356,71 @@ def test_on_random_worlds_a_fault_is_never_a_violation_and_the_rest_stays_connec
         assert summary.path_length_per_robot[robot] == 0.0  # a robot failed at t = 0 never moved
     # every window the faults opened closed again, or the run ended inside it
     assert all(event["time_to_reconnect_s"] is not None for event in summary.events) or episode.network.split
+
+
+# ---- where a robot joins (sim/joins.py) ----
+
+POCKET = {"width": 256, "height": 256, "generator": "empty",
+          "polygons": [[[150.0, 150.0], [256.0, 150.0], [256.0, 200.0], [200.0, 200.0], [200.0, 256.0],
+                        [150.0, 256.0]]]}  # fmt: skip
+"""An L-shaped wall 50 thick closing off the map's top right corner: a pocket no robot can drive into."""
+
+
+def test_a_join_the_radio_can_never_reach_is_refused_in_one_line():
+    scenario = _scenario(map=POCKET, events=[{"kind": "robot_join", "position": [230.0, 230.0], "at": 5.0}])
+    with pytest.raises(ScenarioError, match=r"\[\[events\]\]\[0\] position = \[230, 230\]: its free pocket is 54 "
+                                            r"from wherever the pack or the base can go") as raised:  # fmt: skip
+        prepare(scenario, "test.toml")
+    assert "\n" not in str(raised.value)
+    # a range event that lengthens the radio past the wall makes it reachable; so does a thinner wall
+    join = {"kind": "robot_join", "position": [230.0, 230.0], "at": 5.0}
+    prepare(_scenario(map=POCKET, events=[{"kind": "comm_range", "range": 60.0, "at": 1.0}, join]), "t")
+    thin = dict(POCKET, polygons=[[[180.0, 180.0], [256.0, 180.0], [256.0, 200.0], [200.0, 200.0], [200.0, 256.0],
+                                   [180.0, 256.0]]])  # fmt: skip
+    prepare(_scenario(map=thin, events=[join]), "t")
+
+
+def test_a_join_on_a_wreck_appears_at_the_nearest_clear_point_and_says_so(caplog):
+    # r1 fails at once where it starts; a robot is then asked to join exactly there
+    starts = prepare(_scenario(), "t").starts
+    scenario = _scenario(run={"max_iterations": 3}, events=[
+        {"kind": "robot_failure", "robot": 1, "at": 0.0},
+        {"kind": "robot_join", "position": [float(starts[1][0]), float(starts[1][1])], "at_iteration": 1}])  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    with caplog.at_level("INFO", logger="packexplore"):
+        summary = episode.run()
+    said = [message for message in caplog.messages if "robot_join" in message and "it joins at" in message]
+    assert len(said) == 1 and "r1 stands 0 from it" in said[0]
+    x, y = (float(v) for v in said[0].rsplit("(", 1)[1].rstrip(")").split(", "))
+    gap = np.linalg.norm(np.array([x, y]) - starts[1])
+    spacing = episode.ranges.min_separation
+    assert spacing <= gap <= spacing + scenario.pack.radius  # the nearest ring that is clear
+    assert len(episode.physics.bodies) == 4 and summary.connectivity_violations == 0
+
+
+def test_join_spot_keeps_a_clear_position_and_moves_a_blocked_one_to_the_nearest_clear_point():
+    from sim.joins import join_spot
+
+    robots = np.array([[50.0, 50.0], [56.0, 50.0]])
+    args = dict(obstacles=shapely.box(0.0, 60.0, 100.0, 100.0), width=100.0, height=100.0, radius=2.0,
+                inflation=3.0, min_separation=5.0, search=35.0)  # fmt: skip
+    spot, why = join_spot((20.0, 20.0), robots, **args)
+    assert why is None and np.array_equal(spot, [20.0, 20.0])
+    spot, why = join_spot((53.0, 50.0), robots, **args)  # between the two robots
+    assert why is not None and "stands 3 from it" in why
+    assert np.linalg.norm(robots - spot, axis=1).min() >= 5.0 and np.linalg.norm(spot - [53.0, 50.0]) <= 5.0
+    assert shapely.distance(args["obstacles"], shapely.Point(*spot)) >= 3.0
+    crowd = np.array([[x, y] for x in np.arange(0.0, 101.0, 4.0) for y in np.arange(0.0, 61.0, 4.0)])
+    with pytest.raises(ValueError, match="no clear point within 35"):
+        join_spot((50.0, 30.0), crowd, **args)
+
+
+def test_a_join_out_of_range_joins_where_asked_and_says_how_far_it_is(caplog):
+    scenario = _scenario(run={"max_iterations": 2},
+                         events=[{"kind": "robot_join", "position": [110.0, 110.0], "at_iteration": 1}])  # fmt: skip
+    episode = Episode(prepare(scenario, "test.toml"))
+    with caplog.at_level("INFO", logger="packexplore"):
+        episode.run()
+    said = [message for message in caplog.messages if "beyond R_c = 35" in message]
+    assert len(said) == 1 and "the pack reconnects it" in said[0]
+    assert not any("it joins at" in message for message in caplog.messages)  # not moved
