@@ -27,6 +27,7 @@ not cut through the obstacle it stands in.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import repeat
 from typing import cast
 
 import numpy as np
@@ -139,7 +140,7 @@ class Roadmap:
         cache = self._clear
         if len(cache) > REMEMBERED:
             cache.clear()
-        known = np.array([cache.get(key, -1) for key in keys], dtype=np.int8)
+        known = np.array(list(map(cache.get, keys, repeat(-1))), dtype=np.int8)  # map: no Python loop
         todo = np.flatnonzero(known < 0)
         if len(todo):
             answer = self._segments_miss(starts[todo], ends[todo])
@@ -249,6 +250,7 @@ class SourceDistances:
             full, directed=True, indices=np.arange(vertex_count, size), return_predecessors=True
         )
         self._vertex_count = vertex_count
+        self._routes: dict[tuple[int, int], Points2D] = {}  # (source, last vertex) -> path without the target
 
     def to(self, source: int, targets: Points2D) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
         """Shortest distance from ``sources[source]`` to each target.
@@ -288,19 +290,28 @@ class SourceDistances:
 
     def path(self, source: int, target: Point2D, via: int) -> Points2D:
         """``(K, 2)`` polyline from ``sources[source]`` to ``target`` ending through ``via``."""
-        start = self.sources[source]
         target = np.asarray(target, dtype=np.float64)
-        head = [start] if self._escape_length[source] == 0 else [start, self._launch[source]]
-        chain = []
-        node = int(via)
-        predecessor = self._predecessor[source]
-        while 0 <= node < self._vertex_count:
-            chain.append(self.roadmap.vertices[node])
-            node = int(predecessor[node])
-        points = np.array([*head, *chain[::-1], target])
-        keep = np.ones(len(points), dtype=bool)
-        keep[1:] = np.any(points[1:] != points[:-1], axis=1)  # a robot that stays has a one-row path
-        return points[keep]
+        key = (source, int(via))
+        route = self._routes.get(key)
+        if route is None:  # the DFS asks for many targets through the same last vertex
+            start = self.sources[source]
+            head = [start] if self._escape_length[source] == 0 else [start, self._launch[source]]
+            chain = []
+            node = int(via)
+            predecessor = self._predecessor[source]
+            while 0 <= node < self._vertex_count:
+                chain.append(self.roadmap.vertices[node])
+                node = int(predecessor[node])
+            route = np.array([*head, *chain[::-1]])
+            keep = np.ones(len(route), dtype=bool)
+            keep[1:] = np.any(route[1:] != route[:-1], axis=1)
+            route = self._routes[key] = route[keep]
+        last = route[-1]
+        if target[0] == last[0] and target[1] == last[1]:  # a robot that stays has a one-row path
+            return route.copy()
+        points = np.empty((len(route) + 1, 2))
+        points[:-1], points[-1] = route, target
+        return points
 
 
 def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:
@@ -361,8 +372,11 @@ def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_t
     )
     keep = roadmap.in_map(vertices) & (roadmap.part_containing(vertices) == _NO_PART)
     vertices, neighbours = vertices[keep], neighbours[keep]
-    # (V, V): tangent at row i toward column j; an edge needs both ends, i < j, row-major
-    tangent = _tangent_at(vertices[:, None, :], vertices[None, :, :], neighbours[:, None])
+    # (V, V): tangent at column i toward row j (``_tangent_planes``' layout); an edge needs
+    # both ends, i < j, row-major
+    dx = vertices[:, 0, None] - vertices[None, :, 0]
+    dy = vertices[:, 1, None] - vertices[None, :, 1]
+    tangent = _tangent_planes(dx, dy, neighbours - vertices[:, None, :])
     first, second = np.nonzero(np.triu(tangent & tangent.T, k=1))
     clear = roadmap._segments_miss(vertices[first], vertices[second]) if len(first) else np.ones(0, dtype=bool)
     first, second = first[clear], second[clear]
