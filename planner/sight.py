@@ -17,7 +17,7 @@ checker asks the same model again before execution. A move that fails is not mad
 progress whenever their links hold. Under line of sight they often do not: a chord
 between two robots on a bent trail cuts the corner the trail goes round, near the
 frontier it passes unknown cells, and a robot can be linked to the others through a gap
-that the roadmap's inflated obstacles close. Four rules keep such a pack from standing
+that the roadmap's inflated obstacles close. Five rules keep such a pack from standing
 still for good (each found by hypothesis as a draw of ``tests/planner/test_radio_liveness.py``):
 
 1. *The convoy shortens its step until every chain link holds* (``convoy_move``'s
@@ -39,6 +39,9 @@ still for good (each found by hypothesis as a draw of ``tests/planner/test_radio
    gap, until its one bridge fails, and leaves it on the far side (the merge and the
    retreat then alternate, the repeat rule refuses both, and the pack holds until every goal
    has failed: draws 538143 and 726442). Walking back the way it came (rule 2) is shorter.
+5. *No rewind fallback* (``planner/rewind.py``, issue #11's, on for the disc). Its gather and
+   the rewind steps it leaves to the trajectory stage keep links in range, not in sight:
+   with it on, draw 1682 of the random-world property was split by a true wall at 52 instants.
 
 With them every iteration either moves the pack by a checked move somewhere it has not
 moved from since the map last grew, or holds; a hold spends one of finitely many goal
@@ -71,10 +74,16 @@ if TYPE_CHECKING:
 
 def wall_aware_config(config: PlannerConfig, spec: PackSpec) -> PlannerConfig:
     """Rule 3: ``config`` with the no-repeated-move rule on under a wall-aware model (unless the
-    broader ``refuse_futile``, which includes it, is on); ``config`` itself for the disc."""
-    if spec.comm_model == DiscModel.name or config.refuse_futile or config.refuse_repeats:
+    broader ``refuse_futile``, which includes it, is on); ``config`` itself for the disc.
+
+    Also rule 5: issue #11's liveness fallback (``planner/rewind.py``) is off under a wall-aware
+    model: its gather and the rewind steps it leaves to the trajectory stage are checked on
+    distances only, so a link they keep in range can still cross a wall (a random line-of-sight
+    world split the pack at 52 instants with it on); the rules here are what liveness rests on."""
+    if spec.comm_model == DiscModel.name:
         return config
-    return replace(config, refuse_repeats=True)
+    repeats = config.refuse_repeats or not config.refuse_futile
+    return replace(config, refuse_repeats=repeats, rewind_after=0)
 
 
 def walk_back_when_held(memory: MoveMemory, round_: Round, plan: PackPlan) -> ConvoyMove | None:
