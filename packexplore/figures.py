@@ -133,7 +133,8 @@ def _points(axes: Axes, robots: np.ndarray, stats: list[Stat], shift: float, lab
     x = robots + shift
     drawn = axes.errorbar(x, mean, yerr=capped_spread(mean, std, cap), marker="o", ms=4, capsize=2.5, lw=1.2,
                           label=label)  # fmt: skip
-    cut = np.array([stat.censored > 0 for stat in stats])
+    # bool even when empty: a float array of no elements cannot index (a group with no value)
+    cut = np.array([stat.censored > 0 for stat in stats], dtype=bool)
     axes.plot(x[cut], mean[cut], "o", ms=4, mfc="white", color=drawn[0].get_color(), zorder=5)
     return drawn
 

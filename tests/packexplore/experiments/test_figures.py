@@ -118,3 +118,16 @@ def test_the_base_speed_figure_is_coverage_over_sim_time(tmp_path: Path, monkeyp
     times, moving = drawn["base 5 map units/s"]
     assert times[-1] == pytest.approx(30.0)  # the run's sim time, not its iterations
     assert moving[np.searchsorted(times, 15.0)] == pytest.approx(50.0, abs=1.0)  # 5 of 10 iterations by 15 s
+
+
+def test_a_planner_whose_runs_never_reach_90_percent_still_gets_its_metrics_panel(tmp_path: Path):
+    """The metrics figure once raised IndexError when every run of a planner lacked T_90
+    (fixed-base on paper-quick): its group had no points, and an empty mask indexed as float."""
+    results = tmp_path / "results.csv"
+    table = ResultsTable(results)
+    for robots in (3, 5):
+        table.append(_row("pack", robots, 35.0, 0, 100) | {"t90_s": 500.0, "overlap_ratio": 1.5})
+        table.append(_row("fixed-base", robots, 35.0, 0, None) | {"t90_s": None, "overlap_ratio": 1.0})
+    out = tmp_path / "figures"
+    assert main(["figures", str(results), "--out", str(out)]) == 0
+    assert (out / "metrics.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
