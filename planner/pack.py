@@ -50,7 +50,7 @@ robot with no candidate, holding) is ``planner/placement.py``; the frontier goal
 choice and review are ``planner/goal.py``.
 
 **Wall-aware models (issue 15).** Under line of sight or path loss every move is checked
-under ``core.comm.KnownSightModel`` on the belief, and four rules keep such a pack from
+under ``core.comm.KnownSightModel`` on the belief, and five rules keep such a pack from
 standing still for good; ``planner/sight.py`` argues safety and liveness.
 
 **External nodes** (``plan(..., external_nodes)``: a base station, ``core/nodes.py``)
