@@ -6,11 +6,20 @@ command is applied inside ``body.velocity_func``, i.e. during pymunk's velocity
 integration, so the contact solver that runs after it can still push a robot out
 of a wall. (Setting ``body.velocity`` before ``Space.step`` bypasses that and lets
 robots sink into walls and tunnel through thin ones.)
+
+The callback is a cffi callback set on the Chipmunk body directly
+(``cpBodySetVelocityUpdateFunc``): it writes the command with ``cpBodySetVelocity`` and
+skips what pymunk's own ``velocity_func`` route adds per robot and substep (looking the
+``Body`` up from its handle, a ``Vec2d`` for the gravity, the attribute and property
+setters), which was half the cost of a step. It sets the same velocity at the same
+moment, so every position is bit for bit the same. Where cffi cannot make a callback
+(some hardened platforms refuse writable-executable memory) the pymunk route is used.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pymunk
@@ -28,6 +37,11 @@ WALL_THICKNESS = 50.0
 
 ROBOT_MASS = 1.0
 SOLVER_ITERATIONS = 20
+
+
+def raw_velocity_callback(function: Callable[[object, object, float, float], None]) -> object:
+    """A C ``cpBodyVelocityFunc`` calling ``function(body pointer, gravity, damping, dt)``."""
+    return pymunk.ffi.callback("cpBodyVelocityFunc", function)
 
 
 class Physics:
@@ -58,6 +72,7 @@ class Physics:
         # The capped command of each robot as Python floats, refreshed once per step:
         # the callbacks (N per substep) then only read a tuple.
         self._commands: list[tuple[float, float]] = [(0.0, 0.0)] * len(starts)
+        self._callbacks: list[object] = []  # the cffi callbacks, kept alive as long as the bodies
         self.bodies = [self._add_robot(index, start) for index, start in enumerate(np.asarray(starts, float))]
         self.obstacle_contacts = 0
         self.space.on_collision(ROBOT_TYPE, OBSTACLE_TYPE, begin=self._count_contact)
@@ -86,12 +101,7 @@ class Physics:
     def _add_robot(self, index: int, start: np.ndarray) -> pymunk.Body:
         body = pymunk.Body(ROBOT_MASS, math.inf)
         body.position = float(start[0]), float(start[1])
-        commands = self._commands
-
-        def follow_command(body: pymunk.Body, gravity: object, damping: float, dt: float) -> None:
-            body.velocity = commands[index]
-
-        body.velocity_func = follow_command
+        self._follow_command(body, index)
         shape = pymunk.Circle(body, self.radius)
         shape.friction = 0.0
         shape.elasticity = 0.0
@@ -99,6 +109,23 @@ class Physics:
         shape.collision_type = ROBOT_TYPE
         self.space.add(body, shape)
         return body
+
+    def _follow_command(self, body: pymunk.Body, index: int) -> None:
+        """Make ``body``'s velocity integration set its velocity to ``_commands[index]``."""
+        commands, set_velocity = self._commands, pymunk.cp.cpBodySetVelocity
+        try:
+            def raw_follow(raw: object, gravity: object, damping: float, dt: float) -> None:
+                set_velocity(raw, commands[index])
+
+            callback = raw_velocity_callback(raw_follow)
+        except (MemoryError, RuntimeError, OSError):  # no writable-executable memory: pymunk's route
+            def follow_command(body: pymunk.Body, gravity: object, damping: float, dt: float) -> None:
+                body.velocity = commands[index]
+
+            body.velocity_func = follow_command
+            return
+        self._callbacks.append(callback)
+        pymunk.cp.cpBodySetVelocityUpdateFunc(body._body, callback)
 
     def add_robot(self, position: Points2D) -> pymunk.Body:
         """A new robot at ``(2,)`` ``position`` (a ``robot_join`` event); it is robot ``len(bodies)``."""

@@ -50,3 +50,34 @@ def test_robots_never_end_a_step_inside_an_obstacle(dense_world):
             heading = rng.uniform(0, 2 * np.pi, len(starts))
         positions = physics.step(10.0 * np.column_stack([np.cos(heading), np.sin(heading)]))
         assert (dense_world.clearance(positions) >= 2.0 - physics.penetration_bound - SLOP).all()
+
+
+def test_cffi_callback_moves_robots_exactly_as_pymunks_velocity_func(dense_world, monkeypatch):
+    # The fast path (a cffi callback on the Chipmunk body) and the fallback (pymunk's own
+    # velocity_func, used where cffi cannot make callbacks) must give the same bits.
+    import pymunk
+
+    import sim.physics
+
+    def run() -> tuple[np.ndarray, bool]:
+        rng = np.random.default_rng(5)
+        starts = np.array([[40.0 + 10 * (i % 4), 40.0 + 10 * (i // 4)] for i in range(8)])
+        physics = Physics(dense_world, starts, radius=2.0, max_speed=10.0, dt=0.05)
+        physics.add_robot(np.array([80.0, 80.0]))
+        track = []
+        for step in range(400):
+            if step % 40 == 0:
+                heading = rng.uniform(0, 2 * np.pi, len(physics.bodies))
+            track.append(physics.step(12.0 * np.column_stack([np.cos(heading), np.sin(heading)])))
+        pymunk_route = physics.bodies[0].velocity_func is not pymunk.Body.update_velocity
+        return np.array(track), pymunk_route
+
+    fast, pymunk_route = run()
+    assert not pymunk_route
+
+    def refuse(*args: object) -> None:
+        raise MemoryError("no executable memory")
+
+    monkeypatch.setattr(sim.physics, "raw_velocity_callback", refuse)
+    slow, pymunk_route = run()
+    assert pymunk_route and np.array_equal(slow, fast)
