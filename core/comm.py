@@ -222,6 +222,15 @@ class DiscModel(CostModel):
     def linked(self, first: Points2D, second: Points2D) -> Booleans:
         return self.costs(first, second) <= self.comm_range
 
+    def links(self, positions: Points2D, distances: Floats | None = None) -> Edges:
+        # Every physics step of a recorded run asks this. ``R_c - d >= 0`` iff ``d <= R_c``
+        # (an IEEE difference is zero only for equal operands and has the right sign).
+        if distances is None or len(distances) == 0:
+            return super().links(positions, distances)
+        rows, cols = pair_indices(len(positions))
+        linked = np.flatnonzero(distances <= self.comm_range)
+        return np.stack([rows.take(linked), cols.take(linked)], axis=1).astype(np.int64, copy=False)
+
 
 @dataclass(frozen=True)
 class LineOfSightModel(CostModel):

@@ -51,6 +51,13 @@ CORNER_WAIT_FRACTION = 0.25
 """The pack waits for the base to round a corner that is less than this fraction of a beat ahead."""
 
 
+def _lengths(vectors: np.ndarray) -> np.ndarray:
+    """``(N,)`` lengths of ``(N, 2)`` vectors: ``np.linalg.norm(vectors, axis=1)``'s float operations
+    (``sqrt(x*x + y*y)``) without its dispatch, which costs more than the arithmetic every physics step."""
+    x, y = vectors[:, 0], vectors[:, 1]
+    return np.sqrt(x * x + y * y)
+
+
 class Tracker:
     """Times, checks and tracks the moves of one episode.
 
@@ -78,6 +85,8 @@ class Tracker:
                                       episode.planner_config.simplify_tolerance)  # fmt: skip
         self.fired = False
         """A scripted event fired on the last physics step (the move under way assumed the old network)."""
+        self._vertex_index: tuple[tuple[bytes, int], np.ndarray] | None = None
+        """:meth:`vertex_links`' robot index of each vertex, for the working mask and robot count it was made for."""
 
     def physics_step(self, velocities: Points2D, previous: Points2D) -> Points2D:
         """One physics step at ``velocities`` from ``previous``; monitor, record, sense and fire
@@ -92,8 +101,7 @@ class Tracker:
         if not network.working.all():  # a failed robot stands still
             velocities = np.where(network.working[:, None], velocities, 0.0)
         positions = ep.physics.step(velocities, network.base_at((step + 1) * ep.physics.dt))
-        travelled = np.linalg.norm(positions - previous, axis=1)
-        ep.travelled += travelled
+        ep.travelled += _lengths(positions - previous)
         sim_time = ep.physics.steps * ep.physics.dt
         vertices = network.vertices(positions, sim_time)
         distances = pair_distances(vertices)
@@ -113,8 +121,10 @@ class Tracker:
     def vertex_links(self, vertices: Points2D, distances: np.ndarray | None = None) -> np.ndarray:
         """The linked pairs of the network's ``vertices``, as robot indices (the base is index N)."""
         ep = self.episode
-        index = np.append(ep.network.vertex_robots(), len(ep.physics.bodies))
-        return index[ep.comm_model.links(vertices, distances)]
+        working, bodies = ep.network.working, len(ep.physics.bodies)
+        if self._vertex_index is None or self._vertex_index[0] != (working.tobytes(), bodies):
+            self._vertex_index = ((working.tobytes(), bodies), np.append(np.flatnonzero(working), bodies))
+        return self._vertex_index[1][ep.comm_model.links(vertices, distances)]
 
     def halt(self, positions: Points2D, reason: str) -> None:
         """Stop every robot on the same physics step."""
@@ -155,7 +165,7 @@ class Tracker:
                 # so the pack stops here and the next iteration plans for the network as it is.
                 self.halt(positions, "a scripted event changed the network during the move")
                 return False
-            deviation = np.linalg.norm(positions - desired, axis=1) * ep.network.working
+            deviation = _lengths(positions - desired) * ep.network.working
             if deviation.max() > ep.scenario.run.deviation_limit:
                 robot = int(np.argmax(deviation))
                 self.halt(positions, f"r{robot} is {deviation[robot]:.2f} off its trajectory")

@@ -46,6 +46,17 @@ def test_the_disc_gives_the_old_links_and_the_old_distances_to_the_bit(positions
     assert np.array_equal(pair_distances(positions), pdist(positions))
     given_distances = pdist(positions)
     assert disc.pair_costs(positions, given_distances) is given_distances  # the monitor's fast path
+    # the disc's own links() (every recorded physics step) against the margin test it replaces
+    fast = disc.links(positions, given_distances)
+    assert fast.dtype == np.int64 and fast.shape[1:] == (2,)
+    assert np.array_equal(fast, CostModel.links(disc, positions, given_distances))
+
+
+def test_the_disc_links_a_pair_exactly_at_comm_range():
+    positions = np.array([[0.0, 0.0], [35.0, 0.0], [0.0, np.nextafter(35.0, 36.0)]])
+    distances, disc = pdist(positions), DiscModel(35.0)
+    assert disc.links(positions, distances).tolist() == [[0, 1]]  # 35.0 links, one ulp more does not
+    assert np.array_equal(disc.links(positions, distances), CostModel.links(disc, positions, distances))
 
 
 def test_the_disc_refuses_a_range_that_is_not_positive():
