@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from core.comm import CommModel
+from core.comm import CommModel, DiscModel
 from core.types import Points2D
 
 TAU_SAMPLES = 64
@@ -119,37 +119,44 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
     segments past its arc length: they change no cumulative length, and a sample at the
     full length lands on the end either way. The interpolation does ``np.interp``'s float
     operations (its segment is the last vertex at or before the arc, a sample on a vertex
-    takes the vertex, else ``slope * (arc - start) + value``).
+    takes the vertex, else ``slope * (arc - start) + value``). The work is done in x and y
+    planes with flat ``take`` gathers, and the vertex count reduces over the first axis:
+    numpy is slow on a short last axis.
     """
     count = len(paths)
     if count == 0:
         return np.empty((0, TAU_SAMPLES, 2))
     rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
-    sizes = np.array([len(r) for r in rows])
+    sizes = np.fromiter(map(len, rows), np.intp, count)
     longest = int(sizes.max())
-    padded = np.empty((count, longest, 2))
-    for k, row in enumerate(rows):
-        padded[k, : len(row)] = row
-        padded[k, len(row) :] = row[-1]
+    # every path's vertices, then its end repeated, in one gather (copies: the same bits)
+    first = np.cumsum(sizes) - sizes
+    padded = np.concatenate(rows)[first[:, None] + np.minimum(np.arange(longest), sizes[:, None] - 1)]
     if longest == 1:
         return np.repeat(padded, TAU_SAMPLES, axis=1)
+    xs, ys = np.ascontiguousarray(padded[..., 0]), np.ascontiguousarray(padded[..., 1])  # (M, L)
     cumulative = np.zeros((count, longest))
-    step = np.diff(padded, axis=1)
-    cumulative[:, 1:] = np.cumsum(np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1]), axis=1)
+    dx, dy = xs[:, 1:] - xs[:, :-1], ys[:, 1:] - ys[:, :-1]  # np.diff's subtraction
+    cumulative[:, 1:] = np.cumsum(np.sqrt(dx * dx + dy * dy), axis=1)
     total = cumulative[:, -1]
     arc = TAUS[None, :] * total[:, None]  # (M, S)
     # the segment of each sample: the last vertex whose cumulative length is <= the arc
-    vertex = np.count_nonzero(cumulative[:, None, :] <= arc[:, :, None], axis=2) - 1  # (M, S)
+    vertex = np.count_nonzero(cumulative.T[:, :, None] <= arc[None], axis=0) - 1  # (M, S)
     segment = np.minimum(vertex, longest - 2)  # a sample past the last vertex's start is on it
-    rows_of = np.arange(count)[:, None]
-    low, high = cumulative[rows_of, segment], cumulative[rows_of, segment + 1]
-    start, end = padded[rows_of, segment], padded[rows_of, segment + 1]  # (M, S, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        slope = (end - start) / (high - low)[..., None]
-        samples = slope * (arc - low)[..., None] + start
-    # a sample on a vertex (the end included) takes the vertex, as np.interp does
-    on_vertex = cumulative[rows_of, vertex] == arc
-    samples = np.where(on_vertex[..., None], padded[rows_of, vertex], samples)
+    base = np.arange(count)[:, None] * longest
+    # flat positions; % longest keeps fancy indexing's wrap of a -1 (only for a non-finite path)
+    at_segment, at_next, at_vertex = base + segment % longest, base + segment + 1, base + vertex % longest
+    flat_cumulative = cumulative.reshape(-1)
+    low, high = flat_cumulative.take(at_segment), flat_cumulative.take(at_next)
+    span, along = high - low, arc - low
+    on_vertex = flat_cumulative.take(at_vertex) == arc  # a sample on a vertex takes it, as np.interp does
+    planes = []
+    for plane in (xs.reshape(-1), ys.reshape(-1)):
+        start = plane.take(at_segment)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            value = (plane.take(at_next) - start) / span * along + start
+        planes.append(np.where(on_vertex, plane.take(at_vertex), value))
+    samples = np.stack(planes, axis=-1)
     still = total <= 0.0
     samples[still] = padded[still, :1]
     return samples
@@ -183,7 +190,10 @@ def admissible_motions(
         ok &= ~(link.max(axis=1) > bound + 1e-9)
         if model is not None:
             count, samples = link.shape
-            linked = model.linked(motions.reshape(-1, 2), np.tile(parent, (count, 1))).reshape(count, samples)
+            if type(model) is DiscModel:  # its linked() is norm(motion - parent) <= R_c: these very lengths
+                linked = link <= model.comm_range
+            else:
+                linked = model.linked(motions.reshape(-1, 2), np.tile(parent, (count, 1))).reshape(count, samples)
             ok &= ~(linked[:, 0] & ~linked.all(axis=1))
     if others:
         placed = np.stack(others)  # (J, S, 2)
