@@ -244,8 +244,6 @@ class BeliefMap:
             origins.take(active, axis=1), delta.take(active, axis=1), endpoints.take(active, axis=1),
             lengths.take(active), scan.hits.take(active),
         )  # fmt: skip
-        newly_known = len(fresh)
-        blocks.forget(fresh)
         hit = np.flatnonzero(scan.hits)
         if len(hit):
             # the float operations of endpoint + HIT_NUDGE * delta / length, per axis
@@ -254,11 +252,12 @@ class BeliefMap:
             on_map = (nudged[0] >= 0) & (nudged[0] < width) & (nudged[1] >= 0) & (nudged[1] < height)
             hit_cell = np.floor(nudged[:, on_map]).astype(np.intp)
             hit_cells = hit_cell[1] * width + hit_cell[0]
-            fresh = _distinct(hit_cells[flat_cells.take(hit_cells) == UNKNOWN])
-            newly_known += len(fresh)
-            blocks.forget(fresh)
+            fresh_hits = _distinct(hit_cells[flat_cells.take(hit_cells) == UNKNOWN])
             flat_cells[hit_cells] = OCCUPIED
-        return newly_known
+            if len(fresh_hits):  # none of them is in ``fresh``: those are FREE now
+                fresh = np.concatenate([fresh, fresh_hits])
+        blocks.forget(fresh)  # once for both: nothing reads the counts in between
+        return len(fresh)
 
     def cells_changed(self) -> None:
         """Say that ``cells`` was written directly: the next scan recounts the unknown cells."""
