@@ -39,12 +39,23 @@ def disc_offsets(radius: float) -> Points2D:
 def blocked_robot(ahead: np.ndarray, footprint: Points2D, belief: BeliefMap) -> int | None:
     """The first robot whose ``(K, N, 2)`` upcoming positions, each grown by the ``(F, 2)``
     ``footprint``, run into a known obstacle of ``belief``; None if none does."""
-    if len(ahead) == 0:
+    if len(ahead) == 0 or ahead.shape[1] == 0:
         return None
-    points = ahead[:, :, None, :] + footprint[None, None, :, :]  # (K, N, F, 2)
-    rows, cols = cells_of(points, belief.cells.shape)
-    hit = (belief.cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
-    return int(np.argmax(hit)) if hit.any() else None
+    cells = belief.cells
+    # Only a robot with an OCCUPIED cell in the box its grown points span can be blocked. The
+    # box's corners are grown points themselves (rounding is monotone: min(a) + min(f) is the
+    # least a + f), and cells_of is monotone, so the box holds every cell the full test reads.
+    low_rows, low_cols = cells_of(ahead.min(axis=0) + footprint.min(axis=0), cells.shape)
+    high_rows, high_cols = cells_of(ahead.max(axis=0) + footprint.max(axis=0), cells.shape)
+    boxes = zip(low_rows.tolist(), low_cols.tolist(), high_rows.tolist(), high_cols.tolist(), strict=True)
+    near = [robot for robot, (r0, c0, r1, c1) in enumerate(boxes)
+            if (cells[r0 : r1 + 1, c0 : c1 + 1] == OCCUPIED).any()]  # fmt: skip
+    if not near:
+        return None
+    points = ahead[:, near, None, :] + footprint[None, None, :, :]  # (K, n, F, 2)
+    rows, cols = cells_of(points, cells.shape)
+    hit = (cells[rows, cols] == OCCUPIED).any(axis=(0, 2))
+    return near[int(np.argmax(hit))] if hit.any() else None
 
 
 def move_transit_range(plan: PackPlan, positions: Points2D, ranges: Ranges) -> float:
