@@ -87,6 +87,14 @@ def pair_indices(count: int) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]
     return rows, cols
 
 
+@lru_cache(maxsize=64)
+def _pair_table(count: int) -> Edges:
+    """``(P, 2)`` int64 rows of :func:`pair_indices` side by side (read-only; a boolean index copies)."""
+    table = np.column_stack(pair_indices(count)).astype(np.int64)
+    table.flags.writeable = False
+    return table
+
+
 def pair_distances(positions: Points2D) -> Floats:
     """Condensed pairwise distances of ``(N, 2)`` positions, equal to ``pdist(positions)``.
 
@@ -227,9 +235,7 @@ class DiscModel(CostModel):
         # (an IEEE difference is zero only for equal operands and has the right sign).
         if distances is None or len(distances) == 0:
             return super().links(positions, distances)
-        rows, cols = pair_indices(len(positions))
-        linked = np.flatnonzero(distances <= self.comm_range)
-        return np.stack([rows.take(linked), cols.take(linked)], axis=1).astype(np.int64, copy=False)
+        return _pair_table(len(positions))[distances <= self.comm_range]
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ def cells_of(points: Points2D, shape: tuple[int, int]) -> tuple[npt.NDArray[np.i
     ([2, 0], [0, 9])
     """
     height, width = shape
-    cols = np.clip(np.floor(points[..., 0]).astype(np.intp), 0, width - 1)
-    rows = np.clip(np.floor(points[..., 1]).astype(np.intp), 0, height - 1)
+    # np.clip's answer for integers, without its Python wrapper (also for one point's scalars)
+    cols = np.minimum(np.maximum(np.floor(points[..., 0]).astype(np.intp), 0), width - 1)
+    rows = np.minimum(np.maximum(np.floor(points[..., 1]).astype(np.intp), 0), height - 1)
     return rows, cols

@@ -67,6 +67,12 @@ def _distinct(values: np.ndarray) -> np.ndarray:
     return ordered[keep]
 
 
+def _clip_in_place(index: np.ndarray, high: np.ndarray | int) -> None:
+    """``np.clip(index, 0, high, out=index)`` for integer ``index``, without np.clip's Python wrapper."""
+    np.maximum(index, 0, out=index)
+    np.minimum(index, high, out=index)
+
+
 BLOCK = 8
 """Side of the blocks in which :class:`_UnknownBlocks` counts unknown cells [cells]."""
 
@@ -133,8 +139,9 @@ class _UnknownBlocks:
         rows, cols = self.counts.shape
         last = np.array([[cols - 1], [rows - 1]], dtype=np.float64)
         # Block of a clipped cell = the clipped block of the point: floor(v / BLOCK) is exact.
-        first_block = np.clip(np.floor((low - 1.0) * (1.0 / BLOCK)), 0.0, last).astype(np.intp)
-        last_block = np.clip(np.floor((high + 1.0) * (1.0 / BLOCK)), 0.0, last).astype(np.intp)
+        # np.minimum(np.maximum(...)) is np.clip without its Python wrapper (a zero's sign aside, lost in astype)
+        first_block = np.minimum(np.maximum(np.floor((low - 1.0) * (1.0 / BLOCK)), 0.0), last).astype(np.intp)
+        last_block = np.minimum(np.maximum(np.floor((high + 1.0) * (1.0 / BLOCK)), 0.0), last).astype(np.intp)
         last_block += 1
         stride = cols + 1
         first_block[1] *= stride
@@ -305,7 +312,7 @@ class BeliefMap:
         at = np.minimum((anchor * RAY_SAMPLE_STEP)[:, None] / safe, 1.0)  # (A, R)
         spot = (at * delta[:, None] + origins[:, None]).astype(np.intp)  # (2, A, R)
         if clip:
-            np.clip(spot, 0, last[..., None], out=spot)
+            _clip_in_place(spot, last[..., None])
         spot >>= FINE.bit_length() - 1
         corner = np.minimum(spot[:, :-1], spot[:, 1:])  # (2, A - 1, R) each stretch's lesser fine block
         pairs = self._unknown_blocks().pairs
@@ -327,7 +334,7 @@ class BeliefMap:
             # truncation equals floor once clipped (they differ only on (-1, 0), which clips to 0)
             cell = point.astype(np.intp)
             if clip:
-                np.clip(cell, 0, last[..., None], out=cell)
+                _clip_in_place(cell, last[..., None])
             flat = cell[1] * width
             flat += cell[0]
             flat = flat[inside]
@@ -335,7 +342,7 @@ class BeliefMap:
         flat_cells[fresh] = FREE
         # a ray that did not hit also marks the cell of its end point
         end = np.floor(endpoints[:, ~hits]).astype(np.intp)
-        np.clip(end, 0, last, out=end)
+        _clip_in_place(end, last)
         end_cells = end[1] * width + end[0]
         fresh_ends = end_cells[flat_cells.take(end_cells) == UNKNOWN]
         flat_cells[fresh_ends] = FREE
@@ -358,7 +365,7 @@ class BeliefMap:
             coordinate += origins[axis][None, :]
             np.copyto(index, coordinate, casting="unsafe")  # truncation: floor once clipped
             if clip:
-                np.clip(index, 0, size - 1, out=index)
+                _clip_in_place(index, size - 1)
             cells.append(index)
         cols, rows = cells
         rows *= width
