@@ -231,6 +231,8 @@ class Network:
     # ---- events ----
     def due(self, sim_time: float, iteration: int | None) -> list[EventConfig]:
         """Pop the events due by ``sim_time`` (and, when given, at ``iteration``), in file order."""
+        if not self._pending:  # every physics step asks
+            return []
         due = [
             (event.at is not None and event.at <= sim_time + 1e-9)
             or (iteration is not None and event.at_iteration is not None and event.at_iteration <= iteration)

@@ -73,6 +73,7 @@ class Physics:
         # the callbacks (N per substep) then only read a tuple.
         self._commands: list[tuple[float, float]] = [(0.0, 0.0)] * len(starts)
         self._callbacks: list[object] = []  # the cffi callbacks, kept alive as long as the bodies
+        self._raw_bodies: list[object] = []  # each body's Chipmunk pointer, for :attr:`positions`
         self.bodies = [self._add_robot(index, start) for index, start in enumerate(np.asarray(starts, float))]
         self.obstacle_contacts = 0
         self.space.on_collision(ROBOT_TYPE, OBSTACLE_TYPE, begin=self._count_contact)
@@ -145,7 +146,16 @@ class Physics:
     @property
     def positions(self) -> Points2D:
         """``(N, 2)`` robot centres now [map units]."""
-        return np.array([body.position for body in self.bodies], dtype=float)  # Vec2d is a tuple
+        raw = self._raw_bodies
+        if len(raw) != len(self.bodies):
+            raw = self._raw_bodies = [body._body for body in self.bodies]
+        if not raw:
+            return np.array([], dtype=float)
+        # Chipmunk's own getter, as body.position calls it, without a Vec2d per robot
+        flat: list[float] = []
+        for vector in map(pymunk.cp.cpBodyGetPosition, raw):
+            flat += (vector.x, vector.y)
+        return np.array(flat, dtype=float).reshape(-1, 2)
 
     def step(self, velocities: Points2D, base_to: Points2D | None = None) -> Points2D:
         """Advance one ``dt`` with the ``(N, 2)`` commanded velocities; return the new positions.

@@ -70,6 +70,8 @@ def test_cffi_callback_moves_robots_exactly_as_pymunks_velocity_func(dense_world
                 heading = rng.uniform(0, 2 * np.pi, len(physics.bodies))
             track.append(physics.step(12.0 * np.column_stack([np.cos(heading), np.sin(heading)])))
         pymunk_route = physics.bodies[0].velocity_func is not pymunk.Body.update_velocity
+        # positions reads Chipmunk's getter directly: the same floats as pymunk's body.position
+        assert physics.positions.tobytes() == np.array([body.position for body in physics.bodies]).tobytes()
         return np.array(track), pymunk_route
 
     fast, pymunk_route = run()
