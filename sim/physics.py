@@ -11,7 +11,7 @@ The callback is a cffi callback set on the Chipmunk body directly
 (``cpBodySetVelocityUpdateFunc``): it writes the command with ``cpBodySetVelocity`` and
 skips what pymunk's own ``velocity_func`` route adds per robot and substep (looking the
 ``Body`` up from its handle, a ``Vec2d`` for the gravity, the attribute and property
-setters), which was half the cost of a step. It sets the same velocity at the same
+setters), which was 40 % of a step. It sets the same velocity at the same
 moment, so every position is bit for bit the same. Where cffi cannot make a callback
 (some hardened platforms refuse writable-executable memory) the pymunk route is used.
 """
@@ -72,7 +72,6 @@ class Physics:
         # The capped command of each robot as Python floats, refreshed once per step:
         # the callbacks (N per substep) then only read a tuple.
         self._commands: list[tuple[float, float]] = [(0.0, 0.0)] * len(starts)
-        self._callbacks: list[object] = []  # the cffi callbacks, kept alive as long as the bodies
         self._raw_bodies: list[object] = []  # each body's Chipmunk pointer, for :attr:`positions`
         self.bodies = [self._add_robot(index, start) for index, start in enumerate(np.asarray(starts, float))]
         self.obstacle_contacts = 0
@@ -125,7 +124,7 @@ class Physics:
 
             body.velocity_func = follow_command
             return
-        self._callbacks.append(callback)
+        body.packexplore_velocity_callback = callback  # lives as long as the body, which the Space holds
         pymunk.cp.cpBodySetVelocityUpdateFunc(body._body, callback)
 
     def add_robot(self, position: Points2D) -> pymunk.Body:
