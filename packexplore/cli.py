@@ -248,12 +248,20 @@ def main(argv: list[str] | None = None) -> int:
     hard_exit = False
     try:
         status = _dispatch(argv)
-    except KeyboardInterrupt:  # during start-up, before any output is open; a run reports its own
-        print(f"packexplore: interrupted by {interrupt.signal_name()}", file=sys.stderr)
-        status = interrupt.exit_status()
+    except BaseException as error:  # during start-up, before any output is open; a run reports its own
+        # The handler raises KeyboardInterrupt, but native code it lands in can turn it into
+        # another error: inside an extension's init (numpy's C API import under shapely) it
+        # becomes an ImportError. Once a signal has arrived, whatever ends start-up is the signal.
+        if not (isinstance(error, KeyboardInterrupt) or interrupt.requested()):
+            raise
+        status = _interrupted()
         # A KeyboardInterrupt inside an extension's import can leave the interpreter set
         # to kill itself with SIGINT at exit, which would turn 143 into -2.
         hard_exit = True
+    else:
+        if interrupt.requested() and status not in (0, interrupt.exit_status()):
+            # The interrupted error was caught and reported as bad input or a failed output.
+            status, hard_exit = _interrupted(), True
     finally:
         interrupt.restore(previous)
     record = sys.modules.get("sim.record")
@@ -263,6 +271,11 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.flush()
         os._exit(status)
     return status
+
+
+def _interrupted() -> int:
+    print(f"packexplore: interrupted by {interrupt.signal_name()}", file=sys.stderr)
+    return interrupt.exit_status()
 
 
 def _dispatch(argv: list[str] | None) -> int:
