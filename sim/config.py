@@ -32,6 +32,10 @@ MAX_ITERATIONS = 10**7
 MIN_PHYSICS_DT = 1e-3
 """Smallest physics step [s]: a trajectory of T seconds takes T / physics_dt steps."""
 
+MIN_SPEED = 0.1
+"""Smallest ``[pack] max_speed`` [map units/s]: a move of length L takes L / (max_speed * physics_dt)
+physics steps, so at 1e-6 a single 35-unit hop would take 7e8 of them (a run that never ends)."""
+
 MAP_FILE_SUFFIXES = (".yaml", ".yml", ".pgm", ".png", ".json")
 """Map files ``[map] path`` can name: ROS map_server YAML, a bare PGM/PNG image, HouseExpo JSON."""
 
@@ -129,7 +133,8 @@ class PackConfig:
     def __post_init__(self) -> None:
         require(1 <= self.count <= MAX_ROBOTS, "count", self.count, f"an integer from 1 to {MAX_ROBOTS}")
         require(0 < self.radius <= MAX_LENGTH, "radius", self.radius, f"a number in (0, {MAX_LENGTH:g}]")
-        require(0 < self.max_speed <= MAX_LENGTH, "max_speed", self.max_speed, f"a number in (0, {MAX_LENGTH:g}]")
+        require(MIN_SPEED <= self.max_speed <= MAX_LENGTH, "max_speed", self.max_speed,
+                f"a number in [{MIN_SPEED:g}, {MAX_LENGTH:g}]")  # fmt: skip
         require(self.spacing <= MAX_LENGTH, "spacing", self.spacing, f"a number <= {MAX_LENGTH:g}")
         require(self.spacing > 2 * self.radius, "spacing", self.spacing, f"a number > 2*radius = {2 * self.radius}")
         if self.starts is not None:
@@ -210,6 +215,14 @@ class CommConfig:
         require(0 <= self.thickness_loss_db <= 200, "thickness_loss_db", self.thickness_loss_db, "dB in [0, 200]")
         require(-60 <= self.threshold_db <= 0, "threshold_db", self.threshold_db,
                 "dB in [-60, 0] (relative to P_ref; the planner plans within R_c)")  # fmt: skip
+        # The path-loss models' free-space range R_c 10^(-threshold / (10 n)) must stay a length:
+        # a small n with a threshold below 0 would overflow it.
+        if self.threshold_db < 0:
+            headroom = math.log10(MAX_LENGTH / self.range)  # decades between R_c and the longest length
+            least = -self.threshold_db / (10 * headroom) if headroom > 0 else math.inf
+            require(self.exponent >= least, "exponent", self.exponent,
+                    f"with threshold_db = {self.threshold_db:g} and range = {self.range:g}, a number >= {least:.3g} "
+                    f"(so that the free-space range R_c*10^(-threshold_db/(10*exponent)) is <= {MAX_LENGTH:g})")
 
     @property
     def radio(self) -> RadioParams:

@@ -28,6 +28,7 @@ import shapely
 from core.types import Points2D
 from planner.config import PackSpec, physical_margins
 from sim.base import check_route
+from sim.config import MAX_LENGTH
 from sim.joins import check_join_reach
 from sim.scenario import Scenario, ScenarioError
 
@@ -41,6 +42,10 @@ def check_scenario(scenario: Scenario, source: str) -> None:
     planners = known_planners()
     if run.planner not in planners:
         raise ScenarioError(f"{source}: [run] planner = {run.planner!r}: expected one of {', '.join(planners)}")
+    step_radius = scenario.planner.step_radius
+    if step_radius is not None and step_radius > MAX_LENGTH:  # the planner bounds it below; lengths above here
+        raise ScenarioError(f"{source}: [planner] step_radius = {step_radius:g}: expected a number in "
+                            f"(0, {MAX_LENGTH:g}], or omit it for R_c")  # fmt: skip
     step = pack.max_speed * run.physics_dt
     if step >= pack.radius:
         raise ScenarioError(
