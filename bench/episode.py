@@ -16,6 +16,7 @@ the machine's load, so the CPU seconds of this process are printed beside them.
 
 from __future__ import annotations
 
+import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -50,11 +51,14 @@ def _run(name: str | None, robots: int | None = None, coverage: float | None = N
 
 
 def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench episode")
+    parser.add_argument("--quick", action="store_true", help="only the default scenario")
+    quick = parser.parse_args(argv).quick
     summary, wall, cpu = _run(None, record=True)
     print(f"default scenario, recorded, to {summary.coverage_final:.3f} coverage ({summary.termination}): "
           f"{wall:.1f} s wall ({cpu:.1f} s CPU), {summary.iterations} iterations, "
           f"{summary.connectivity_violations} violations (target <= 8 s)")  # fmt: skip
-    if "--quick" in argv:
+    if quick:
         return 0
     summary, wall, cpu = _run("paper-dense", robots=14, coverage=0.9)
     print(f"14 robots on paper-dense to 90 %: {wall:.1f} s wall ({cpu:.1f} s CPU), {summary.iterations} iterations, "

@@ -78,6 +78,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--lidar", choices=("fast", "pymunk"), default="fast")
     args = parser.parse_args(argv)
     data = json.loads(args.world.read_text())
+    missing = [key for key in ("width", "height", "obstacles") if not isinstance(data, dict) or key not in data]
+    if missing:
+        raise ValueError(f"{args.world}: not a world.json of the workload (no {', '.join(missing)})")
     results = []
     for run in range(args.runs):
         wall, cpu, lidar_s, belief_s, lidar_cpu, belief_cpu, hits = one_run(data, args.steps, 0, args.lidar == "pymunk")

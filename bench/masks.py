@@ -11,6 +11,7 @@ change a run.
 
 from __future__ import annotations
 
+import argparse
 import statistics
 
 from bench.episode import _run
@@ -18,7 +19,11 @@ from sim.metrics import ExplorationMetrics
 
 
 def main(argv: list[str]) -> int:
-    pairs = int(argv[argv.index("--pairs") + 1]) if "--pairs" in argv else 4
+    parser = argparse.ArgumentParser(prog="python -m bench masks")
+    parser.add_argument("--pairs", type=int, default=4, help="alternating runs with the masks off and on")
+    pairs = parser.parse_args(argv).pairs
+    if pairs < 1:
+        raise ValueError(f"--pairs {pairs}: expected an integer >= 1")
     real = ExplorationMetrics.apply_scan
     samples: dict[str, list[tuple[float, float]]] = {"off": [], "on": []}
     iterations = set()

@@ -51,6 +51,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--maps", nargs="+", default=["office-line-of-sight", "maze", "paper-dense"])
     parser.add_argument("--jobs", type=int, default=2, help="runs at once (processes)")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        raise ValueError(f"--jobs {args.jobs}: expected an integer >= 1")
     wall_aware = [name for name in sorted(COMM_MODELS) if name != DiscModel.name]
     jobs = [(name, model, model) for name in args.maps for model in sorted(COMM_MODELS)]
     jobs += [(name, DiscModel.name, monitor) for name in args.maps for monitor in wall_aware]

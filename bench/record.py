@@ -50,6 +50,8 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench record")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        raise ValueError(f"--repeats {args.repeats}: expected an integer >= 1")
     rng = np.random.default_rng(0)
     positions = [np.full((ROBOTS, 2), 40.0)]
     for _ in range(STEPS - 1):

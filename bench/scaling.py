@@ -72,8 +72,8 @@ def main(argv: list[str]) -> int:
         return 0
     print(f"first {args.iterations} iterations of paper-dense scaled to S x S, no recording")
     print(f"{'S':>5} {'N':>3} {'build [s]':>10} {'iteration wall [ms]':>20} {'CPU [ms]':>9} {'peak RSS [MiB]':>15}")
-    for size in (int(s) for s in args.sizes.split(",")):
-        for count in (int(n) for n in args.counts.split(",")):
+    for size in _positive_ints("--sizes", args.sizes):
+        for count in _positive_ints("--counts", args.counts):
             child = subprocess.run(
                 [sys.executable, "-m", "bench", "scaling", "--one", str(size), str(count),
                  "--iterations", str(args.iterations)],
@@ -83,3 +83,13 @@ def main(argv: list[str]) -> int:
             print(f"{size:>5} {count:>3} {cell['build_s']:>10.2f} {cell['wall_ms']:>20.1f} {cell['cpu_ms']:>9.1f} "
                   f"{cell['peak_mib']:>15.0f}", flush=True)  # fmt: skip
     return 0
+
+
+def _positive_ints(flag: str, text: str) -> list[int]:
+    try:
+        values = [int(item) for item in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or min(values) < 1:
+        raise ValueError(f"{flag} {text!r}: expected integers >= 1, comma-separated")
+    return values

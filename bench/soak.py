@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -153,13 +154,21 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--table", type=Path, help="only print the table of a --rows file")
     args = parser.parse_args(argv)
     if args.table is not None:
-        print(table([json.loads(line) for line in args.table.read_text(encoding="utf-8").splitlines() if line]))
+        rows = []
+        for number, line in enumerate(args.table.read_text(encoding="utf-8").splitlines(), start=1):
+            try:
+                rows.append(json.loads(line)) if line else None
+            except ValueError:
+                raise ValueError(f"--table {args.table}: line {number}: not a JSON row of --rows") from None
+        print(table(rows))
         return 0
     if args.rows is not None and args.rows.exists():
-        print(f"--rows {args.rows}: already exists; give a new file", flush=True)
+        print(f"python -m bench soak: error: --rows {args.rows}: already exists; give a new file", file=sys.stderr)
         return 2
     if args.count < 1 or args.jobs < 1 or args.wall_limit <= 0 or args.max_iterations < 1:
-        print("--count, --jobs, --max-iterations must be >= 1 and --wall-limit > 0", flush=True)
+        print(f"python -m bench soak: error: --count {args.count}, --jobs {args.jobs}, --max-iterations "
+              f"{args.max_iterations}, --wall-limit {args.wall_limit:g}: expected integers >= 1 and a limit > 0",
+              file=sys.stderr)  # fmt: skip
         return 2
     rng = np.random.default_rng(args.seed)
     tasks = []

@@ -32,6 +32,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--repeats", type=int, default=20, help="timed solves per row")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        raise ValueError(f"--repeats {args.repeats}: expected an integer >= 1")
     rng = np.random.default_rng(args.seed)
 
     print(f"{'N':>3} {'seg':>3} {'method':<20} {'median ms':>10} {'T [s]':>9}  answered by")

@@ -39,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import sys
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -287,7 +288,12 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     status = 0
     for index, path in enumerate(args.recordings):
-        recording = read(path)
+        try:
+            recording = read(path)
+        except (RuntimeError, ValueError) as error:  # rerun's reader: missing, damaged, not a recording
+            message = " ".join(str(error).split())
+            print(f"python -m bench verify: error: recording {str(path)!r}: not readable ({message})", file=sys.stderr)
+            return 2
         comm = recording.config.get("comm", {})
         monitored = comm.get("monitor_model") or comm.get("model", "disc")
         centres, depth = obstacle_contacts(recording)

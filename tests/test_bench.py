@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -25,3 +27,19 @@ def test_bench_replan_replays_the_recorded_calls() -> None:
     done = _bench("replan", "--counts", "2", "--iterations", "3", "--repeats", "2")
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines()[-1].split()[0] == "2" and done.stdout.splitlines()[-1].split()[-1] == "3"
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (("soak", "--count", "0"), "python -m bench soak: error: --count 0"),
+    (("soak", "--count", "x"), "python -m bench soak: argument --count: invalid int value: 'x'"),
+    (("verify", "missing.rrd"), "python -m bench verify: error: recording 'missing.rrd': not readable"),
+    (("split", "nowhere"), "python -m bench split: error: scenario 'nowhere': no such file"),
+    (("swath", "--robots", "0"), "python -m bench swath: error: command line: [pack] count=0"),
+    (("scaling", "--sizes", "x"), "python -m bench scaling: error: ValueError: --sizes 'x': expected integers >= 1"),
+    (("episode", "--robots", "3"), "python -m bench episode: unrecognized arguments: --robots 3"),
+])  # fmt: skip
+def test_a_bad_benchmark_argument_is_one_line(args: tuple[str, ...], needle: str) -> None:
+    done = _bench(*args)
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert needle in done.stderr, done.stderr
