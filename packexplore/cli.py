@@ -20,6 +20,7 @@ import argparse
 import logging
 import math
 import os
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -245,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     # rerun's writer logs its own lines when a write fails; packexplore reports every
     # failure itself in one line, so they are off unless RUST_LOG asks for them.
     os.environ.setdefault("RUST_LOG", "off")
-    hard_exit = False
+    hard_exit, status = False, 1  # 1 if an exception escapes (a bug: its traceback follows)
     try:
         status = _dispatch(argv)
     except BaseException as error:  # during start-up, before any output is open; a run reports its own
@@ -264,6 +265,8 @@ def main(argv: list[str] | None = None) -> int:
             status, hard_exit = _interrupted(), True
     finally:
         interrupt.restore(previous)
+        if argv is None:  # the process's own command line: it ends when this returns
+            _leave_on_signal(status)
     record = sys.modules.get("sim.record")
     if hard_exit or (record is not None and getattr(record, "writer_failed", bool)()):
         # ...and after a failed recording write rerun's exit hook would wait forever.
@@ -271,6 +274,23 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.flush()
         os._exit(status)
     return status
+
+
+def _leave_on_signal(status: int) -> None:
+    """From now until the process exits, a signal ends it at once with ``status``.
+
+    The command's work is done and every output closed; without this a signal during the
+    interpreter's teardown (rerun's exit hooks, module cleanup) would kill the process by
+    the signal's default action, an exit status of -2 or -15 and no line at all.
+    """
+
+    def leave(signum: int, frame: object) -> None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+
+    for number in interrupt.SIGNALS:
+        signal.signal(number, leave)
 
 
 def _interrupted() -> int:

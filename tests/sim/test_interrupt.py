@@ -67,3 +67,21 @@ def test_whatever_error_a_start_up_signal_turns_into_is_the_interrupt(tmp_path: 
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert result.returncode == 143, result.stderr
     assert result.stderr.strip() == "packexplore: interrupted by SIGTERM"
+
+
+def test_a_signal_after_the_command_is_done_keeps_its_exit_status(tmp_path: Path):
+    # The interpreter's teardown (here an exit hook) comes after main() has put the handlers
+    # back; a signal then must not kill the finished process by the default action (-15).
+    import subprocess
+
+    (tmp_path / "s.toml").write_text('name = "s"\n[map]\nwidth = 80\nheight = 80\n', encoding="utf-8")
+    code = ("import atexit, os, signal, sys, time\n"
+            "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGTERM), time.sleep(5)))\n"
+            "from packexplore.cli import main\n"
+            "sys.argv = ['packexplore', 'check', sys.argv[1]]\n"
+            "raise SystemExit(main())\n")  # fmt: skip
+    env = {"PYTHONPATH": str(Path(__file__).resolve().parents[2]), "OMP_NUM_THREADS": "1"}
+    result = subprocess.run([sys.executable, "-c", code, str(tmp_path / "s.toml")], capture_output=True, text=True,
+                            timeout=120, env=env)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
