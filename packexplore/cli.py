@@ -294,6 +294,7 @@ def _leave_on_signal(status: int) -> None:
 
 
 def _interrupted() -> int:
+    interrupt.hold()  # a pending look at an import, or a second signal, must not cut this line short
     print(f"packexplore: interrupted by {interrupt.signal_name()}", file=sys.stderr)
     return interrupt.exit_status()
 

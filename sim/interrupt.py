@@ -102,6 +102,13 @@ def restore(previous: dict[int, Callable[..., Any] | int | None]) -> None:
         signal.signal(number, handler if handler is not None else signal.SIG_DFL)
 
 
+def hold() -> None:
+    """From now on a signal is only recorded (the command is already ending on one)."""
+    global _deferred
+    _deferred = True
+    _cancel_retry()
+
+
 def requested() -> bool:
     """Whether SIGINT or SIGTERM arrived since :func:`install`."""
     return _received != 0

@@ -11,6 +11,12 @@ import pytest
 
 from sim import interrupt
 
+
+def _forget() -> None:
+    """Clear the signal these tests received: in-process episodes of later tests poll it."""
+    interrupt.restore(interrupt.install())
+
+
 BODY = """import os, signal, time
 os.kill(os.getpid(), signal.{name})
 time.sleep(0.05)  # the handler runs here, inside the import
@@ -36,6 +42,7 @@ def test_a_signal_inside_an_import_is_raised_once_the_import_is_done(tmp_path: P
         assert interrupt.requested() and interrupt.exit_status() == 128 + number
     finally:
         interrupt.restore(previous)
+        _forget()
         sys.modules.pop(name, None)
     assert signal.getsignal(signal.SIGALRM) == alarm  # the retry's handler is gone again
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
@@ -49,6 +56,7 @@ def test_a_signal_outside_an_import_is_raised_at_once():
             pytest.fail("not raised at once")
     finally:
         interrupt.restore(previous)
+        _forget()
 
 
 FAILING = """import os, signal
