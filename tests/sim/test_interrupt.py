@@ -11,6 +11,12 @@ import pytest
 
 from sim import interrupt
 
+
+def _forget() -> None:
+    """Clear the signal these tests received: in-process episodes of later tests poll it."""
+    interrupt.restore(interrupt.install())
+
+
 BODY = """import os, signal, time
 os.kill(os.getpid(), signal.{name})
 time.sleep(0.05)  # the handler runs here, inside the import
@@ -36,6 +42,7 @@ def test_a_signal_inside_an_import_is_raised_once_the_import_is_done(tmp_path: P
         assert interrupt.requested() and interrupt.exit_status() == 128 + number
     finally:
         interrupt.restore(previous)
+        _forget()
         sys.modules.pop(name, None)
     assert signal.getsignal(signal.SIGALRM) == alarm  # the retry's handler is gone again
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
@@ -49,6 +56,7 @@ def test_a_signal_outside_an_import_is_raised_at_once():
             pytest.fail("not raised at once")
     finally:
         interrupt.restore(previous)
+        _forget()
 
 
 FAILING = """import os, signal
@@ -67,3 +75,21 @@ def test_whatever_error_a_start_up_signal_turns_into_is_the_interrupt(tmp_path: 
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert result.returncode == 143, result.stderr
     assert result.stderr.strip() == "packexplore: interrupted by SIGTERM"
+
+
+def test_a_signal_after_the_command_is_done_keeps_its_exit_status(tmp_path: Path):
+    # The interpreter's teardown (here an exit hook) comes after main() has put the handlers
+    # back; a signal then must not kill the finished process by the default action (-15).
+    import subprocess
+
+    (tmp_path / "s.toml").write_text('name = "s"\n[map]\nwidth = 80\nheight = 80\n', encoding="utf-8")
+    code = ("import atexit, os, signal, sys, time\n"
+            "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGTERM), time.sleep(5)))\n"
+            "from packexplore.cli import main\n"
+            "sys.argv = ['packexplore', 'check', sys.argv[1]]\n"
+            "raise SystemExit(main())\n")  # fmt: skip
+    env = {"PYTHONPATH": str(Path(__file__).resolve().parents[2]), "OMP_NUM_THREADS": "1"}
+    result = subprocess.run([sys.executable, "-c", code, str(tmp_path / "s.toml")], capture_output=True, text=True,
+                            timeout=120, env=env)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
