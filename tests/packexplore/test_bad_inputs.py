@@ -427,7 +427,7 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     done = changed("scenario_hash", next(iter(task.values()))["scenario_hash"])
     return {
         "good.rrd": good,
-        "cut.rrd": good[: len(good) // 3 + 7],
+        "cut.rrd": _unreadable_cut(good, root / "cut.rrd"),
         "mangled.rrd": bytes(mangled),
         "good.csv": (root / "good.csv").read_bytes(),
         "{HEADER}": header.encode(),
@@ -441,6 +441,20 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
         "{ROW_NO_ITERATIONS}": changed("iterations", "").encode(),
         "{ROW_NO_RC}": changed("rc", "").encode(),
     }
+
+
+def _unreadable_cut(good: bytes, scratch: Path) -> bytes:
+    """``good`` cut inside a frame: a cut that lands on a frame boundary is a shorter
+    recording, readable by design, and the compressed frames' sizes vary from run to run."""
+    from sim.recording_io import read_recording
+
+    for end in range(len(good) // 3 + 7, len(good) // 2):
+        scratch.write_bytes(good[:end])
+        try:
+            read_recording(scratch)
+        except (OSError, ValueError, IndexError, KeyError, TypeError, AttributeError):
+            return good[:end]
+    raise AssertionError("every cut of the recording reads")
 
 
 def _content(value: str | bytes, materials: dict[str, bytes]) -> bytes:
