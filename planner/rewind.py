@@ -17,6 +17,12 @@ footprint on the known map. It has two phases.
    retreat that undid it, a move the trajectory stage held at its start) and are dropped. So
    the rewind never gives up early, never walks a cycle, and ends at the first sound
    configuration on the way back. A step cut short stays on the stack and is walked on.
+   A step that cannot be walked back in one piece (the reversed paths cross an obstacle seen
+   since, the synchronous schedule is refused and the trajectory stage did not carry out its
+   own timing either) is walked back *robot by robot* (``planner/walkback.py``): each robot
+   alone, or the whole pack at once, along its shortest known path to where the move started,
+   as far as every link and the spacing allow; when no such step leads there, toward where one of
+   the ``SKIP`` moves before it started (the moves above are dropped).
 2. **Convoy.** The head walks its shortest known route to the nearest reachable frontier
    goal and every other robot the same arc length along its trail (``convoy.convoy_move``),
    the chain's order kept from one iteration to the next, until the goal stops being
@@ -29,12 +35,17 @@ trail at every instant (``convoy.py``), and a rewind step is checked sample by s
 synchronous schedule before it is handed over; a step that schedule refuses (the forward move
 was timed by the trajectory stage, not synchronously) is handed over for the stage to time, since
 the forward timing run backwards is a connected one, and the stage carries out only timings it
-has checked. Every path is a piece of a roadmap path or of a path already driven.
+has checked. A step robot by robot is checked on its synchronous samples too, on the pack's
+minimum spanning tree where it stands (``walkback.py``). Every path is a piece of a roadmap path
+or of a path already driven (a reversed path is used only while it misses the known obstacles).
 
 **Liveness (argued on the known map, with the moves carried out as planned).** Take the
-potential (known cells, tried goals, -remaining) lexicographically, *remaining* being the
-stack of moves to walk back in the rewind and the head's route length in the convoy. While
-the map does not change: a rewind step pops one move (the stack is finite); a convoy step
+potential (known cells, tried goals, -remaining) lexicographically, *remaining* being, in the
+rewind, the stack of moves to walk back and then the robots' path distances to where the step
+heads, summed, and the head's route length in the convoy. While the map does not change: a
+rewind step in one piece pops one move (the stack is finite); a step robot by robot drops moves
+or walks the robots ``MIN_STEP`` closer to where the top move started (``walkback.py``); a
+timed step the stage did not carry out is not tried again for that move; a convoy step
 from a sound configuration leaves it sound (each robot stays at its arc gap behind the one
 ahead on the same trail, so the kept order still chains) and shortens the head's route by at
 least ``MIN_STEP``, so it never returns to the rewind; a goal reached or refused is tried, and
@@ -46,9 +57,8 @@ The map is finite, so the run ends at its target or with "no reachable frontier"
 
 **What it does not cover, said plainly.** Moves the trajectory stage does not carry out: after
 ``IDLE`` fallback moves in a row that left the pack where it stood, it hands back to the loop.
-A rewind step the check refuses (in the full
-loop the robots stand up to the tracking error off their recorded paths, and the reversed
-synchronous timing is not the forward timing), or a stack walked back to its bottom without
+A rewind step that no robot can walk even a quarter of alone, toward any of the ``SKIP + 1``
+latest starts (the record is then cleared), or a stack walked back to its bottom without
 a sound configuration (a bottom that was sound on the map of then may be tethered on the map
 of now): the fallback then gathers (``convoy.gather_move``) if it can and otherwise hands
 back to the planner's loop. The fallback is off while the pack has external nodes (a base):
@@ -82,6 +92,7 @@ from planner.interface import PackPlan
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
+from planner.walkback import bottleneck_tree, misses_obstacles, shortest_ways, split_back
 
 GOALS_PER_CALL = 4
 """How many frontier goals one call tries (nearest first) before it hands back [goals]."""
@@ -96,6 +107,9 @@ AT = 0.5
 IDLE = 3
 """After this many fallback moves in a row that the pack did not carry out (the trajectory stage
 held it), the fallback hands back to the planner's loop [calls]."""
+
+SKIP = 4
+"""How many recorded moves below the latest one a walk back robot by robot may head for [moves]."""
 
 TRIED_RADIUS = 2.0
 """A frontier goal this close to a tried one counts as tried [map units]."""
@@ -144,6 +158,12 @@ class Rewind:
         self._idle = 0  # fallback plans in a row after which the pack stood where it stood
         self.timed = False
         """Whether the last rewind step is one the synchronous check refused (``_timed_back``)."""
+        self.left = -np.inf
+        """Before the last rewind step, if it went robot by robot (``_split_back``): the robots' path
+        distances to where they head, summed (else -inf: the step ends where its move started)."""
+        self._timed_targets: Points2D | None = None  # where the last timed rewind step was to end
+        self._timed_move: _Move | None = None  # the move it walked back
+        self._untimed: _Move | None = None  # a move whose timed walk back the stage did not carry out
 
     @property
     def enabled(self) -> bool:
@@ -153,6 +173,9 @@ class Rewind:
         """The fallback's plan for this call, or None when the planner's loop plans."""
         if not self.enabled or round_.node_count:
             return None
+        if self._timed_targets is not None and np.abs(self._timed_targets - round_.positions).max() > AT:
+            self._untimed = self._timed_move  # the stage found no timing: walk it back robot by robot
+        self._timed_targets = self._timed_move = None
         self._erase_loops(round_.positions)
         known = int(np.count_nonzero(round_.belief.known))
         self._known = [*self._known[-self.after :], known]
@@ -244,9 +267,15 @@ class Rewind:
                 round_.positions, last.start, last.paths, placement.transit_range, placement.comm_model,
                 placement.min_separation, last.edges,
             )  # fmt: skip
-            self.timed = move is None  # left to the trajectory stage to time (``_timed_back``)
-            if move is None:
-                move = self._timed_back(round_, last)
+            if move is not None and not misses_obstacles(round_.roadmap, move.paths):
+                move = None  # the way back crosses an obstacle seen since: the stage would halt on it
+            self.timed, self.left = False, -np.inf
+            if move is None and self._untimed is not last and misses_obstacles(round_.roadmap, last.paths):
+                move = self._timed_back(round_, last)  # left to the trajectory stage to time
+                self.timed = move is not None
+                self._timed_targets, self._timed_move = (None, None) if move is None else (move.targets, last)
+            if move is None:  # robot by robot, each step checked (``walkback.py``)
+                move = self._split_back(round_)
             if move is None:
                 self._moves.clear()
                 self.reason = "a rewind step refused"
@@ -272,6 +301,25 @@ class Rewind:
         if move is None or not separated(move.targets, round_.positions, placement.min_separation):
             return None
         return move
+
+    def _split_back(self, round_: Round) -> ConvoyMove | None:
+        """Walk back toward where the latest recorded move started, robot by robot, each step
+        checked (``walkback.split_back``), each robot along its shortest known path there (the
+        recorded path may cross an obstacle seen since, and the stage halts a robot about to run
+        into one). When no step leads there, the start of one of the ``SKIP`` moves before it is
+        tried (each is a configuration the pack stood in, joined to the bottom of the stack by
+        the moves below it), and the moves above the one taken are dropped."""
+        placement = self.placement
+        edges = bottleneck_tree(round_.positions)  # links that hold now (a recorded tree need not)
+        for index in range(len(self._moves) - 1, max(len(self._moves) - 1 - SKIP, -1), -1):
+            start = self._moves[index].start
+            walks, left = shortest_ways(round_.distances, round_.positions, start)
+            move = split_back(round_.positions, walks, edges, placement.transit_range, placement.min_separation)
+            if move is not None:
+                del self._moves[index + 1 :]
+                self.left = left
+                return move
+        return None
 
     def _package(self, round_: Round, leader: int, move: ConvoyMove, route: Points2D | None) -> PackPlan:
         debug = {"frontier_goal": np.array(self._goal)} if self._goal is not None else {}

@@ -9,6 +9,9 @@ head's route to the goal, and a goal it gives up is tried (``module docstring``)
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+from unittest.mock import patch
+
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -33,9 +36,16 @@ def _links_hold(plan, transit_range: float) -> bool:
     return True
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3))
-def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after):
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3), st.booleans())
+def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after, split):
+    """With ``split`` every rewind step goes robot by robot (``walkback.py``): the one-piece walk back
+    is refused as the full loop's trajectory stage refuses it."""
+    with patch("planner.rewind.retreat_move", return_value=None) if split else nullcontext():
+        _fallback_run(seed, count, boxes, after)
+
+
+def _fallback_run(seed: int, count: int, boxes: int, after: int) -> None:
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, SIZE, SIZE, boxes, size=36)
     clearance = _clearance(occupied)
@@ -66,13 +76,18 @@ def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxe
             else:
                 assert _links_hold(plan, planner.transit_range), f"a {planner.motion} move stretched a link"
             route = plan.leader_path
-            measure = len(rewind._moves) if planner.motion == "rewind" else path_length(route)
+            # a rewind step walked back in one piece ends where its move started, which is then popped;
+            # one walked robot by robot shortens the robots' path distances to where they head
+            measure = (len(rewind._moves), rewind.left) if planner.motion == "rewind" else path_length(route)
             state = (known, len(rewind._tried), planner.motion, measure)
             # on the same map, with the same goals tried and in the same phase, after a move the
             # teleport carried out in full (its guard may stop a robot short of a true obstacle)
             if last is not None and last[:3] == state[:3] and carried:
                 if planner.motion == "rewind":
-                    assert measure < last[3], "a rewind step that walked back no recorded move"
+                    depth, left = measure
+                    assert depth <= last[3][0], "a rewind step that walked back no recorded move"
+                    if depth == last[3][0]:
+                        assert left <= last[3][1] - MIN_STEP + 1e-6, "a rewind step that did not get closer"
                 else:
                     assert measure <= last[3] - MIN_STEP + 1e-6, "the convoy's head did not get closer"
             last = state

@@ -1,0 +1,141 @@
+"""Walking a recorded move back robot by robot, when the whole pack cannot walk it back at once.
+
+``convoy.retreat_move`` walks every robot back along its recorded path on one synchronous
+schedule (each robot covers the same fraction of its path). When the forward move was timed by
+the trajectory stage, or cut short by a halt, that schedule can stretch a link or bring two
+robots too close, and the stage often finds no other timing either (office soak draws 0:3 and
+1:15 of the README: the rewind step was planned again and again and hardly moved). ``split_back``
+breaks such a step up: robots walk back one after another, each alone while the others stand,
+along its shortest known path to where the move started (the recorded path may cross an
+obstacle seen since), as far as every link of the move's tree and the spacing allow (first the whole pack at once on
+the synchronous schedule of these shortest paths, when that holds).
+
+**Safety.** The tree kept is the pack's minimum spanning tree where it stands (``bottleneck_tree``:
+if any tree of holding links spans the pack, this one's links hold; the tree of a recorded move
+need not hold after the pack left it, and one of its links may be long broken while the pack
+stays joined by others). The step is checked on its synchronous samples as ``retreat_move``
+checks its own, but stricter at the end (every tree link within ``max(transit_range, its length now)``:
+a part-way stop is no configuration the pack stood in; no two robots closer than
+``min_separation`` or than they stand now); robots standing still make the
+synchronous schedule the only timing that matters for their links, so the trajectory stage's
+synchronous fallback is feasible and the step is carried out.
+
+**Progress.** Each step walks at least one robot ``MIN_STEP`` along a shortest path to its start
+(or returns None), so on an unchanged map the sum of the robots' path distances to their starts
+falls by ``MIN_STEP`` per step and the pack reaches the move's start, where the rewind pops it,
+in finitely many steps, or the step is refused (None): no robot can walk even a quarter of
+its way back alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse.csgraph import minimum_spanning_tree
+
+from core.types import Points2D
+from planner.convoy import MIN_STEP, ConvoyMove
+from planner.motion import synchronous_samples_of
+from planner.paths import Roadmap, SourceDistances, path_length, point_along
+
+FRACTIONS = (1.0, 0.5, 0.25)
+"""Fractions of a robot's reversed path tried, longest first."""
+
+
+def bottleneck_tree(positions: Points2D) -> np.ndarray:
+    """``(E, 2)`` the Euclidean minimum spanning tree of ``positions``: its longest link is the
+    shortest that any spanning tree can have, so if any tree of links that hold spans the pack now,
+    every link of this one holds too (a recorded move's tree need not hold where the pack stands)."""
+    positions = np.asarray(positions, dtype=np.float64)
+    gaps = np.maximum(np.linalg.norm(positions[:, None] - positions[None], axis=2), 1e-9)
+    np.fill_diagonal(gaps, 0.0)
+    tree = minimum_spanning_tree(gaps).tocoo()
+    return np.column_stack([tree.row, tree.col]).astype(np.int64).reshape(-1, 2)
+
+
+def split_back(
+    positions: Points2D,
+    back_paths: list[Points2D],
+    edges: np.ndarray,
+    transit_range: float,
+    min_separation: float,
+) -> ConvoyMove | None:
+    """The whole pack along its ways back at once (1, 1/2, 1/4 of each), else the robots that can
+    walk back alone, one after another (robot order), each as far as it can.
+
+    Args:
+        positions: ``(N, 2)`` where the robots stand now [map units].
+        back_paths: each robot's way back from where it stands (a robot already back, or with no
+            way, has a path of no length) [map units].
+        edges: ``(E, 2)`` the tree to keep: one whose links hold now (``bottleneck_tree``).
+        transit_range: the longest a link may get while moving [map units].
+        min_separation: the least distance between two robots [map units].
+
+    Returns:
+        A move in which the chosen robots walk and the rest stand, or None if no robot can walk
+        ``MIN_STEP`` back alone.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    lengths = [path_length(back) for back in back_paths]
+    for fraction in FRACTIONS:  # first the whole pack at once, if the schedule allows
+        if max(lengths) * fraction < MIN_STEP:
+            break
+        paths = [point_along(back, length * fraction)[1] for back, length in zip(back_paths, lengths, strict=True)]
+        if _holds(paths, edges, transit_range, min_separation):
+            return _move(paths, edges)
+    paths = [positions[i][None].copy() for i in range(len(positions))]
+    moved = False
+    for robot, back in enumerate(back_paths):
+        length = path_length(back)
+        for fraction in FRACTIONS:
+            if length * fraction < MIN_STEP:
+                break
+            trial = [*paths[:robot], point_along(back, length * fraction)[1], *paths[robot + 1 :]]
+            if _holds(trial, edges, transit_range, min_separation):
+                paths, moved = trial, True
+                break
+    return _move(paths, edges) if moved else None
+
+
+def _move(paths: list[Points2D], edges: np.ndarray) -> ConvoyMove:
+    targets = np.array([path[-1] for path in paths])
+    return ConvoyMove(targets, paths, np.asarray(edges, dtype=np.int64).reshape(-1, 2), 0.0)
+
+
+def _holds(paths: list[Points2D], edges: np.ndarray, transit_range: float, min_separation: float) -> bool:
+    """Every link of ``edges`` within ``max(transit_range, its length now)`` and no pair
+    closer than ``min(min_separation, its distance now)`` at every synchronous sample."""
+    samples = synchronous_samples_of(paths)  # (N, S, 2)
+    gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
+    np.einsum("iis->is", gaps)[:] = np.inf
+    if np.any(gaps.min(axis=2) < np.minimum(min_separation, gaps[..., 0]) - 1e-9):
+        return False
+    for up, down in edges:
+        link = gaps[up, down]
+        if link.max() > max(transit_range, link[0]) + 1e-9:
+            return False
+    return True
+
+
+def shortest_ways(distances: SourceDistances, positions: Points2D, start: Points2D) -> tuple[list[Points2D], float]:
+    """Each robot's shortest known path from where it stands to its place in ``start`` (a robot
+    with none stays), and those paths' lengths summed (the potential a split step lowers)."""
+    distance, via = distances.to_all(start)  # (N, N): robot i to robot j's place
+    ways = [
+        distances.path(i, start[i], int(via[i, i])) if np.isfinite(distance[i, i]) else positions[i][None]
+        for i in range(len(start))
+    ]
+    lengths = np.diag(distance)
+    return ways, float(lengths[np.isfinite(lengths)].sum())
+
+
+def misses_obstacles(roadmap: Roadmap, paths: list[Points2D]) -> bool:
+    """Whether every path misses the known obstacles, inflated as the roadmap inflates them (a robot
+    that stands inside that inflation, next to a wall, may leave it on its first segment)."""
+    for path in paths:
+        path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        if len(path) < 2:
+            continue
+        first = 0 if bool(roadmap.is_clear(path[:1])[0]) else 1
+        if not roadmap.segments_clear(path[first:-1], path[first + 1 :]).all():
+            return False
+    return True

@@ -1,0 +1,68 @@
+"""``planner/walkback.py``: walking a move back robot by robot keeps every link and the spacing,
+and walks someone at least ``MIN_STEP`` along their way back (random packs, random ways back)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.convoy import MIN_STEP
+from planner.motion import synchronous_samples
+from planner.paths import path_length
+from planner.walkback import split_back
+
+TRANSIT = 30.0
+SEPARATION = 3.0
+
+
+def _pack(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """A chain of robots, each within the transit range of the one before, and its tree."""
+    positions = [rng.uniform(0, 100, 2)]
+    while len(positions) < count:
+        step = rng.normal(size=2)
+        candidate = positions[-1] + step / np.linalg.norm(step) * rng.uniform(SEPARATION, TRANSIT)
+        if min(np.linalg.norm(candidate - p) for p in positions) >= SEPARATION:
+            positions.append(candidate)
+    edges = np.array([(k - 1, k) for k in range(1, count)], dtype=np.int64).reshape(-1, 2)
+    return np.array(positions), edges
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.integers(2, 6))
+def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
+    rng = np.random.default_rng(seed)
+    positions, edges = _pack(rng, count)
+    ways = []
+    for here in positions:
+        if rng.random() < 0.2:
+            ways.append(here[None].copy())  # already back
+            continue
+        corners = here + np.cumsum(rng.normal(0, 15, (int(rng.integers(1, 4)), 2)), axis=0)
+        ways.append(np.vstack([here[None], corners]))
+    move = split_back(positions, ways, edges, TRANSIT, SEPARATION)
+    if move is None:
+        # nobody can walk even a quarter of the way alone: check the quarter step of each robot
+        for robot, way in enumerate(ways):
+            if path_length(way) * 0.25 < MIN_STEP:
+                continue
+            alone = [way if i == robot else positions[i][None] for i in range(count)]
+            assert split_back(positions, alone, edges, TRANSIT, SEPARATION) is None
+        return
+    samples = np.stack([synchronous_samples(path) for path in move.paths])  # (N, S, 2)
+    now = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+    for up, down in edges:
+        link = np.linalg.norm(samples[up] - samples[down], axis=1)
+        assert link.max() <= max(TRANSIT, now[up, down]) + 1e-6, "a split step stretched a link"
+    for i in range(count):
+        for j in range(i + 1, count):
+            gap = np.linalg.norm(samples[i] - samples[j], axis=1).min()
+            assert gap >= min(SEPARATION, now[i, j]) - 1e-6, "a split step brought two robots too close"
+    walked = [path_length(path) for path in move.paths]
+    assert max(walked) >= MIN_STEP - 1e-9, "a split step walked nobody"
+    for robot, path in enumerate(move.paths):
+        way = ways[robot]
+        assert np.allclose(path[0], positions[robot])
+        # each robot walks a piece of its own way back, from its start
+        assert walked[robot] <= path_length(way) + 1e-9
+        assert np.allclose(path[:-1], way[: len(path) - 1])
