@@ -19,6 +19,7 @@ from core.types import Grid
 from planner.belief import FREE
 
 FOLLOW_MODES = ("convoy", "dfs")
+OUTLINES = ("union", "traced")
 TRAVEL_PRICES = ("path", "move", "rate")
 HOP_GAINS = ("robot", "pack")
 START_ROBOTS = ("max-gain", "max-degree")
@@ -64,6 +65,12 @@ class PlannerConfig:
         simplify_tolerance: how far the obstacle outlines may be simplified before
             they are inflated; the outline is first grown by the same amount, so the
             simplified obstacle still covers every known occupied cell [map units].
+        outline: how the known obstacle cells become polygons before simplification:
+            ``"union"`` (GEOS unions the cells' run boxes; the published tables' roadmap) or
+            ``"traced"`` (``planner/tracing.py``: the same point set traced from the mask, a
+            function of the mask alone and about twice as fast to build; the outline's
+            vertices start elsewhere, so simplification, and with it every path, differs;
+            opt-in, issue #14).
         follow: how Algorithm 3 moves the pack toward its frontier goal: ``"convoy"``
             (``planner/convoy.py``: every robot on the leader's trail, one speed) or
             ``"dfs"`` (the paper's: the leader hops, the DFS chains the rest behind it).
@@ -122,6 +129,7 @@ class PlannerConfig:
     blacklist_after: int = 3
     min_frontier_cells: int = 3
     simplify_tolerance: float = 1.0
+    outline: str = "union"
     follow: str = "convoy"
     start_robot: str = "max-gain"
     resume_gain: float = 0.05
@@ -184,6 +192,7 @@ class PlannerConfig:
         _require(self.hop_gain in HOP_GAINS, "hop_gain", self.hop_gain, f"one of {', '.join(HOP_GAINS)}")
         _require(isinstance(self.keep_formation, bool), "keep_formation", self.keep_formation, "true or false")
         _require(isinstance(self.rate_switch, bool), "rate_switch", self.rate_switch, "true or false")
+        _require(self.outline in OUTLINES, "outline", self.outline, f"one of {', '.join(OUTLINES)}")
         _require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
         _require(
             self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"

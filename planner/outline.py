@@ -10,20 +10,28 @@ import numpy.typing as npt
 import shapely
 
 from core.types import Points2D
+from planner.tracing import cell_union
 
 VERTEX_PUSH = 0.02
 """How far graph vertices sit outside the inflated outline [map units]."""
 
 
-def inflated_obstacles(occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float) -> shapely.Geometry:
-    """The occupied cells grown by ``inflation`` (mitre joins), as one geometry."""
+def inflated_obstacles(
+    occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float, traced: bool = False
+) -> shapely.Geometry:
+    """The occupied cells grown by ``inflation`` (mitre joins), as one geometry.
+
+    ``traced``: the cells' union traced from the mask (``planner.tracing``) instead of
+    GEOS's union of run boxes: the same point set, but its rings start elsewhere, so the
+    simplified outline differs (``[planner] outline``).
+    """
     if not occupied.any():
         return shapely.Polygon()
     # One cell of grid dilation joins scattered hits; it counts toward the inflation.
     grow = 1.0 if inflation >= 1.0 else 0.0
     if grow:
         occupied = _grown_by_one(occupied)
-    cells = shapely.union_all(_run_boxes(occupied))
+    cells = cell_union(occupied) if traced else shapely.union_all(_run_boxes(occupied))
     if tolerance > 0:
         cells = shapely.simplify(cells, tolerance)
     distance = inflation - grow + tolerance

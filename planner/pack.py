@@ -142,7 +142,9 @@ class PackPlanner:
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
         self._gain_memory = GainMemory()  # V of sensor windows, reused while they do not change
-        self._roadmaps = RoadmapCache(self.placement.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
+        self._roadmaps = RoadmapCache(
+            self.placement.ranges.inflation, spec.robot_radius, config.simplify_tolerance, config.outline == "traced"
+        )
 
     @property
     def link_range(self) -> float:

@@ -262,7 +262,9 @@ def _tangent_planes(dx: np.ndarray, dy: np.ndarray, to_neighbour: np.ndarray) ->
     return previous * following >= -1e-9
 
 
-def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0) -> Roadmap:
+def build_roadmap(
+    belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0, traced: bool = False
+) -> Roadmap:
     """Inflate the belief's known obstacles and build their visibility graph.
 
     Args:
@@ -271,10 +273,11 @@ def build_roadmap(belief: BeliefMap, inflation: float, border: float, simplify_t
             occupied cell [map units].
         border: how far robot centres keep from the map's edge [map units].
         simplify_tolerance: outline simplification before inflation [map units].
+        traced: trace the cells' outline instead of unioning them (``[planner] outline``).
     """
     height, width = belief.cells.shape
     occupied = belief.cells == OCCUPIED
-    obstacles = inflated_obstacles(occupied, inflation, simplify_tolerance)
+    obstacles = inflated_obstacles(occupied, inflation, simplify_tolerance, traced)
     parts = np.asarray(shapely.get_parts(obstacles))
     parts = shapely.orient_polygons(parts, exterior_cw=False) if len(parts) else parts
     shapely.prepare(obstacles)
@@ -351,12 +354,14 @@ class RoadmapCache:
         inflation: robot radius + clearance [map units].
         border: how far from the map's edge robots keep [map units].
         simplify_tolerance: see :func:`build_roadmap` [map units].
+        traced: see :func:`build_roadmap`.
     """
 
-    def __init__(self, inflation: float, border: float, simplify_tolerance: float) -> None:
+    def __init__(self, inflation: float, border: float, simplify_tolerance: float, traced: bool = False) -> None:
         self.inflation = inflation
         self.border = border
         self.simplify_tolerance = simplify_tolerance
+        self.traced = traced
         self._key: bytes | None = None
         self._roadmap: Roadmap | None = None
 
@@ -364,6 +369,6 @@ class RoadmapCache:
         """The roadmap for ``belief``."""
         key = bytes(str(belief.cells.shape), "ascii") + np.packbits(belief.cells == OCCUPIED).tobytes()
         if self._roadmap is None or key != self._key:
-            self._roadmap = build_roadmap(belief, self.inflation, self.border, self.simplify_tolerance)
+            self._roadmap = build_roadmap(belief, self.inflation, self.border, self.simplify_tolerance, self.traced)
             self._key = key
         return self._roadmap
