@@ -126,6 +126,7 @@ SCENARIO_KEYS = {
     "planner-gain": ("[planner]\ngain_threshold = 2", "[planner] gain_threshold=2"),
     "planner-stall": ("[planner]\nstall_iterations = 0", "[planner] stall_iterations=0"),
     "planner-rewind": ("[planner]\nrewind_after = -1", "[planner] rewind_after=-1"),
+    "planner-outline": ("[planner]\noutline = 'geos'", "[planner] outline='geos': one of union, traced"),
     "planner-step-nan": ("[planner]\nstep_radius = nan", "[planner] step_radius = nan"),
     "planner-step-huge": ("[planner]\nstep_radius = 1e300", "[planner] step_radius = 1e+300: expected a number in (0"),
     "trajopt-method": ("[trajopt]\nmethod = 'magic'", "[trajopt] TrajOptConfig.method: 'magic'"),

@@ -79,3 +79,15 @@ def test_components_in_row_major_order() -> None:
     mask[4, 0] = mask[0, 5] = mask[0, 1] = True
     parts = shapely.get_parts(cell_union(mask))
     assert [tuple(np.asarray(part.exterior.coords)[0]) for part in parts] == [(1.0, 0.0), (5.0, 0.0), (0.0, 4.0)]
+
+
+@settings(max_examples=60, deadline=None)
+@given(masks)
+def test_the_traced_outline_option_inflates_the_same_cells(mask):
+    """``[planner] outline = "traced"``: unsimplified, both outlines inflate the same point set."""
+    from planner.outline import inflated_obstacles
+
+    union = inflated_obstacles(mask, 2.5, 0.0)
+    traced = inflated_obstacles(mask, 2.5, 0.0, traced=True)
+    assert abs(union.area - traced.area) <= 1e-9 * max(1.0, union.area)
+    assert shapely.symmetric_difference(union, traced).area <= 1e-9 * max(1.0, union.area)
