@@ -112,8 +112,11 @@ def motion_admissible(
     return True
 
 
-def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
-    """``(M, TAU_SAMPLES, 2)``: :func:`synchronous_samples` of each path, bit for bit, in one pass.
+def synchronous_samples_of(
+    paths: list[Points2D], taus: npt.NDArray[np.float64] = TAUS
+) -> npt.NDArray[np.float64]:
+    """``(M, TAU_SAMPLES, 2)``: :func:`synchronous_samples` of each path, bit for bit, in one pass
+    (``(M, T, 2)`` at other normalised times ``taus``, shape ``(T,)``, when given).
 
     Each path is padded to the longest by repeating its end, which adds zero-length
     segments past its arc length: they change no cumulative length, and a sample at the
@@ -123,7 +126,7 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
     """
     count = len(paths)
     if count == 0:
-        return np.empty((0, TAU_SAMPLES, 2))
+        return np.empty((0, len(taus), 2))
     rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
     sizes = np.array([len(r) for r in rows])
     longest = int(sizes.max())
@@ -132,12 +135,12 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
         padded[k, : len(row)] = row
         padded[k, len(row) :] = row[-1]
     if longest == 1:
-        return np.repeat(padded, TAU_SAMPLES, axis=1)
+        return np.repeat(padded, len(taus), axis=1)
     cumulative = np.zeros((count, longest))
     step = np.diff(padded, axis=1)
     cumulative[:, 1:] = np.cumsum(np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1]), axis=1)
     total = cumulative[:, -1]
-    arc = TAUS[None, :] * total[:, None]  # (M, S)
+    arc = taus[None, :] * total[:, None]  # (M, S)
     # the segment of each sample: the last vertex whose cumulative length is <= the arc
     vertex = np.count_nonzero(cumulative[:, None, :] <= arc[:, :, None], axis=2) - 1  # (M, S)
     segment = np.minimum(vertex, longest - 2)  # a sample past the last vertex's start is on it
@@ -153,6 +156,44 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
     still = total <= 0.0
     samples[still] = padded[still, :1]
     return samples
+
+
+def _fractions(path: Points2D) -> npt.NDArray[np.float64]:
+    """The normalised time at which the synchronous schedule reaches each vertex of ``path``."""
+    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    return cumulative / cumulative[-1] if cumulative[-1] > 0.0 else np.zeros(len(path))
+
+
+def corner_links_within(paths: list[Points2D], parent_path: Points2D, transit_range: float) -> npt.NDArray[np.bool_]:
+    """``(M,)`` True where the parent link stays within ``transit_range`` (or its length at the
+    start, if longer) at every corner of either path: the instants the samples can miss.
+
+    Exact with the samples' ends: under the synchronous schedule each robot's position is
+    piecewise affine in the normalised time tau, with breaks at the instants it reaches a
+    vertex of its path. Between two consecutive breaks of *either* path both positions are
+    affine in tau, so their difference is, and its norm is convex there: the longest link on
+    that interval is at one of its ends. The ends are tau = 0, 1 (samples) and the corners
+    checked here, so sampled instants plus corners bound the link at every instant.
+    """
+    parent = np.asarray(parent_path, dtype=np.float64).reshape(-1, 2)
+    rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
+    if not rows:
+        return np.ones(0, dtype=bool)
+    bound = np.maximum(transit_range, np.linalg.norm(np.stack([r[0] for r in rows]) - parent[0], axis=1)) + 1e-9
+    parent_fractions = _fractions(parent)
+    # the candidates where the parent turns
+    longest = synchronous_samples_of(rows, parent_fractions)  # (M, P, 2)
+    worst = np.linalg.norm(longest - parent[None], axis=2).max(axis=1)
+    # the parent where each candidate turns (all candidates' vertices in one pass)
+    vertices = np.concatenate(rows)
+    fractions = np.concatenate([_fractions(row) for row in rows])
+    if parent_fractions[-1] > 0.0:
+        there = np.column_stack([np.interp(fractions, parent_fractions, parent[:, a]) for a in (0, 1)])
+    else:
+        there = np.repeat(parent[:1], len(vertices), axis=0)
+    starts = np.cumsum([0] + [len(row) for row in rows[:-1]])
+    worst = np.maximum(worst, np.maximum.reduceat(np.linalg.norm(vertices - there, axis=1), starts))
+    return worst <= bound
 
 
 def admissible_motions(

@@ -50,7 +50,7 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, synchronous_samples_of
+from planner.motion import admissible_motions, corner_links_within, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
@@ -339,7 +339,7 @@ class Placement:
         """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
         placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
-        return admissible_motions(
+        ok = admissible_motions(
             synchronous_samples_of(paths),
             round_.motions[parent] if parent is not None else None,
             placed,
@@ -347,6 +347,10 @@ class Placement:
             self.min_separation,
             self.comm_model,
         )
+        if parent is not None and ok.any():  # the instants the samples miss: the paths' corners
+            kept = np.flatnonzero(ok)
+            ok[kept] = corner_links_within([paths[i] for i in kept], round_.paths[parent], self.transit_range)
+        return ok
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
