@@ -110,6 +110,10 @@ class PlannerConfig:
             iterations while a frontier goal is reachable, the pack walks its moves back until a
             convoy can form and convoys to the nearest frontier; 0 turns it off (``pack-paper``)
             [iterations].
+        tether_guard: the DFS's fallback of staying put (a robot with no admissible candidate)
+            is refused when no known path of at most two transit ranges joins the robot to its
+            parent's new position: a link through a wall, which no chain, gather or retreat holds
+            (issue #11's tether; ``planner/placement.py``).
     """
 
     angles: int = 12
@@ -133,10 +137,12 @@ class PlannerConfig:
     keep_formation: bool = False
     rate_switch: bool = False
     rewind_after: int = 15
+    tether_guard: bool = False
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
         _require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
+        _require(isinstance(self.tether_guard, bool), "tether_guard", self.tether_guard, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

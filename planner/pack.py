@@ -108,11 +108,8 @@ from planner.repeats import MoveMemory
 from planner.rewind import Rewind
 from planner.round import Round, separated, still
 from planner.sight import walk_back_when_held, wall_aware_config
+from planner.tether import TETHER
 from planner.unstick import unstick
-
-TETHER = 2.0
-"""A pack counts as tethered when no path shorter than this many transit ranges joins its
-groups: a wall between two linked robots, not a corner the path goes round."""
 
 REPLANS = 4
 """How many times one call plans again after a futile plan (``_futile``), before it holds."""

@@ -54,6 +54,7 @@ from planner.motion import admissible_motions, corner_links_within, synchronous_
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
+from planner.tether import path_short
 
 Debug = npt.NDArray[np.float64]
 """A plan's optional debug arrays (``frontier_goal``, ``leader_path``), passed through to :class:`PackPlan`."""
@@ -296,6 +297,7 @@ class Placement:
             np.linalg.norm(here - centre) <= self.link_range
             and self._spaced(round_, here[None])[0]
             and self._trackable(round_, robot, here[None])
+            and (not self.config.tether_guard or path_short(round_, robot, centre, self.transit_range))
         ):
             round_.assign(robot, here, here[None].copy())
             return

@@ -123,6 +123,7 @@ SCENARIO_KEYS = {
     "planner-gain": ("[planner]\ngain_threshold = 2", "[planner] gain_threshold=2"),
     "planner-stall": ("[planner]\nstall_iterations = 0", "[planner] stall_iterations=0"),
     "planner-rewind": ("[planner]\nrewind_after = -1", "[planner] rewind_after=-1"),
+    "planner-tether": ("[planner]\ntether_guard = 1", "[planner] tether_guard = 1: expected true or false"),
     "planner-step-nan": ("[planner]\nstep_radius = nan", "[planner] step_radius = nan"),
     "trajopt-method": ("[trajopt]\nmethod = 'magic'", "[trajopt] TrajOptConfig.method: 'magic'"),
     "trajopt-intervals": ("[trajopt]\nintervals_per_segment = 0", "[trajopt] TrajOptConfig.intervals_per_segment"),

@@ -25,6 +25,8 @@ SPREAD = replace(CONFIG, union_gain=True, travel_price="move", hop_gain="pack", 
 """Issue #11's coverage-speed scoring (``config.py``) all on: it only chooses among admissible candidates,
 so every promise of a plan must hold with it too."""
 RATE = replace(SPREAD, travel_price="rate", rate_switch=True)
+GUARD = replace(CONFIG, tether_guard=True)
+"""Issue #11's DFS tether guard: it only refuses a fallback, so every promise must hold with it too."""
 INFLATION = SPEC.robot_radius + CONFIG.clearance
 SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 
@@ -76,7 +78,7 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
     return positions
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE], ids=["default", "spread", "rate"])
+@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, GUARD], ids=["default", "spread", "rate", "guard"])
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
 def test_random_configurations_keep_every_promise(config, seed, count, known_share, tight) -> None:
@@ -91,7 +93,7 @@ def test_random_configurations_keep_every_promise(config, seed, count, known_sha
     check_plan(plan, positions, belief)
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE], ids=["default", "spread", "rate"])
+@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, GUARD], ids=["default", "spread", "rate", "guard"])
 def test_explores_a_small_world_with_teleports(config) -> None:
     rng = np.random.default_rng(3)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
@@ -247,7 +249,7 @@ def test_registry() -> None:
     ("field", "value"),
     [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0),
      ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes"),
-     ("rate_switch", 0)],
+     ("rate_switch", 0), ("tether_guard", 1)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
