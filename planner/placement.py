@@ -18,7 +18,8 @@ from every robot already placed. With straight paths that is the paper's convexi
 with detours it is what keeps a detour from pulling a link apart.
 
 A robot with no admissible candidate
-first stays put if its parent's new position is within range, then tries circles of
+first stays put if its parent's new position is within range (with ``tether_guard``: and
+a known path of at most two transit ranges joins them, ``planner/tether.py``), then tries circles of
 2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
 the whole pack holds still this iteration, which keeps every link as it is.
 

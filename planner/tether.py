@@ -6,6 +6,14 @@ side. No chain, gather or retreat holds such a pair (each needs a path within th
 range), so the pack wedges. ``TETHER`` says when a pair counts as tethered; the pack uses it
 to walk back out of a tether (``planner/pack.py``) and, with ``[planner] tether_guard``, the
 DFS refuses to stay put into one (``path_short``, ``planner/placement.py``).
+
+The guard keeps every guarantee: it only removes one option of a robot that has no admissible
+candidate. Such a robot then tries the rest (inner rings, its parent's path, other parents),
+then the start robot's shorter hops, then the draw-in or a hold, outcomes the DFS already had;
+safety never relied on staying put, and the liveness rules (the stall counter, goal failures,
+``planner/rewind.py``) count a hold like any other flat iteration. What it does not do: it
+cannot see a wall that is still unknown, so a link planned in plain sight can still turn out
+to run through a wall once the robots arrive; only the retreat and the rewind undo that.
 """
 
 from __future__ import annotations
