@@ -139,9 +139,11 @@ def test_the_known_stalls_end(seed, count, boxes):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap (issue 15): the chain places both robots where a wall seen only "
-                   "after the move puts them inside its inflation; no goal is then reachable from where they stand, "
-                   "and the pack ends 'no reachable frontier' with 333 footprint-reachable cells unknown")
+@pytest.mark.xfail(strict=True, reason="known gap (issue 15): the roadmap's mitred corners (planner/outline.py, "
+                   "mitre_limit 2) close the diagonal gap between two wall ends that the test's round footprint "
+                   "counts as open; the pack (outside every inflated obstacle) has no path out of its room and ends "
+                   "'no reachable frontier' with 333 footprint-reachable cells unknown. A bevel tangent to the "
+                   "round buffer (mitre_limit 1) reaches the target")
 def test_a_known_early_end():
     result = _episode(258, 2, 4)
     assert result is not None
