@@ -113,11 +113,8 @@ def motion_admissible(
     return True
 
 
-def synchronous_samples_of(
-    paths: list[Points2D], taus: npt.NDArray[np.float64] = TAUS
-) -> npt.NDArray[np.float64]:
-    """``(M, TAU_SAMPLES, 2)``: :func:`synchronous_samples` of each path, bit for bit, in one pass
-    (``(M, T, 2)`` at other normalised times ``taus``, shape ``(T,)``, when given).
+def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
+    """``(M, TAU_SAMPLES, 2)``: :func:`synchronous_samples` of each path, bit for bit, in one pass.
 
     Each path is padded to the longest by repeating its end, which adds zero-length
     segments past its arc length: they change no cumulative length, and a sample at the
@@ -127,7 +124,7 @@ def synchronous_samples_of(
     """
     count = len(paths)
     if count == 0:
-        return np.empty((0, len(taus), 2))
+        return np.empty((0, TAU_SAMPLES, 2))
     rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
     sizes = np.array([len(r) for r in rows])
     longest = int(sizes.max())
@@ -136,12 +133,12 @@ def synchronous_samples_of(
         padded[k, : len(row)] = row
         padded[k, len(row) :] = row[-1]
     if longest == 1:
-        return np.repeat(padded, len(taus), axis=1)
+        return np.repeat(padded, TAU_SAMPLES, axis=1)
     cumulative = np.zeros((count, longest))
     step = np.diff(padded, axis=1)
     cumulative[:, 1:] = np.cumsum(np.sqrt(step[..., 0] * step[..., 0] + step[..., 1] * step[..., 1]), axis=1)
     total = cumulative[:, -1]
-    arc = taus[None, :] * total[:, None]  # (M, S)
+    arc = TAUS[None, :] * total[:, None]  # (M, S)
     # the segment of each sample: the last vertex whose cumulative length is <= the arc
     vertex = np.count_nonzero(cumulative[:, None, :] <= arc[:, :, None], axis=2) - 1  # (M, S)
     segment = np.minimum(vertex, longest - 2)  # a sample past the last vertex's start is on it
@@ -159,12 +156,6 @@ def synchronous_samples_of(
     return samples
 
 
-def _fractions(path: Points2D) -> npt.NDArray[np.float64]:
-    """The normalised time at which the synchronous schedule reaches each vertex of ``path``."""
-    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    return cumulative / cumulative[-1] if cumulative[-1] > 0.0 else np.zeros(len(path))
-
-
 def corner_links_within(paths: list[Points2D], parent_path: Points2D, transit_range: float) -> npt.NDArray[np.bool_]:
     """``(M,)`` True where the parent link stays within ``transit_range`` (or its length at the
     start, if longer) at every corner of either path: the instants the samples can miss.
@@ -174,27 +165,50 @@ def corner_links_within(paths: list[Points2D], parent_path: Points2D, transit_ra
     vertex of its path. Between two consecutive breaks of *either* path both positions are
     affine in tau, so their difference is, and its norm is convex there: the longest link on
     that interval is at one of its ends. The ends are tau = 0, 1 (samples) and the corners
-    checked here, so sampled instants plus corners bound the link at every instant.
+    checked here, so sampled instants plus corners bound the link at every instant. Two
+    straight paths have no corner: nothing to check.
     """
+    ok = np.ones(len(paths), dtype=bool)
     parent = np.asarray(parent_path, dtype=np.float64).reshape(-1, 2)
     rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
-    if not rows:
-        return np.ones(0, dtype=bool)
-    bound = np.maximum(transit_range, np.linalg.norm(np.stack([r[0] for r in rows]) - parent[0], axis=1)) + 1e-9
-    parent_fractions = _fractions(parent)
-    # the candidates where the parent turns
-    longest = synchronous_samples_of(rows, parent_fractions)  # (M, P, 2)
-    worst = np.linalg.norm(longest - parent[None], axis=2).max(axis=1)
-    # the parent where each candidate turns (all candidates' vertices in one pass)
-    vertices = np.concatenate(rows)
-    fractions = np.concatenate([_fractions(row) for row in rows])
-    if parent_fractions[-1] > 0.0:
-        there = np.column_stack([np.interp(fractions, parent_fractions, parent[:, a]) for a in (0, 1)])
+    bent = np.array([len(r) > 2 or len(parent) > 2 for r in rows], dtype=bool)
+    if not bent.any():
+        return ok
+    chosen = [rows[k] for k in np.flatnonzero(bent)]
+    longest = max(len(r) for r in chosen)
+    padded = np.stack([np.concatenate([r, np.repeat(r[-1:], longest - len(r), axis=0)]) for r in chosen])
+    cumulative = _cumulative(padded)  # (M, L)
+    total = cumulative[:, -1:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fractions = np.where(total > 0.0, cumulative / total, 0.0)  # when each robot reaches each vertex
+    parent_cumulative = _cumulative(parent[None])[0]
+    parent_total = parent_cumulative[-1]
+    start = np.linalg.norm(padded[:, 0] - parent[0], axis=1)
+    # the parent where each candidate turns
+    if parent_total > 0.0:
+        there = np.stack([np.interp(fractions, parent_cumulative / parent_total, parent[:, a]) for a in (0, 1)], -1)
     else:
-        there = np.repeat(parent[:1], len(vertices), axis=0)
-    starts = np.cumsum([0] + [len(row) for row in rows[:-1]])
-    worst = np.maximum(worst, np.maximum.reduceat(np.linalg.norm(vertices - there, axis=1), starts))
-    return worst <= bound
+        there = np.broadcast_to(parent[0], padded.shape)
+    worst = np.linalg.norm(padded - there, axis=2).max(axis=1)
+    # each candidate where the parent turns
+    if len(parent) > 2 and parent_total > 0.0 and longest > 1:
+        arc = (parent_cumulative[1:-1] / parent_total)[None, :] * total  # (M, P)
+        vertex = np.count_nonzero(cumulative[:, None, :] <= arc[:, :, None], axis=2) - 1
+        segment = np.clip(vertex, 0, longest - 2)
+        rows_of = np.arange(len(chosen))[:, None]
+        low, high = cumulative[rows_of, segment], cumulative[rows_of, segment + 1]
+        fraction = np.clip((arc - low) / np.maximum(high - low, 1e-12), 0.0, 1.0)[..., None]
+        at = padded[rows_of, segment] + fraction * (padded[rows_of, segment + 1] - padded[rows_of, segment])
+        worst = np.maximum(worst, np.linalg.norm(at - parent[1:-1][None], axis=2).max(axis=1))
+    ok[bent] = worst <= np.maximum(transit_range, start) + 1e-9
+    return ok
+
+
+def _cumulative(padded: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``(M, L)`` arc length to each vertex of ``(M, L, 2)`` polylines."""
+    cumulative = np.zeros(padded.shape[:2])
+    cumulative[:, 1:] = np.cumsum(np.linalg.norm(np.diff(padded, axis=1), axis=2), axis=1)
+    return cumulative
 
 
 def admissible_motions(
