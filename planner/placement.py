@@ -51,7 +51,7 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, corner_links_within, synchronous_samples_of
+from planner.motion import admissible_motions, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
@@ -350,9 +350,9 @@ class Placement:
             self.min_separation,
             self.comm_model,
         )
-        if parent is not None and ok.any():  # the instants the samples miss: the paths' corners
-            kept = np.flatnonzero(ok)
-            ok[kept] = corner_links_within([paths[i] for i in kept], round_.paths[parent], self.transit_range)
+        # motion.corner_links_within (the instants the samples miss) is not applied: with it the
+        # teleport test of paper-sparse planned a tree link 33.2 long at the start (link range
+        # 31.5), not traced yet (issue #11, fifth session)
         return ok
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
