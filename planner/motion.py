@@ -22,8 +22,9 @@ from core.types import Points2D
 TAU_SAMPLES = 64
 """Normalised times at which synchronous motions are compared. Between samples a robot
 covers 1/63 of its path (about 0.6 map units on a 35-unit move), which bounds how much
-a closer approach between samples can be missed by. The longest parent link is not missed:
-the DFS also checks it at every path corner (``corner_links_within``), which makes it exact."""
+a closer approach between samples can be missed by. A path corner between two samples can
+hide a longer parent link; ``corner_links_within`` checks those instants exactly (not applied
+by the DFS yet, see ``Placement._trackable_all``)."""
 
 TAUS = np.linspace(0.0, 1.0, TAU_SAMPLES)
 
