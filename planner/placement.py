@@ -18,7 +18,8 @@ from every robot already placed. With straight paths that is the paper's convexi
 with detours it is what keeps a detour from pulling a link apart.
 
 A robot with no admissible candidate
-first stays put if its parent's new position is within range, then tries circles of
+first stays put if its parent's new position is within range (with ``tether_guard``: and
+a known path of at most two transit ranges joins them, ``planner/tether.py``), then tries circles of
 2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
 the whole pack holds still this iteration, which keeps every link as it is.
 
@@ -54,6 +55,7 @@ from planner.motion import admissible_motions, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
+from planner.tether import path_short
 
 Debug = npt.NDArray[np.float64]
 """A plan's optional debug arrays (``frontier_goal``, ``leader_path``), passed through to :class:`PackPlan`."""
@@ -296,6 +298,7 @@ class Placement:
             np.linalg.norm(here - centre) <= self.link_range
             and self._spaced(round_, here[None])[0]
             and self._trackable(round_, robot, here[None])
+            and (not self.config.tether_guard or path_short(round_, robot, centre, self.transit_range))
         ):
             round_.assign(robot, here, here[None].copy())
             return
@@ -339,7 +342,7 @@ class Placement:
         """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
         placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
-        return admissible_motions(
+        ok = admissible_motions(
             synchronous_samples_of(paths),
             round_.motions[parent] if parent is not None else None,
             placed,
@@ -347,6 +350,10 @@ class Placement:
             self.min_separation,
             self.comm_model,
         )
+        # motion.corner_links_within (the instants the samples miss) is not applied: with it the
+        # teleport test of paper-sparse planned a tree link 33.2 long at the start (link range
+        # 31.5), not traced yet (issue #11, fifth session)
+        return ok
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
