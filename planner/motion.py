@@ -23,8 +23,8 @@ TAU_SAMPLES = 64
 """Normalised times at which synchronous motions are compared. Between samples a robot
 covers 1/63 of its path (about 0.6 map units on a 35-unit move), which bounds how much
 a closer approach between samples can be missed by. A path corner between two samples can
-hide a longer parent link; ``corner_links_within`` checks those instants exactly (not applied
-by the DFS yet, see ``Placement._trackable_all``)."""
+hide a longer parent link (the trajectory stage, which checks the timed motion, then cuts the
+move; an exact corner check was tried in the fifth session and not kept, README "Liveness")."""
 
 TAUS = np.linspace(0.0, 1.0, TAU_SAMPLES)
 
@@ -162,61 +162,6 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
     still = total <= 0.0
     samples[still] = padded[still, :1]
     return samples
-
-
-def corner_links_within(paths: list[Points2D], parent_path: Points2D, transit_range: float) -> npt.NDArray[np.bool_]:
-    """``(M,)`` True where the parent link stays within ``transit_range`` (or its length at the
-    start, if longer) at every corner of either path: the instants the samples can miss.
-
-    Exact with the samples' ends: under the synchronous schedule each robot's position is
-    piecewise affine in the normalised time tau, with breaks at the instants it reaches a
-    vertex of its path. Between two consecutive breaks of *either* path both positions are
-    affine in tau, so their difference is, and its norm is convex there: the longest link on
-    that interval is at one of its ends. The ends are tau = 0, 1 (samples) and the corners
-    checked here, so sampled instants plus corners bound the link at every instant. Two
-    straight paths have no corner: nothing to check.
-    """
-    ok = np.ones(len(paths), dtype=bool)
-    parent = np.asarray(parent_path, dtype=np.float64).reshape(-1, 2)
-    rows = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
-    bent = np.array([len(r) > 2 or len(parent) > 2 for r in rows], dtype=bool)
-    if not bent.any():
-        return ok
-    chosen = [rows[k] for k in np.flatnonzero(bent)]
-    longest = max(len(r) for r in chosen)
-    padded = np.stack([np.concatenate([r, np.repeat(r[-1:], longest - len(r), axis=0)]) for r in chosen])
-    cumulative = _cumulative(padded)  # (M, L)
-    total = cumulative[:, -1:]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        fractions = np.where(total > 0.0, cumulative / total, 0.0)  # when each robot reaches each vertex
-    parent_cumulative = _cumulative(parent[None])[0]
-    parent_total = parent_cumulative[-1]
-    start = np.linalg.norm(padded[:, 0] - parent[0], axis=1)
-    # the parent where each candidate turns
-    if parent_total > 0.0:
-        there = np.stack([np.interp(fractions, parent_cumulative / parent_total, parent[:, a]) for a in (0, 1)], -1)
-    else:
-        there = np.broadcast_to(parent[0], padded.shape)
-    worst = np.linalg.norm(padded - there, axis=2).max(axis=1)
-    # each candidate where the parent turns
-    if len(parent) > 2 and parent_total > 0.0 and longest > 1:
-        arc = (parent_cumulative[1:-1] / parent_total)[None, :] * total  # (M, P)
-        vertex = np.count_nonzero(cumulative[:, None, :] <= arc[:, :, None], axis=2) - 1
-        segment = np.clip(vertex, 0, longest - 2)
-        rows_of = np.arange(len(chosen))[:, None]
-        low, high = cumulative[rows_of, segment], cumulative[rows_of, segment + 1]
-        fraction = np.clip((arc - low) / np.maximum(high - low, 1e-12), 0.0, 1.0)[..., None]
-        at = padded[rows_of, segment] + fraction * (padded[rows_of, segment + 1] - padded[rows_of, segment])
-        worst = np.maximum(worst, np.linalg.norm(at - parent[1:-1][None], axis=2).max(axis=1))
-    ok[bent] = worst <= np.maximum(transit_range, start) + 1e-9
-    return ok
-
-
-def _cumulative(padded: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """``(M, L)`` arc length to each vertex of ``(M, L, 2)`` polylines."""
-    cumulative = np.zeros(padded.shape[:2])
-    cumulative[:, 1:] = np.cumsum(np.linalg.norm(np.diff(padded, axis=1), axis=2), axis=1)
-    return cumulative
 
 
 def admissible_motions(

@@ -342,7 +342,7 @@ class Placement:
         """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
         placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
-        ok = admissible_motions(
+        return admissible_motions(
             synchronous_samples_of(paths),
             round_.motions[parent] if parent is not None else None,
             placed,
@@ -350,10 +350,6 @@ class Placement:
             self.min_separation,
             self.comm_model,
         )
-        # motion.corner_links_within (the instants the samples miss) is not applied: with it the
-        # teleport test of paper-sparse planned a tree link 33.2 long at the start (link range
-        # 31.5), not traced yet (issue #11, fifth session)
-        return ok
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""

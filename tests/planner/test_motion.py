@@ -13,7 +13,6 @@ from core.comm import COMM_MODELS, make_comm_model
 from planner.motion import (
     TAU_SAMPLES,
     admissible_motions,
-    corner_links_within,
     motion_admissible,
     synchronous_samples,
     synchronous_samples_of,
@@ -95,48 +94,3 @@ def test_the_batch_admits_and_rejects() -> None:
     keeps, breaks, collides = ([[10.0, 0.0], [20.0, 0.0]], [[10.0, 0.0], [50.0, 0.0]], [[0.0, 10.0], [0.0, -10.0]])
     motions = synchronous_samples_of([np.array(keeps), np.array(breaks), np.array(collides)])
     assert admissible_motions(motions, parent, [parent], 30.0, 2.0).tolist() == [True, False, False]
-
-
-def dense_link(path: np.ndarray, parent_path: np.ndarray, count: int = 4001) -> float:
-    """The longest parent link over ``count`` evenly spaced instants of the synchronous schedule."""
-    def at(p: np.ndarray) -> np.ndarray:
-        p = np.asarray(p, dtype=np.float64).reshape(-1, 2)
-        cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-        if cumulative[-1] <= 0.0:
-            return np.repeat(p[:1], count, axis=0)
-        arc = np.linspace(0.0, 1.0, count) * cumulative[-1]
-        return np.column_stack([np.interp(arc, cumulative, p[:, 0]), np.interp(arc, cumulative, p[:, 1])])
-
-    return float(np.linalg.norm(at(path) - at(parent_path), axis=1).max())
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.floats(5.0, 40.0))
-def test_samples_and_corners_bound_the_link_at_every_instant(seed: int, count: int, transit_range: float) -> None:
-    """Admitted by the samples and the corners => within range at every instant (up to the gap a
-    dense sampling can't see); refused by the corners => some corner instant really is out of range."""
-    rng = np.random.default_rng(seed)
-    parent_path = rng.uniform(200, 240, size=(int(rng.integers(1, 5)), 2))
-    parent = synchronous_samples(parent_path)
-    paths = [p - p[0] + parent[0] + rng.uniform(-25, 25, size=2) for p in random_paths(rng, count, 25.0)]
-    sampled = admissible_motions(synchronous_samples_of(paths), parent, [], transit_range, 0.0)
-    corners = corner_links_within(paths, parent_path, transit_range)
-    for path, ok_samples, ok_corners in zip(paths, sampled, corners, strict=True):
-        bound = max(transit_range, float(np.linalg.norm(path[0] - parent_path[0])))
-        if ok_samples and ok_corners:
-            assert dense_link(path, parent_path) <= bound + 1e-6
-        if not ok_corners:
-            assert dense_link(path, parent_path, 200001) > bound - 0.05  # a corner instant found it
-
-
-def test_a_corner_between_samples_is_caught() -> None:
-    """A parent that stays and a child whose path turns at an instant between two samples, 0.05
-    past the range there: the 64 samples admit it, the corner check refuses it."""
-    parent_path = np.array([[0.0, 0.0]])
-    parent = synchronous_samples(parent_path)
-    # out along x to the corner at 30.05, back towards the start: the corner is at tau = 0.5,
-    # between samples 31/63 and 32/63 of 64
-    path = np.array([[20.0, 0.0], [30.05, 0.0], [20.0, 0.0]])
-    assert admissible_motions(synchronous_samples_of([path]), parent, [], 30.0, 0.0).tolist() == [True]
-    assert corner_links_within([path], parent_path, 30.0).tolist() == [False]
-    assert corner_links_within([path[:2] * [1.0, 0.0] + [-0.1, 0.0]], parent_path, 30.0).tolist() == [True]
