@@ -57,7 +57,9 @@ standing still for good; ``planner/sight.py`` argues safety and liveness.
 join the round as vertices after the robots whose targets are where they stand
 (``planner/placement.py`` says how the DFS treats them). They are never Algorithm 3's
 leader, and the convoy, gather and retreat moves (which move every vertex) are not used
-while there are any: the pack follows its leader by the paper's chain. The plan handed
+while there are any: the pack follows its leader by the paper's chain, else draws in toward
+the first node (under fixed nodes a walk from the node that moves nobody is no chain: that
+hold stalled a taut tether in base-centre for good, issue #11). The plan handed
 back holds the robots only; its links to the nodes are ``PackPlan.external_edges``.
 Safety: every link to a node passes the same link-range check as the others, with the
 node where it stands, and a plan in which a node moved raises. Liveness is argued as
@@ -414,6 +416,9 @@ class PackPlanner:
             hop, hop_path = point_along(route, self.step_radius * fraction)
             round_.assign(leader, hop, hop_path)
             plan = self.placement.tree_plan(round_, leader, "frontier", **debug)
-            if plan is not None:
+            # under fixed nodes, a walk that fell back to a node and holds everyone is no chain: that
+            # hold, every iteration, stalled base-centre (module docstring); a shorter hop, then draw in
+            fixed = round_.node_count and round_.node_targets is None
+            if plan is not None and not (fixed and still(plan, round_.positions)):
                 return plan
         return None

@@ -92,3 +92,20 @@ def test_nodes_stay_in_the_tree_and_never_lead_on_random_worlds(seed, count, nod
         assert plan.start_robot is None or plan.start_robot < count
         assert np.all(plan.candidate_robot < count)
         positions = plan.targets.copy()
+
+
+def test_a_taut_chain_from_a_base_that_cannot_follow_its_leader_draws_in_instead_of_holding() -> None:
+    # issue #11 (base-centre): the chain base - 0 - 1 - 2 - 3 is taut and the goal lies beyond its
+    # reach, so no hop can be followed; the walk from the base then held everyone, every iteration
+    base = np.array([20.0, 100.0])
+    positions = base + np.array([[LINK * k, 0.0] for k in range(1, 5)])
+    occupied = np.zeros((200, 300), dtype=bool)
+    known = np.zeros_like(occupied)
+    known[:, :170] = True  # the frontier is the column x = 170, 150 from the base: out of 4 links' reach
+    belief = known_belief(occupied, known)
+    planner = PackPlanner(CONFIG, SPEC)
+    planner.goal.point, planner.goal.leader = np.array([171.5, 100.5]), 3
+    plan = planner.plan(belief, positions, (_node(base),))
+    check_contract("pack", plan, positions, belief, base[None])
+    assert plan.mode == "frontier"
+    assert np.max(np.linalg.norm(plan.targets - positions, axis=1)) > 1.0  # someone moves: no silent hold
