@@ -66,11 +66,12 @@ class PlannerConfig:
             they are inflated; the outline is first grown by the same amount, so the
             simplified obstacle still covers every known occupied cell [map units].
         outline: how the known obstacle cells become polygons before simplification:
-            ``"union"`` (GEOS unions the cells' run boxes; the published tables' roadmap) or
-            ``"traced"`` (``planner/tracing.py``: the same point set traced from the mask, a
-            function of the mask alone and about twice as fast to build; the outline's
-            vertices start elsewhere, so simplification, and with it every path, differs;
-            opt-in, issue #14).
+            ``"traced"`` (the default since the sixth session; ``planner/tracing.py``: the
+            cells' union traced from the mask, a function of the mask alone, so the roadmap
+            no longer depends on the order GEOS is handed the boxes, and about twice as fast
+            to build) or ``"union"`` (GEOS unions the cells' run boxes: the roadmap of the
+            tables published before the sixth session; the same point set, but its vertices
+            start elsewhere, so simplification, and with it every path, differs).
         follow: how Algorithm 3 moves the pack toward its frontier goal: ``"convoy"``
             (``planner/convoy.py``: every robot on the leader's trail, one speed) or
             ``"dfs"`` (the paper's: the leader hops, the DFS chains the rest behind it).
@@ -133,7 +134,7 @@ class PlannerConfig:
     blacklist_after: int = 3
     min_frontier_cells: int = 3
     simplify_tolerance: float = 1.0
-    outline: str = "union"
+    outline: str = "traced"
     follow: str = "convoy"
     start_robot: str = "max-gain"
     resume_gain: float = 0.05

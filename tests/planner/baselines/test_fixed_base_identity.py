@@ -8,7 +8,10 @@ external node to the pack planner's public ``plan``; the plans must not change.
 Regenerated once, for issue #16: trajopt now holds the links to the base in transit too
 (``trajopt.NodeMotion``), which changes some timings and so later plans; with the base's
 links left out of trajopt the plans were the old golden's to the last digit (checked
-when the file was regenerated).
+when the file was regenerated). Regenerated again in the sixth session, for two intended
+changes: the traced obstacle outline became the default (``[planner] outline``, issue #14),
+and under a fixed base a chain plan that moves nobody is refused so the pack draws in
+(issue #11's base-centre stall).
 
 Regenerate (only for an intended change of behaviour, and say so in the commit):
 ``PACKEXPLORE_REGENERATE_GOLDEN=1 pytest tests/planner/baselines/test_fixed_base_identity.py``.
