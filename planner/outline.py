@@ -17,7 +17,7 @@ VERTEX_PUSH = 0.02
 
 
 def inflated_obstacles(
-    occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float, traced: bool = False
+    occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float, traced: bool = True
 ) -> shapely.Geometry:
     """The occupied cells grown by ``inflation`` (mitre joins), as one geometry.
 

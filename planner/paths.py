@@ -263,7 +263,7 @@ def _tangent_planes(dx: np.ndarray, dy: np.ndarray, to_neighbour: np.ndarray) ->
 
 
 def build_roadmap(
-    belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0, traced: bool = False
+    belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0, traced: bool = True
 ) -> Roadmap:
     """Inflate the belief's known obstacles and build their visibility graph.
 
@@ -273,7 +273,7 @@ def build_roadmap(
             occupied cell [map units].
         border: how far robot centres keep from the map's edge [map units].
         simplify_tolerance: outline simplification before inflation [map units].
-        traced: trace the cells' outline instead of unioning them (``[planner] outline``).
+        traced: trace the cells' outline (the default) instead of unioning them (``[planner] outline``).
     """
     height, width = belief.cells.shape
     occupied = belief.cells == OCCUPIED
@@ -357,7 +357,7 @@ class RoadmapCache:
         traced: see :func:`build_roadmap`.
     """
 
-    def __init__(self, inflation: float, border: float, simplify_tolerance: float, traced: bool = False) -> None:
+    def __init__(self, inflation: float, border: float, simplify_tolerance: float, traced: bool = True) -> None:
         self.inflation = inflation
         self.border = border
         self.simplify_tolerance = simplify_tolerance

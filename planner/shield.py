@@ -92,7 +92,8 @@ class Shield:
         self.ranges = Ranges.of(config, spec)
         self.comm_model = spec.model()
         self.angles = config.angles
-        self._roadmaps = RoadmapCache(self.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
+        self._roadmaps = RoadmapCache(self.ranges.inflation, spec.robot_radius, config.simplify_tolerance,
+                                      config.outline == "traced")  # fmt: skip
 
     def project(self, belief: BeliefMap, positions: Points2D, requested: Points2D) -> Shielded:
         """The plan nearest ``requested`` that the pack can execute connected.

@@ -82,7 +82,8 @@ class Tracker:
         self.in_column = False
         ranges = episode.ranges
         self._roadmaps = RoadmapCache(ranges.inflation, episode.scenario.pack.radius,
-                                      episode.planner_config.simplify_tolerance)  # fmt: skip
+                                      episode.planner_config.simplify_tolerance,
+                                      episode.planner_config.outline == "traced")  # fmt: skip
         self.fired = False
         """A scripted event fired on the last physics step (the move under way assumed the old network)."""
         self._vertex_index: tuple[tuple[bytes, int], np.ndarray] | None = None

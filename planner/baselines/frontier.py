@@ -62,7 +62,8 @@ class FrontierPlanner:
         self.distance_weight = float(distance_weight)
         self.blacklist = Blacklist(radius=spec.sensing_range / 4, limit=config.blacklist_after)
         self.ranges = Ranges.of(config, spec)
-        self._roadmaps = RoadmapCache(self.ranges.inflation, spec.robot_radius, config.simplify_tolerance)
+        self._roadmaps = RoadmapCache(self.ranges.inflation, spec.robot_radius, config.simplify_tolerance,
+                                      config.outline == "traced")  # fmt: skip
         self._last_known: int | None = None
         self._stall = 0
 

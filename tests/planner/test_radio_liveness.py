@@ -139,12 +139,14 @@ def test_the_known_stalls_end(seed, count, boxes):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap (issue 15): the roadmap's mitred corners (planner/outline.py, "
-                   "mitre_limit 2) close the diagonal gap between two wall ends that the test's round footprint "
-                   "counts as open; the pack (outside every inflated obstacle) has no path out of its room and ends "
-                   "'no reachable frontier' with 333 footprint-reachable cells unknown. A bevel tangent to the "
-                   "round buffer (mitre_limit 1) reaches the target")
 def test_a_known_early_end():
+    """Draw 258 ended 'no reachable frontier' with 333 footprint-reachable cells unknown under the
+    union outline (a strict xfail until the sixth session): the roadmap's mitred corners
+    (``planner/outline.py``, mitre_limit 2) closed the diagonal gap between two wall ends that the
+    round footprint counts as open. With the traced outline, the default since then, the
+    simplified outline leaves that gap open and the pack reaches its target. Mitred corners can
+    still close such a gap elsewhere; a bevel (mitre_limit 1) would not, but costs the planning
+    iteration about 10 % (README, "Liveness")."""
     result = _episode(258, 2, 4)
     assert result is not None
     _check(result)

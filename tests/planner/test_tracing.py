@@ -87,7 +87,7 @@ def test_the_traced_outline_option_inflates_the_same_cells(mask):
     """``[planner] outline = "traced"``: unsimplified, both outlines inflate the same point set."""
     from planner.outline import inflated_obstacles
 
-    union = inflated_obstacles(mask, 2.5, 0.0)
+    union = inflated_obstacles(mask, 2.5, 0.0, traced=False)
     traced = inflated_obstacles(mask, 2.5, 0.0, traced=True)
     assert abs(union.area - traced.area) <= 1e-9 * max(1.0, union.area)
     assert shapely.symmetric_difference(union, traced).area <= 1e-9 * max(1.0, union.area)
