@@ -14,16 +14,11 @@ Each call of ``PackPlanner.plan`` is one iteration of the paper's loop:
 * **Frontier mode** (Algorithm 3) takes over when the best V of all candidates is
   below ``gain_threshold`` or coverage has not grown for ``stall_iterations``
   iterations. Decision: the goal and its robot are the (robot, frontier goal) pair
-  with the largest metric gain over all robots, not a fixed "robot 1". Decision:
-  the pack does not jump to the goal in one plan. Each iteration the leader steps
-  ``step_radius`` along its shortest path to the goal and the same DFS, rooted at
-  the leader, chains the others behind it within R_c * (1 - margin); with V ~ 0
-  everywhere the metric gain ties and the tie-break (shortest d) makes each robot
-  trail its parent. So a long journey is a sequence of connected configurations of
-  about one hop each, and ``leader_path`` carries the whole route for the recorder.
-  When even the shortest hop cannot be followed (a corridor, a doorway), the pack moves
-  as a convoy along the leader's trail, gathers, merges its path groups, or walks back out
-  of a tether (``planner/convoy.py``, ``planner/merge.py``, issue #11) before it draws in.
+  with the largest metric gain over all robots, not a fixed "robot 1". The pack follows
+  its leader there one hop per iteration, the others chained behind it by the same DFS;
+  when even the shortest hop cannot be followed (a corridor, a doorway) it moves as a
+  convoy, gathers, merges its path groups or walks back out of a tether before it draws in
+  (``planner/follow.py``).
 * **Done**: no frontier goal is reachable at all (``"no reachable frontier"``), or every
   reachable one failed again after the blacklist was cleared on a map that has not changed
   since (``"every reachable frontier failed"``); the plan holds every robot.
@@ -47,7 +42,7 @@ pack that stops making progress changes mode instead of looping.
 
 The placement itself (admissible candidates, trackable motions, the fallbacks of a
 robot with no candidate, holding) is ``planner/placement.py``; the frontier goal's
-choice and review are ``planner/goal.py``.
+choice and review are ``planner/goal.py``; Algorithm 3's moves toward it are ``planner/follow.py``.
 
 **Wall-aware models (issue 15).** Under line of sight or path loss every move is checked
 under ``core.comm.KnownSightModel`` on the belief, and five rules keep such a pack from
@@ -58,8 +53,8 @@ join the round as vertices after the robots whose targets are where they stand
 (``planner/placement.py`` says how the DFS treats them). They are never Algorithm 3's
 leader, and the convoy, gather and retreat moves (which move every vertex) are not used
 while there are any: the pack follows its leader by the paper's chain, else draws in toward
-the first node (under fixed nodes a walk from the node that moves nobody is no chain: that
-hold stalled a taut tether in base-centre for good, issue #11). The plan handed
+the first node (under fixed nodes a walk from the node that moves nobody is no chain:
+``planner/follow.py``). The plan handed
 back holds the robots only; its links to the nodes are ``PackPlan.external_edges``.
 Safety: every link to a node passes the same link-range check as the others, with the
 node where it stands, and a plan in which a node moved raises. Liveness is argued as
@@ -91,26 +86,19 @@ from core.nodes import ExternalNode, node_positions
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.convoy import (
-    MIN_STEP,
-    best_chain,
-    convoy_move,
-    gather_move,
-    path_joined,
-)
+from planner.convoy import MIN_STEP
+from planner.follow import FrontierFollower
 from planner.frontier import Blacklist
 from planner.gain import GainMemory, VisibilityGain
 from planner.goal import FrontierGoal
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions, robots_only
-from planner.merge import merge_move
-from planner.paths import Roadmap, RoadmapCache, path_length, point_along
-from planner.placement import HOP_FRACTIONS, Debug, Placement
+from planner.paths import Roadmap, RoadmapCache
+from planner.placement import Placement
 from planner.reconnect import reconnect_plan
 from planner.repeats import MoveMemory
 from planner.rewind import Rewind
 from planner.round import Round, separated, still
-from planner.sight import walk_back_when_held, wall_aware_config
-from planner.tether import TETHER
+from planner.sight import wall_aware_config
 from planner.unstick import unstick
 
 REPLANS = 4
@@ -137,6 +125,7 @@ class PackPlanner:
         self._last_known: int | None = None
         self.memory = MoveMemory(config, spec, self.placement)
         self.rewind = Rewind(config, spec, self.placement)
+        self.follow = FrontierFollower(config, self.placement, self.goal, self.memory)  # Algorithm 3's moves
         self.motion = "dfs"
         """How the last plan moves the pack: dfs, convoy, gather, retreat or chain (the paper's Algorithm 3)."""
         self._travelling = False  # in Algorithm 3 since the DFS last found enough gain
@@ -305,7 +294,9 @@ class PackPlanner:
             if not self.goal.choose(round_, self._last_known):
                 reason = FRONTIER_FAILED if self.goal.exhausted else NO_REACHABLE_FRONTIER
                 return self.placement.hold(round_, 0, "done", reason)
-        return self._frontier_plan(round_)
+        plan = self.follow.plan(round_)
+        self.motion = self.follow.motion
+        return plan
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of ``belief``'s known obstacles, reused while they do not change."""
@@ -324,101 +315,3 @@ class PackPlanner:
         self._stall = 0 if grew else self._stall + 1
         self.memory.map_grew(known, self._last_known, grew)
         self._last_known = known
-
-    # ---- Algorithm 3 ----
-
-    def _frontier_plan(self, round_: Round) -> PackPlan:
-        """The leader hops along its shortest path to the goal; the DFS chains the rest behind it.
-
-        A hop the others cannot follow is shortened (``HOP_FRACTIONS``). If even the shortest
-        cannot be followed (a corridor, a doorway), the pack moves as a convoy along the
-        leader's trail (``planner/convoy.py``), gathers, or walks back out of a tether,
-        before it draws in. With external nodes it only draws in: those moves move every vertex.
-        """
-        goal = self.goal
-        assert goal.point is not None
-        leader = goal.leader
-        distance, via = round_.distances.to(leader, goal.point)
-        route = round_.distances.path(leader, goal.point, int(via[0]))
-        debug = {"frontier_goal": goal.point.copy(), "leader_path": route}
-        convoy = self.config.follow == "convoy" and not round_.node_count
-        # the paper's chain while it gets the leader closer; the convoy first once it does not
-        convoy_first = convoy and goal.stall > 0
-        if not convoy_first:
-            plan = self._chain_plan(round_, leader, route, debug)
-            if plan is not None:
-                return plan
-        if convoy:
-            # path gaps up to the transit range: a link is never longer than its gap (convoy.py)
-            chain = best_chain(round_.positions, round_.distances, leader, goal.point, self.transit_range)
-            move = convoy_move(chain, self.step_radius, self.min_separation, round_.positions, self.comm_model)
-            if move is not None and chain.order[0] != leader:  # another head strings them all
-                goal.leader = leader = chain.order[0]
-                goal.best, goal.stall = path_length(chain.trails[0]), 0
-                debug["leader_path"] = chain.trails[0]
-            self.motion = "convoy"
-            if move is None:
-                move = self.memory.holding(
-                    gather_move(round_.positions, round_.distances, leader, self.transit_range, self.min_separation)
-                )
-                self.motion = "gather"
-            # linked by radio, split by paths: one group walks to another (not under a wall-aware model: sight.py)
-            if move is None and self.memory.issue11 and self.comm_model.convex:
-                move = merge_move(round_.positions, round_.distances, self.transit_range, self.step_radius,
-                                  self.min_separation, self.comm_model)  # fmt: skip
-                self.motion = "merge"
-            if move is not None:
-                return self.placement.package_move(round_, leader, move, debug)
-            if not self.config.refuse_futile:
-                # No chain and no gather. If a robot is linked through a wall it cannot walk round
-                # (no path within TETHER times the transit range), walk the last moves back.
-                joined = path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
-                move = None if joined else self.memory.retreat(round_)
-                if move is not None:
-                    self.motion = "retreat"
-                    return self.placement.package_move(round_, leader, move, debug)
-        if convoy_first:
-            plan = self._chain_plan(round_, leader, route, debug)
-            if plan is not None:
-                return plan
-        if not self.config.refuse_futile:
-            plan = self.placement.contract(round_, leader, "frontier", **debug)
-            move = walk_back_when_held(self.memory, round_, plan)  # rule 2 of planner/sight.py
-            if move is not None:
-                self.motion = "retreat"
-                return self.placement.package_move(round_, leader, move, debug)
-            return plan
-        # refuse_futile: nothing moves the pack forward. If a robot is linked through a wall it cannot walk
-        # round (no path within TETHER times the transit range), walk the last moves back;
-        # otherwise draw in, and walk back only if that moves nobody either. Only now: a
-        # retreat from where the chain can still hop would be undone by that hop on the next
-        # iteration (a two-iteration cycle that wedged the office of issue #11). A retreat
-        # that leads back to a place the pack already moved on from is refused as a repeat
-        # (``MoveMemory.repeats``), so walking back and forth cannot cycle either.
-        joined = not convoy or path_joined(round_.positions, round_.distances, TETHER * self.transit_range)
-        if not joined and (move := self.memory.retreat(round_)) is not None:
-            self.motion = "retreat"
-            return self.placement.package_move(round_, leader, move, debug)
-        plan = self.placement.contract(round_, leader, "frontier", **debug)
-        if convoy and joined and still(plan, round_.positions) and (move := self.memory.retreat(round_)) is not None:
-            self.motion = "retreat"
-            return self.placement.package_move(round_, leader, move, debug)
-        self.motion = "contract"
-        return plan
-
-    def _chain_plan(
-        self, round_: Round, leader: int, route: Points2D, debug: dict[str, Debug]
-    ) -> PackPlan | None:
-        """Algorithm 3 as the paper: the leader hops (``HOP_FRACTIONS``), the DFS chains the rest."""
-        self.motion = "chain"
-        for fraction in HOP_FRACTIONS:
-            round_.reset()
-            hop, hop_path = point_along(route, self.step_radius * fraction)
-            round_.assign(leader, hop, hop_path)
-            plan = self.placement.tree_plan(round_, leader, "frontier", **debug)
-            # under fixed nodes, a walk that fell back to a node and holds everyone is no chain: that
-            # hold, every iteration, stalled base-centre (module docstring); a shorter hop, then draw in
-            fixed = round_.node_count and round_.node_targets is None
-            if plan is not None and not (fixed and still(plan, round_.positions)):
-                return plan
-        return None

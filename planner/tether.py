@@ -4,7 +4,7 @@ Robots can be linked by radio through a wall: the disc's link ignores walls, and
 with no admissible candidate may stay put while its parent moves on along the wall's far
 side. No chain, gather or retreat holds such a pair (each needs a path within the transit
 range), so the pack wedges. ``TETHER`` says when a pair counts as tethered; the pack uses it
-to walk back out of a tether (``planner/pack.py``) and, with ``[planner] tether_guard``, the
+to walk back out of a tether (``planner/follow.py``) and, with ``[planner] tether_guard``, the
 DFS refuses to stay put into one (``path_short``, ``planner/placement.py``).
 
 The guard keeps every guarantee: it only removes one option of a robot that has no admissible
