@@ -122,6 +122,12 @@ class PlannerConfig:
             is refused when no known path of at most two transit ranges joins the robot to its
             parent's new position: a link through a wall, which no chain, gather or retreat holds
             (issue #11's tether; ``planner/placement.py``).
+        exact_spacing: the DFS and the draw-in test a robot's path exactly (point to polyline)
+            against every robot that stands within the spacing of it (placed and staying, or
+            still to be placed in the draw-in), and a stay against the paths of the placed
+            robots within the spacing; the 64 samples can miss the dip that the trajectory
+            stage then refuses at once, so it carries nothing out and the same plan comes again
+            (issue #11's zero-prefix wedge; ``planner/placement.py``).
     """
 
     angles: int = 12
@@ -147,11 +153,13 @@ class PlannerConfig:
     rate_switch: bool = False
     rewind_after: int = 15
     tether_guard: bool = False
+    exact_spacing: bool = False
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
         _require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
         _require(isinstance(self.tether_guard, bool), "tether_guard", self.tether_guard, "true or false")
+        _require(isinstance(self.exact_spacing, bool), "exact_spacing", self.exact_spacing, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -13,6 +13,8 @@ from every robot already placed; the trajectory optimiser can then only do bette
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import numpy.typing as npt
 
@@ -162,6 +164,69 @@ def synchronous_samples_of(paths: list[Points2D]) -> npt.NDArray[np.float64]:
     still = total <= 0.0
     samples[still] = padded[still, :1]
     return samples
+
+
+def clear_of_standing(paths: list[Points2D], standing: Points2D, spacing: float) -> npt.NDArray[np.bool_]:
+    """``(M,)`` True where a path never comes closer to any of ``(J, 2)`` robots that stand than
+    ``spacing``, or than it starts if that is less; exact (point to polyline), not sampled.
+
+    A robot that stands is passed at every point of a path whatever the timing, so a path that
+    comes closer to it than that admits no timing the trajectory stage would accept: the stage
+    keeps every two robots ``min(spacing, as far as they start)`` apart, and cuts the motion at
+    the first instant it would not, found in closed form. For a pair that starts within the
+    spacing that is the first instant the gap shrinks at all; the 64 samples can miss such a
+    dip, and the stage then carries out nothing (issue #11, seventh-session diagnosis).
+    """
+    standing = np.asarray(standing, dtype=np.float64).reshape(-1, 2)
+    ok = np.ones(len(paths), dtype=bool)
+    if len(standing) == 0:
+        return ok
+    for index, path in enumerate(paths):
+        path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        start_gap = np.linalg.norm(standing - path[0], axis=1)  # (J,)
+        if len(path) == 1:
+            continue
+        a, b = path[:-1], path[1:]  # (K, 2) segments
+        along = b - a
+        squared = np.sum(along * along, axis=1)
+        offset = standing[:, None, :] - a[None]  # (J, K, 2)
+        fraction = np.clip(np.sum(offset * along[None], axis=2) / np.where(squared > 0.0, squared, 1.0), 0.0, 1.0)
+        nearest = a[None] + fraction[..., None] * along[None]
+        closest = np.linalg.norm(standing[:, None, :] - nearest, axis=2).min(axis=1)  # (J,)
+        ok[index] = bool(np.all(closest >= np.minimum(spacing, start_gap) - 1e-9))
+    return ok
+
+
+def exact_spacing(
+    positions: Points2D,
+    placed: dict[int, Points2D],
+    robot: int,
+    paths: list[Points2D],
+    waiting: Sequence[int],
+    spacing: float,
+) -> npt.NDArray[np.bool_]:
+    """``(M,)`` :func:`clear_of_standing` between ``robot`` (each of its candidate ``paths``) and
+    every robot that stands within ``spacing`` of it now: ``placed`` (robot -> path) and staying,
+    or ``waiting`` (it may have to stay), when the candidate moves; placed and moving, when the
+    candidate is a stay (a one-point path). ``[planner] exact_spacing`` (issue #11).
+
+    Two robots already that close may not close in at all, and the trajectory stage finds the
+    first instant they would in closed form: a dip the 64 samples miss, or a draw-in that leaves
+    such a robot standing in another's way, leaves it no motion to carry out, and the planner,
+    on the same map from the same place, plans the same move again (README, "Liveness").
+    """
+    here = np.asarray(positions, dtype=np.float64)
+    near = [j for j in [*placed, *waiting] if j != robot and np.linalg.norm(here[j] - here[robot]) < spacing]
+    ok = np.ones(len(paths), dtype=bool)
+    if not near:
+        return ok
+    standing = [j for j in near if j not in placed or len(placed[j]) == 1]
+    moving = [placed[j] for j in near if j in placed and len(placed[j]) > 1]
+    ok &= clear_of_standing(paths, here[standing], spacing)
+    if moving:
+        clear = bool(clear_of_standing(moving, here[robot][None], spacing).all())
+        ok &= np.array([clear or len(path) > 1 for path in paths], dtype=bool)
+    return ok
 
 
 def admissible_motions(

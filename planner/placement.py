@@ -23,6 +23,11 @@ a known path of at most two transit ranges joins them, ``planner/tether.py``), t
 2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
 the whole pack holds still this iteration, which keeps every link as it is.
 
+With ``exact_spacing`` (opt-in, issue #11) the spacing from robots that stand within it is
+tested exactly as well (``motion.exact_spacing``): two robots that close may not close in at
+all, which the trajectory stage checks in closed form, so a dip between the samples, or a
+draw-in robot that stays in another's way, would leave the stage nothing to carry out.
+
 **External nodes** (a base station, ``core/nodes.py``) are vertices of the same tree
 whose target is where they stand:
 
@@ -43,6 +48,8 @@ the targets, by the same check (``round.package``) as every robot's link.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import numpy.typing as npt
 
@@ -51,7 +58,7 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, synchronous_samples_of
+from planner.motion import admissible_motions, exact_spacing, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
@@ -237,7 +244,7 @@ class Placement:
                     np.linalg.norm(spot - goal) <= limit
                     and self._spaced(round_, spot[None])[0]
                     and (clear_of_waiting or spot_path is stay[1])
-                    and self._trackable(round_, child, spot_path, strict)
+                    and self._trackable(round_, child, spot_path, strict, waiting)
                 ):
                     round_.assign(child, spot, spot_path)
                     longest = max(longest, float(np.linalg.norm(spot - goal)))
@@ -331,18 +338,21 @@ class Placement:
         round_.assign(robot, candidates[chosen], paths[chosen])
         return True
 
-    def _trackable(self, round_: Round, robot: int, path: Points2D, strict: bool = True) -> bool:
+    def _trackable(
+        self, round_: Round, robot: int, path: Points2D, strict: bool = True, waiting: Sequence[int] = ()
+    ) -> bool:
         """Whether the synchronous schedule along ``path`` keeps ``robot``'s parent link
-        (and, when ``strict``, its spacing from every robot already placed)."""
-        return bool(self._trackable_all(round_, robot, [path], strict)[0])
+        (and, when ``strict``, its spacing from every robot already placed, and from the
+        ``waiting`` robots where they stand)."""
+        return bool(self._trackable_all(round_, robot, [path], strict, waiting)[0])
 
     def _trackable_all(
-        self, round_: Round, robot: int, paths: list[Points2D], strict: bool = True
+        self, round_: Round, robot: int, paths: list[Points2D], strict: bool = True, waiting: Sequence[int] = ()
     ) -> npt.NDArray[np.bool_]:
         """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
         placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
-        return admissible_motions(
+        ok = admissible_motions(
             synchronous_samples_of(paths),
             round_.motions[parent] if parent is not None else None,
             placed,
@@ -350,6 +360,10 @@ class Placement:
             self.min_separation,
             self.comm_model,
         )
+        if strict and self.config.exact_spacing:  # issue #11's zero-prefix wedge (``motion.exact_spacing``)
+            placed_paths = {j: round_.paths[j] for j in np.flatnonzero(round_.assigned).tolist()}
+            ok &= exact_spacing(round_.positions, placed_paths, robot, paths, waiting, self.min_separation)
+        return ok
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""

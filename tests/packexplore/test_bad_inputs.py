@@ -128,6 +128,7 @@ SCENARIO_KEYS = {
     "planner-rewind": ("[planner]\nrewind_after = -1", "[planner] rewind_after=-1"),
     "planner-outline": ("[planner]\noutline = 'geos'", "[planner] outline='geos': one of union, traced"),
     "planner-tether": ("[planner]\ntether_guard = 1", "[planner] tether_guard = 1: expected true or false"),
+    "planner-exact": ("[planner]\nexact_spacing = 1", "[planner] exact_spacing = 1: expected true or false"),
     "planner-step-nan": ("[planner]\nstep_radius = nan", "[planner] step_radius = nan"),
     "planner-step-huge": ("[planner]\nstep_radius = 1e300", "[planner] step_radius = 1e+300: expected a number in (0"),
     "trajopt-method": ("[trajopt]\nmethod = 'magic'", "[trajopt] TrajOptConfig.method: 'magic'"),
