@@ -127,7 +127,9 @@ class PlannerConfig:
             still to be placed in the draw-in), and a stay against the paths of the placed
             robots within the spacing; the 64 samples can miss the dip that the trajectory
             stage then refuses at once, so it carries nothing out and the same plan comes again
-            (issue #11's zero-prefix wedge; ``planner/placement.py``).
+            (issue #11's zero-prefix wedge; ``planner/placement.py``). The fallback's walk back
+            then also refuses a step that restores a gap below the one a pair stands at now
+            (``planner/rewind.py``), which the stage, measuring from now, refuses too.
     """
 
     angles: int = 12

@@ -38,6 +38,8 @@ the forward timing run backwards is a connected one, and the stage carries out o
 has checked. A step robot by robot is checked on its synchronous samples too, on the pack's
 minimum spanning tree where it stands (``walkback.py``). Every path is a piece of a roadmap path
 or of a path already driven (a reversed path is used only while it misses the known obstacles).
+With ``exact_spacing`` a step in one piece may not restore a gap below the one a pair stands at
+now: the stage measures the spacing from now, refuses it at once and the pack idles (issue #11).
 
 **Liveness (argued on the known map, with the moves carried out as planned).** Take the
 potential (known cells, tried goals, -remaining) lexicographically, *remaining* being, in the
@@ -263,9 +265,10 @@ class Rewind:
             if all(path_length(p) < MIN_STEP for p in last.paths):
                 self._moves.pop()
                 continue  # a creep: nothing to walk back
+            # exact_spacing: no gap restored below a pair's gap now (module docstring, Safety)
             move = retreat_move(
                 round_.positions, last.start, last.paths, placement.transit_range, placement.comm_model,
-                placement.min_separation, last.edges,
+                placement.min_separation, last.edges, restore_gaps=not self.config.exact_spacing,
             )  # fmt: skip
             if move is not None and not misses_obstacles(round_.roadmap, move.paths):
                 move = None  # the way back crosses an obstacle seen since: the stage would halt on it

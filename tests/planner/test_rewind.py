@@ -37,22 +37,30 @@ def _links_hold(plan, transit_range: float) -> bool:
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3), st.booleans())
-def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after, split):
+@given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3), st.booleans(), st.booleans())
+def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after, split, exact):
     """With ``split`` every rewind step goes robot by robot (``walkback.py``): the one-piece walk back
-    is refused as the full loop's trajectory stage refuses it."""
+    is refused as the full loop's trajectory stage refuses it. With ``exact`` (``exact_spacing``) no
+    rewind step the fallback times itself brings two robots closer than the spacing or than they stand."""
     with patch("planner.rewind.retreat_move", return_value=None) if split else nullcontext():
-        _fallback_run(seed, count, boxes, after)
+        _fallback_run(seed, count, boxes, after, exact)
 
 
-def _fallback_run(seed: int, count: int, boxes: int, after: int) -> None:
+def _spaced_at_samples(plan, spacing: float) -> bool:
+    samples = np.stack([synchronous_samples(path) for path in plan.paths])  # (N, S, 2)
+    gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
+    np.einsum("iis->is", gaps)[:] = np.inf
+    return bool(np.all(gaps.min(axis=2) >= np.minimum(spacing, gaps[..., 0]) - 1e-9))
+
+
+def _fallback_run(seed: int, count: int, boxes: int, after: int, exact: bool = False) -> None:
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, SIZE, SIZE, boxes, size=36)
     clearance = _clearance(occupied)
     starts = _starts(clearance, count, rng)
     if starts is None:
         return
-    planner = PackPlanner(PlannerConfig(rewind_after=after), PackSpec(COMM, SENSING, RADIUS))
+    planner = PackPlanner(PlannerConfig(rewind_after=after, exact_spacing=exact), PackSpec(COMM, SENSING, RADIUS))
     rewind = planner.rewind
     rewind.growth = np.inf  # every window of K iterations counts as flat: the fallback plans most moves
     belief = BeliefMap.empty(SIZE, SIZE)
@@ -75,6 +83,8 @@ def _fallback_run(seed: int, count: int, boxes: int, after: int) -> None:
                     assert max(gaps) <= planner.transit_range + 1e-6, "a timed rewind step ends beyond the range"
             else:
                 assert _links_hold(plan, planner.transit_range), f"a {planner.motion} move stretched a link"
+            if exact and planner.motion == "rewind" and not rewind.timed:
+                assert _spaced_at_samples(plan, planner.min_separation), "a rewind step closed in on a pair"
             route = plan.leader_path
             # a rewind step walked back in one piece ends where its move started, which is then popped;
             # one walked robot by robot shortens the robots' path distances to where they head
