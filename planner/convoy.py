@@ -354,9 +354,13 @@ def retreat_move(
         order, parent = spanning_tree(positions, 0, transit_range, model)
         edges = tree_edges(order, parent)
     samples = np.stack([synchronous_samples(p) for p in paths])  # (N, S, 2)
-    # going back to where the pack stood may restore a link it had there; with restore_gaps
-    # also a gap below min_separation it had there, which the trajectory stage (measuring
-    # from where the robots stand now) may refuse, so refuse_futile planners pass False
+    # with restore_gaps, going back to where the pack stood may restore a gap below
+    # min_separation it had there, which the trajectory stage (measuring from where the robots
+    # stand now) may refuse, so refuse_futile planners pass False. It never stretches a link past
+    # the transit range, even to a length the link had there: ``edges`` is the forward move's
+    # tree, planned for its targets, and at its start a link of it may have been a longer gap
+    # (admitted then only because the move did not stretch it; the pack may have been joined by
+    # other pairs), so restoring it would spend the tracking margin (issue #11)
     gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
     np.einsum("iis->is", gaps)[:] = np.inf
     kept = np.minimum(gaps[..., 0], gaps[..., -1]) if restore_gaps else gaps[..., 0]
@@ -365,7 +369,7 @@ def retreat_move(
         return None
     for up, down in edges:
         link = gaps[up, down]
-        if link.max() > max(transit_range, link[0], link[-1]) + 1e-9:
+        if link.max() > max(transit_range, link[0]) + 1e-9:
             return None
     targets = np.array([p[-1] for p in paths])
     return ConvoyMove(targets, paths, np.asarray(edges, dtype=np.int64).reshape(-1, 2), 0.0)

@@ -35,8 +35,11 @@ trail at every instant (``convoy.py``), and a rewind step is checked sample by s
 synchronous schedule before it is handed over; a step that schedule refuses (the forward move
 was timed by the trajectory stage, not synchronously) is handed over for the stage to time, since
 the forward timing run backwards is a connected one, and the stage carries out only timings it
-has checked. A step robot by robot is checked on its synchronous samples too, on the pack's
-minimum spanning tree where it stands (``walkback.py``). Every path is a piece of a roadmap path
+has checked. No step stretches a tree link past the transit range, not even back to a length it
+had where the move started (``walkback.stretched``: the stage admitted that only because the
+forward move did not stretch it); such a step goes robot by robot. A step robot by robot is
+checked on its synchronous samples too, on the pack's minimum spanning tree where it stands
+(``walkback.py``). Every path is a piece of a roadmap path
 or of a path already driven (a reversed path is used only while it misses the known obstacles).
 With ``exact_spacing`` a step in one piece may not restore a gap below the one a pair stands at
 now: the stage measures the spacing from now, refuses it at once and the pack idles (issue #11).
@@ -94,7 +97,7 @@ from planner.interface import PackPlan
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
-from planner.walkback import bottleneck_tree, misses_obstacles, shortest_ways, split_back
+from planner.walkback import bottleneck_tree, misses_obstacles, shortest_ways, split_back, stretched
 
 GOALS_PER_CALL = 4
 """How many frontier goals one call tries (nearest first) before it hands back [goals]."""
@@ -298,10 +301,13 @@ class Rewind:
         synchronous schedule of the reversed paths is refused: the move was carried out under the
         stage's timing, and that timing run backwards keeps every link of it, so a connected timing
         of the reversed paths exists; the stage checks whatever timing it carries out. None when the
-        targets are closer than the spacing allows (``round.separated``)."""
+        targets are closer than the spacing allows (``round.separated``), or when a link of the tree
+        ends longer than the transit range and than it is now (``stretched``)."""
         placement = self.placement
         move = retreat_move(round_.positions, last.start, last.paths, np.inf, placement.comm_model, 0.0, last.edges)
         if move is None or not separated(move.targets, round_.positions, placement.min_separation):
+            return None
+        if stretched(round_.positions, move.targets, move.edges, placement.transit_range):
             return None
         return move
 

@@ -139,3 +139,18 @@ def misses_obstacles(roadmap: Roadmap, paths: list[Points2D]) -> bool:
         if not roadmap.segments_clear(path[first:-1], path[first + 1 :]).all():
             return False
     return True
+
+
+def stretched(positions: Points2D, targets: Points2D, edges: np.ndarray, transit_range: float) -> bool:
+    """Whether a link of ``edges`` ends longer than ``transit_range`` and than it is at ``positions``.
+
+    A timed walk back ends where a recorded move started, on that move's tree. The tree was planned
+    for the move's targets; at its start a link of it may have been a pair gap past the transit
+    range (the stage admitted it, ``sim/guard.move_transit_range``, since the move did not stretch
+    it; the pack may have been joined by other pairs). Walking back would stretch that link to it,
+    and the plan's link range (``Placement.package_move``) would raise the stage's bound with it:
+    the tracking margin under R_c would be spent (issue #11, test_rewind seed 160227)."""
+    up, down = np.asarray(edges, dtype=np.int64).reshape(-1, 2).T
+    now = np.linalg.norm(positions[up] - positions[down], axis=1)
+    then = np.linalg.norm(targets[up] - targets[down], axis=1)
+    return bool(np.any(then > np.maximum(transit_range, now) + 1e-9))

@@ -13,15 +13,16 @@ from contextlib import nullcontext
 from unittest.mock import patch
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.convoy import MIN_STEP
+from planner.convoy import MIN_STEP, retreat_move
 from planner.motion import synchronous_samples
 from planner.pack import PackPlanner
 from planner.paths import path_length
+from planner.walkback import bottleneck_tree, stretched
 from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE, _clearance, _jump, _starts
 from tests.planner.worlds import grid_scan, random_boxes
 
@@ -37,6 +38,8 @@ def _links_hold(plan, transit_range: float) -> bool:
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# a timed step walked back to a start where a link of the move's tree was 29.90 > 28.2 (issue #11)
+@example(seed=160227, count=4, boxes=3, after=2, split=False, exact=False)
 @given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3), st.booleans(), st.booleans())
 def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after, split, exact):
     """With ``split`` every rewind step goes robot by robot (``walkback.py``): the one-piece walk back
@@ -44,6 +47,25 @@ def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxe
     rewind step the fallback times itself brings two robots closer than the spacing or than they stand."""
     with patch("planner.rewind.retreat_move", return_value=None) if split else nullcontext():
         _fallback_run(seed, count, boxes, after, exact)
+
+
+def test_a_walk_back_never_stretches_a_link_past_the_transit_range():
+    """The seed-160227 case of the test above, as it stood: a DFS moved robot 0 from 29.90 of robot 1
+    (the pack joined through robot 3) to 10 of it, on a tree with the link 1-0. Walking that move back
+    on its tree would stretch the link past the transit range, to 0.1 under R_c; the pack's minimum
+    spanning tree where it stood holds within it, and that walk back is admitted."""
+    now = np.array([[60.66, 35.8], [53.71, 42.99], [56.36, 71.01], [68.5, 21.5]])
+    start = np.array([[74.5, 21.5], *now[1:]])
+    paths = [np.array([start[0], now[0]]), *(point[None] for point in now[1:])]
+    edges = np.array([[1, 0], [0, 3], [1, 2]])
+    transit = COMM * (1 - PlannerConfig().transit_margin)
+    model = PackSpec(COMM, SENSING, RADIUS).model()
+    assert stretched(now, start, edges, transit)
+    assert retreat_move(now, start, paths, transit, model, 0.0, edges) is None
+    held = bottleneck_tree(start)
+    assert not stretched(now, start, held, transit)
+    move = retreat_move(now, start, paths, transit, model, 0.0, held)
+    assert move is not None and np.allclose(move.targets, start)
 
 
 def _spaced_at_samples(plan, spacing: float) -> bool:
