@@ -37,15 +37,15 @@ was timed by the trajectory stage, not synchronously) is handed over for the sta
 the forward timing run backwards is a connected one, and the stage carries out only timings it
 has checked. No step stretches a tree link past the transit range, not even back to a length it
 had where the move started (``walkback.stretched``: the stage admitted that only because the
-forward move did not stretch it); such a step goes robot by robot. A step robot by robot is
-checked on its synchronous samples too, on the pack's minimum spanning tree where it stands
-(``walkback.py``). Every path is a piece of a roadmap path
-or of a path already driven (a reversed path is used only while it misses the known obstacles).
+forward move did not stretch it); such a step goes robot by robot, checked on its synchronous
+samples too, on the pack's minimum spanning tree where it stands (``walkback.py``). Every path is
+a piece of a roadmap path or of a path already driven (reversed only while it misses the known obstacles).
 With ``exact_spacing`` a step in one piece may not restore a gap below the one a pair stands at
 now: the stage measures the spacing from now, refuses it at once and the pack idles (issue #11).
 
 **Liveness (argued on the known map, with the moves carried out as planned).** Take the
-potential (known cells, tried goals, -remaining) lexicographically, *remaining* being, in the
+potential (map, tried goals, -remaining) lexicographically: the map is its known cells, then its
+occupied ones (a hit may turn a FREE cell OCCUPIED; neither goes back); *remaining* is, in the
 rewind, the stack of moves to walk back and then the robots' path distances to where the step
 heads, summed, and the head's route length in the convoy. While the map does not change: a
 rewind step in one piece pops one move (the stack is finite); a step robot by robot drops moves
@@ -54,8 +54,8 @@ timed step the stage did not carry out is not tried again for that move; a convo
 from a sound configuration leaves it sound (each robot stays at its arc gap behind the one
 ahead on the same trail, so the kept order still chains) and shortens the head's route by at
 least ``MIN_STEP``, so it never returns to the rewind; a goal reached or refused is tried, and
-the goals on an unchanged map are finite. So within finitely many iterations the known cells
-grow (which may change paths, and the argument starts again on a larger map) or every
+the goals on an unchanged map are finite. So within finitely many iterations the map grows
+(which may change paths, and the argument starts again on the grown map) or every
 reachable goal is tried, and the fallback hands back to the planner's loop, whose own rules
 end the run (``goal.py``: a blacklist that holds every reachable goal ends it honestly).
 The map is finite, so the run ends at its target or with "no reachable frontier".

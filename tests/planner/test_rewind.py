@@ -16,7 +16,7 @@ import numpy as np
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from planner.belief import BeliefMap
+from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PackSpec, PlannerConfig
 from planner.convoy import MIN_STEP, retreat_move
 from planner.motion import synchronous_samples
@@ -40,6 +40,7 @@ def _links_hold(plan, transit_range: float) -> bool:
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # a timed step walked back to a start where a link of the move's tree was 29.90 > 28.2 (issue #11)
 @example(seed=160227, count=4, boxes=3, after=2, split=False, exact=False)
+@example(seed=362881, count=2, boxes=2, after=3, split=False, exact=False)  # the map changed, not its count
 @given(st.integers(0, 10**6), st.integers(2, 5), st.integers(2, 9), st.integers(1, 3), st.booleans(), st.booleans())
 def test_the_fallback_keeps_every_link_and_its_potential_falls(seed, count, boxes, after, split, exact):
     """With ``split`` every rewind step goes robot by robot (``walkback.py``): the one-piece walk back
@@ -87,11 +88,13 @@ def _fallback_run(seed: int, count: int, boxes: int, after: int, exact: bool = F
     rewind.growth = np.inf  # every window of K iterations counts as flat: the fallback plans most moves
     belief = BeliefMap.empty(SIZE, SIZE)
     positions = starts.copy()
-    last = None  # (known, tried, phase, measure) of the previous fallback plan
+    last = None  # (map, tried, phase, measure) of the previous fallback plan
     carried = False  # whether the previous plan's move was carried out in full
     for _iteration in range(ITERATIONS):
         belief.apply_scan(grid_scan(occupied, positions, SENSING))
-        known = int(np.count_nonzero(belief.known))
+        # the map: a hit also turns a FREE cell OCCUPIED (seed 362881: a wall seen on the convoy's
+        # route, the known count unchanged); both counts only grow, so equal counts are an equal map
+        known = (int(np.count_nonzero(belief.known)), int(np.count_nonzero(belief.cells == OCCUPIED)))
         plan = planner.plan(belief, positions)
         if plan.termination is not None:
             break
