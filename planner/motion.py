@@ -175,7 +175,7 @@ def clear_of_standing(paths: list[Points2D], standing: Points2D, spacing: float)
     keeps every two robots ``min(spacing, as far as they start)`` apart, and cuts the motion at
     the first instant it would not, found in closed form. For a pair that starts within the
     spacing that is the first instant the gap shrinks at all; the 64 samples can miss such a
-    dip, and the stage then carries out nothing (issue #11, seventh-session diagnosis).
+    dip, and the stage then carries out nothing (issue #11, the sixth session's diagnosis).
     """
     standing = np.asarray(standing, dtype=np.float64).reshape(-1, 2)
     ok = np.ones(len(paths), dtype=bool)
