@@ -15,6 +15,12 @@ failed); connectivity violations (physics steps the real pack was split, summed)
 *penetrations* (runs in which a robot went deeper into an obstacle than one physics
 substep of travel, the bound pymunk allows); the median iterations to 90 %; and the
 median swath ratio (sim time to 90 % / T_conn, see ``sim/summary.py``).
+
+A stall is counted whatever the pack was doing when the run ended, so the table also says how
+many stalls were *wedged*: their coverage grew by less than ``WEDGE_GROWTH`` over their last
+``WEDGE_ITERATIONS`` iterations (the pack stands still), as opposed to a slow run still exploring
+when the limit came. Each row keeps ``flat_tail``: the iterations at the end of the run over which
+coverage grew by less than ``WEDGE_GROWTH``.
 """
 
 from __future__ import annotations
@@ -32,6 +38,10 @@ import numpy as np
 
 GENERATORS = ("sparse", "dense", "office", "maze")
 COVERAGE = 0.9
+WEDGE_GROWTH = 0.01
+"""Coverage growth below which a stretch of iterations counts as standing still [fraction]."""
+WEDGE_ITERATIONS = 100
+"""A stall whose last this many iterations stood still is wedged [iterations]."""
 
 
 def draw(rng: np.random.Generator) -> dict[str, Any]:
@@ -94,8 +104,10 @@ def run_one(task: tuple[dict[str, Any], int, float]) -> dict[str, Any]:
                 deepest[0] = min(deepest[0], float(setup.world.clearance(physics.positions).min()))
 
         began = time.perf_counter()
+        coverages: list[float] = []
 
         def note(progress: Progress) -> None:
+            coverages.append(progress.coverage)
             if time.perf_counter() - began > wall_limit:
                 raise _WallLimit
 
@@ -113,12 +125,31 @@ def run_one(task: tuple[dict[str, Any], int, float]) -> dict[str, Any]:
             violations=summary.connectivity_violations,
             penetration=bool(deepest[0] < radius - bound - 0.06),
             swath_ratio=summary.swath_ratio,
+            flat_tail=flat_tail(coverages),
             wall_s=time.perf_counter() - began,
         )
     except Exception as error:  # a crash is a result too
         row.update(termination=f"error: {type(error).__name__}: {error}", iterations=None, to_90=None,
-                   coverage=None, violations=0, penetration=False, swath_ratio=None, wall_s=None)  # fmt: skip
+                   coverage=None, violations=0, penetration=False, swath_ratio=None, flat_tail=None,
+                   wall_s=None)  # fmt: skip
     return row
+
+
+def flat_tail(coverages: list[float]) -> int:
+    """How many iterations at the end of ``coverages`` (one per iteration) coverage grew by less
+    than ``WEDGE_GROWTH`` over."""
+    if not coverages:
+        return 0
+    last, count = coverages[-1], 0
+    for value in reversed(coverages[:-1]):
+        if last - value >= WEDGE_GROWTH:
+            break
+        count += 1
+    return count
+
+
+def _stall(row: dict[str, Any]) -> bool:
+    return row["termination"] not in ("coverage target reached", "no reachable frontier")
 
 
 def _median(values: list[float]) -> str:
@@ -127,15 +158,18 @@ def _median(values: list[float]) -> str:
 
 def table(rows: list[dict[str, Any]]) -> str:
     """The per-generator table."""
-    lines = [f"{'generator':<10}{'runs':>6}{'stalls':>8}{'violations':>12}{'penetrations':>14}"
+    lines = [f"{'generator':<10}{'runs':>6}{'stalls':>8}{'wedged':>8}{'violations':>12}{'penetrations':>14}"
              f"{'median it 90%':>15}{'median swath':>14}"]  # fmt: skip
     for generator in (*GENERATORS, "all"):
         group = [r for r in rows if generator in ("all", r["generator"])]
         if not group:
             continue
-        stalls = sum(r["termination"] not in ("coverage target reached", "no reachable frontier") for r in group)
+        stalls = [r for r in group if _stall(r)]
+        # rows written before flat_tail was kept do not say
+        known = all("flat_tail" in r for r in stalls)
+        wedged = sum((r["flat_tail"] or 0) >= WEDGE_ITERATIONS for r in stalls) if known else "-"
         lines.append(
-            f"{generator:<10}{len(group):>6}{stalls:>8}{sum(r['violations'] for r in group):>12}"
+            f"{generator:<10}{len(group):>6}{len(stalls):>8}{wedged:>8}{sum(r['violations'] for r in group):>12}"
             f"{sum(r['penetration'] for r in group):>14}"
             f"{_median([r['to_90'] for r in group if r['to_90'] is not None]):>15}"
             f"{_median([r['swath_ratio'] for r in group if r['swath_ratio'] is not None]):>14}"

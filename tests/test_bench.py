@@ -43,3 +43,19 @@ def test_a_bad_benchmark_argument_is_one_line(args: tuple[str, ...], needle: str
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert needle in done.stderr, done.stderr
+
+
+def test_the_soak_tells_a_wedged_stall_from_a_slow_one() -> None:
+    from bench.soak import WEDGE_ITERATIONS, flat_tail, table
+
+    assert flat_tail([]) == 0
+    assert flat_tail([0.1, 0.2, 0.3]) == 0  # still growing at the end
+    assert flat_tail([0.1, 0.5, 0.501, 0.505, 0.509]) == 3  # less than 0.01 since 0.5
+    row = {"generator": "maze", "violations": 0, "penetration": False, "to_90": None, "swath_ratio": None}
+    wedged = {**row, "termination": "max iterations", "flat_tail": WEDGE_ITERATIONS}
+    slow = {**row, "termination": "max iterations", "flat_tail": 3}
+    done = {**row, "termination": "coverage target reached", "flat_tail": 200, "to_90": 50}
+    maze = table([wedged, slow, done]).splitlines()[1].split()
+    assert maze[:4] == ["maze", "3", "2", "1"]  # runs, stalls, wedged
+    old = {k: v for k, v in slow.items() if k != "flat_tail"}  # a row from before flat_tail
+    assert table([old]).splitlines()[1].split()[3] == "-"
