@@ -271,3 +271,63 @@ def admissible_motions(
         closest, first = np.sqrt(squared.min(axis=2)), np.sqrt(squared[:, :, 0])
         ok &= ~np.any(closest < np.minimum(min_separation, first) - 1e-9, axis=1)
     return ok
+
+
+def _knots(path: Points2D) -> tuple[npt.NDArray[np.float64], Points2D]:
+    """The synchronous schedule of ``path`` as ``(fractions, vertices)``: at normalised time
+    ``fractions[k]`` the robot is at ``vertices[k]``, and it moves linearly in between."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    if len(path) == 1 or cumulative[-1] <= 0.0:
+        return np.array([0.0, 1.0]), np.repeat(path[:1], 2, axis=0)
+    return cumulative / cumulative[-1], path
+
+
+def closest_approach(first: Points2D, second: Points2D) -> float:
+    """The least distance between two robots moving on the synchronous schedule along the
+    paths ``first`` and ``second``, exact (not sampled) [map units].
+
+    On the union of both paths' knots each robot moves linearly, so their offset is linear in
+    time on each interval and its least norm there has a closed form: the trajectory stage's
+    own way of finding the first instant two robots come too close (``trajopt/fallback.py``).
+    """
+    fa, va = _knots(first)
+    fb, vb = _knots(second)
+    taus = np.union1d(fa, fb)
+    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
+    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
+    offset = a - b
+    start, along = offset[:-1], np.diff(offset, axis=0)
+    squared = np.sum(along * along, axis=1)
+    t = np.clip(-np.sum(start * along, axis=1) / np.where(squared > 0.0, squared, 1.0), 0.0, 1.0)
+    return float(np.linalg.norm(start + t[:, None] * along, axis=1).min(initial=np.linalg.norm(offset[-1])))
+
+
+def spacing_kept(first: Points2D, second: Points2D, min_separation: float) -> bool:
+    """Whether two synchronous motions keep ``min(min_separation, their start gap)`` apart at
+    every instant, exactly: the rule :func:`motion_admissible` tests at the samples only.
+
+    Why exact: a pair that stands at or a hair inside the spacing (a prefix the trajectory
+    stage cut there, tracking error) may not close in at all, and the stage cuts the motion at
+    the first instant it would. On a long path the samples lie several map units apart, so a
+    dip right after the start passes the sampled test and the stage carries out nothing; on
+    the same map from the same place the planner plans the same move again, every iteration
+    (issue #11, the seventh session: maze 6154 wedged at 0.790 from iteration 81).
+    """
+    start_gap = float(np.linalg.norm(np.asarray(first, dtype=np.float64).reshape(-1, 2)[0]
+                                     - np.asarray(second, dtype=np.float64).reshape(-1, 2)[0]))  # fmt: skip
+    return closest_approach(first, second) >= min(min_separation, start_gap) - 1e-9
+
+
+def near_misses(
+    motions: npt.NDArray[np.float64], others: npt.NDArray[np.float64], lengths: npt.NDArray[np.float64],
+    other_lengths: npt.NDArray[np.float64], min_separation: float,
+) -> npt.NDArray[np.bool_]:
+    """``(M, J)`` True where the samples of ``(M, S, 2)`` ``motions`` and ``(J, S, 2)`` ``others``
+    leave room for a dip below the spacing between two samples: their least sampled gap is
+    within the two robots' travel between samples of ``min(min_separation, start gap)``.
+    Only these pairs need :func:`spacing_kept`; every other pair keeps the spacing at every instant
+    (between two samples each robot moves at most its path length / (TAU_SAMPLES - 1))."""
+    gaps = np.linalg.norm(motions[:, None] - others[None], axis=3)  # (M, J, S)
+    slack = (lengths[:, None] + other_lengths[None]) / (TAU_SAMPLES - 1)
+    return gaps.min(axis=2) < np.minimum(min_separation, gaps[:, :, 0]) + slack

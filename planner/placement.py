@@ -58,8 +58,8 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, exact_spacing, synchronous_samples_of
-from planner.paths import point_along
+from planner.motion import admissible_motions, exact_spacing, near_misses, spacing_kept, synchronous_samples_of
+from planner.paths import path_length, point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
 from planner.tether import path_short
@@ -351,19 +351,41 @@ class Placement:
     ) -> npt.NDArray[np.bool_]:
         """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
-        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
+        placed_robots = [j for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
+        placed = [round_.motions[j] for j in placed_robots]
+        motions = synchronous_samples_of(paths)
         ok = admissible_motions(
-            synchronous_samples_of(paths),
+            motions,
             round_.motions[parent] if parent is not None else None,
             placed,
             self.transit_range,
             self.min_separation,
             self.comm_model,
         )
+        if placed and ok.any():  # the spacing exactly where the samples could miss a dip (motion.spacing_kept)
+            ok &= self._spaced_exactly(round_, paths, motions, placed_robots, ok)
         if strict and self.config.exact_spacing:  # issue #11's zero-prefix wedge (``motion.exact_spacing``)
             placed_paths = {j: round_.paths[j] for j in np.flatnonzero(round_.assigned).tolist()}
             ok &= exact_spacing(round_.positions, placed_paths, robot, paths, waiting, self.min_separation)
         return ok
+
+    def _spaced_exactly(
+        self, round_: Round, paths: list[Points2D], motions: npt.NDArray[np.float64], placed: list[int],
+        ok: npt.NDArray[np.bool_],
+    ) -> npt.NDArray[np.bool_]:
+        """``(M,)`` False where a path of ``paths`` (``ok`` ones only) dips below the spacing from a
+        ``placed`` robot's path between two samples (``motion.spacing_kept``, exact)."""
+        kept = np.ones(len(paths), dtype=bool)
+        lengths = np.array([path_length(p) for p in paths])
+        placed_lengths = np.array([path_length(round_.paths[j]) for j in placed])
+        candidates = np.flatnonzero(ok)
+        near = near_misses(motions[candidates], np.stack([round_.motions[j] for j in placed]),
+                           lengths[candidates], placed_lengths, self.min_separation)  # fmt: skip
+        for row, column in zip(*np.nonzero(near), strict=True):
+            index = int(candidates[row])
+            if kept[index]:
+                kept[index] = spacing_kept(paths[index], round_.paths[placed[column]], self.min_separation)
+        return kept
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
