@@ -58,7 +58,7 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, exact_spacing, near_misses, spacing_kept, synchronous_samples_of
+from planner.motion import admissible_motions, clear_of_standing, exact_spacing, near_misses, spacing_kept, synchronous_samples_of
 from planner.paths import path_length, point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
@@ -238,8 +238,12 @@ class Placement:
             waiting = np.flatnonzero(~round_.assigned)
             waiting = waiting[waiting != child]
             for (spot, spot_path), strict in (((target, path), True), (stay, True), (stay, False)):
-                # keep clear of the robots still to be placed too: they may have to stay
+                # keep clear of the robots still to be placed too: they may have to stay, so the
+                # whole path, exactly (a stay left in a path's way is a motion the stage cuts at t = 0)
                 clear_of_waiting = np.all(np.linalg.norm(here[waiting] - spot, axis=1) >= self.min_separation)
+                if spot_path is not stay[1]:
+                    clear_of_waiting = clear_of_waiting and clear_of_standing([spot_path], here[waiting],
+                                                                              self.min_separation)[0]  # fmt: skip
                 if (
                     np.linalg.norm(spot - goal) <= limit
                     and self._spaced(round_, spot[None])[0]
