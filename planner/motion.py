@@ -320,8 +320,11 @@ def spacing_kept(first: Points2D, second: Points2D, min_separation: float) -> bo
 
 
 def near_misses(
-    motions: npt.NDArray[np.float64], others: npt.NDArray[np.float64], lengths: npt.NDArray[np.float64],
-    other_lengths: npt.NDArray[np.float64], min_separation: float,
+    motions: npt.NDArray[np.float64],
+    others: npt.NDArray[np.float64],
+    lengths: npt.NDArray[np.float64],
+    other_lengths: npt.NDArray[np.float64],
+    min_separation: float,
 ) -> npt.NDArray[np.bool_]:
     """``(M, J)`` True where the samples of ``(M, S, 2)`` ``motions`` and ``(J, S, 2)`` ``others``
     leave room for a dip below the spacing between two samples: their least sampled gap is
@@ -331,3 +334,32 @@ def near_misses(
     gaps = np.linalg.norm(motions[:, None] - others[None], axis=3)  # (M, J, S)
     slack = (lengths[:, None] + other_lengths[None]) / (TAU_SAMPLES - 1)
     return gaps.min(axis=2) < np.minimum(min_separation, gaps[:, :, 0]) + slack
+
+
+def spaced_exactly(
+    paths: list[Points2D],
+    motions: npt.NDArray[np.float64],
+    placed_paths: list[Points2D],
+    placed_motions: list[Points2D],
+    ok: npt.NDArray[np.bool_],
+    min_separation: float,
+) -> npt.NDArray[np.bool_]:
+    """``(M,)`` False where one of ``paths`` (with its ``(M, S, 2)`` samples ``motions``; the ``ok``
+    ones only) dips below the spacing from one of ``placed_paths`` between two samples:
+    :func:`spacing_kept` on the pairs :func:`near_misses` leaves (the DFS admission's exact part)."""
+    kept = np.ones(len(paths), dtype=bool)
+    candidates = np.flatnonzero(ok)
+    lengths = np.array([_length(paths[i]) for i in candidates])
+    near = near_misses(motions[candidates], np.stack(placed_motions), lengths,
+                       np.array([_length(p) for p in placed_paths]), min_separation)  # fmt: skip
+    for row, column in zip(*np.nonzero(near), strict=True):
+        index = int(candidates[row])
+        if kept[index]:
+            kept[index] = spacing_kept(paths[index], placed_paths[column], min_separation)
+    return kept
+
+
+def _length(path: Points2D) -> float:
+    """The arc length of ``path`` [map units]."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())

@@ -15,7 +15,12 @@ A candidate must also be *trackable* (``planner/motion.py``): under the synchron
 schedule along its path (the trajectory stage's fallback) the robot stays within the
 transit range R_c * (1 - transit_margin) of its parent's motion and keeps the spacing
 from every robot already placed. With straight paths that is the paper's convexity argument plus no crossing;
-with detours it is what keeps a detour from pulling a link apart.
+with detours it is what keeps a detour from pulling a link apart. The spacing is tested exactly
+(``motion.spaced_exactly``) wherever the 64 samples leave room for a dip between two of them: a pair
+standing at the spacing may not close in at all, and a plan the trajectory stage cuts at t = 0 looks
+like motion to the planner, so none of its ways out of a hold (unstick, retreat, fallback) is taken.
+A draw-in robot's path keeps the spacing from the robots still to be placed where they stand
+(they may have to stay), for the same reason.
 
 A robot with no admissible candidate
 first stays put if its parent's new position is within range (with ``tether_guard``: and
@@ -58,8 +63,8 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, clear_of_standing, exact_spacing, near_misses, spacing_kept, synchronous_samples_of
-from planner.paths import path_length, point_along
+from planner.motion import admissible_motions, clear_of_standing, exact_spacing, spaced_exactly, synchronous_samples_of
+from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
 from planner.tether import path_short
@@ -367,29 +372,12 @@ class Placement:
             self.comm_model,
         )
         if placed and ok.any():  # the spacing exactly where the samples could miss a dip (motion.spacing_kept)
-            ok &= self._spaced_exactly(round_, paths, motions, placed_robots, ok)
+            ok &= spaced_exactly(paths, motions, [round_.paths[j] for j in placed_robots], placed, ok,
+                                 self.min_separation)  # fmt: skip
         if strict and self.config.exact_spacing:  # issue #11's zero-prefix wedge (``motion.exact_spacing``)
             placed_paths = {j: round_.paths[j] for j in np.flatnonzero(round_.assigned).tolist()}
             ok &= exact_spacing(round_.positions, placed_paths, robot, paths, waiting, self.min_separation)
         return ok
-
-    def _spaced_exactly(
-        self, round_: Round, paths: list[Points2D], motions: npt.NDArray[np.float64], placed: list[int],
-        ok: npt.NDArray[np.bool_],
-    ) -> npt.NDArray[np.bool_]:
-        """``(M,)`` False where a path of ``paths`` (``ok`` ones only) dips below the spacing from a
-        ``placed`` robot's path between two samples (``motion.spacing_kept``, exact)."""
-        kept = np.ones(len(paths), dtype=bool)
-        lengths = np.array([path_length(p) for p in paths])
-        placed_lengths = np.array([path_length(round_.paths[j]) for j in placed])
-        candidates = np.flatnonzero(ok)
-        near = near_misses(motions[candidates], np.stack([round_.motions[j] for j in placed]),
-                           lengths[candidates], placed_lengths, self.min_separation)  # fmt: skip
-        for row, column in zip(*np.nonzero(near), strict=True):
-            index = int(candidates[row])
-            if kept[index]:
-                kept[index] = spacing_kept(paths[index], round_.paths[placed[column]], self.min_separation)
-        return kept
 
     def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
         """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
