@@ -15,7 +15,12 @@ A candidate must also be *trackable* (``planner/motion.py``): under the synchron
 schedule along its path (the trajectory stage's fallback) the robot stays within the
 transit range R_c * (1 - transit_margin) of its parent's motion and keeps the spacing
 from every robot already placed. With straight paths that is the paper's convexity argument plus no crossing;
-with detours it is what keeps a detour from pulling a link apart.
+with detours it is what keeps a detour from pulling a link apart. The spacing is tested exactly
+(``motion.spaced_exactly``) wherever the 64 samples leave room for a dip between two of them: a pair
+standing at the spacing may not close in at all, and a plan the trajectory stage cuts at t = 0 looks
+like motion to the planner, so none of its ways out of a hold (unstick, retreat, fallback) is taken.
+A draw-in robot's path keeps the spacing from the robots still to be placed where they stand
+(they may have to stay), for the same reason.
 
 A robot with no admissible candidate
 first stays put if its parent's new position is within range (with ``tether_guard``: and
@@ -58,7 +63,7 @@ from planner.config import PackSpec, PlannerConfig, Ranges
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, exact_spacing, synchronous_samples_of
+from planner.motion import admissible_motions, clear_of_standing, exact_spacing, spaced_exactly, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain
@@ -238,8 +243,12 @@ class Placement:
             waiting = np.flatnonzero(~round_.assigned)
             waiting = waiting[waiting != child]
             for (spot, spot_path), strict in (((target, path), True), (stay, True), (stay, False)):
-                # keep clear of the robots still to be placed too: they may have to stay
+                # keep clear of the robots still to be placed too: they may have to stay, so the
+                # whole path, exactly (a stay left in a path's way is a motion the stage cuts at t = 0)
                 clear_of_waiting = np.all(np.linalg.norm(here[waiting] - spot, axis=1) >= self.min_separation)
+                if spot_path is not stay[1]:
+                    clear_of_waiting = clear_of_waiting and clear_of_standing([spot_path], here[waiting],
+                                                                              self.min_separation)[0]  # fmt: skip
                 if (
                     np.linalg.norm(spot - goal) <= limit
                     and self._spaced(round_, spot[None])[0]
@@ -351,15 +360,20 @@ class Placement:
     ) -> npt.NDArray[np.bool_]:
         """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
         parent = round_.parent.get(robot)
-        placed = [round_.motions[j] for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
+        placed_robots = [j for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
+        placed = [round_.motions[j] for j in placed_robots]
+        motions = synchronous_samples_of(paths)
         ok = admissible_motions(
-            synchronous_samples_of(paths),
+            motions,
             round_.motions[parent] if parent is not None else None,
             placed,
             self.transit_range,
             self.min_separation,
             self.comm_model,
         )
+        if placed and ok.any():  # the spacing exactly where the samples could miss a dip (motion.spacing_kept)
+            ok &= spaced_exactly(paths, motions, [round_.paths[j] for j in placed_robots], placed, ok,
+                                 self.min_separation)  # fmt: skip
         if strict and self.config.exact_spacing:  # issue #11's zero-prefix wedge (``motion.exact_spacing``)
             placed_paths = {j: round_.paths[j] for j in np.flatnonzero(round_.assigned).tolist()}
             ok &= exact_spacing(round_.positions, placed_paths, robot, paths, waiting, self.min_separation)
