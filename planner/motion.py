@@ -13,6 +13,7 @@ from every robot already placed; the trajectory optimiser can then only do bette
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -331,9 +332,12 @@ def near_misses(
     within the two robots' travel between samples of ``min(min_separation, start gap)``.
     Only these pairs need :func:`spacing_kept`; every other pair keeps the spacing at every instant
     (between two samples each robot moves at most its path length / (TAU_SAMPLES - 1))."""
-    gaps = np.linalg.norm(motions[:, None] - others[None], axis=3)  # (M, J, S)
+    # x and y apart, squares before the root (numpy is slow on a last axis of two; sqrt is monotone)
+    dx = others[None, :, :, 0] - motions[:, None, :, 0]
+    dy = others[None, :, :, 1] - motions[:, None, :, 1]
+    squared = dx * dx + dy * dy  # (M, J, S)
     slack = (lengths[:, None] + other_lengths[None]) / (TAU_SAMPLES - 1)
-    return gaps.min(axis=2) < np.minimum(min_separation, gaps[:, :, 0]) + slack
+    return np.sqrt(squared.min(axis=2)) < np.minimum(min_separation, np.sqrt(squared[:, :, 0])) + slack
 
 
 def spaced_exactly(
@@ -361,5 +365,5 @@ def spaced_exactly(
 
 def _length(path: Points2D) -> float:
     """The arc length of ``path`` [map units]."""
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    vertices = np.asarray(path, dtype=np.float64).reshape(-1, 2).tolist()
+    return sum(math.dist(a, b) for a, b in zip(vertices[:-1], vertices[1:], strict=True))  # a few vertices: no numpy
