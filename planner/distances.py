@@ -7,10 +7,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
+import shapely
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from core.types import Point2D, Points2D
+
+SHALLOW = 0.25
+"""A source at most this deep inside an inflated obstacle (tracking error: a robot that halted
+next to a wall, a wall seen once it stood there) may leave along its way [map units]."""
 
 if TYPE_CHECKING:  # paths imports this module
     from planner.paths import Roadmap
@@ -44,6 +49,7 @@ class SourceDistances:
         )
         self._vertex_count = vertex_count
         self._routes: dict[tuple[int, int], Points2D] = {}  # (source, last vertex) -> path without the target
+        self._eroded: dict[int, shapely.Geometry] = {}  # source -> its piece, less what is no deeper
 
     def to(self, source: int, targets: Points2D) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
         """Shortest distance from ``sources[source]`` to each target.
@@ -104,4 +110,37 @@ class SourceDistances:
             return route.copy()
         points = np.empty((len(route) + 1, 2))
         points[:-1], points[-1] = route, target
+        if self._escape_length[source] > 0 and len(points) >= 3 and self._leaves_along(source, points[2]):
+            return np.delete(points, 1, axis=0)
         return points
+
+    def _leaves_along(self, source: int, point: Point2D) -> bool:
+        """Whether the robot at ``sources[source]``, shallowly inside one inflated obstacle, may head
+        straight for ``point`` instead of first stepping out by the shortest way (``Roadmap.escape``).
+
+        True when it stands at most ``SHALLOW`` deep in exactly one piece, and the segment to
+        ``point`` gets no deeper than it stands (it misses that piece eroded by the depth: the
+        points deeper than that) and misses every other piece. So the robot is never nearer the
+        obstacle than where it stands. Why: the shortest way out is fixed by the wall, not by where
+        the robot goes; it may point away from a robot it is linked to, and a link that stands
+        beyond the transit range (tracking error) may not grow at all, so every move of such a
+        pair would be cut at its start (issue #11, the seventh session's diagnosis of dense 9204).
+        """
+        roadmap = self.roadmap
+        if self._escape_length[source] > 2 * SHALLOW:  # the escape is the depth and a push past it
+            return False
+        start = self.sources[source]
+        parts = roadmap._part_tree.query(shapely.points(start), predicate="intersects")
+        if len(parts) != 1:
+            return False
+        depth = float(shapely.distance(shapely.boundary(roadmap._parts[int(parts[0])]), shapely.points(start)))
+        if depth > SHALLOW:
+            return False
+        line = shapely.linestrings([start, point])
+        hits = roadmap._part_tree.query(line, predicate="intersects")
+        if any(int(part) != int(parts[0]) for part in hits):
+            return False
+        eroded = self._eroded.get(source)
+        if eroded is None:
+            eroded = self._eroded[source] = shapely.buffer(roadmap._parts[int(parts[0])], -(max(depth, 0.0) + 1e-3))
+        return not bool(shapely.intersects(eroded, line))
