@@ -107,9 +107,11 @@ class SourceDistances:
             route = self._routes[key] = route[keep]
         last = route[-1]
         if target[0] == last[0] and target[1] == last[1]:  # a robot that stays has a one-row path
-            return route.copy()
-        points = np.empty((len(route) + 1, 2))
-        points[:-1], points[-1] = route, target
+            points = route.copy()
+        else:
+            points = np.empty((len(route) + 1, 2))
+            points[:-1], points[-1] = route, target
+        # a shallow start heads for its next corner at once (``_leaves_along``)
         if self._escape_length[source] > 0 and len(points) >= 3 and self._leaves_along(source, points[2]):
             return np.delete(points, 1, axis=0)
         return points

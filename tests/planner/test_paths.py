@@ -125,6 +125,58 @@ def test_start_inside_inflation_can_leave() -> None:
     assert distance[1] > 2 * 20.0  # it leaves the way it came: round the wall, not through it
 
 
+def test_shallow_start_leaves_along_its_way() -> None:
+    """A robot a hair inside the inflation (tracking error) heads straight along the wall; one
+    deeper in first steps out by the shortest way (``distances.SHALLOW``)."""
+    occupied = boxes_world(SIZE, SIZE, [(30, 10, 33, 50)])
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    goal = np.array([40.0, 5.0])  # below the wall's end, on the robot's side
+    for start, direct in (([36.9, 30.0], True), ([35.0, 30.0], False)):
+        distances = roadmap.distances_from(np.array([start]))
+        _, via = distances.to(0, goal[None])
+        path = distances.path(0, goal, int(via[0]))
+        assert path[0].tolist() == start
+        # the shortest way out is +x; along the way the first leg goes down and right
+        assert (len(path) == 2) == direct
+        if not direct:
+            assert path[1][0] > start[0] and abs(path[1][1] - start[1]) < 1e-6
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes, st.integers(0, 2**32 - 1))
+def test_shallow_start_never_gets_nearer_the_obstacles(spec, seed) -> None:
+    """From a start at most ``SHALLOW`` inside the inflation, the first leg of every path stays at
+    least INFLATION - SHALLOW from the known obstacle cells, and every later leg misses the inflation."""
+    from planner.distances import SHALLOW
+
+    occupied = world_from(spec)
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    rng = np.random.default_rng(seed)
+    across = np.arange(0.1, SIZE, 0.37)
+    grid = np.stack(np.meshgrid(across, across), axis=-1).reshape(-1, 2)
+    inside = grid[roadmap.part_containing(grid) >= 0]
+    depth = shapely.distance(shapely.boundary(roadmap.obstacles), shapely.points(inside))
+    starts = inside[(depth <= SHALLOW) & roadmap.in_map(inside)]
+    if len(starts) == 0:
+        return
+    starts = starts[rng.choice(len(starts), size=min(4, len(starts)), replace=False)]
+    distances = roadmap.distances_from(starts)
+    targets = rng.uniform(2, SIZE - 2, size=(30, 2))
+    targets = targets[roadmap.is_clear(targets)]
+    for source, start in enumerate(starts):
+        distance, via = distances.to(source, targets)
+        for target, last in zip(targets[np.isfinite(distance)], via[np.isfinite(distance)], strict=True):
+            path = distances.path(source, target, int(last))
+            if len(path) < 2:
+                continue
+            leg = path[0] + np.linspace(0.0, 1.0, 200)[:, None] * (path[1] - path[0])
+            # every point within INFLATION of a cell is inside the inflation (the test above), so a
+            # point at most SHALLOW deep is at least INFLATION - SHALLOW from every cell
+            assert distance_to_cells(leg, occupied).min() >= INFLATION - SHALLOW - 2e-3
+            if len(path) > 2:
+                assert roadmap.segments_clear(path[1:-1], path[2:]).all()
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(boxes)
 def test_escape_leaves_every_inflated_obstacle(spec) -> None:

@@ -130,7 +130,11 @@ def reference_path(distances: SourceDistances, source: int, target: np.ndarray, 
     points = np.array([*head, *chain[::-1], target])
     keep = np.ones(len(points), dtype=bool)
     keep[1:] = np.any(points[1:] != points[:-1], axis=1)
-    return points[keep]
+    points = points[keep]
+    # a shallow start leaves along its way (``SourceDistances._leaves_along``)
+    if len(head) == 2 and len(points) >= 3 and distances._leaves_along(source, points[2]):
+        points = np.delete(points, 1, axis=0)
+    return points
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
