@@ -21,7 +21,9 @@ corners of step 3 are in ``planner.outline``):
 Dijkstra runs in ``scipy.sparse.csgraph`` (``planner.distances``). A source standing inside an inflated
 obstacle (a robot pushed close to a wall, or a wall seen only once the robot stood
 next to it) first leaves it by the shortest way out, then plans from there; it may
-not cut through the obstacle it stands in.
+not cut through the obstacle it stands in. Only a source at most ``distances.SHALLOW`` deep
+(tracking error) may instead head straight for its path's next corner, when that leg gets no
+deeper than it stands (``SourceDistances._leaves_along``; issue #11).
 """
 
 from __future__ import annotations
