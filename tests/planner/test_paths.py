@@ -163,7 +163,7 @@ def test_shallow_start_never_gets_nearer_the_obstacles(spec, seed) -> None:
     distances = roadmap.distances_from(starts)
     targets = rng.uniform(2, SIZE - 2, size=(30, 2))
     targets = targets[roadmap.is_clear(targets)]
-    for source, start in enumerate(starts):
+    for source in range(len(starts)):
         distance, via = distances.to(source, targets)
         for target, last in zip(targets[np.isfinite(distance)], via[np.isfinite(distance)], strict=True):
             path = distances.path(source, target, int(last))
