@@ -45,7 +45,8 @@ def test_a_bad_benchmark_argument_is_one_line(args: tuple[str, ...], needle: str
     assert needle in done.stderr, done.stderr
 
 
-def test_the_soak_tells_a_wedged_stall_from_a_slow_one() -> None:
+def test_the_soak_tells_a_wedged_stall_from_a_slow_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(ROOT))  # bench/ is not installed with the package
     from bench.soak import WEDGE_ITERATIONS, flat_tail, table
 
     assert flat_tail([]) == 0

@@ -11,7 +11,10 @@ links left out of trajopt the plans were the old golden's to the last digit (che
 when the file was regenerated). Regenerated again in the sixth session, for two intended
 changes: the traced obstacle outline became the default (``[planner] outline``, issue #14),
 and under a fixed base a chain plan that moves nobody is refused so the pack draws in
-(issue #11's base-centre stall).
+(issue #11's base-centre stall). Regenerated in the seventh session: the DFS admission tests
+the spacing exactly where its samples could miss a dip (``planner/motion.py``,
+``spaced_exactly``), and a robot a hair inside an inflated obstacle may leave along its way
+(``planner/distances.py``), both issue #11's wedge fixes; only the ``empty-4`` case changed.
 
 Regenerate (only for an intended change of behaviour, and say so in the commit):
 ``PACKEXPLORE_REGENERATE_GOLDEN=1 pytest tests/planner/baselines/test_fixed_base_identity.py``.
