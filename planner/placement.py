@@ -246,9 +246,9 @@ class Placement:
                 # keep clear of the robots still to be placed too: they may have to stay, so the
                 # whole path, exactly (a stay left in a path's way is a motion the stage cuts at t = 0)
                 clear_of_waiting = np.all(np.linalg.norm(here[waiting] - spot, axis=1) >= self.min_separation)
-                if spot_path is not stay[1]:
-                    clear_of_waiting = clear_of_waiting and clear_of_standing([spot_path], here[waiting],
-                                                                              self.min_separation)[0]  # fmt: skip
+                # (a stay's one-point path passes clear_of_standing at once)
+                clear_of_waiting = clear_of_waiting and clear_of_standing([spot_path], here[waiting],
+                                                                          self.min_separation)[0]  # fmt: skip
                 if (
                     np.linalg.norm(spot - goal) <= limit
                     and self._spaced(round_, spot[None])[0]
