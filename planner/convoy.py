@@ -341,11 +341,13 @@ def retreat_move(
     paths = []
     for here, start, path in zip(positions, earlier, earlier_paths, strict=True):
         path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-        # the robot stopped somewhere on its path: walk back from the nearest vertex on it
-        nearest = int(np.argmin(np.linalg.norm(path - here, axis=1)))
-        if _off_path(here, path) > OFF_PATH:
+        # the robot stopped somewhere on its path: walk back from there over the vertices it has
+        # passed. Not via the nearest vertex: that may lie ahead, toward the wall a halt stopped it
+        # short of, and a walk back that first drives on into it is refused (issue #11)
+        off, segment = _off_path_segment(here, path)
+        if off > OFF_PATH:
             return None  # the robot is not on that path: this is not the move that brought it
-        back = np.vstack([here[None], path[: nearest + 1][::-1]])
+        back = np.vstack([here[None], path[: segment + 1][::-1]])
         back = back[np.concatenate([[True], np.linalg.norm(np.diff(back, axis=0), axis=1) > 1e-9])]
         paths.append(back if np.linalg.norm(back[-1] - start) < 1e-6 else np.vstack([back, start[None]]))
     if all(path_length(p) < MIN_STEP for p in paths):
@@ -375,11 +377,14 @@ def retreat_move(
     return ConvoyMove(targets, paths, np.asarray(edges, dtype=np.int64).reshape(-1, 2), 0.0)
 
 
-def _off_path(point: Points2D, path: Points2D) -> float:
-    """Distance from ``(2,)`` point to the ``(K, 2)`` polyline [map units]."""
+def _off_path_segment(point: Points2D, path: Points2D) -> tuple[float, int]:
+    """Distance from ``(2,)`` point to the ``(K, 2)`` polyline [map units], and the index of its
+    nearest segment (the first of equals; 0 for a one-point path)."""
     if len(path) == 1:
-        return float(np.linalg.norm(point - path[0]))
+        return float(np.linalg.norm(point - path[0])), 0
     start, end = path[:-1], path[1:]
     along = end - start
     fraction = np.clip(np.einsum("ij,ij->i", point - start, along) / np.maximum((along**2).sum(axis=1), 1e-12), 0, 1)
-    return float(np.linalg.norm(start + fraction[:, None] * along - point, axis=1).min())
+    gaps = np.linalg.norm(start + fraction[:, None] * along - point, axis=1)
+    segment = int(np.argmin(gaps))
+    return float(gaps[segment]), segment

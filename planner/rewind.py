@@ -18,8 +18,8 @@ footprint on the known map. It has two phases.
    the rewind never gives up early, never walks a cycle, and ends at the first sound
    configuration on the way back. A step cut short stays on the stack and is walked on.
    A step that cannot be walked back in one piece (the reversed paths cross an obstacle seen
-   since, the synchronous schedule is refused and the trajectory stage did not carry out its
-   own timing either) is walked back *robot by robot* (``planner/walkback.py``): each robot
+   since, closer than the execution guard allows: ``walkback.guard_clear``; the synchronous
+   schedule is refused and the trajectory stage did not carry out its own timing either) is walked back *robot by robot* (``planner/walkback.py``): each robot
    alone, or the whole pack at once, along its shortest known path to where the move started,
    as far as every link and the spacing allow; when no such step leads there, toward where one of
    the ``SKIP`` moves before it started (the moves above are dropped).
@@ -39,7 +39,8 @@ has checked. No step stretches a tree link past the transit range, not even back
 had where the move started (``walkback.stretched``: the stage admitted that only because the
 forward move did not stretch it); such a step goes robot by robot, checked on its synchronous
 samples too, on the pack's minimum spanning tree where it stands (``walkback.py``). Every path is
-a piece of a roadmap path or of a path already driven (reversed only while it misses the known obstacles).
+a piece of a roadmap path or of a path already driven (reversed only while it misses the known obstacles
+inflated by the roadmap's margin, or by the guard's, ``walkback.guard_clear``: the guard halts nothing else).
 With ``exact_spacing`` a step in one piece may not restore a gap below the one a pair stands at
 now: the stage measures the spacing from now, refuses it at once and the pack idles (issue #11).
 
@@ -97,7 +98,7 @@ from planner.interface import PackPlan
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
-from planner.walkback import bottleneck_tree, misses_obstacles, shortest_ways, split_back, stretched
+from planner.walkback import bottleneck_tree, guard_clear, misses_obstacles, shortest_ways, split_back, stretched
 
 GOALS_PER_CALL = 4
 """How many frontier goals one call tries (nearest first) before it hands back [goals]."""
@@ -273,7 +274,11 @@ class Rewind:
                 round_.positions, last.start, last.paths, placement.transit_range, placement.comm_model,
                 placement.min_separation, last.edges, restore_gaps=not self.config.exact_spacing,
             )  # fmt: skip
-            if move is not None and not misses_obstacles(round_.roadmap, move.paths):
+            if (
+                move is not None
+                and not misses_obstacles(round_.roadmap, move.paths)
+                and not guard_clear(round_.belief, move.paths, self.spec.robot_radius)
+            ):
                 move = None  # the way back crosses an obstacle seen since: the stage would halt on it
             self.timed, self.left = False, -np.inf
             if move is None and self._untimed is not last and misses_obstacles(round_.roadmap, last.paths):

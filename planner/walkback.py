@@ -32,7 +32,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse.csgraph import minimum_spanning_tree
 
+from core.grid import cells_of
 from core.types import Points2D
+from planner.belief import OCCUPIED, BeliefMap
 from planner.convoy import MIN_STEP, ConvoyMove
 from planner.motion import synchronous_samples_of
 from planner.paths import Roadmap, SourceDistances, path_length, point_along
@@ -137,6 +139,39 @@ def misses_obstacles(roadmap: Roadmap, paths: list[Points2D]) -> bool:
             continue
         first = 0 if bool(roadmap.is_clear(path[:1])[0]) else 1
         if not roadmap.segments_clear(path[first:-1], path[first + 1 :]).all():
+            return False
+    return True
+
+
+GUARD_SLACK = 0.5
+"""How far beyond its radius the execution guard checks a robot's upcoming path against known
+occupied cells (``sim.guard.FOOTPRINT_SLACK``; the planner does not import ``sim``) [map units]."""
+
+SAMPLE = 0.25
+"""Spacing of the points at which ``guard_clear`` checks a path [map units]."""
+
+
+def guard_clear(belief: BeliefMap, paths: list[Points2D], robot_radius: float) -> bool:
+    """Whether no path comes within ``robot_radius + GUARD_SLACK`` of a known occupied cell: the
+    execution guard's own test (``sim/guard.py``), which halts a robot only for that.
+
+    A walk back retraces, reversed, the part of a path its robot has just driven. When a wall seen
+    on the way (often the one that halted the move) only grows the roadmap's inflation over it
+    (``radius + clearance``), ``misses_obstacles`` refuses the retrace although the guard would let
+    it run and the robot's body passed there a move ago. Then the rewind refused its step and cleared
+    its record: the pack was left tethered with nothing to walk back (issue #11, dense 7308 and 8554,
+    office 718). The links are checked as before; only the obstacle test is the stage's own."""
+    axis = np.arange(-(robot_radius + GUARD_SLACK), robot_radius + GUARD_SLACK + 1e-9, 0.5)
+    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    footprint = grid[np.linalg.norm(grid, axis=1) <= robot_radius + GUARD_SLACK]
+    for path in paths:
+        path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        points = [path[:1]]
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            count = max(int(np.ceil(np.linalg.norm(b - a) / SAMPLE)), 1)
+            points.append(a + np.linspace(0.0, 1.0, count + 1)[1:, None] * (b - a))
+        rows, cols = cells_of((np.vstack(points)[:, None, :] + footprint[None]).reshape(-1, 2), belief.cells.shape)
+        if (belief.cells[rows, cols] == OCCUPIED).any():
             return False
     return True
 
