@@ -19,7 +19,8 @@ footprint on the known map. It has two phases.
    configuration on the way back. A step cut short stays on the stack and is walked on.
    A step that cannot be walked back in one piece (the reversed paths cross an obstacle seen
    since, closer than the execution guard allows: ``walkback.guard_clear``; the synchronous
-   schedule is refused and the trajectory stage did not carry out its own timing either) is walked back *robot by robot* (``planner/walkback.py``): each robot
+   schedule is refused and the trajectory stage did not carry out its own timing either) is
+   walked back *robot by robot* (``planner/walkback.py``): each robot
    alone, or the whole pack at once, along its shortest known path to where the move started,
    as far as every link and the spacing allow; when no such step leads there, toward where one of
    the ``SKIP`` moves before it started (the moves above are dropped).
@@ -67,8 +68,9 @@ A rewind step that no robot can walk even a quarter of alone, toward any of the 
 latest starts (the record is then cleared), or a stack walked back to its bottom without
 a sound configuration (a bottom that was sound on the map of then may be tethered on the map
 of now): the fallback then gathers (``convoy.gather_move``) if it can and otherwise hands
-back to the planner's loop. The fallback is off while the pack has external nodes (a base):
-its moves move every vertex.
+back to the planner's loop. A gather is not recorded (a rewind would walk it back, and the two
+would alternate): each one shortens the pack's shortest-path tree, so the gathers end. The
+fallback is off while the pack has external nodes (a base): its moves move every vertex.
 """
 
 from __future__ import annotations
@@ -298,7 +300,9 @@ class Rewind:
         move = gather_move(round_.positions, round_.distances, 0, placement.transit_range, placement.min_separation)
         if move is None:
             return None
-        self.motion = "gather"
+        # not recorded: walking a gather back undoes the step toward soundness it made, and the two
+        # alternated for ever (issue #11, dense 8476); unrecorded, repeated gathers shorten the tree
+        self.motion, self._popped = "gather", True
         return self._package(round_, 0, move, None)
 
     def _timed_back(self, round_: Round, last: _Move) -> ConvoyMove | None:
