@@ -119,6 +119,17 @@ def knot_grid(paths: list[Points2D], intervals: int, assignment: str = "index") 
     return KnotGrid(offset, direction, lower, upper, guess)
 
 
+KNOT_MERGE = 1e-7
+"""Knot times closer than this are merged [s]. Two robots whose corners fall at nearly the same
+fraction of their paths (a walk back of a synchronous move: its corners are the move's common
+knots) give knots 1e-15 s apart, over which the positions differ by their rounding (1e-14 units),
+a speed of twice the limit to ``check_trajectory``, which then refuses the whole schedule and the
+pack halts: each time the same plan (issue #11, the eighth session: dense 5200 held from
+iteration 162 to 300). Dropping a corner this near a knot moves that robot's trajectory off its
+path by at most ``max_speed * KNOT_MERGE`` (1e-6 units at 10 units/s), and the check still tests
+the trajectory as built."""
+
+
 def synchronous_trajectory(paths: list[Points2D], max_speed: float) -> Trajectory:
     """Every robot at constant speed along its path, all arriving at once.
 
@@ -133,6 +144,10 @@ def synchronous_trajectory(paths: list[Points2D], max_speed: float) -> Trajector
         return Trajectory(np.zeros(1), np.stack([path[0] for path in clean])[None])
     corners = [c[1:-1] / c[-1] * duration for c in cumulative if c[-1] > 0.0]
     times = np.unique(np.concatenate([[0.0, duration], *corners]))
+    # knots a float's noise apart are one knot (KNOT_MERGE): the end stays, a corner so near it goes
+    keep = np.concatenate([np.diff(times) >= KNOT_MERGE, [True]])
+    keep[0] = True
+    times = times[keep]
     positions = np.empty((len(times), len(clean), 2))
     for robot, (path, cum) in enumerate(zip(clean, cumulative, strict=True)):
         progress = times / duration * cum[-1]
