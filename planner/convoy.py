@@ -58,7 +58,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, mini
 from core.comm import CommModel
 from core.types import Points2D
 from planner.graph import spanning_tree, tree_edges
-from planner.motion import links_hold, motion_admissible, synchronous_samples
+from planner.motion import links_hold, longest_gap, motion_admissible, synchronous_samples
 from planner.paths import SourceDistances, path_length, point_along
 
 STEP_FRACTIONS = (1.0, 0.5, 0.25)
@@ -369,8 +369,9 @@ def retreat_move(
         return None
     for up, down in edges:
         link = gaps[up, down]
-        if link.max() > max(transit_range, link[0]) + 1e-9:
-            return None
+        limit = max(transit_range, link[0]) + 1e-9
+        if link.max() > limit or longest_gap(paths[up], paths[down]) > limit:
+            return None  # exactly: the stage cuts at the first instant a link passes the range
     targets = np.array([p[-1] for p in paths])
     return ConvoyMove(targets, paths, np.asarray(edges, dtype=np.int64).reshape(-1, 2), 0.0)
 

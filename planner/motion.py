@@ -304,6 +304,27 @@ def closest_approach(first: Points2D, second: Points2D) -> float:
     return float(np.linalg.norm(start + t[:, None] * along, axis=1).min(initial=np.linalg.norm(offset[-1])))
 
 
+def longest_gap(first: Points2D, second: Points2D) -> float:
+    """The greatest distance between two robots moving on the synchronous schedule along the
+    paths ``first`` and ``second``, exact (not sampled) [map units].
+
+    On the union of both paths' knots their offset is linear in time, and the norm of a linear
+    function is convex, so on each interval it peaks at an end: the greatest of the gaps at the
+    knots is the greatest at any instant. Why exact: a link that stands a hair under the transit
+    range and grows for a moment at the start, while the robots turn onto their paths, passes a
+    test at the synchronous samples (2 to 3 units apart on a long path) and the trajectory stage
+    cuts the move at the first instant the link passes the range (``trajopt/fallback.py``), before
+    anyone has moved (issue #11, the eighth session: dense 5200's walk back, held 3 times in a row
+    whenever the fallback took over, so it handed back to a loop that cycled).
+    """
+    fa, va = _knots(first)
+    fb, vb = _knots(second)
+    taus = np.union1d(fa, fb)
+    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
+    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
+    return float(np.linalg.norm(a - b, axis=1).max())
+
+
 def spacing_kept(first: Points2D, second: Points2D, min_separation: float) -> bool:
     """Whether two synchronous motions keep ``min(min_separation, their start gap)`` apart at
     every instant, exactly: the rule :func:`motion_admissible` tests at the samples only.

@@ -14,7 +14,8 @@ the synchronous schedule of these shortest paths, when that holds).
 if any tree of holding links spans the pack, this one's links hold; the tree of a recorded move
 need not hold after the pack left it, and one of its links may be long broken while the pack
 stays joined by others). The step is checked on its synchronous samples as ``retreat_move``
-checks its own, but stricter at the end (every tree link within ``max(transit_range, its length now)``:
+checks its own, then exactly (the stage cuts at the first instant, not at a sample),
+but stricter at the end (every tree link within ``max(transit_range, its length now)``:
 a part-way stop is no configuration the pack stood in; no two robots closer than
 ``min_separation`` or than they stand now); robots standing still make the
 synchronous schedule the only timing that matters for their links, so the trajectory stage's
@@ -34,7 +35,7 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 
 from core.types import Points2D
 from planner.convoy import MIN_STEP, ConvoyMove
-from planner.motion import synchronous_samples_of
+from planner.motion import longest_gap, near_misses, spacing_kept, synchronous_samples_of
 from planner.paths import Roadmap, SourceDistances, path_length, point_along
 
 FRACTIONS = (1.0, 0.5, 0.25)
@@ -103,7 +104,10 @@ def _move(paths: list[Points2D], edges: np.ndarray) -> ConvoyMove:
 
 def _holds(paths: list[Points2D], edges: np.ndarray, transit_range: float, min_separation: float) -> bool:
     """Every link of ``edges`` within ``max(transit_range, its length now)`` and no pair
-    closer than ``min(min_separation, its distance now)`` at every synchronous sample."""
+    closer than ``min(min_separation, its distance now)`` at every instant of the synchronous
+    schedule: first at its samples, then exactly (``motion.longest_gap``, and ``spacing_kept`` on
+    the pairs the samples leave room for a dip): the trajectory stage cuts a step at the first
+    instant it breaks either, and a step cut at its start is no step (issue #11)."""
     samples = synchronous_samples_of(paths)  # (N, S, 2)
     gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
     np.einsum("iis->is", gaps)[:] = np.inf
@@ -112,6 +116,13 @@ def _holds(paths: list[Points2D], edges: np.ndarray, transit_range: float, min_s
     for up, down in edges:
         link = gaps[up, down]
         if link.max() > max(transit_range, link[0]) + 1e-9:
+            return False
+        if longest_gap(paths[up], paths[down]) > max(transit_range, link[0]) + 1e-9:
+            return False
+    lengths = np.array([path_length(path) for path in paths])
+    near = near_misses(samples, samples, lengths, lengths, min_separation)
+    for first, second in zip(*np.nonzero(np.triu(near, 1)), strict=True):
+        if not spacing_kept(paths[first], paths[second], min_separation):
             return False
     return True
 

@@ -64,3 +64,20 @@ def test_near_misses_covers_every_dip(motions: list[np.ndarray], others: list[np
         for j, second in enumerate(others):
             if not near[i, j]:
                 assert spacing_kept(first, second, 5.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(path, path)
+def test_longest_gap_is_exact(first: np.ndarray, second: np.ndarray) -> None:
+    """``longest_gap`` is the greatest gap at any instant (the walk back's exact link test, issue #11)."""
+    from planner.motion import _knots, longest_gap
+
+    taus = np.linspace(0.0, 1.0, 20001)
+    fa, va = _knots(first)
+    fb, vb = _knots(second)
+    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
+    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
+    dense = float(np.linalg.norm(a - b, axis=1).max())
+    exact = longest_gap(first, second)
+    assert exact >= dense - 1e-9  # never below any instant's gap
+    assert exact <= dense + 0.01 * (1.0 + path_length(first) + path_length(second))  # and a true maximum

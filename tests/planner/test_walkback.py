@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.convoy import MIN_STEP
-from planner.motion import synchronous_samples
+from planner.motion import closest_approach, longest_gap
 from planner.paths import path_length
 from planner.walkback import split_back
 
@@ -30,7 +30,7 @@ def _pack(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 10**6), st.integers(2, 6))
-def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
+def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed: int, count: int) -> None:
     rng = np.random.default_rng(seed)
     positions, edges = _pack(rng, count)
     ways = []
@@ -49,14 +49,14 @@ def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
             alone = [way if i == robot else positions[i][None] for i in range(count)]
             assert split_back(positions, alone, edges, TRANSIT, SEPARATION) is None
         return
-    samples = np.stack([synchronous_samples(path) for path in move.paths])  # (N, S, 2)
     now = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+    # exactly, at every instant of the synchronous schedule (the stage cuts at the first one)
     for up, down in edges:
-        link = np.linalg.norm(samples[up] - samples[down], axis=1)
-        assert link.max() <= max(TRANSIT, now[up, down]) + 1e-6, "a split step stretched a link"
+        link = longest_gap(move.paths[up], move.paths[down])
+        assert link <= max(TRANSIT, now[up, down]) + 1e-6, "a split step stretched a link"
     for i in range(count):
         for j in range(i + 1, count):
-            gap = np.linalg.norm(samples[i] - samples[j], axis=1).min()
+            gap = closest_approach(move.paths[i], move.paths[j])
             assert gap >= min(SEPARATION, now[i, j]) - 1e-6, "a split step brought two robots too close"
     walked = [path_length(path) for path in move.paths]
     assert max(walked) >= MIN_STEP - 1e-9, "a split step walked nobody"
@@ -66,3 +66,21 @@ def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
         # each robot walks a piece of its own way back, from its start
         assert walked[robot] <= path_length(way) + 1e-9
         assert np.allclose(path[:-1], way[: len(path) - 1])
+
+
+def test_a_link_that_passes_the_range_between_two_samples_is_refused() -> None:
+    """Dense 5200 (issue #11, the eighth session): a link 0.2 under the transit range grew past it
+    for the first 0.7 % of a walk back, between the synchronous samples 0 and 1, so the sampled test
+    passed it and the trajectory stage cut the step before anyone moved, three times in a row."""
+    standing = np.array([0.0, 0.0])
+    arc = [(TRANSIT - 0.2) * np.array([np.cos(a), np.sin(a)]) for a in np.linspace(0.02, np.pi / 2, 12)]
+    way = np.vstack([[TRANSIT - 0.2, 0.0], [TRANSIT + 0.1, 0.0], *arc])  # out past the range, then round
+    positions = np.array([standing, way[0]])
+    edges = np.array([[0, 1]], dtype=np.int64)
+    from planner.motion import synchronous_samples_of
+
+    samples = synchronous_samples_of([standing[None], way])
+    assert np.linalg.norm(samples[1] - samples[0], axis=1).max() <= TRANSIT  # the samples miss it
+    assert longest_gap(standing[None], way) > TRANSIT
+    move = split_back(positions, [standing[None], way], edges, TRANSIT, SEPARATION)
+    assert move is None or longest_gap(move.paths[0], move.paths[1]) <= TRANSIT + 1e-9
