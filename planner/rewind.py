@@ -39,7 +39,7 @@ the forward timing run backwards is a connected one, and the stage carries out o
 has checked. No step stretches a tree link past the transit range, not even back to a length it
 had where the move started (``walkback.stretched``: the stage admitted that only because the
 forward move did not stretch it); such a step goes robot by robot, checked on its synchronous
-samples too, on the pack's minimum spanning tree where it stands (``walkback.py``). Every path is
+samples too, on a tree that holds over the whole step (``walkback.step_tree``). Every path is
 a piece of a roadmap path or of a path already driven (reversed only while it misses the known obstacles
 inflated by the roadmap's margin, or by the guard's, ``walkback.guard_clear``: the guard halts nothing else).
 With ``exact_spacing`` a step in one piece may not restore a gap below the one a pair stands at
@@ -100,7 +100,7 @@ from planner.interface import PackPlan
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
-from planner.walkback import bottleneck_tree, guard_clear, misses_obstacles, shortest_ways, split_back, stretched
+from planner.walkback import guard_clear, misses_obstacles, shortest_ways, split_back, stretched
 
 GOALS_PER_CALL = 4
 """How many frontier goals one call tries (nearest first) before it hands back [goals]."""
@@ -328,11 +328,12 @@ class Rewind:
         tried (each is a configuration the pack stood in, joined to the bottom of the stack by
         the moves below it), and the moves above the one taken are dropped."""
         placement = self.placement
-        edges = bottleneck_tree(round_.positions)  # links that hold now (a recorded tree need not)
         for index in range(len(self._moves) - 1, max(len(self._moves) - 1 - SKIP, -1), -1):
             start = self._moves[index].start
             walks, left = shortest_ways(round_.distances, round_.positions, start)
-            move = split_back(round_.positions, walks, edges, placement.transit_range, placement.min_separation)
+            move = split_back(
+                round_.positions, walks, placement.transit_range, placement.min_separation, placement.comm_model
+            )
             if move is not None:
                 del self._moves[index + 1 :]
                 self.left = left

@@ -5,15 +5,18 @@ schedule (each robot covers the same fraction of its path). When the forward mov
 the trajectory stage, or cut short by a halt, that schedule can stretch a link or bring two
 robots too close, and the stage often finds no other timing either (office soak draws 0:3 and
 1:15 of the README: the rewind step was planned again and again and hardly moved). ``split_back``
-breaks such a step up: robots walk back one after another, each alone while the others stand,
+breaks such a step up: robots join the step one after another while the others stand, each
 along its shortest known path to where the move started (the recorded path may cross an
-obstacle seen since), as far as every link of the move's tree and the spacing allow (first the whole pack at once on
-the synchronous schedule of these shortest paths, when that holds).
+obstacle seen since), as far as the links and the spacing allow, in passes over the robots (one
+refused alone may walk once a neighbour walks with it); first the whole pack at once on the
+synchronous schedule of these shortest paths, when that holds.
 
-**Safety.** The tree kept is the pack's minimum spanning tree where it stands (``bottleneck_tree``:
-if any tree of holding links spans the pack, this one's links hold; the tree of a recorded move
-need not hold after the pack left it, and one of its links may be long broken while the pack
-stays joined by others). The step is checked on its synchronous samples as ``retreat_move``
+**Safety.** Each candidate step keeps a tree of its own (``step_tree``): the minimum spanning
+tree of the pairs' longest gaps over the step, among the pairs that hold at every sample (and that
+the comm model links where the step starts and ends). If any one tree holds over the whole step,
+this one does; the tree of a recorded move need not hold after the pack left it, and the tree of
+where the pack stands now need not hold where it heads (a configuration it stood in on another
+tree). The step is checked on its synchronous samples as ``retreat_move``
 checks its own, but stricter at the end (every tree link within ``max(transit_range, its length now)``:
 a part-way stop is no configuration the pack stood in; no two robots closer than
 ``min_separation`` or than they stand now); robots standing still make the
@@ -21,7 +24,8 @@ synchronous schedule the only timing that matters for their links, so the trajec
 synchronous fallback is feasible and the step is carried out.
 
 **Progress.** Each step walks at least one robot ``MIN_STEP`` along a shortest path to its start
-(or returns None), so on an unchanged map the sum of the robots' path distances to their starts
+(or returns None; the passes over the robots end, since each robot's fraction only grows, over
+the finitely many ``FRACTIONS``), so on an unchanged map the sum of the robots' path distances to their starts
 falls by ``MIN_STEP`` per step and the pack reaches the move's start, where the rewind pops it,
 in finitely many steps, or the step is refused (None): no robot can walk even a quarter of
 its way back alone.
@@ -31,7 +35,9 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.sparse.csgraph import minimum_spanning_tree
+from scipy.spatial.distance import pdist, squareform
 
+from core.comm import CommModel
 from core.grid import cells_of
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
@@ -54,12 +60,48 @@ def bottleneck_tree(positions: Points2D) -> np.ndarray:
     return np.column_stack([tree.row, tree.col]).astype(np.int64).reshape(-1, 2)
 
 
+def step_tree(paths: list[Points2D], transit_range: float, model: CommModel | None = None) -> np.ndarray | None:
+    """``(E, 2)`` a spanning tree whose every link holds at every synchronous sample of ``paths``
+    (within ``transit_range``, or, for a link already longer, within its length now and the longest
+    link of the tree of now) and, with ``model``, links its pair under the comm model where the
+    step starts and where it ends, or None if no tree does.
+
+    It is the minimum spanning tree of the pairs' longest gaps over the step, among the pairs that
+    hold: if any one tree holds over the whole step, this one does, and its longest link is the
+    shortest any such tree can have. The tree of where the pack stands now (``bottleneck_tree``) is
+    not it: the configuration a walk back heads for is one the pack stood in on another tree, and
+    a link of the tree of now may be far past the range there (soak 5 draw 23, dense 8476: link 1-8
+    at 8 now, 86 at the recorded start), so every step toward it was refused at its end and the
+    rewind crept robot by robot at halving fractions, 50 iterations for 14 moves (issue #11)."""
+    samples = synchronous_samples_of(paths)  # (N, S, 2)
+    gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
+    longest = gaps.max(axis=2)
+    # a link past the range may stay as long as it is, but not past the longest link the pack
+    # needs now: no tree is allowed a longer link than the tree of now has (``bottleneck_tree``)
+    needed = max((float(gaps[u, v, 0]) for u, v in bottleneck_tree(samples[:, 0])), default=0.0)
+    holds = longest <= np.maximum(transit_range, np.minimum(gaps[..., 0], needed)) + 1e-9
+    if model is not None:  # a wall-aware model: no link through a wall at either end
+        holds &= _linked(samples[:, 0], model) & _linked(samples[:, -1], model)
+    weights = np.where(holds, np.maximum(longest, 1e-9), 0.0)  # 0: no edge
+    np.fill_diagonal(weights, 0.0)
+    tree = minimum_spanning_tree(weights).tocoo()
+    if tree.nnz < len(paths) - 1:
+        return None
+    return np.column_stack([tree.row, tree.col]).astype(np.int64).reshape(-1, 2)
+
+
+def _linked(points: Points2D, model: CommModel) -> np.ndarray:
+    """``(N, N)`` whether ``model`` links each pair of ``points``."""
+    distances = pdist(points)
+    return np.asarray(squareform(np.asarray(model.margin_of(model.pair_costs(points, distances))) >= 0.0))
+
+
 def split_back(
     positions: Points2D,
     back_paths: list[Points2D],
-    edges: np.ndarray,
     transit_range: float,
     min_separation: float,
+    model: CommModel | None = None,
 ) -> ConvoyMove | None:
     """The whole pack along its ways back at once (1, 1/2, 1/4 of each), else the robots that can
     walk back alone, one after another (robot order), each as far as it can.
@@ -68,13 +110,13 @@ def split_back(
         positions: ``(N, 2)`` where the robots stand now [map units].
         back_paths: each robot's way back from where it stands (a robot already back, or with no
             way, has a path of no length) [map units].
-        edges: ``(E, 2)`` the tree to keep: one whose links hold now (``bottleneck_tree``).
         transit_range: the longest a link may get while moving [map units].
         min_separation: the least distance between two robots [map units].
+        model: the comm model a tree link must hold under where the step starts and ends.
 
     Returns:
-        A move in which the chosen robots walk and the rest stand, or None if no robot can walk
-        ``MIN_STEP`` back alone.
+        A move in which the chosen robots walk and the rest stand, on a tree that holds over the
+        whole step (``step_tree``), or None if no robot can walk ``MIN_STEP`` back alone.
     """
     positions = np.asarray(positions, dtype=np.float64)
     lengths = [path_length(back) for back in back_paths]
@@ -82,20 +124,25 @@ def split_back(
         if max(lengths) * fraction < MIN_STEP:
             break
         paths = [point_along(back, length * fraction)[1] for back, length in zip(back_paths, lengths, strict=True)]
-        if _holds(paths, edges, transit_range, min_separation):
+        edges = step_tree(paths, transit_range, model)
+        if edges is not None and _holds(paths, edges, transit_range, min_separation):
             return _move(paths, edges)
     paths = [positions[i][None].copy() for i in range(len(positions))]
-    moved = False
-    for robot, back in enumerate(back_paths):
-        length = path_length(back)
-        for fraction in FRACTIONS:
-            if length * fraction < MIN_STEP:
-                break
-            trial = [*paths[:robot], point_along(back, length * fraction)[1], *paths[robot + 1 :]]
-            if _holds(trial, edges, transit_range, min_separation):
-                paths, moved = trial, True
-                break
-    return _move(paths, edges) if moved else None
+    kept: np.ndarray | None = None
+    taken = [0.0] * len(back_paths)  # the fraction of its way each robot walks in this step
+    grew = True
+    while grew:  # passes until none walks further: a robot refused alone may walk with a neighbour
+        grew = False
+        for robot, back in enumerate(back_paths):
+            for fraction in FRACTIONS:
+                if fraction <= taken[robot] or lengths[robot] * fraction < MIN_STEP:
+                    break
+                trial = [*paths[:robot], point_along(back, lengths[robot] * fraction)[1], *paths[robot + 1 :]]
+                edges = step_tree(trial, transit_range, model)
+                if edges is not None and _holds(trial, edges, transit_range, min_separation):
+                    paths, kept, taken[robot], grew = trial, edges, fraction, True
+                    break
+    return None if kept is None else _move(paths, kept)
 
 
 def _move(paths: list[Points2D], edges: np.ndarray) -> ConvoyMove:

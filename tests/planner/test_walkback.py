@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from planner.convoy import MIN_STEP
 from planner.motion import synchronous_samples
@@ -30,7 +32,7 @@ def _pack(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 10**6), st.integers(2, 6))
-def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
+def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed: int, count: int) -> None:
     rng = np.random.default_rng(seed)
     positions, edges = _pack(rng, count)
     ways = []
@@ -40,18 +42,20 @@ def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
             continue
         corners = here + np.cumsum(rng.normal(0, 15, (int(rng.integers(1, 4)), 2)), axis=0)
         ways.append(np.vstack([here[None], corners]))
-    move = split_back(positions, ways, edges, TRANSIT, SEPARATION)
+    move = split_back(positions, ways, TRANSIT, SEPARATION)
     if move is None:
         # nobody can walk even a quarter of the way alone: check the quarter step of each robot
         for robot, way in enumerate(ways):
             if path_length(way) * 0.25 < MIN_STEP:
                 continue
             alone = [way if i == robot else positions[i][None] for i in range(count)]
-            assert split_back(positions, alone, edges, TRANSIT, SEPARATION) is None
+            assert split_back(positions, alone, TRANSIT, SEPARATION) is None
         return
     samples = np.stack([synchronous_samples(path) for path in move.paths])  # (N, S, 2)
     now = np.linalg.norm(positions[:, None] - positions[None], axis=2)
-    for up, down in edges:
+    assert len(move.edges) == count - 1
+    assert connected_components(coo_matrix((np.ones(count - 1), move.edges.T), (count, count)))[0] == 1
+    for up, down in move.edges:
         link = np.linalg.norm(samples[up] - samples[down], axis=1)
         assert link.max() <= max(TRANSIT, now[up, down]) + 1e-6, "a split step stretched a link"
     for i in range(count):
@@ -66,3 +70,32 @@ def test_a_split_step_keeps_links_and_spacing_and_walks_someone(seed, count):
         # each robot walks a piece of its own way back, from its start
         assert walked[robot] <= path_length(way) + 1e-9
         assert np.allclose(path[:-1], way[: len(path) - 1])
+
+
+def test_a_step_back_keeps_a_tree_that_holds_where_it_heads_not_the_tree_of_now() -> None:
+    """Soak 5 draw 23 (dense 8476) in small: robot 1 walks back to where it stood on the other side
+    of robot 0. The tree of now (0-1, 1-2) would stretch 1-2 to 48.4 there, so the step used to be
+    cut to a quarter, and to a quarter of what was left on the next call, for ever; the tree
+    0-1, 0-2 holds over the whole step (issue #11)."""
+    positions = np.array([[0.0, 0.0], [5.0, 0.0], [28.0, 0.0]])
+    ways = [positions[0][None], np.array([[5.0, 0.0], [5.0, 6.0], [-20.0, 6.0]]), positions[2][None]]
+    move = split_back(positions, ways, TRANSIT, SEPARATION)
+    assert move is not None
+    assert np.allclose(move.targets[1], [-20.0, 6.0])
+    assert sorted(map(sorted, move.edges.tolist())) == [[0, 1], [0, 2]]
+
+
+def test_a_robot_refused_alone_walks_once_its_neighbour_walks() -> None:
+    """Robot 0 at the range of robot 1 cannot walk away from it alone, and robot 2 (at the range of
+    robot 1, heading away) keeps the whole pack from stepping at once; once robot 1 has walked a
+    quarter of its way, a second pass over the robots lets robot 0 walk a quarter of its own
+    (one pass, robot order, left it standing)."""
+    positions = np.array([[0.0, 0.0], [29.0, 0.0], [29.0, 29.0]])
+    ways = [
+        np.array([[0.0, 0.0], [-20.0, 0.0]]),
+        np.array([[29.0, 0.0], [9.0, 0.0]]),
+        np.array([[29.0, 29.0], [29.0, 89.0]]),
+    ]
+    move = split_back(positions, ways, TRANSIT, SEPARATION)
+    assert move is not None
+    assert np.allclose(move.targets, [[-5.0, 0.0], [24.0, 0.0], [29.0, 29.0]])
