@@ -5,7 +5,10 @@ the retreat that undoes it for ever, robots linked by radio through a wall with 
 between them (*tethered*), creeping moves that see a cell now and then. ``Rewind`` is what the
 pack does when the known cells have not grown by ``growth`` (``gain_threshold`` of a sensor
 disc) over ``K = rewind_after`` iterations while a frontier goal is reachable by a robot's
-footprint on the known map. It has two phases.
+footprint on the known map, or earlier, when the loop is *cycling*: the pack has come back
+``CYCLES`` times, on a map that has not grown by ``growth`` since, to where a recorded move of two
+or more moves before started (a hop and the retreat that undoes it; ``planner/cycles.py``, once per
+growth of the map). It has two phases.
 
 1. **Rewind.** The pack is *sound* when a convoy can form: a chain (``convoy.build_chain``)
    strings every robot behind a head that has a route to the goal, consecutive robots joined
@@ -91,6 +94,7 @@ from planner.convoy import (
     robot_distances,
     robot_path,
 )
+from planner.cycles import CycleRule
 from planner.frontier import frontier_goals
 from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
@@ -127,6 +131,8 @@ class _Move:
     start: Points2D
     paths: list[Points2D]
     edges: npt.NDArray[np.int64]
+    known: int = -1
+    """The known cells when the move was planned (-1: not recorded)."""
 
 
 class Rewind:
@@ -169,6 +175,7 @@ class Rewind:
         self._timed_targets: Points2D | None = None  # where the last timed rewind step was to end
         self._timed_move: _Move | None = None  # the move it walked back
         self._untimed: _Move | None = None  # a move whose timed walk back the stage did not carry out
+        self.cycles = CycleRule(self.growth)  # the fallback also starts when the loop cycles
 
     @property
     def enabled(self) -> bool:
@@ -181,8 +188,8 @@ class Rewind:
         if self._timed_targets is not None and np.abs(self._timed_targets - round_.positions).max() > AT:
             self._untimed = self._timed_move  # the stage found no timing: walk it back robot by robot
         self._timed_targets = self._timed_move = None
-        self._erase_loops(round_.positions)
         known = int(np.count_nonzero(round_.belief.known))
+        self._erase_loops(round_.positions, known)
         self._known = [*self._known[-self.after :], known]
         if known != self._tried_at:
             self._tried, self._tried_at = [], known
@@ -195,7 +202,8 @@ class Rewind:
             self.stop()
         if self.phase is None:
             window = self._known
-            if len(window) <= self.after or window[-1] - window[0] >= self.growth:
+            flat = len(window) > self.after and window[-1] - window[0] < self.growth
+            if not flat and not self.cycles.cycling(known):
                 return None
             self.phase = "rewind"
         plan = self._fallback(round_)
@@ -217,15 +225,17 @@ class Rewind:
             self._popped = False
             return
         if plan.termination is None and not still(plan, start):
-            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges)
+            known = self._known[-1] if self._known else -1
+            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges, known)
             self._moves = [*self._moves[-HISTORY + 1 :], move]
 
-    def _erase_loops(self, positions: Points2D) -> None:
+    def _erase_loops(self, positions: Points2D, known: int) -> None:
         """Drop the recorded moves since the pack last stood where it stands now: they form a loop
         (a move cut short at its start by a halt, a hop and the retreat that undid it), and the moves
-        before it still lead here from the bottom of the stack."""
+        before it still lead here from the bottom of the stack. Each loop is told to ``cycles``."""
         for index in range(len(self._moves) - 1, -1, -1):
             if np.abs(self._moves[index].start - positions).max() <= AT:
+                self.cycles.returned(self._moves[index].known, len(self._moves) - index, known)
                 del self._moves[index:]
                 return
 

@@ -1,0 +1,52 @@
+"""The liveness fallback's cycle rule (issue #11): start the fallback before K flat iterations
+when the planner's loop is repeating itself.
+
+``Rewind`` (``planner/rewind.py``) waits for K = ``rewind_after`` iterations in which the known
+cells grew by less than ``growth``. A pack caught in a hop and the retreat that undoes it spends
+those K iterations in the repetition (office 510², map seed 1876: 18 iterations of chain and
+retreat in turn before the fallback; dense 302², map seed 2955: 33 of unstick and retreat).
+``Rewind._erase_loops`` sees each round of such a cycle: the pack stands again where a recorded
+move started, and the moves since form a loop. ``CycleRule`` counts the loops of two or more
+moves that ended on a map grown by less than ``growth`` since their first move; ``CYCLES`` of
+them start the fallback.
+
+Why this is a cycle and not slow progress: the loop's plan is a function of the map, the
+positions and its counters; a pack back where it stood, on the same map, has had the loop's own
+ways out (a goal that fails, Algorithm 3 taking over) act once already, and is repeating. A loop
+of one move (a move cut at its start) is a hold, left to the window. The rule fires at most once
+per growth of the map: a fallback that hands back on a flat map is not restarted every few
+iterations, the window of K rules again. Liveness is unchanged: the fallback argues its own end
+from wherever it starts (``planner/rewind.py``), and the rule only starts it.
+"""
+
+from __future__ import annotations
+
+CYCLES = 2
+"""Flat loops (a return to a recorded start, two or more moves each) that start the fallback."""
+
+
+class CycleRule:
+    """Counts the flat loops of the planner's loop between growths of the map.
+
+    Args:
+        growth: the growth of the known cells that counts as progress (``Rewind.growth``) [cells].
+    """
+
+    def __init__(self, growth: float) -> None:
+        self.growth = growth
+        self._returns: list[int] = []  # known cells at each flat loop's end
+        self._fired_at = -1  # known cells when the rule last fired
+
+    def returned(self, first_known: int, moves: int, known: int) -> None:
+        """The pack stands where a recorded move planned with ``first_known`` known cells started,
+        ``moves`` recorded moves ago, with ``known`` known cells now (``first_known`` < 0: unknown)."""
+        if moves >= 2 and 0 <= first_known and known - first_known < self.growth:
+            self._returns.append(known)
+
+    def cycling(self, known: int) -> bool:
+        """True, once per growth of the map, when ``CYCLES`` flat loops ended since it last grew."""
+        self._returns = [at for at in self._returns if known - at < self.growth]
+        if len(self._returns) < CYCLES or (self._fired_at >= 0 and known - self._fired_at < self.growth):
+            return False
+        self._fired_at, self._returns = known, []
+        return True
