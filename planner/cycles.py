@@ -7,13 +7,17 @@ those K iterations in the repetition (office 510², map seed 1876: 18 iterations
 retreat in turn before the fallback; dense 302², map seed 2955: 33 of unstick and retreat).
 ``Rewind._erase_loops`` sees each round of such a cycle: the pack stands again where a recorded
 move started, and the moves since form a loop. ``CycleRule`` counts the loops of two or more
-moves that ended on a map grown by less than ``growth`` since their first move; ``CYCLES`` of
+moves that ended on a map grown by less than ``growth`` since their first move; ``loops`` of
 them start the fallback.
 
 Why this is a cycle and not slow progress: the loop's plan is a function of the map, the
 positions and its counters; a pack back where it stood, on the same map, has had the loop's own
 ways out (a goal that fails, Algorithm 3 taking over) act once already, and is repeating. A loop
-of one move (a move cut at its start) is a hold, left to the window. The rule fires at most once
+of one move (a move cut at its start) is a hold, left to the window. ``loops`` is the least number of
+loops of two moves that last longer than ``stall_iterations``, the loop's own patience with a
+goal that does not get closer (``goal.py``): its goal failure, its own way out of a cycle, has
+had its turn first (with 2 loops, 4 iterations, the rule pre-empted a cycle the loop was about
+to leave on office 459², map seed 3989, and the fallback then rewound for 40 iterations). The rule fires at most once
 per growth of the map: a fallback that hands back on a flat map is not restarted every few
 iterations, the window of K rules again. Liveness is unchanged: the fallback argues its own end
 from wherever it starts (``planner/rewind.py``), and the rule only starts it.
@@ -21,19 +25,19 @@ from wherever it starts (``planner/rewind.py``), and the rule only starts it.
 
 from __future__ import annotations
 
-CYCLES = 2
-"""Flat loops (a return to a recorded start, two or more moves each) that start the fallback."""
-
 
 class CycleRule:
     """Counts the flat loops of the planner's loop between growths of the map.
 
     Args:
         growth: the growth of the known cells that counts as progress (``Rewind.growth``) [cells].
+        stall_iterations: the loop's K (``PlannerConfig.stall_iterations``); ``loops`` flat loops,
+            ``stall_iterations // 2 + 1``, start the fallback (module docstring).
     """
 
-    def __init__(self, growth: float) -> None:
+    def __init__(self, growth: float, stall_iterations: int) -> None:
         self.growth = growth
+        self.loops = stall_iterations // 2 + 1
         self._returns: list[int] = []  # known cells at each flat loop's end
         self._fired_at = -1  # known cells when the rule last fired
 
@@ -44,9 +48,9 @@ class CycleRule:
             self._returns.append(known)
 
     def cycling(self, known: int) -> bool:
-        """True, once per growth of the map, when ``CYCLES`` flat loops ended since it last grew."""
+        """True, once per growth of the map, when ``loops`` flat loops ended since it last grew."""
         self._returns = [at for at in self._returns if known - at < self.growth]
-        if len(self._returns) < CYCLES or (self._fired_at >= 0 and known - self._fired_at < self.growth):
+        if len(self._returns) < self.loops or (self._fired_at >= 0 and known - self._fired_at < self.growth):
             return False
         self._fired_at, self._returns = known, []
         return True

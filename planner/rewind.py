@@ -6,7 +6,7 @@ between them (*tethered*), creeping moves that see a cell now and then. ``Rewind
 pack does when the known cells have not grown by ``growth`` (``gain_threshold`` of a sensor
 disc) over ``K = rewind_after`` iterations while a frontier goal is reachable by a robot's
 footprint on the known map, or earlier, when the loop is *cycling*: the pack has come back
-``CYCLES`` times, on a map that has not grown by ``growth`` since, to where a recorded move of two
+``stall_iterations // 2 + 1`` times, on a map that has not grown by ``growth`` since, to where a recorded move of two
 or more moves before started (a hop and the retreat that undoes it; ``planner/cycles.py``, once per
 growth of the map). It has two phases.
 
@@ -175,7 +175,7 @@ class Rewind:
         self._timed_targets: Points2D | None = None  # where the last timed rewind step was to end
         self._timed_move: _Move | None = None  # the move it walked back
         self._untimed: _Move | None = None  # a move whose timed walk back the stage did not carry out
-        self.cycles = CycleRule(self.growth)  # the fallback also starts when the loop cycles
+        self.cycles = CycleRule(self.growth, config.stall_iterations)  # the fallback also starts when the loop cycles
 
     @property
     def enabled(self) -> bool:

@@ -8,7 +8,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.config import PackSpec, PlannerConfig
-from planner.cycles import CYCLES
 from planner.placement import Placement
 from planner.rewind import Rewind, _Move
 from tests.planner.test_liveness import COMM, RADIUS, SENSING
@@ -17,9 +16,13 @@ HERE = np.array([[10.0, 10.0], [20.0, 10.0]])
 THERE = np.array([[30.0, 10.0], [20.0, 10.0]])
 
 
+CONFIG = PlannerConfig()
+CYCLES = CONFIG.stall_iterations // 2 + 1  # 3: three loops of two moves outlast the loop's K of 5
+
+
 def _rewind() -> Rewind:
-    config, spec = PlannerConfig(), PackSpec(COMM, SENSING, RADIUS)
-    return Rewind(config, spec, Placement(config, spec))
+    spec = PackSpec(COMM, SENSING, RADIUS)
+    return Rewind(CONFIG, spec, Placement(CONFIG, spec))
 
 
 def _move(start: np.ndarray, end: np.ndarray, known: int) -> _Move:
