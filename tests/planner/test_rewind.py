@@ -69,6 +69,23 @@ def test_a_walk_back_never_stretches_a_link_past_the_transit_range():
     assert move is not None and np.allclose(move.targets, start)
 
 
+def test_the_fallback_does_not_record_its_own_gather():
+    """With no chain to a goal and every rewind step refused, the record is dropped and the fallback
+    gathers; a gather it recorded would be walked back by the next rewind step, and on dense 8476
+    (soak 5 draw 23) the two alternated for ever. ``_fallback_run`` asserts each gather left the
+    record as it was; the patches make gathers happen (the property test's packs are sound)."""
+    gathers: list[int] = []
+    with (
+        patch("planner.rewind.Rewind._chain", return_value=None),
+        patch("planner.rewind.retreat_move", return_value=None),
+        patch("planner.rewind.Rewind._timed_back", return_value=None),
+        patch("planner.rewind.Rewind._split_back", return_value=None),
+    ):
+        for seed in range(6):
+            _fallback_run(1000 + seed, 4, 4, 1, gathers=gathers)
+    assert gathers, "no world reached a gather of the fallback"
+
+
 def _spaced_at_samples(plan, spacing: float) -> bool:
     samples = np.stack([synchronous_samples(path) for path in plan.paths])  # (N, S, 2)
     gaps = np.linalg.norm(samples[:, None] - samples[None], axis=3)  # (N, N, S)
@@ -76,7 +93,11 @@ def _spaced_at_samples(plan, spacing: float) -> bool:
     return bool(np.all(gaps.min(axis=2) >= np.minimum(spacing, gaps[..., 0]) - 1e-9))
 
 
-def _fallback_run(seed: int, count: int, boxes: int, after: int, exact: bool = False) -> None:
+def _fallback_run(
+    seed: int, count: int, boxes: int, after: int, exact: bool = False, gathers: list[int] | None = None
+) -> None:
+    """``gathers``: the record's size after each gather of the fallback, appended to."""
+    gathers = [] if gathers is None else gathers
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, SIZE, SIZE, boxes, size=36)
     clearance = _clearance(occupied)
@@ -98,6 +119,12 @@ def _fallback_run(seed: int, count: int, boxes: int, after: int, exact: bool = F
         plan = planner.plan(belief, positions)
         if plan.termination is not None:
             break
+        if rewind.phase is not None and rewind.motion == "gather":
+            # a gather of the fallback is not recorded: the next rewind step would walk it back, and the
+            # two alternated for ever (issue #11, soak 5 draw 23, dense 8476)
+            kept = [move for move in rewind._moves if all(a is b for a, b in zip(move.paths, plan.paths, strict=True))]
+            assert not kept, "the fallback recorded its own gather"
+            gathers.append(len(rewind._moves))
         if rewind.phase is not None and planner.motion in ("rewind", "convoy"):
             # every move of the fallback keeps every link at every synchronous sample, but a rewind step
             # that check refused, which is left to the trajectory stage to time: its links hold at both ends
