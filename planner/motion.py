@@ -284,6 +284,18 @@ def _knots(path: Points2D) -> tuple[npt.NDArray[np.float64], Points2D]:
     return cumulative / cumulative[-1], path
 
 
+def offsets(first: Points2D, second: Points2D, taus: npt.NDArray[np.float64] | None = None) -> Points2D:
+    """``(T, 2)`` the first robot's position less the second's on the synchronous schedule along
+    ``first`` and ``second``, at normalised times ``taus`` (default: the union of both paths' knots,
+    between which the offset is linear)."""
+    fa, va = _knots(first)
+    fb, vb = _knots(second)
+    taus = np.union1d(fa, fb) if taus is None else taus
+    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
+    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
+    return a - b
+
+
 def closest_approach(first: Points2D, second: Points2D) -> float:
     """The least distance between two robots moving on the synchronous schedule along the
     paths ``first`` and ``second``, exact (not sampled) [map units].
@@ -292,12 +304,7 @@ def closest_approach(first: Points2D, second: Points2D) -> float:
     time on each interval and its least norm there has a closed form: the trajectory stage's
     own way of finding the first instant two robots come too close (``trajopt/fallback.py``).
     """
-    fa, va = _knots(first)
-    fb, vb = _knots(second)
-    taus = np.union1d(fa, fb)
-    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
-    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
-    offset = a - b
+    offset = offsets(first, second)
     start, along = offset[:-1], np.diff(offset, axis=0)
     squared = np.sum(along * along, axis=1)
     t = np.clip(-np.sum(start * along, axis=1) / np.where(squared > 0.0, squared, 1.0), 0.0, 1.0)
@@ -317,12 +324,7 @@ def longest_gap(first: Points2D, second: Points2D) -> float:
     anyone has moved (issue #11, the eighth session: dense 5200's walk back, held 3 times in a row
     whenever the fallback took over, so it handed back to a loop that cycled).
     """
-    fa, va = _knots(first)
-    fb, vb = _knots(second)
-    taus = np.union1d(fa, fb)
-    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
-    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
-    return float(np.linalg.norm(a - b, axis=1).max())
+    return float(np.linalg.norm(offsets(first, second), axis=1).max())
 
 
 def spacing_kept(first: Points2D, second: Points2D, min_separation: float) -> bool:

@@ -38,7 +38,7 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial.distance import pdist, squareform
 
 from core.comm import CommModel
-from core.grid import cells_of
+from core.grid import FOOTPRINT_SLACK, cells_of, disc_offsets
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.convoy import MIN_STEP, ConvoyMove
@@ -200,16 +200,12 @@ def misses_obstacles(roadmap: Roadmap, paths: list[Points2D]) -> bool:
     return True
 
 
-GUARD_SLACK = 0.5
-"""How far beyond its radius the execution guard checks a robot's upcoming path against known
-occupied cells (``sim.guard.FOOTPRINT_SLACK``; the planner does not import ``sim``) [map units]."""
-
 SAMPLE = 0.25
 """Spacing of the points at which ``guard_clear`` checks a path [map units]."""
 
 
 def guard_clear(belief: BeliefMap, paths: list[Points2D], robot_radius: float) -> bool:
-    """Whether no path comes within ``robot_radius + GUARD_SLACK`` of a known occupied cell: the
+    """Whether no path comes within ``robot_radius + FOOTPRINT_SLACK`` of a known occupied cell: the
     execution guard's own test (``sim/guard.py``), which halts a robot only for that.
 
     A walk back retraces, reversed, the part of a path its robot has just driven. When a wall seen
@@ -218,9 +214,7 @@ def guard_clear(belief: BeliefMap, paths: list[Points2D], robot_radius: float) -
     it run and the robot's body passed there a move ago. Then the rewind refused its step and cleared
     its record: the pack was left tethered with nothing to walk back (issue #11, dense 7308 and 8554,
     office 718). The links are checked as before; only the obstacle test is the stage's own."""
-    axis = np.arange(-(robot_radius + GUARD_SLACK), robot_radius + GUARD_SLACK + 1e-9, 0.5)
-    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
-    footprint = grid[np.linalg.norm(grid, axis=1) <= robot_radius + GUARD_SLACK]
+    footprint = disc_offsets(robot_radius + FOOTPRINT_SLACK)
     for path in paths:
         path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
         points = [path[:1]]

@@ -25,17 +25,6 @@ LOOKAHEAD_STEPS = 12
 about 6 map units at full speed): far enough to stop before contact, near enough that
 a robot keeps going toward an obstacle it will only reach later in the move."""
 
-FOOTPRINT_SLACK = 0.5
-"""How far beyond its radius a robot's upcoming path is checked against known obstacles [map units]."""
-
-
-def disc_offsets(radius: float) -> Points2D:
-    """``(F, 2)`` offsets sampling a disc of ``radius`` at half-cell spacing."""
-    axis = np.arange(-radius, radius + 1e-9, 0.5)
-    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
-    return grid[np.linalg.norm(grid, axis=1) <= radius]
-
-
 def blocked_robot(ahead: np.ndarray, footprint: Points2D, belief: BeliefMap) -> int | None:
     """The first robot whose ``(K, N, 2)`` upcoming positions, each grown by the ``(F, 2)``
     ``footprint``, run into a known obstacle of ``belief``; None if none does."""

@@ -19,14 +19,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from core.grid import cells_of
+from core.grid import cells_of, disc_offsets
 from core.nodes import ExternalNode
 from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.interface import PackPlan
 from sim.base import BaseClock, BaseConfig
 from sim.events import EventConfig
-from sim.guard import disc_offsets
 from sim.scenario import Scenario
 from trajopt import NodeMotion, Trajectory
 

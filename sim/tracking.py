@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from core.comm import pair_distances
+from core.grid import FOOTPRINT_SLACK, disc_offsets
 from core.log import get_logger
 from core.types import Points2D
 from planner.column import NoColumn, build_column, column_positions, column_reach
@@ -30,11 +31,9 @@ from planner.paths import RoadmapCache
 from sim import interrupt
 from sim.connectivity import bottleneck_edge
 from sim.guard import (
-    FOOTPRINT_SLACK,
     LOOKAHEAD_STEPS,
     TRACKING_SPEED_FRACTION,
     blocked_robot,
-    disc_offsets,
     move_min_separation,
     move_transit_range,
 )

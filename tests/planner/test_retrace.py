@@ -13,11 +13,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.comm import make_comm_model
+from core.grid import FOOTPRINT_SLACK, disc_offsets
+from planner import walkback
 from planner.belief import OCCUPIED, BeliefMap
 from planner.convoy import retreat_move
 from planner.paths import path_length, point_along
-from planner.walkback import GUARD_SLACK, SAMPLE, guard_clear
-from sim.guard import FOOTPRINT_SLACK, blocked_robot, disc_offsets
+from planner.walkback import SAMPLE, guard_clear
+from sim import tracking
+from sim.guard import blocked_robot
 
 
 @settings(max_examples=80, deadline=None)
@@ -51,7 +54,7 @@ def test_a_robot_halted_short_of_a_corner_walks_straight_back():
 @given(st.integers(0, 10**6), st.floats(0.5, 3.0))
 def test_guard_clear_is_the_guards_own_test(seed, radius):
     """``guard_clear`` on a path is ``sim.guard.blocked_robot`` on the path's points ``SAMPLE`` apart."""
-    assert GUARD_SLACK == FOOTPRINT_SLACK
+    assert walkback.FOOTPRINT_SLACK == tracking.FOOTPRINT_SLACK  # the slack the guard runs with
     rng = np.random.default_rng(seed)
     belief = BeliefMap.empty(60, 60)
     cells = rng.integers(0, 60, size=(rng.integers(1, 40), 2))

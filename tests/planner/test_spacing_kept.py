@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.motion import closest_approach, near_misses, spacing_kept, synchronous_samples_of
+from planner.motion import closest_approach, longest_gap, near_misses, offsets, spacing_kept, synchronous_samples_of
 from planner.paths import path_length
 from trajopt import connected_prefix
 
@@ -16,23 +16,16 @@ point = st.tuples(coordinate, coordinate)
 path = st.lists(point, min_size=1, max_size=4).map(lambda p: np.array(p, dtype=np.float64))
 
 
-def _dense_closest(first: np.ndarray, second: np.ndarray) -> float:
-    """The least gap of the two synchronous motions on 20 001 instants."""
-    from planner.motion import _knots
-
-    taus = np.linspace(0.0, 1.0, 20001)
-    fa, va = _knots(first)
-    fb, vb = _knots(second)
-    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
-    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
-    return float(np.linalg.norm(a - b, axis=1).min())
+def _dense_gaps(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """The gaps of the two synchronous motions at 20 001 instants."""
+    return np.linalg.norm(offsets(first, second, np.linspace(0.0, 1.0, 20001)), axis=1)
 
 
 @settings(max_examples=200, deadline=None)
 @given(path, path)
 def test_closest_approach_is_exact(first: np.ndarray, second: np.ndarray) -> None:
     exact = closest_approach(first, second)
-    dense = _dense_closest(first, second)
+    dense = float(_dense_gaps(first, second).min())
     assert exact <= dense + 1e-9  # never above any instant's gap
     assert exact >= dense - 0.01 * (1.0 + path_length(first) + path_length(second))  # and a true minimum
 
@@ -70,14 +63,7 @@ def test_near_misses_covers_every_dip(motions: list[np.ndarray], others: list[np
 @given(path, path)
 def test_longest_gap_is_exact(first: np.ndarray, second: np.ndarray) -> None:
     """``longest_gap`` is the greatest gap at any instant (the walk back's exact link test, issue #11)."""
-    from planner.motion import _knots, longest_gap
-
-    taus = np.linspace(0.0, 1.0, 20001)
-    fa, va = _knots(first)
-    fb, vb = _knots(second)
-    a = np.column_stack([np.interp(taus, fa, va[:, 0]), np.interp(taus, fa, va[:, 1])])
-    b = np.column_stack([np.interp(taus, fb, vb[:, 0]), np.interp(taus, fb, vb[:, 1])])
-    dense = float(np.linalg.norm(a - b, axis=1).max())
+    dense = float(_dense_gaps(first, second).max())
     exact = longest_gap(first, second)
     assert exact >= dense - 1e-9  # never below any instant's gap
     assert exact <= dense + 0.01 * (1.0 + path_length(first) + path_length(second))  # and a true maximum

@@ -6,9 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.grid import cells_of
+from core.grid import cells_of, disc_offsets
 from planner.belief import FREE, OCCUPIED, BeliefMap
-from sim.guard import blocked_robot, disc_offsets
+from sim.guard import blocked_robot
 
 
 def plain_blocked_robot(ahead: np.ndarray, footprint: np.ndarray, belief: BeliefMap) -> int | None:
