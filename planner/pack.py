@@ -236,6 +236,11 @@ class PackPlanner:
         ):
             plan, moved = unstick(self.placement, round_, plan)
             self.motion = "unstick" if moved else self.motion
+            if not moved and self.goal.point is None and still(plan, round_.settled):
+                # a DFS plan that moves nobody sees nothing new, so the next call sees the same map
+                # from the same places: waiting out the K-stall rule only idles (issue #11, office
+                # 1876: 5 idle iterations after each failed goal); Algorithm 3 takes over at once
+                self._stall = self.config.stall_iterations
         return plan
 
     def _replan(self, round_: Round) -> PackPlan:
