@@ -236,10 +236,11 @@ class PackPlanner:
         ):
             plan, moved = unstick(self.placement, round_, plan)
             self.motion = "unstick" if moved else self.motion
-            if not moved and self.goal.point is None and still(plan, round_.settled):
+            if self.rewind.enabled and not moved and self.goal.point is None and still(plan, round_.settled):
                 # a DFS plan that moves nobody sees nothing new, so the next call sees the same map
                 # from the same places: waiting out the K-stall rule only idles (issue #11, office
-                # 1876: 5 idle iterations after each failed goal); Algorithm 3 takes over at once
+                # 1876: 5 idle iterations after each failed goal); Algorithm 3 takes over at once.
+                # With issue #11's fallback only: pack-paper (rewind_after = 0) keeps the paper's K rule
                 self._stall = self.config.stall_iterations
         return plan
 

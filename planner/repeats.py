@@ -2,7 +2,8 @@
 
 ``PackPlanner`` owns one ``MoveMemory``. It keeps the moves made since the known cells last
 grew (``repeats`` compares a plan with them) and the moves that can be walked back out of a
-tether (``retreat``, ``convoy.retreat_move``).
+tether (``retreat``, ``convoy.retreat_move``; with issue #11's fallback on, on over the older
+moves to the first start where the pack is joined, in one checked step: ``walkback.joined_back``).
 
 **No futile plan (opt-in: ``refuse_futile``).** Since the known cells last grew, the planner
 never proposes a move it already made from the same place (``REPEAT``), nor a plan that moves
@@ -37,12 +38,14 @@ import numpy.typing as npt
 
 from core.types import Points2D
 from planner.config import PackSpec, PlannerConfig
-from planner.convoy import MIN_STEP, ConvoyMove, retreat_move
+from planner.convoy import MIN_STEP, ConvoyMove, path_joined, retreat_move
 from planner.interface import PackPlan
 from planner.motion import links_hold
 from planner.paths import path_length
 from planner.placement import Placement
 from planner.round import Round, still
+from planner.tether import TETHER
+from planner.walkback import joined_back
 
 HISTORY = 40
 """How many past moves the pack remembers to walk back out of a tether [iterations]."""
@@ -170,8 +173,28 @@ class MoveMemory:
         move = self.holding(move)
         if move is None:
             self._history.clear()  # an older move does not start where the pack stands now
+        elif self.config.rewind_after > 0:  # with issue #11's fallback: on to where the pack is joined
+            move = self._joined(round_, move)
         self.retreated = move is not None
         return move
+
+    def _joined(self, round_: Round, move: ConvoyMove) -> ConvoyMove:
+        """``move`` and the older recorded moves walked back in one checked step, up to the first
+        start where no robot is tethered (``walkback.joined_back``): the loop retreats only from a
+        tethered pack (``follow.py``) and, from a still tethered one, retreats again the next
+        iteration, one recorded move each (issue #11, office 1876: 36 of 300 iterations)."""
+        placement = self.placement
+        reach = TETHER * placement.transit_range
+
+        def far_enough(positions: Points2D) -> bool:
+            return path_joined(positions, round_.roadmap.distances_from(positions), reach)
+
+        joined, count = joined_back(move, reversed(self._history), placement.transit_range,
+                                    placement.min_separation, placement.comm_model, far_enough)  # fmt: skip
+        if count == 1 or self.holding(joined) is None:
+            return move
+        del self._history[len(self._history) - (count - 1) :]
+        return joined
 
     def holding(self, move: ConvoyMove | None) -> ConvoyMove | None:
         """``move`` if each of its links holds under the comm model all the way (``links_hold``;

@@ -20,6 +20,8 @@ growth of the map). It has two phases.
    retreat that undid it, a move the trajectory stage held at its start) and are dropped. So
    the rewind never gives up early, never walks a cycle, and ends at the first sound
    configuration on the way back. A step cut short stays on the stack and is walked on.
+   A step in one piece walks on over the moves below it, as far as the first start from which a
+   chain forms, in one step checked on a spanning tree of its own (``walkback.joined_back``).
    A step that cannot be walked back in one piece (the reversed paths cross an obstacle seen
    since, closer than the execution guard allows: ``walkback.guard_clear``; the synchronous
    schedule is refused and the trajectory stage did not carry out its own timing either) is
@@ -53,7 +55,7 @@ potential (map, tried goals, -remaining) lexicographically: the map is its known
 occupied ones (a hit may turn a FREE cell OCCUPIED; neither goes back); *remaining* is, in the
 rewind, the stack of moves to walk back and then the robots' path distances to where the step
 heads, summed, and the head's route length in the convoy. While the map does not change: a
-rewind step in one piece pops one move (the stack is finite); a step robot by robot drops moves
+rewind step in one piece pops one move or more (the stack is finite); a step robot by robot drops moves
 or walks the robots ``MIN_STEP`` closer to where the top move started (``walkback.py``); a
 timed step the stage did not carry out is not tried again for that move; a convoy step
 from a sound configuration leaves it sound (each robot stays at its arc gap behind the one
@@ -104,7 +106,15 @@ from planner.interface import PackPlan
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
-from planner.walkback import guard_clear, misses_obstacles, shortest_ways, split_back, stretched
+from planner.walkback import (
+    chain_forms,
+    guard_clear,
+    joined_back,
+    misses_obstacles,
+    shortest_ways,
+    split_back,
+    stretched,
+)
 
 GOALS_PER_CALL = 4
 """How many frontier goals one call tries (nearest first) before it hands back [goals]."""
@@ -292,6 +302,8 @@ class Rewind:
                 and not guard_clear(round_.belief, move.paths, self.spec.robot_radius)
             ):
                 move = None  # the way back crosses an obstacle seen since: the stage would halt on it
+            if move is not None and self._goal is not None:  # on to the first start a convoy forms from
+                move = self._joined(round_, move, self._goal)
             self.timed, self.left = False, -np.inf
             if move is None and self._untimed is not last and misses_obstacles(round_.roadmap, last.paths):
                 move = self._timed_back(round_, last)  # left to the trajectory stage to time
@@ -314,6 +326,17 @@ class Rewind:
         # alternated for ever (issue #11, dense 8476); unrecorded, repeated gathers shorten the tree
         self.motion, self._popped = "gather", True
         return self._package(round_, 0, move, None)
+
+    def _joined(self, round_: Round, move: ConvoyMove, goal: Point2D) -> ConvoyMove:
+        """``move`` and the recorded moves below it walked back in one checked step, up to the first
+        start from which a chain to ``goal`` forms (``walkback.joined_back``): the rewind walks on
+        from every start where none does, one recorded move per call (office 1876: 26 calls)."""
+        placement, transit = self.placement, self.placement.transit_range
+        older = ((m.start, m.paths, m.edges) for m in reversed(self._moves[:-1]))
+        sound = lambda positions: chain_forms(round_.roadmap, positions, goal, transit)  # noqa: E731
+        clear = lambda paths: (misses_obstacles(round_.roadmap, paths)  # noqa: E731
+                               or guard_clear(round_.belief, paths, self.spec.robot_radius))  # fmt: skip
+        return joined_back(move, older, transit, placement.min_separation, placement.comm_model, sound, clear)[0]
 
     def _timed_back(self, round_: Round, last: _Move) -> ConvoyMove | None:
         """The recorded move walked back with its timing left to the trajectory stage, when the

@@ -33,15 +33,17 @@ its way back alone.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
+
 import numpy as np
 from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial.distance import pdist, squareform
 
 from core.comm import CommModel
 from core.grid import FOOTPRINT_SLACK, cells_of, disc_offsets
-from core.types import Points2D
+from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
-from planner.convoy import MIN_STEP, ConvoyMove
+from planner.convoy import MIN_STEP, ConvoyMove, best_chain, retreat_move
 from planner.motion import longest_gap, near_misses, spacing_kept, synchronous_samples_of
 from planner.paths import Roadmap, SourceDistances, path_length, point_along
 
@@ -143,6 +145,69 @@ def split_back(
                     paths, kept, taken[robot], grew = trial, edges, fraction, True
                     break
     return None if kept is None else _move(paths, kept)
+
+
+Leg = tuple[Points2D, list[Points2D], np.ndarray]
+"""A recorded move: where the robots stood, each one's path from there, the tree it kept."""
+
+
+def joined_back(
+    first: ConvoyMove,
+    older: Iterable[Leg],
+    transit_range: float,
+    min_separation: float,
+    model: CommModel,
+    far_enough: Callable[[Points2D], bool],
+    clear: Callable[[list[Points2D]], bool] | None = None,
+) -> tuple[ConvoyMove, int]:
+    """``first`` (the latest recorded move walked back, checked by its caller) joined with the
+    walk back of the recorded moves before it (``older``, newest first), while the pack would stand
+    where ``far_enough`` is False; and how many recorded moves the step walks back (1: ``first``).
+
+    A walk back one recorded move per iteration takes as many iterations as the pack made moves
+    into a dead end or a tether: 38 moves in 75 iterations of office 1876 (issue #11), each move
+    one DFS hop, seeing nothing, while the loop failed goal after goal on the way. Every
+    configuration on the way is one the pack stood in, so the joined step ends at the first
+    recorded start from which the pack's own moves can take over (``far_enough``: joined, or a
+    chain forms), in one iteration.
+
+    **Safety.** Each robot's path is its recorded paths reversed, one after another (each leg as
+    ``convoy.retreat_move`` builds it from where the previous leg ends); the whole step must hold
+    on its own spanning tree (``step_tree``: every link within the range at every synchronous sample,
+    and linked under ``model`` where it starts and ends) and exactly (``_holds``: every tree link
+    within ``max(transit_range, its length now)`` at every instant, no pair closer than
+    ``min(min_separation, its gap now)``), as a step of ``split_back`` must; the legs' own trees
+    are not used (the robots cover their joined paths at one rate, not leg by leg). ``clear``
+    refuses joined paths the caller's obstacle test refuses. A leg that fails any test ends the
+    joining before it: the step is then the longest checked one, at least ``first``.
+    """
+    move, count = first, 1
+    for earlier, paths, edges in older:
+        if far_enough(move.targets):
+            break
+        if all(path_length(path) < MIN_STEP for path in paths):
+            count += 1  # a creep: nothing to walk back, and the older moves still lead here
+            continue
+        here = move.targets
+        leg = retreat_move(here, earlier, paths, transit_range, model, min_separation, edges, restore_gaps=False)
+        if leg is None:
+            break
+        joined = [np.vstack([mine, theirs[1:]]) for mine, theirs in zip(move.paths, leg.paths, strict=True)]
+        tree = step_tree(joined, transit_range, model)
+        if tree is None or not _holds(joined, tree, transit_range, min_separation):
+            break
+        if clear is not None and not clear(joined):
+            break
+        move, count = _move(joined, tree), count + 1
+    return move, count
+
+
+def chain_forms(roadmap: Roadmap, positions: Points2D, goal: Point2D, transit_range: float) -> bool:
+    """Whether a chain (``convoy.best_chain``) strings every robot toward ``goal`` from ``positions``
+    on the known map: the rewind's test of a sound configuration, at a start the pack stood in."""
+    distances = roadmap.distances_from(positions)
+    leader = int(np.argmin(distances.to_all(np.asarray(goal).reshape(1, 2))[0][:, 0]))
+    return not best_chain(positions, distances, leader, goal, transit_range).left_out
 
 
 def _move(paths: list[Points2D], edges: np.ndarray) -> ConvoyMove:
