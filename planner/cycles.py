@@ -54,3 +54,51 @@ class CycleRule:
             return False
         self._fired_at, self._returns = known, []
         return True
+
+
+class HoldRule:
+    """The fallback's hold rule (issue #11): start the fallback when the planner's loop has held
+    every robot ``stall_iterations + 1`` times in a row on a map grown by less than ``growth``.
+
+    Traced on dense 405², map seed 7308, N 2, R_c 29, R_s 10 (soak 5 row 44): the leader reached
+    its goal at iteration 48, the next goal was 10 units on, and the pair could neither chain,
+    convoy, gather, merge nor retreat toward it; the loop held both robots for 15 iterations
+    (49 to 63), the K = 15 window ran out, and the fallback's rewind and convoy explored the goal
+    in 3 iterations. The cycle rule above leaves a hold to the window (a loop of one move).
+
+    Why a hold repeats: the loop's plan is a function of the map, the positions and its counters.
+    A hold sees nothing new, so the next call has the same map and positions; only the goal's
+    stall counter moves (``goal.py``), which orders the chain and the convoy (``follow.py``: the
+    chain first at stall 0, the convoy first after). After ``stall_iterations`` holds the goal
+    fails, and the next call asks the DFS and chooses a goal afresh: with ``blacklist_after``
+    failures needed to blacklist it, the same goal unless another one is better, and the same
+    holds again. So ``stall_iterations + 1`` holds in a row have given every way out of the loop
+    its turn (both orders, a goal failure, the DFS after it, the new choice); further holds repeat
+    until the blacklist acts after ``blacklist_after * stall_iterations`` of them, the same as K.
+    In DFS mode ``stall_iterations`` holds hand over to Algorithm 3, whose plan is the next call's.
+    As the cycle rule, it fires at most once per growth of the map (a fallback that hands back on a
+    flat map is not restarted; the window of K rules again) and only starts the fallback: safety
+    (every move checked as before) and liveness are the fallback's own (``planner/rewind.py``).
+
+    Args:
+        growth: the growth of the known cells that counts as progress (``Rewind.growth``) [cells].
+        stall_iterations: the loop's K (``PlannerConfig.stall_iterations``).
+    """
+
+    def __init__(self, growth: float, stall_iterations: int) -> None:
+        self.growth = growth
+        self.holds = stall_iterations + 1
+        self._held: list[int] = []  # known cells at each hold of the loop's current run of holds
+        self._fired_at = -1  # known cells when the rule last fired
+
+    def planned(self, held: bool, known: int) -> None:
+        """The loop planned on a map of ``known`` cells; ``held``: its plan moves no robot."""
+        self._held = [*self._held, known] if held else []
+
+    def holding(self, known: int) -> bool:
+        """True, once per growth of the map, after ``holds`` holds in a row over which it grew by < ``growth``."""
+        self._held = [at for at in self._held if known - at < self.growth]
+        if len(self._held) < self.holds or (self._fired_at >= 0 and known - self._fired_at < self.growth):
+            return False
+        self._fired_at, self._held = known, []
+        return True

@@ -196,12 +196,15 @@ class PackPlanner:
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
             self.motion = "reconnect"
             return robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
-        plan = self.rewind.plan(round_)  # issue #11's liveness fallback, when the loop has stalled
+        plan = rewound = self.rewind.plan(round_)  # issue #11's liveness fallback, when the loop has stalled
         if plan is not None:  # the loop chooses a goal afresh after it; its retreat does not walk back a rewind
             self.motion, self.goal.point = self.rewind.motion, None
             self.memory.retreated = self.rewind.motion == "rewind"
         else:
             plan = self._loop_plan(round_, vertices)
+        # the loop's holds in a row (a fallback plan breaks the run): ``planner/cycles.HoldRule``
+        held = rewound is None and plan.termination is None and still(plan, vertices)
+        self.rewind.holds.planned(held, int(np.count_nonzero(belief.known)))
         self.rewind.remember(positions, plan, len(nodes))
         self.memory.remember(vertices, positions, plan, len(nodes))
         return robots_only(plan, vertices, len(positions)) if len(nodes) else plan

@@ -97,7 +97,7 @@ from planner.convoy import (
     robot_distances,
     robot_path,
 )
-from planner.cycles import CycleRule
+from planner.cycles import CycleRule, HoldRule
 from planner.frontier import frontier_goals
 from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
@@ -179,6 +179,7 @@ class Rewind:
         self._timed_move: _Move | None = None  # the move it walked back
         self._untimed: _Move | None = None  # a move whose timed walk back the stage did not carry out
         self.cycles = CycleRule(self.growth, config.stall_iterations)  # the fallback also starts when the loop cycles
+        self.holds = HoldRule(self.growth, config.stall_iterations)  # or holds the pack (``planner/cycles.py``)
 
     @property
     def enabled(self) -> bool:
@@ -206,7 +207,7 @@ class Rewind:
         if self.phase is None:
             window = self._known
             flat = len(window) > self.after and window[-1] - window[0] < self.growth
-            if not flat and not self.cycles.cycling(known):
+            if not flat and not self.cycles.cycling(known) and not self.holds.holding(known):
                 return None
             self.phase = "rewind"
         plan = self._fallback(round_)
