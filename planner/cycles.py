@@ -13,7 +13,8 @@ them start the fallback.
 Why this is a cycle and not slow progress: the loop's plan is a function of the map, the
 positions and its counters; a pack back where it stood, on the same map, has had the loop's own
 ways out (a goal that fails, Algorithm 3 taking over) act once already, and is repeating. A loop
-of one move (a move cut at its start) is a hold, left to the window. ``loops`` is the least number of
+of one move (a move cut at its start) is left to the window; a plan that moves nobody is never
+recorded, and is ``HoldRule``'s (below). ``loops`` is the least number of
 loops of two moves that last longer than ``stall_iterations``, the loop's own patience with a
 goal that does not get closer (``goal.py``): its goal failure, its own way out of a cycle, has
 had its turn first (with 2 loops, 4 iterations, the rule pre-empted a cycle the loop was about
@@ -64,7 +65,7 @@ class HoldRule:
     its goal at iteration 48, the next goal was 10 units on, and the pair could neither chain,
     convoy, gather, merge nor retreat toward it; the loop held both robots for 15 iterations
     (49 to 63), the K = 15 window ran out, and the fallback's rewind and convoy explored the goal
-    in 3 iterations. The cycle rule above leaves a hold to the window (a loop of one move).
+    in 3 iterations. The cycle rule above never sees a hold: a plan that moves nobody is not recorded.
 
     Why a hold repeats: the loop's plan is a function of the map, the positions and its counters.
     A hold sees nothing new, so the next call has the same map and positions; only the goal's

@@ -8,7 +8,8 @@ disc) over ``K = rewind_after`` iterations while a frontier goal is reachable by
 footprint on the known map, or earlier, when the loop is *cycling*: the pack has come back
 ``stall_iterations // 2 + 1`` times, on a map that has not grown by ``growth`` since, to where a recorded move of two
 or more moves before started (a hop and the retreat that undoes it; ``planner/cycles.py``, once per
-growth of the map). It has two phases.
+growth of the map), or *holding*: ``stall_iterations + 1`` of the loop's plans in a row moved no robot
+on such a map (``cycles.HoldRule``, once per growth of the map too). It has two phases.
 
 1. **Rewind.** The pack is *sound* when a convoy can form: a chain (``convoy.build_chain``)
    strings every robot behind a head that has a route to the goal, consecutive robots joined
