@@ -77,7 +77,9 @@ class HoldRule:
     its turn (both orders, a goal failure, the DFS after it, the new choice); further holds repeat
     until the blacklist acts after ``blacklist_after * stall_iterations`` of them, the same as K.
     In DFS mode ``stall_iterations`` holds hand over to Algorithm 3, whose plan is the next call's.
-    As the cycle rule, it fires at most once per growth of the map (a fallback that hands back on a
+    With ``refuse_futile`` a hold already fails the goal at once (``PackPlanner._futile``), so the
+    premise does not hold and the rule is off (``PackPlanner.plan``). As the cycle rule, it fires
+    at most once per growth of the map (a fallback that hands back on a
     flat map is not restarted; the window of K rules again) and only starts the fallback: safety
     (every move checked as before) and liveness are the fallback's own (``planner/rewind.py``).
 

@@ -202,8 +202,9 @@ class PackPlanner:
             self.memory.retreated = self.rewind.motion == "rewind"
         else:
             plan = self._loop_plan(round_, vertices)
-        # the loop's holds in a row (a fallback plan breaks the run): ``planner/cycles.HoldRule``
-        held = rewound is None and plan.termination is None and still(plan, vertices)
+        # the loop's holds in a row (a fallback plan breaks the run): ``planner/cycles.HoldRule``; with
+        # refuse_futile a hold already fails the goal at once (``_futile``), the loop's own way out
+        held = rewound is None and not self.config.refuse_futile and plan.termination is None and still(plan, vertices)
         self.rewind.holds.planned(held, int(np.count_nonzero(belief.known)))
         self.rewind.remember(positions, plan, len(nodes))
         self.memory.remember(vertices, positions, plan, len(nodes))
