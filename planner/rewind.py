@@ -8,7 +8,8 @@ disc) over ``K = rewind_after`` iterations while a frontier goal is reachable by
 footprint on the known map, or earlier, when the loop is *cycling*: the pack has come back
 ``stall_iterations // 2 + 1`` times, on a map that has not grown by ``growth`` since, to where a recorded move of two
 or more moves before started (a hop and the retreat that undoes it; ``planner/cycles.py``, once per
-growth of the map). It has two phases.
+growth of the map), or *holding*: ``stall_iterations + 1`` of the loop's plans in a row moved no robot
+on such a map (``cycles.HoldRule``, once per growth of the map too). It has two phases.
 
 1. **Rewind.** The pack is *sound* when a convoy can form: a chain (``convoy.build_chain``)
    strings every robot behind a head that has a route to the goal, consecutive robots joined
@@ -99,7 +100,7 @@ from planner.convoy import (
     robot_distances,
     robot_path,
 )
-from planner.cycles import CycleRule
+from planner.cycles import CycleRule, HoldRule
 from planner.frontier import frontier_goals
 from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
@@ -189,6 +190,7 @@ class Rewind:
         self._timed_move: _Move | None = None  # the move it walked back
         self._untimed: _Move | None = None  # a move whose timed walk back the stage did not carry out
         self.cycles = CycleRule(self.growth, config.stall_iterations)  # the fallback also starts when the loop cycles
+        self.holds = HoldRule(self.growth, config.stall_iterations)  # or holds the pack (``planner/cycles.py``)
 
     @property
     def enabled(self) -> bool:
@@ -216,7 +218,7 @@ class Rewind:
         if self.phase is None:
             window = self._known
             flat = len(window) > self.after and window[-1] - window[0] < self.growth
-            if not flat and not self.cycles.cycling(known):
+            if not flat and not self.cycles.cycling(known) and not self.holds.holding(known):
                 return None
             self.phase = "rewind"
         plan = self._fallback(round_)
