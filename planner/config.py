@@ -130,6 +130,13 @@ class PlannerConfig:
             (issue #11's zero-prefix wedge; ``planner/placement.py``). The fallback's walk back
             then also refuses a step that restores a gap below the one a pair stands at now
             (``planner/rewind.py``), which the stage, measuring from now, refuses too.
+        skip_creeps: opt-in: a plan in which no robot moves ``MIN_STEP`` counts as still: the
+            loop calls ``unstick``, which passes over roots whose DFS only creeps
+            (``planner/unstick.py``). It lifts soak 11's maze 2171 a little but slows its
+            dense 2929 (README, "Liveness"), so it is off by default.
+        spare_journeys: an iteration in which the loop's frontier goal gets nearer to the pack
+            than ever on the map of now restarts the fallback's flat window
+            (``planner/journey.py``; the fallback is off in ``pack-paper``).
     """
 
     angles: int = 12
@@ -156,12 +163,16 @@ class PlannerConfig:
     rewind_after: int = 15
     tether_guard: bool = False
     exact_spacing: bool = False
+    skip_creeps: bool = False
+    spare_journeys: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
         _require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
         _require(isinstance(self.tether_guard, bool), "tether_guard", self.tether_guard, "true or false")
         _require(isinstance(self.exact_spacing, bool), "exact_spacing", self.exact_spacing, "true or false")
+        _require(isinstance(self.skip_creeps, bool), "skip_creeps", self.skip_creeps, "true or false")
+        _require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -86,7 +86,6 @@ from core.nodes import ExternalNode, node_positions
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PackSpec, PlannerConfig
-from planner.convoy import MIN_STEP
 from planner.follow import FrontierFollower
 from planner.frontier import Blacklist
 from planner.gain import GainMemory, VisibilityGain
@@ -99,7 +98,7 @@ from planner.repeats import MoveMemory
 from planner.rewind import Rewind
 from planner.round import Round, separated, still
 from planner.sight import wall_aware_config
-from planner.unstick import unstick
+from planner.unstick import creeping, unstick
 
 REPLANS = 4
 """How many times one call plans again after a futile plan (``_futile``), before it holds."""
@@ -196,7 +195,7 @@ class PackPlanner:
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
             self.motion = "reconnect"
             return robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
-        plan = self.rewind.plan(round_)  # issue #11's liveness fallback, when the loop has stalled
+        plan = self.rewind.plan(round_, self.goal.point)  # issue #11's liveness fallback, when the loop has stalled
         if plan is not None:  # the loop chooses a goal afresh after it; its retreat does not walk back a rewind
             self.motion, self.goal.point = self.rewind.motion, None
             self.memory.retreated = self.rewind.motion == "rewind"
@@ -234,7 +233,7 @@ class PackPlanner:
         if plan.termination is None and (
             still(plan, round_.settled) or self._creeps(plan, round_.settled[: len(plan.targets)])
         ):
-            plan, moved = unstick(self.placement, round_, plan)
+            plan, moved = unstick(self.placement, round_, plan, self._skips_creeps)
             self.motion = "unstick" if moved else self.motion
         return plan
 
@@ -243,12 +242,15 @@ class PackPlanner:
         self._escalate()
         return self._plan_once(round_)
 
+    @property
+    def _skips_creeps(self) -> bool:
+        """``skip_creeps`` (or ``refuse_repeats``): a creep counts as still (``planner/unstick.py``)."""
+        return (self.config.skip_creeps or self.config.refuse_repeats) and not self.config.refuse_futile
+
     def _creeps(self, plan: PackPlan, positions: Points2D) -> bool:
-        """With ``refuse_repeats``: True when no robot of ``plan`` moves ``MIN_STEP`` (a creep that
+        """With ``skip_creeps``: True when no robot of ``plan`` moves ``MIN_STEP`` (a creep that
         sees nothing new but, once in a while one cell, keeps the K rule from ever counting to K)."""
-        if not self.config.refuse_repeats or self.config.refuse_futile:
-            return False
-        return bool(np.all(np.linalg.norm(plan.targets - positions, axis=1) < MIN_STEP))
+        return self._skips_creeps and creeping(plan, positions)
 
     def _futile(self, vertices: Points2D, plan: PackPlan) -> bool:
         """True when ``plan`` cannot help: a repeated move (``MoveMemory.repeats``), or no motion at all.

@@ -101,6 +101,7 @@ from planner.cycles import CycleRule
 from planner.frontier import frontier_goals
 from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
+from planner.journey import Journeys
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
@@ -179,13 +180,15 @@ class Rewind:
         self._timed_move: _Move | None = None  # the move it walked back
         self._untimed: _Move | None = None  # a move whose timed walk back the stage did not carry out
         self.cycles = CycleRule(self.growth, config.stall_iterations)  # the fallback also starts when the loop cycles
+        self.journeys = Journeys(placement.step_radius)  # a journey that gets closer is no stall (journey.py)
 
     @property
     def enabled(self) -> bool:
         return self.after > 0
 
-    def plan(self, round_: Round) -> PackPlan | None:
-        """The fallback's plan for this call, or None when the planner's loop plans."""
+    def plan(self, round_: Round, goal: Point2D | None = None) -> PackPlan | None:
+        """The fallback's plan for this call, or None when the planner's loop plans; ``goal`` is
+        the loop's frontier goal (with ``spare_journeys``, ``planner/journey.py``)."""
         if not self.enabled or round_.node_count:
             return None
         if self._timed_targets is not None and np.abs(self._timed_targets - round_.positions).max() > AT:
@@ -194,6 +197,8 @@ class Rewind:
         known = int(np.count_nonzero(round_.belief.known))
         self._erase_loops(round_.positions, known)
         self._known = [*self._known[-self.after :], known]
+        if self.config.spare_journeys and self.journeys.progressed(round_, goal if self.phase is None else None, known):
+            self._known = [known]  # the loop's journey got nearer than ever: no stall (journey.py)
         if known != self._tried_at:
             self._tried, self._tried_at = [], known
         if self.phase is not None and self._last is not None and np.abs(self._last - round_.positions).max() <= AT:
