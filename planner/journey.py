@@ -7,7 +7,9 @@ the middle of journeys that got a hop closer every iteration, and the fallback c
 pack to the frontier goal *nearest* to it, which is not the loop's goal: afterwards the loop chose
 its far goal again and travelled back (soak 11's maze 487², map 2171, N 9: at iteration 261 the
 leader was 209 units from its goal; the fallback's convoy to a goal off the way took it to 401,
-and about 13 iterations were lost; the same happened at 238).
+and about 13 iterations were lost; the same happened at 238). On maze 481², map 3712, N 13, a
+journey of 1114 units was cut twice, and the fallback then wedged the run (a convoy step and the
+rewind step that undid it, from iteration 176 to 300, at 0.813); with the rule it reaches 90 %.
 
 **The rule (``spare_journeys``, the default; the fallback is off in ``pack-paper``).** An
 iteration in which the loop's frontier goal is nearer to the pack (the least known-path distance
