@@ -130,6 +130,10 @@ class PlannerConfig:
             (issue #11's zero-prefix wedge; ``planner/placement.py``). The fallback's walk back
             then also refuses a step that restores a gap below the one a pair stands at now
             (``planner/rewind.py``), which the stage, measuring from now, refuses too.
+        dash: with ``follow = "convoy"``, when no robot's path sees V of ``gain_threshold`` for more
+            than one hop ahead (the route runs through explored ground), the pack advances in one
+            convoy move to the first point where one would (``planner/dash.py``); the scans on
+            the way would see nothing. ``pack-paper`` pins it off (its follow is the paper's).
     """
 
     angles: int = 12
@@ -156,12 +160,14 @@ class PlannerConfig:
     rewind_after: int = 15
     tether_guard: bool = False
     exact_spacing: bool = False
+    dash: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
         _require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
         _require(isinstance(self.tether_guard, bool), "tether_guard", self.tether_guard, "true or false")
         _require(isinstance(self.exact_spacing, bool), "exact_spacing", self.exact_spacing, "true or false")
+        _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -35,6 +35,7 @@ from __future__ import annotations
 from core.types import Points2D
 from planner.config import PlannerConfig
 from planner.convoy import best_chain, convoy_move, gather_move, path_joined
+from planner.dash import explored_reach
 from planner.goal import FrontierGoal
 from planner.interface import PackPlan
 from planner.merge import merge_move
@@ -81,6 +82,10 @@ class FrontierFollower:
         convoy = self.config.follow == "convoy" and not round_.node_count
         # the paper's chain while it gets the leader closer; the convoy first once it does not
         convoy_first = convoy and goal.stall > 0
+        if convoy and self.config.dash:  # over explored ground: one convoy move to where there is something to see
+            plan = self._dash_plan(round_, leader, debug)
+            if plan is not None:
+                return plan
         if not convoy_first:
             plan = self._chain_plan(round_, leader, route, debug)
             if plan is not None:
@@ -142,6 +147,27 @@ class FrontierFollower:
             return placement.package_move(round_, leader, move, debug)
         self.motion = "contract"
         return plan
+
+    def _dash_plan(self, round_: Round, leader: int, debug: dict[str, Debug]) -> PackPlan | None:
+        """The dash (``planner/dash.py``): a convoy move longer than one hop, to where a robot's
+        path first reaches ``gain_threshold`` of V; None when that is within one hop or no chain holds."""
+        goal, placement = self.goal, self.placement
+        assert goal.point is not None
+        chain = best_chain(round_.positions, round_.distances, leader, goal.point, placement.transit_range)
+        if chain.left_out:
+            return None
+        reach = explored_reach(chain, round_.gain, self.config.gain_threshold)
+        if reach <= placement.step_radius:
+            return None
+        move = convoy_move(chain, reach, placement.min_separation, round_.positions, placement.comm_model)
+        if move is None or move.step <= placement.step_radius:
+            return None
+        if chain.order[0] != leader:  # another head strings them all, as for the convoy
+            goal.leader = leader = chain.order[0]
+            goal.best, goal.stall = path_length(chain.trails[0]), 0
+            debug["leader_path"] = chain.trails[0]
+        self.motion = "dash"
+        return placement.package_move(round_, leader, move, debug)
 
     def _chain_plan(
         self, round_: Round, leader: int, route: Points2D, debug: dict[str, Debug]

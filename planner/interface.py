@@ -187,7 +187,7 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
     # its Algorithms 1-2 scoring (each robot's own V, priced by its own path), no fallback
     paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain",
                     union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False,
-                    rate_switch=False, rewind_after=0, tether_guard=False, exact_spacing=False)  # fmt: skip
+                    rate_switch=False, rewind_after=0, tether_guard=False, exact_spacing=False, dash=False)  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

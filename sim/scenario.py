@@ -125,6 +125,7 @@ HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {
     ("comm", "thickness_loss_db"): 10.0, ("comm", "threshold_db"): 0.0, ("planner", "refuse_futile"): False,
     ("planner", "refuse_repeats"): False, ("planner", "rewind_after"): 15,
     ("planner", "outline"): "traced", ("planner", "tether_guard"): False, ("planner", "exact_spacing"): False,
+    ("planner", "dash"): True,
 }  # fmt: skip
 """``(table, key)`` -> default of keys added after results were published: the resolved
 scenario leaves them out while they hold that default, so an unchanged scenario keeps its

@@ -1,0 +1,75 @@
+"""The dash: a convoy over explored ground advances to where there is something to see.
+
+Algorithm 3 moves the pack one hop of ``step_radius`` per iteration toward its frontier goal,
+and every iteration ends in a scan. Where the route runs through ground the pack has already
+explored, those scans see nothing: in a maze late in a run, where the goal (largest V / d)
+is often a few hundred map units away, a third of the iterations went to such hops
+(README, "Liveness"). The sensing happens only where an iteration ends, so an iteration
+that ends where nothing is unknown within sight is wasted.
+
+**Rule.** ``explored_reach`` is the arc length the convoy (``planner/convoy.py``) can advance
+before any robot's path passes a point whose visibility gain V reaches ``gain_threshold``
+(the same threshold at which the DFS counts a candidate as seeing nothing new). When it is
+longer than one hop, the pack advances that far in one convoy move, so it ends exactly
+where the first robot's scan sees new cells; otherwise the paper's one-hop chain moves on.
+
+**Why only the first leg of each follower is sampled.** Robot ``k``'s trail is its path to
+robot ``k - 1`` followed by ``trail_{k-1}``; advancing ``s`` it passes its own leg (up to
+``gap_k``) and then the first ``s - gap_k`` of ``trail_{k-1}``, which robot ``k - 1`` passes
+itself within its own first ``s``. By induction every point any robot passes within ``s`` is
+on the head's route within ``s`` or on a follower's leg within ``s``.
+
+**Safety** is the convoy's: every chain link stays within its arc gap along the trails at
+every instant, whatever the advance (``convoy_move``'s bound does not depend on the step
+length), the spacing is checked on the synchronous samples as for any convoy step, and the
+trajectory stage checks the move as it checks every move. The dash changes only how far one
+convoy step goes, never what is admissible.
+
+**Progress.** A dash is used only when it advances more than one hop, so the leader's
+remaining route shrinks at least as fast as under the chain; it stops where V first reaches
+the threshold, so it never overshoots anything the chain would have seen on the way (the
+scan at each sample of the route, not just the targets, sees less than the threshold).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.types import Points2D
+from planner.convoy import Chain
+from planner.gain import VisibilityGain
+from planner.paths import path_length
+
+SAMPLES_PER_RANGE = 4
+"""Route samples per sensing range: V is tested every R_s / 4 of arc length."""
+
+
+def sample_arcs(path: Points2D, spacing: float, limit: float) -> tuple[np.ndarray, Points2D]:
+    """Arc positions every ``spacing`` along ``path`` up to ``limit`` (and the end), and their points."""
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    end = min(float(cumulative[-1]), limit)
+    arcs = np.append(np.arange(0.0, end, spacing), end)
+    if len(path) == 1:
+        return arcs[:1], path[:1].copy()
+    points = np.column_stack([np.interp(arcs, cumulative, path[:, axis]) for axis in (0, 1)])
+    return arcs, points
+
+
+def first_gain(path: Points2D, gain: VisibilityGain, threshold: float, spacing: float, limit: float) -> float:
+    """The first sampled arc position along ``path`` (up to ``limit``) where V >= ``threshold``; inf if none."""
+    arcs, points = sample_arcs(path, spacing, limit)
+    hits = np.flatnonzero(gain(points) >= threshold)
+    return float(arcs[hits[0]]) if len(hits) else np.inf
+
+
+def explored_reach(chain: Chain, gain: VisibilityGain, threshold: float) -> float:
+    """How far the whole chain can advance along its trails before a robot passes a point
+    where V >= ``threshold`` (module docstring): the head's remaining route at most."""
+    spacing = gain.sensing_range / SAMPLES_PER_RANGE
+    remaining = path_length(chain.trails[0])
+    reach = min(remaining, first_gain(chain.trails[0], gain, threshold, spacing, remaining))
+    for trail, gap in zip(chain.trails[1:], chain.gaps[1:], strict=True):
+        reach = min(reach, first_gain(trail, gain, threshold, spacing, min(gap, reach)))
+    return reach
