@@ -126,19 +126,24 @@ def test_start_robot_has_the_largest_visibility_gain() -> None:
     assert plan.targets[2][0] > 130.0  # toward the unknown
 
 
-def test_frontier_mode_when_gains_vanish_and_its_chain_is_connected() -> None:
+@pytest.mark.parametrize("dash", [False, True])
+def test_frontier_mode_when_gains_vanish_and_its_chain_is_connected(dash: bool) -> None:
     occupied = boxes_world(300, 120, [(100, 0, 104, 90)])
     known = np.zeros(occupied.shape, dtype=bool)
     known[:, :260] = True  # the unknown is a strip at the far right, behind a wall
     belief = known_belief(occupied, known)
     positions = np.array([[20.0, 20.0], [45.0, 20.0], [20.0, 45.0], [45.0, 45.0]])
-    planner = PackPlanner(CONFIG, SPEC)
+    planner = PackPlanner(replace(CONFIG, dash=dash), SPEC)
     plan = planner.plan(belief, positions)
     assert plan.mode == "frontier"
     assert plan.frontier_goal is not None and plan.frontier_goal[0] > 250
     assert plan.leader_path is not None and np.allclose(plan.leader_path[-1], plan.frontier_goal)
     leader = plan.start_robot
-    assert path_length(plan.paths[leader]) == pytest.approx(min(planner.step_radius, path_length(plan.leader_path)))
+    hop = path_length(plan.paths[leader])
+    if dash:  # over the known ground, one convoy move longer than a hop (planner/dash.py)
+        assert planner.motion == "dash" and hop > planner.step_radius
+    else:  # the paper's chain: one hop
+        assert hop == pytest.approx(min(planner.step_radius, path_length(plan.leader_path)))
     for _ in range(40):  # follow the plans (teleporting): every one connected
         check_plan(plan, positions, belief)
         positions = plan.targets
@@ -249,7 +254,7 @@ def test_registry() -> None:
     ("field", "value"),
     [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0),
      ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes"),
-     ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1)],
+     ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("dash", 1)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
