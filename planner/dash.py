@@ -10,8 +10,12 @@ that ends where nothing is unknown within sight is wasted.
 **Rule.** ``explored_reach`` is the arc length the convoy (``planner/convoy.py``) can advance
 before any robot's path passes a point whose visibility gain V reaches ``gain_threshold``
 (the same threshold at which the DFS counts a candidate as seeing nothing new). When it is
-longer than one hop, the pack advances that far in one convoy move, so it ends exactly
-where the first robot's scan sees new cells; otherwise the paper's one-hop chain moves on.
+longer than one hop, the pack advances that far in one convoy move, so it ends where the
+first robot's scan sees new cells; otherwise the paper's one-hop chain moves on.
+A variant that went on to the chain's next whole hop (``ceil(reach / step_radius)`` hops, where
+the chain's first productive scan would be) was measured too: on the soak's first 23 draws
+it took 2314 iterations to 90 % in all against 2191 for this rule and 2305 without a dash
+(and simulated time grew), though it was better on paper-sparse N 3 (116 against 131).
 
 **Why only the first leg of each follower is sampled.** Robot ``k``'s trail is its path to
 robot ``k - 1`` followed by ``trail_{k-1}``; advancing ``s`` it passes its own leg (up to
@@ -27,8 +31,8 @@ convoy step goes, never what is admissible.
 
 **Progress.** A dash is used only when it advances more than one hop, so the leader's
 remaining route shrinks at least as fast as under the chain; it stops where V first reaches
-the threshold, so it never overshoots anything the chain would have seen on the way (the
-scan at each sample of the route, not just the targets, sees less than the threshold).
+the threshold (up to the samples' spacing, R_s / 4), so no robot passes a point on the way
+where its scan would have seen that much.
 """
 
 from __future__ import annotations

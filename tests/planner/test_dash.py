@@ -1,7 +1,7 @@
 """The dash (planner/dash.py): over explored ground the convoy goes in one move to where there is something to see.
 
 * in a known corridor with the frontier far ahead, the pack's frontier plan is one dash that
-  advances more than one hop; every robot's path passes no point (at the route's samples) whose
+  advances more than one hop; no robot's path passes a point (at the route's samples) whose
   visibility gain reaches ``gain_threshold`` before its end, the head's target sees that much,
   and every chain link stays within the transit range at every synchronous sample;
 * on random box worlds known up to a column, a dash keeps the same promises (hypothesis);
@@ -44,7 +44,7 @@ def _check_dash(planner: PackPlanner, belief, positions: np.ndarray, plan) -> No
     spacing = SPEC.sensing_range / SAMPLES_PER_RANGE
     step = max(path_length(path) for path in plan.paths)
     assert step > planner.step_radius
-    for path in plan.paths:
+    for path in plan.paths:  # no scan on the way would have seen anything
         arcs, points = sample_arcs(path, spacing, np.inf)
         assert np.all(gain(points[arcs < path_length(path) - spacing]) < threshold)
     head = int(np.argmax([np.linalg.norm(p[-1] - p[0]) for p in plan.paths]))
