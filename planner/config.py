@@ -137,6 +137,10 @@ class PlannerConfig:
         spare_journeys: an iteration in which the loop's frontier goal gets nearer to the pack
             than ever on the map of now restarts the fallback's flat window
             (``planner/journey.py``; the fallback is off in ``pack-paper``).
+        dash: with ``follow = "convoy"``, when no robot's path sees V of ``gain_threshold`` for more
+            than one hop ahead (the route runs through explored ground), the pack advances in one
+            convoy move to the first point where one would (``planner/dash.py``); the scans on
+            the way would see nothing. ``pack-paper`` pins it off (its follow is the paper's).
     """
 
     angles: int = 12
@@ -165,6 +169,7 @@ class PlannerConfig:
     exact_spacing: bool = False
     skip_creeps: bool = False
     spare_journeys: bool = True
+    dash: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -173,6 +178,7 @@ class PlannerConfig:
         _require(isinstance(self.exact_spacing, bool), "exact_spacing", self.exact_spacing, "true or false")
         _require(isinstance(self.skip_creeps, bool), "skip_creeps", self.skip_creeps, "true or false")
         _require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
+        _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",
