@@ -195,7 +195,8 @@ class PackPlanner:
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
             self.motion = "reconnect"
             return robots_only(reconnect, vertices, len(positions)) if len(nodes) else reconnect
-        plan = rewound = self.rewind.plan(round_, self.goal.point)  # issue #11's liveness fallback, when the loop has stalled
+        # issue #11's liveness fallback, when the loop has stalled
+        plan = rewound = self.rewind.plan(round_, self.goal.point)
         if plan is not None:  # the loop chooses a goal afresh after it; its retreat does not walk back a rewind
             self.motion, self.goal.point = self.rewind.motion, None
             self.memory.retreated = self.rewind.motion == "rewind"
