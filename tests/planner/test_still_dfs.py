@@ -20,7 +20,7 @@ def test_a_still_dfs_plan_hands_over_on_the_next_call(monkeypatch) -> None:
     # the DFS finds a placement worth going to, but it moves nobody, and nothing unsticks it
     held = lambda round_: (planner.placement.hold(round_, 0, "dfs", None), 1e9)  # noqa: E731
     monkeypatch.setattr(planner.placement, "dfs_plan", held)
-    monkeypatch.setattr(pack, "unstick", lambda placement, round_, plan: (plan, False))
+    monkeypatch.setattr(pack, "unstick", lambda placement, round_, plan, *rest: (plan, False))
     first = planner.plan(belief, positions)
     assert first.mode == "dfs" and np.allclose(first.targets, positions)
     second = planner.plan(belief, positions)
