@@ -40,7 +40,7 @@ from scipy.sparse import csr_matrix
 from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.distances import SourceDistances
-from planner.outline import convex_corners, inflated_obstacles
+from planner.outline import VERTEX_PUSH, convex_corners, inflated_obstacles
 
 __all__ = [
     "ESCAPE_PUSH",
@@ -55,6 +55,10 @@ __all__ = [
 
 ESCAPE_PUSH = 0.05
 """How far past the inflated outline a source inside it starts planning [map units]."""
+
+NEAR = 2 * VERTEX_PUSH
+"""A point outside an inflated obstacle but nearer its outline than this plans from ``ESCAPE_PUSH``
+outside it (``Roadmap.escape``): past the strip where no graph vertex is tangent [map units]."""
 
 _NO_PART = -1
 
@@ -118,11 +122,40 @@ class Roadmap:
         return self.in_map(points) & (self.part_containing(points) == _NO_PART)
 
     def escape(self, points: Points2D) -> Points2D:
-        """``(M, 2)``: each point, or for one inside an inflated obstacle the nearest point just outside it."""
+        """``(M, 2)``: each point, or for one inside an inflated obstacle the nearest point just outside
+        it, or for one outside but nearer the outline than ``NEAR`` that sees no graph vertex, that point
+        pushed out to ``ESCAPE_PUSH``.
+
+        Why the near ones too: the graph's vertices sit ``VERTEX_PUSH`` outside the outline, and a
+        point in the thin strip between an edge and the lines from each of the edge's corner vertices
+        to the edge's far end fails the tangent test at both corners (the line to either corner,
+        extended back past the point, enters the obstacle), so it sees neither: its paths come out
+        infinite or round the far side. A robot gets there by tracking error off a trail that runs
+        along the edge (issue #11, soak 11's maze 3712: the convoy step ended robot 5 0.006 outside
+        the outline, its paths to both neighbours were infinite, the rewind undid the step and the
+        convoy repeated it for 125 iterations). The push is outward, away from the nearest outline
+        point, so the launch leg is clear of the obstacle. A near point that sees some vertex keeps its
+        paths (pushing every near point lengthened every path along an edge by the two launch legs,
+        which may lift a gap set at the transit range past it); one that fails the test at only one
+        corner still plans round the other (longer than needed, not infinite).
+        """
         points = np.array(points, dtype=np.float64).reshape(-1, 2)
         part = self.part_containing(points)
+        outside = np.flatnonzero(part == _NO_PART)
+        near = outside[:0]
+        if len(outside) and len(self._parts):
+            gap = shapely.distance(self.obstacles, shapely.points(points[outside]))
+            near = outside[gap < NEAR]
+            if len(near) and len(self.vertices):  # only those the graph cannot reach: the rest keep their paths
+                near = near[~self._visible_vertices(points[near]).any(axis=1)]
+            if len(near):
+                lines = shapely.shortest_line(self.obstacles, shapely.points(points[near]))
+                nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
+                outward = points[near] - nearest
+                outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+                points[near] = nearest + ESCAPE_PUSH * outward
         inside = np.flatnonzero(part != _NO_PART)
-        if len(inside) == 0:
+        if len(inside) == 0 and not len(near):
             return points
         lines = shapely.shortest_line(shapely.boundary(self._parts[part[inside]]), shapely.points(points[inside]))
         nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
@@ -131,7 +164,8 @@ class Roadmap:
         points[inside] = nearest + ESCAPE_PUSH * outward
         # Past a concave corner, or into a neighbouring piece, that push can stay inside:
         # those few points go to the nearest point of the whole outline grown by the push.
-        trapped = inside[self.part_containing(points[inside]) != _NO_PART]
+        moved = np.concatenate([inside, near])
+        trapped = moved[self.part_containing(points[moved]) != _NO_PART]
         if len(trapped):
             grown = shapely.boundary(shapely.buffer(self.obstacles, 2 * ESCAPE_PUSH))
             lines = shapely.shortest_line(grown, shapely.points(points[trapped]))

@@ -142,6 +142,28 @@ def test_shallow_start_leaves_along_its_way() -> None:
             assert path[1][0] > start[0] and abs(path[1][1] - start[1]) < 1e-6
 
 
+def test_start_a_hair_outside_an_edge_still_plans() -> None:
+    """A robot a hair outside the inflated outline, in the strip where the tangent test fails at
+    both corners of the edge (the vertices sit ``VERTEX_PUSH`` out), is still connected: on the
+    old code its paths were all infinite (soak 11's maze 3712 wedged on it, issue #11)."""
+    occupied = boxes_world(SIZE, SIZE, [(30, 10, 33, 50)])
+    roadmap = build_roadmap(known_belief(occupied), INFLATION, border=2.0)
+    right = float(np.asarray(roadmap.obstacles.exterior.coords)[:, 0].max())  # the outline's right edge
+    start = np.array([[right + 0.005, 30.0]])
+    assert roadmap.is_clear(start)[0]
+    away = np.array([[right + 0.05, 30.0]])  # out of the strip: the reference
+    target = np.array([[10.0, 30.0]])  # behind the wall
+    distance, via = roadmap.distances_from(start).to(0, target)
+    reference, _ = roadmap.distances_from(away).to(0, target)
+    assert np.isfinite(distance[0]) and distance[0] <= reference[0] + 0.1
+    path = roadmap.distances_from(start).path(0, target[0], int(via[0]))
+    assert path[0].tolist() == start[0].tolist()
+    assert path[1][0] > start[0, 0]  # it steps out, away from the wall
+    # a robot that sees a vertex keeps its paths: no launch leg added
+    on_trail = roadmap.vertices[np.argmax(roadmap.vertices[:, 0])][None] - np.array([[0.0, 3.0]])
+    assert np.array_equal(roadmap.escape(on_trail), on_trail)
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(boxes, st.integers(0, 2**32 - 1))
 def test_shallow_start_never_gets_nearer_the_obstacles(spec, seed) -> None:
