@@ -123,8 +123,8 @@ class Roadmap:
 
     def escape(self, points: Points2D) -> Points2D:
         """``(M, 2)``: each point, or for one inside an inflated obstacle the nearest point just outside
-        it, or for one outside but nearer the outline than ``NEAR`` that sees no graph vertex, that point
-        pushed out to ``ESCAPE_PUSH``.
+        it, or for one outside but nearer the outline than ``NEAR`` that the strip cuts off
+        (``_strip_cut``), that point pushed out to ``ESCAPE_PUSH``.
 
         Why the near ones too: the graph's vertices sit ``VERTEX_PUSH`` outside the outline, and a
         point in the thin strip between an edge and the lines from each of the edge's corner vertices
@@ -134,10 +134,11 @@ class Roadmap:
         along the edge (issue #11, soak 11's maze 3712: the convoy step ended robot 5 0.006 outside
         the outline, its paths to both neighbours were infinite, the rewind undid the step and the
         convoy repeated it for 125 iterations). The push is outward, away from the nearest outline
-        point, so the launch leg is clear of the obstacle. A near point that sees some vertex keeps its
-        paths (pushing every near point lengthened every path along an edge by the two launch legs,
-        which may lift a gap set at the transit range past it); one that fails the test at only one
-        corner still plans round the other (longer than needed, not infinite).
+        point, so the launch leg is clear of the obstacle. A near point the strip does not cut off (one
+        on a trail between two vertices sees both) keeps its paths: pushing every near point lengthened
+        every path along an edge by the two launch legs, which may lift a gap set at the transit range
+        past it. One that fails the test at only one corner is cut off too: it planned round the far
+        corner, a detour of twice the edge.
         """
         points = np.array(points, dtype=np.float64).reshape(-1, 2)
         part = self.part_containing(points)
@@ -146,14 +147,15 @@ class Roadmap:
         if len(outside) and len(self._parts):
             gap = shapely.distance(self.obstacles, shapely.points(points[outside]))
             near = outside[gap < NEAR]
-            if len(near) and len(self.vertices):  # only those the graph cannot reach: the rest keep their paths
-                near = near[~self._visible_vertices(points[near]).any(axis=1)]
             if len(near):
                 lines = shapely.shortest_line(self.obstacles, shapely.points(points[near]))
                 nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
                 outward = points[near] - nearest
                 outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
-                points[near] = nearest + ESCAPE_PUSH * outward
+                pushed = nearest + ESCAPE_PUSH * outward
+                cut = self._strip_cut(points[near], pushed)  # only those: the rest keep their paths
+                near = near[cut]
+                points[near] = pushed[cut]
         inside = np.flatnonzero(part != _NO_PART)
         if len(inside) == 0 and not len(near):
             return points
@@ -171,6 +173,20 @@ class Roadmap:
             lines = shapely.shortest_line(grown, shapely.points(points[trapped]))
             points[trapped] = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
         return points
+
+    def _strip_cut(self, points: Points2D, pushed: Points2D) -> npt.NDArray[np.bool_]:
+        """``(M,)`` for points just outside the outline and the same ``pushed`` out: True where the point
+        sees no graph vertex, or where a vertex in plain sight of it (a clear segment) fails the tangent
+        test from it but passes from ``pushed``: the strip, not the walls, hides that vertex."""
+        if len(self.vertices) == 0:
+            return np.zeros(len(points), dtype=bool)
+        seen = self._visible_vertices(points)
+        cut = ~seen.any(axis=1)
+        rows, cols = np.nonzero(self._visible_vertices(pushed) & ~seen & ~cut[:, None])
+        if len(rows):
+            clear = self._segments_miss(points[rows], self.vertices[cols])
+            cut[rows[clear]] = True
+        return cut
 
     def segments_clear(self, starts: Points2D, ends: Points2D) -> npt.NDArray[np.bool_]:
         """``(E,)`` True where the segment ``starts[i] -> ends[i]`` misses every inflated obstacle.

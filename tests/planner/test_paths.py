@@ -11,7 +11,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from planner.belief import OCCUPIED, BeliefMap
-from planner.paths import Roadmap, _tangent_at, _tangent_planes, build_roadmap, path_length, point_along
+from planner.paths import ESCAPE_PUSH, Roadmap, _tangent_at, _tangent_planes, build_roadmap, path_length, point_along
 from tests.planner.worlds import boxes_world, known_belief
 
 INFLATION = 3.0
@@ -159,9 +159,39 @@ def test_start_a_hair_outside_an_edge_still_plans() -> None:
     path = roadmap.distances_from(start).path(0, target[0], int(via[0]))
     assert path[0].tolist() == start[0].tolist()
     assert path[1][0] > start[0, 0]  # it steps out, away from the wall
+    corner = np.array([[right + 0.013, float(roadmap.vertices[:, 1].min()) + 1.0]])  # near the edge's end
+    distance, _ = roadmap.distances_from(corner).to(0, target)
+    reference, _ = roadmap.distances_from(corner + [[0.04, 0.0]]).to(0, target)
+    assert distance[0] <= reference[0] + 0.1  # on the old code round the far corner: twice the edge
     # a robot that sees a vertex keeps its paths: no launch leg added
     on_trail = roadmap.vertices[np.argmax(roadmap.vertices[:, 0])][None] - np.array([[0.0, 3.0]])
     assert np.array_equal(roadmap.escape(on_trail), on_trail)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes, st.integers(0, 2**32 - 1))
+def test_a_hair_outside_plans_as_well_as_a_step_further_out(spec, seed) -> None:
+    """Property: a point a hair (under ``NEAR``) outside the outline reaches a target no worse than the
+    same point ``ESCAPE_PUSH`` further out, up to the push there and back."""
+    roadmap = build_roadmap(known_belief(world_from(spec)), INFLATION, border=2.0)
+    if roadmap.obstacles.is_empty:
+        return
+    rng = np.random.default_rng(seed)
+    free = rng.uniform(3.0, SIZE - 3.0, size=(200, 2))
+    free = free[roadmap.is_clear(free)][:12]
+    if len(free) == 0:
+        return
+    lines = shapely.shortest_line(roadmap.obstacles, shapely.points(free))
+    nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0]
+    outward = (free - nearest) / np.linalg.norm(free - nearest, axis=1, keepdims=True)
+    hair = nearest + rng.uniform(0.001, 0.03, size=(len(free), 1)) * outward
+    further = hair + ESCAPE_PUSH * outward
+    keep = roadmap.is_clear(hair) & roadmap.is_clear(further)
+    target = np.array([[SIZE / 2, 2.5], [2.5, SIZE / 2]])
+    for start, out in zip(hair[keep], further[keep], strict=True):
+        mine, _ = roadmap.distances_from(start[None]).to(0, target)
+        theirs, _ = roadmap.distances_from(out[None]).to(0, target)
+        assert np.all(mine <= theirs + 2 * ESCAPE_PUSH + 1e-6)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
