@@ -181,7 +181,7 @@ class Roadmap:
         if len(self.vertices) == 0:
             return np.zeros(len(points), dtype=bool)
         seen = self._visible_vertices(points)
-        cut = ~seen.any(axis=1)
+        cut: npt.NDArray[np.bool_] = np.asarray(~seen.any(axis=1), dtype=bool)
         rows, cols = np.nonzero(self._visible_vertices(pushed) & ~seen & ~cut[:, None])
         if len(rows):
             clear = self._segments_miss(points[rows], self.vertices[cols])

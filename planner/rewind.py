@@ -60,10 +60,11 @@ rewind step in one piece pops one move or more (the stack is finite); a step rob
 or walks the robots ``MIN_STEP`` closer to where the top move started (``walkback.py``); a
 timed step the stage did not carry out is not tried again for that move; a convoy step
 from a sound configuration leaves it sound (each robot stays at its arc gap behind the one
-ahead on the same trail, so the kept order still chains) and shortens the head's route by at
-least ``MIN_STEP``, so it never returns to the rewind; a goal reached or refused is tried, and
-the goals on an unchanged map are finite. So within finitely many iterations the map grows
-(which may change paths, and the argument starts again on the grown map) or every
+ahead on the same trail, so the kept order still chains; a robot that ends a hair off its trail,
+in the strip along an edge where no graph vertex is tangent, is connected by ``Roadmap.escape``)
+and shortens the head's route by at least ``MIN_STEP``, so it never returns to the rewind; a
+goal reached or refused is tried, and the goals on an unchanged map are finite. So within
+finitely many iterations the map grows (which may change paths, and the argument starts again on the grown map) or every
 reachable goal is tried, and the fallback hands back to the planner's loop, whose own rules
 end the run (``goal.py``: a blacklist that holds every reachable goal ends it honestly).
 The map is finite, so the run ends at its target or with "no reachable frontier".
