@@ -141,6 +141,9 @@ class PlannerConfig:
             than one hop ahead (the route runs through explored ground), the pack advances in one
             convoy move to the first point where one would (``planner/dash.py``); the scans on
             the way would see nothing. ``pack-paper`` pins it off (its follow is the paper's).
+        scrap_gain: a DFS plan whose moved robots together see less than this where they stop hands
+            over to Algorithm 3 (``PackPlanner._scraps``); 0 turns it off (``pack-paper``)
+            [fraction of the sensor disc, summed over the moved robots].
     """
 
     angles: int = 12
@@ -170,6 +173,7 @@ class PlannerConfig:
     skip_creeps: bool = False
     spare_journeys: bool = True
     dash: bool = True
+    scrap_gain: float = 0.2
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -179,6 +183,7 @@ class PlannerConfig:
         _require(isinstance(self.skip_creeps, bool), "skip_creeps", self.skip_creeps, "true or false")
         _require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
         _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
+        _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -296,6 +296,8 @@ class PackPlanner:
                 plan, best_visibility = self.placement.dfs_plan(round_)
                 # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
                 enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
+                if self.config.scrap_gain > 0 and self._scraps(round_, plan):
+                    best_visibility = 0.0  # a hop on scraps: Algorithm 3 takes over (``_scraps``)
                 # rate_switch: Algorithm 3 also when the best frontier earns more per unit of travel
                 slow = self.config.rate_switch and self.goal.best_rate(round_) > best_visibility / self.step_radius
                 if best_visibility >= enough and self._stall < self.config.stall_iterations and not slow:
@@ -310,6 +312,26 @@ class PackPlanner:
         plan = self.follow.plan(round_)
         self.motion = self.follow.motion
         return plan
+
+    def _scraps(self, round_: Round, plan: PackPlan) -> bool:
+        """True when the DFS plan's moved robots together see less than ``scrap_gain`` of a sensor disc
+        where they stop (sum of V over the targets that move; issue #11, soak 11's office 7564).
+
+        Why: the paper hands over to Algorithm 3 on the *best* candidate's V alone (``gain_threshold``
+        = 0.02, about 6 cells at R_s 10), so a small pack in the scraps of a searched room hops on and
+        on, each hop an iteration that sees 16-90 cells (traced: 44-54 of 300 iterations in the three
+        N 2 stalls, office 7564, dense 7308, maze 854, where a DFS hop into the open sees 630-940).
+        Since the dash (``planner/dash.py``) the journey to a real frontier over explored ground costs
+        one or two iterations, not one per hop. The sum over the moved robots (not the best V) keeps a
+        large pack's DFS, whose robots each see a little, going: the stricter per-iteration rule that
+        wedged 14 robots on paper-dense (``_count_stall``) judged the pack by its growth. Only the
+        mode changes, never what is admissible: every move is still one of Algorithms 1-3's, checked
+        as before. It ends: Algorithm 3's goals are explored, fail or are blacklisted as before.
+        """
+        moved = np.any(plan.targets != round_.settled[: len(plan.targets)], axis=1)
+        if not moved.any():
+            return False  # a plan that moves nobody is handled by ``_plan_once`` (unstick, the stall rule)
+        return float(round_.gain(plan.targets[moved]).sum()) < self.config.scrap_gain
 
     def roadmap(self, belief: BeliefMap) -> Roadmap:
         """The roadmap of ``belief``'s known obstacles, reused while they do not change."""
