@@ -35,7 +35,13 @@ on such a map (``cycles.HoldRule``, once per growth of the map too). It has two 
    the chain's order kept from one iteration to the next, until the goal stops being
    frontier (explored: the fallback ends, the planner's own loop takes over again). A goal the
    convoy reaches, or cannot step toward, while it is still frontier is *tried* and the next
-   nearest is taken; the tried goals are forgotten when the known cells grow.
+   nearest is taken; the tried goals are forgotten when the known cells grow. A sound pack
+   whose convoy has no spaced step (two robots closer along the trail than the spacing, so every
+   step would close them in) toward a goal it has not yet stepped toward walks the latest recorded
+   move back first (phase 1), while there is one: soak 5 draw 279 (dense 8531, N 4) stood so with
+   a pair 5.1 apart round a bend, tried every goal, and the loop's gather and unstick moved a third
+   robot in and out from iteration 24 to 300. Once a convoy step toward the goal is made the record
+   is cleared as before, so the fallback never walks its own convoy back and then repeats it.
 
 **Safety.** Every move keeps every link: a convoy link is at most its arc gap along one
 trail at every instant (``convoy.py``), and a rewind step is checked sample by sample on the
@@ -62,8 +68,9 @@ timed step the stage did not carry out is not tried again for that move; a convo
 from a sound configuration leaves it sound (each robot stays at its arc gap behind the one
 ahead on the same trail, so the kept order still chains; a robot that ends a hair off its trail,
 in the strip along an edge where no graph vertex is tangent, is connected by ``Roadmap.escape``)
-and shortens the head's route by at least ``MIN_STEP``, so it never returns to the rewind; a
-goal reached or refused is tried, and the goals on an unchanged map are finite. So within
+and shortens the head's route by at least ``MIN_STEP``, so it never returns to the rewind (an
+unspaced convoy walks back only before the goal's first convoy step, popping the record as any
+rewind step does); a goal reached or refused is tried, and the goals on an unchanged map are finite. So within
 finitely many iterations the map grows (which may change paths, and the argument starts again on the grown map) or every
 reachable goal is tried, and the fallback hands back to the planner's loop, whose own rules
 end the run (``goal.py``: a blacklist that holds every reachable goal ends it honestly).
@@ -276,11 +283,16 @@ class Rewind:
             if chain is None:
                 self.phase = "rewind"
                 return self._rewind(round_)
+            move = convoy_move(chain, self.placement.step_radius, self.placement.min_separation, round_.positions)
+            if move is None and self._order is None and self._moves and path_length(chain.trails[0]) >= MIN_STEP:
+                # sound, but no convoy step is spaced: walk a recorded move back, before the first
+                # convoy step toward this goal only (module docstring, 2.; soak 5 draw 279)
+                self.phase = "rewind"
+                return self._rewind(round_)
             self.phase = "convoy"
             if self._order is None:
                 self._moves.clear()  # sound here: no rewind need walk back further
             self._order = chain.order
-            move = convoy_move(chain, self.placement.step_radius, self.placement.min_separation, round_.positions)
             if move is not None:
                 self.motion = "convoy"
                 return self._package(round_, chain.order[0], move, chain.trails[0])
