@@ -296,7 +296,7 @@ class PackPlanner:
                 plan, best_visibility = self.placement.dfs_plan(round_)
                 # after a frontier goal the DFS resumes only on real gain (no flapping on scraps)
                 enough = self.config.resume_gain if self._travelling else self.config.gain_threshold
-                if self.config.scrap_gain > 0 and self._scraps(round_, plan):
+                if self.config.scrap_gain > 0 and not round_.node_count and self._scraps(round_, plan):
                     best_visibility = 0.0  # a hop on scraps: Algorithm 3 takes over (``_scraps``)
                 # rate_switch: Algorithm 3 also when the best frontier earns more per unit of travel
                 slow = self.config.rate_switch and self.goal.best_rate(round_) > best_visibility / self.step_radius
@@ -327,6 +327,8 @@ class PackPlanner:
         wedged 14 robots on paper-dense (``_count_stall``) judged the pack by its growth. Only the
         mode changes, never what is admissible: every move is still one of Algorithms 1-3's, checked
         as before. It ends: Algorithm 3's goals are explored, fail or are blacklisted as before.
+        Not with external nodes (a base station, the fixed-base baseline): there the pack only
+        chains (no convoy, so no dash), and the journey costs a hop per iteration again.
         """
         moved = np.any(plan.targets != round_.settled[: len(plan.targets)], axis=1)
         if not moved.any():

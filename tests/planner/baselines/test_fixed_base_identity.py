@@ -15,6 +15,9 @@ and under a fixed base a chain plan that moves nobody is refused so the pack dra
 the spacing exactly where its samples could miss a dip (``planner/motion.py``,
 ``spaced_exactly``), and a robot a hair inside an inflated obstacle may leave along its way
 (``planner/distances.py``), both issue #11's wedge fixes; only the ``empty-4`` case changed.
+Regenerated in the ninth session: a point a hair outside the roadmap's outline that a strip along
+an edge cuts off from every graph vertex now plans from a push further out (``Roadmap.escape``,
+issue #11's convoy/rewind wedge); only the ``dense-5`` case changed, from iteration 5.
 
 Regenerate (only for an intended change of behaviour, and say so in the commit):
 ``PACKEXPLORE_REGENERATE_GOLDEN=1 pytest tests/planner/baselines/test_fixed_base_identity.py``.
