@@ -38,7 +38,7 @@ on such a map (``cycles.HoldRule``, once per growth of the map too). It has two 
    nearest is taken; the tried goals are forgotten when the known cells grow. A sound pack
    whose convoy has no spaced step (two robots closer along the trail than the spacing, so every
    step would close them in) toward a goal it has not yet stepped toward walks the latest recorded
-   move back first (phase 1), while there is one: soak 5 draw 279 (dense 8531, N 4) stood so with
+   move back first (phase 1), while there is one: soak 5 draw 278 (dense 8531, N 4) stood so with
    a pair 5.1 apart round a bend, tried every goal, and the loop's gather and unstick moved a third
    robot in and out from iteration 24 to 300. Once a convoy step toward the goal is made the record
    is cleared as before, so the fallback never walks its own convoy back and then repeats it.
@@ -286,7 +286,7 @@ class Rewind:
             move = convoy_move(chain, self.placement.step_radius, self.placement.min_separation, round_.positions)
             if move is None and self._order is None and self._moves and path_length(chain.trails[0]) >= MIN_STEP:
                 # sound, but no convoy step is spaced: walk a recorded move back, before the first
-                # convoy step toward this goal only (module docstring, 2.; soak 5 draw 279)
+                # convoy step toward this goal only (module docstring, 2.; soak 5 draw 278)
                 self.phase = "rewind"
                 return self._rewind(round_)
             self.phase = "convoy"

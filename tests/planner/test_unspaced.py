@@ -1,6 +1,6 @@
 """The fallback walks a move back when its pack is sound but no convoy step is spaced (issue #11).
 
-Soak 5 draw 279 (dense 276², map seed 8531, N 4, R_c 39, R_s 25, run seed 3306): from iteration
+Soak 5 draw 278 (dense 276², map seed 8531, N 4, R_c 39, R_s 25, run seed 3306): from iteration
 24 two robots stood 5.1 apart (the spacing is 5.0) with one's trail to the frontier running through
 the other's spot and back, so every convoy step closed them to 3.8: ``convoy_move`` found no
 spaced step toward any goal. The chain formed, so the fallback cleared its record, marked each
@@ -52,13 +52,18 @@ def test_a_sound_pack_with_no_spaced_convoy_step_walks_a_move_back(monkeypatch) 
 
 
 @pytest.mark.slow
-def test_soak_5_draw_279_reaches_its_target() -> None:
-    from bench.soak import _scenario
+def test_soak_5_draw_278_reaches_its_target() -> None:
     from sim.loop import Episode
+    from sim.scenario import load_scenario
     from sim.setup import prepare
 
-    draw = dict(generator="dense", size=276, map_seed=8531, robots=4, rc=39.0, rs=25.0, seed=3306)
-    episode = Episode(prepare(_scenario(draw, 90)))
+    # the soak's draw (bench.soak._scenario), written out: ``bench`` is not installed under CI
+    scenario = load_scenario(None).replace(
+        map={"generator": "dense", "width": 276, "height": 276, "seed": 8531},
+        pack={"count": 4}, comm={"range": 39.0}, sensing={"range": 25.0},
+        run={"seed": 3306, "coverage_target": 0.9, "max_iterations": 90},
+    )  # fmt: skip
+    episode = Episode(prepare(scenario))
     state = episode.reset()
     while not state.done:
         state = episode.step()
