@@ -50,11 +50,8 @@ class CycleRule:
 
     def cycling(self, known: int) -> bool:
         """True, once per growth of the map, when ``loops`` flat loops ended since it last grew."""
-        self._returns = [at for at in self._returns if known - at < self.growth]
-        if len(self._returns) < self.loops or (self._fired_at >= 0 and known - self._fired_at < self.growth):
-            return False
-        self._fired_at, self._returns = known, []
-        return True
+        self._returns, fired = _once_per_growth(self, self._returns, self.loops, known)
+        return fired
 
 
 class HoldRule:
@@ -100,8 +97,15 @@ class HoldRule:
 
     def holding(self, known: int) -> bool:
         """True, once per growth of the map, after ``holds`` holds in a row over which it grew by < ``growth``."""
-        self._held = [at for at in self._held if known - at < self.growth]
-        if len(self._held) < self.holds or (self._fired_at >= 0 and known - self._fired_at < self.growth):
-            return False
-        self._fired_at, self._held = known, []
-        return True
+        self._held, fired = _once_per_growth(self, self._held, self.holds, known)
+        return fired
+
+
+def _once_per_growth(rule: CycleRule | HoldRule, events: list[int], needed: int, known: int) -> tuple[list[int], bool]:
+    """The rules' shared gate: the ``events`` (known cells at each) within ``rule.growth`` of
+    ``known``, and whether ``needed`` of them fire the rule, at most once per growth of the map."""
+    events = [at for at in events if known - at < rule.growth]
+    if len(events) < needed or (rule._fired_at >= 0 and known - rule._fired_at < rule.growth):
+        return events, False
+    rule._fired_at = known
+    return [], True
