@@ -144,6 +144,9 @@ class PlannerConfig:
         scrap_gain: a DFS plan whose moved robots together see less than this where they stop hands
             over to Algorithm 3 (``PackPlanner._scraps``); 0 turns it off (``pack-paper``)
             [fraction of the sensor disc, summed over the moved robots].
+        hop_scale: Algorithm 1's start robot hops on a circle of ``hop_scale * step_radius``
+            (``Placement.hop_radius``); Algorithm 3's leader still hops ``step_radius``.
+            ``pack-paper`` pins it to 1 (the paper's hop of R_c).
     """
 
     angles: int = 12
@@ -174,6 +177,7 @@ class PlannerConfig:
     spare_journeys: bool = True
     dash: bool = True
     scrap_gain: float = 0.2
+    hop_scale: float = 1.0
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -184,6 +188,7 @@ class PlannerConfig:
         _require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
         _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
+        _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

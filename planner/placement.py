@@ -118,6 +118,11 @@ class Placement:
         return self.ranges.step_radius
 
     @property
+    def hop_radius(self) -> float:
+        """Algorithm 1's start robot's circle: ``hop_scale * step_radius`` [map units]."""
+        return self.config.hop_scale * self.ranges.step_radius
+
+    @property
     def min_separation(self) -> float:
         """``Ranges.min_separation``: the least distance between two targets [map units]."""
         return self.ranges.min_separation
@@ -138,7 +143,7 @@ class Placement:
         best_visibility = 0.0
         for fraction in fractions:
             round_.reset()
-            candidates = circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
+            candidates = circle(round_.positions[start], self.hop_radius * fraction, self.config.angles)
             visibility = round_.gain(candidates)
             distance, via = round_.distances.to(start, candidates)
             admissible = (

@@ -25,6 +25,9 @@ SPREAD = replace(CONFIG, union_gain=True, travel_price="move", hop_gain="pack", 
 """Issue #11's coverage-speed scoring (``config.py``) all on: it only chooses among admissible candidates,
 so every promise of a plan must hold with it too."""
 RATE = replace(SPREAD, travel_price="rate", rate_switch=True)
+HOP = replace(RATE, rate_switch=False, hop_scale=2.0)
+"""The rate scoring with Algorithm 1's hop of 2 R_c (``hop_scale``): the children are still placed
+and checked round their parent's new position, so every promise must hold with it too."""
 GUARD = replace(CONFIG, tether_guard=True)
 """Issue #11's DFS tether guard: it only refuses a fallback, so every promise must hold with it too."""
 INFLATION = SPEC.robot_radius + CONFIG.clearance
@@ -78,7 +81,7 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
     return positions
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, GUARD], ids=["default", "spread", "rate", "guard"])
+@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, HOP, GUARD], ids=["default", "spread", "rate", "hop", "guard"])
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
 def test_random_configurations_keep_every_promise(config, seed, count, known_share, tight) -> None:
@@ -93,7 +96,7 @@ def test_random_configurations_keep_every_promise(config, seed, count, known_sha
     check_plan(plan, positions, belief)
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, GUARD], ids=["default", "spread", "rate", "guard"])
+@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, HOP, GUARD], ids=["default", "spread", "rate", "hop", "guard"])
 def test_explores_a_small_world_with_teleports(config) -> None:
     rng = np.random.default_rng(3)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
@@ -255,7 +258,8 @@ def test_registry() -> None:
     [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0),
      ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes"),
      ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("skip_creeps", 1), ("spare_journeys", 1),
-     ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan"))],
+     ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan")), ("hop_scale", 0.0),
+     ("hop_scale", float("inf"))],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
@@ -281,6 +285,23 @@ def test_the_papers_method_is_available_by_name() -> None:
     assert isinstance(paper, PackPlanner)
     assert not paper.config.union_gain and not paper.config.keep_formation
     assert paper.config.travel_price == "path" and paper.config.hop_gain == "robot" and not paper.config.rate_switch
+    paper = make_planner("pack-paper", HOP, SPEC, np.random.default_rng(0))
+    assert isinstance(paper, PackPlanner) and paper.config.hop_scale == 1.0
+
+
+@pytest.mark.parametrize("scale", [1.0, 2.0])
+def test_the_start_robot_hops_hop_scale_step_radii_in_the_open(scale: float) -> None:
+    # all unknown, no obstacles: the start robot's best candidate is on its circle of hop_scale * R_c,
+    # and its children follow within the link range of its new position
+    belief = BeliefMap.empty(400, 400)
+    positions = np.array([[200.0, 200.0], [225.0, 200.0], [200.0, 225.0]])
+    planner = PackPlanner(replace(CONFIG, hop_scale=scale), SPEC)
+    plan = planner.plan(belief, positions)
+    check_plan(plan, positions, belief)
+    start = plan.start_robot
+    assert plan.mode == "dfs" and start is not None
+    hop = float(np.linalg.norm(plan.targets[start] - positions[start]))
+    assert hop == pytest.approx(scale * SPEC.comm_range)
 
 
 @pytest.mark.parametrize("start_robot", ["max-gain", "max-degree"])
