@@ -147,6 +147,27 @@ class PlannerConfig:
         hop_scale: Algorithm 1's start robot hops on a circle of ``hop_scale * step_radius``
             (``Placement.hop_radius``); Algorithm 3's leader still hops ``step_radius``.
             ``pack-paper`` pins it to 1 (the paper's hop of R_c).
+
+    Issue #11 item 4 (coverage speed, tenth session): the default scores Algorithms 1-2 by what the
+    pack as a whole gains per unit of time (``union_gain``, ``travel_price = "rate"``, ``hop_gain =
+    "pack"``, ``keep_formation``) and offers the start robot a hop of ``hop_scale = 2`` link ranges
+    besides R_c (``hop_rings``). Why: an iteration lasts as
+    long as its longest path, so the paper's M = V / d, which prices each child by its own path,
+    sends children round to the other side of the pack (traced on paper-sparse N = 3, map seed 1:
+    70 of 112 iterations had a path over 1.3 hops, 150 s of the 570 s waiting for them); the rate
+    pricing leaves 8 such iterations. The longer hop halves the iterations in the open, where the
+    scans along the way (the sensor works in transit) see the swath the hop crosses, and the
+    children still follow round their parent's new position under every check of ``placement.py``.
+    Measured over map seeds 0-2 on paper-sparse and paper-dense, N = 3 and 5 (the sums fell in each
+    of the four groups, iterations and sim time; README "Coverage speed"). The keys only choose
+    among admissible candidates (and the hop's radius): every safety argument stands as it was.
+        hop_rings: with ``hop_scale`` != 1, the start robot's circle of ``step_radius`` is offered
+            too (both rings; the score chooses, ties to the shorter hop). ``pack-paper``: off.
+            Why: the hop then scales with how open the ground ahead is. With ``hop_gain = "pack"``
+            the far ring wins only where the pack's translated discs see more unknown there than
+            on the near ring, i.e. the ground beyond the near ring is open and unseen; next to
+            obstacles or explored ground the far candidates fail the sight and clearance tests or
+            see less, and the pack hops R_c as before (measured: README "Coverage speed").
     """
 
     angles: int = 12
@@ -165,10 +186,10 @@ class PlannerConfig:
     resume_gain: float = 0.05
     refuse_futile: bool = False
     refuse_repeats: bool = False
-    union_gain: bool = False
-    travel_price: str = "path"
-    hop_gain: str = "robot"
-    keep_formation: bool = False
+    union_gain: bool = True
+    travel_price: str = "rate"
+    hop_gain: str = "pack"
+    keep_formation: bool = True
     rate_switch: bool = False
     rewind_after: int = 15
     tether_guard: bool = False
@@ -177,7 +198,8 @@ class PlannerConfig:
     spare_journeys: bool = True
     dash: bool = True
     scrap_gain: float = 0.2
-    hop_scale: float = 1.0
+    hop_scale: float = 2.0
+    hop_rings: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -189,6 +211,7 @@ class PlannerConfig:
         _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
         _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
+        _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -144,6 +144,9 @@ class Placement:
         for fraction in fractions:
             round_.reset()
             candidates = circle(round_.positions[start], self.hop_radius * fraction, self.config.angles)
+            if self.config.hop_rings and self.hop_radius != self.step_radius:
+                near = circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
+                candidates = np.concatenate([near, candidates])
             visibility = round_.gain(candidates)
             distance, via = round_.distances.to(start, candidates)
             admissible = (

@@ -25,9 +25,10 @@ SPREAD = replace(CONFIG, union_gain=True, travel_price="move", hop_gain="pack", 
 """Issue #11's coverage-speed scoring (``config.py``) all on: it only chooses among admissible candidates,
 so every promise of a plan must hold with it too."""
 RATE = replace(SPREAD, travel_price="rate", rate_switch=True)
-HOP = replace(RATE, rate_switch=False, hop_scale=2.0)
-"""The rate scoring with Algorithm 1's hop of 2 R_c (``hop_scale``): the children are still placed
-and checked round their parent's new position, so every promise must hold with it too."""
+PAPER = replace(CONFIG, union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False, hop_scale=1.0)
+"""The paper's scoring of Algorithms 1-2 and its hop of R_c (the default before the tenth session)."""
+HOP = replace(PAPER, hop_scale=2.0, hop_rings=True)
+"""The paper's scoring with both hop rings (R_c and 2 R_c): every promise must hold with it too."""
 GUARD = replace(CONFIG, tether_guard=True)
 """Issue #11's DFS tether guard: it only refuses a fallback, so every promise must hold with it too."""
 INFLATION = SPEC.robot_radius + CONFIG.clearance
@@ -81,7 +82,7 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
     return positions
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, HOP, GUARD], ids=["default", "spread", "rate", "hop", "guard"])
+@pytest.mark.parametrize("config", [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD], ids=["default", "paper", "spread", "rate", "hop", "guard"])
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
 def test_random_configurations_keep_every_promise(config, seed, count, known_share, tight) -> None:
@@ -96,7 +97,7 @@ def test_random_configurations_keep_every_promise(config, seed, count, known_sha
     check_plan(plan, positions, belief)
 
 
-@pytest.mark.parametrize("config", [CONFIG, SPREAD, RATE, HOP, GUARD], ids=["default", "spread", "rate", "hop", "guard"])
+@pytest.mark.parametrize("config", [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD], ids=["default", "paper", "spread", "rate", "hop", "guard"])
 def test_explores_a_small_world_with_teleports(config) -> None:
     rng = np.random.default_rng(3)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
@@ -120,7 +121,7 @@ def test_start_robot_has_the_largest_visibility_gain() -> None:
     belief = BeliefMap.empty(200, 200)
     belief.cells[:, :100] = FREE  # the left half is known: nothing to see there
     positions = np.array([[70.0, 100.0], [100.0, 100.0], [130.0, 100.0]])
-    plan = PackPlanner(CONFIG, SPEC).plan(belief, positions)
+    plan = PackPlanner(PAPER, SPEC).plan(belief, positions)  # the paper's hop: its own best V
     assert plan.mode == "dfs" and plan.start_robot == 2
     mine = plan.candidate_robot == 2
     chosen = np.flatnonzero(np.all(plan.candidates[mine] == plan.targets[2], axis=1))
@@ -295,7 +296,7 @@ def test_the_start_robot_hops_hop_scale_step_radii_in_the_open(scale: float) -> 
     # and its children follow within the link range of its new position
     belief = BeliefMap.empty(400, 400)
     positions = np.array([[200.0, 200.0], [225.0, 200.0], [200.0, 225.0]])
-    planner = PackPlanner(replace(CONFIG, hop_scale=scale), SPEC)
+    planner = PackPlanner(replace(CONFIG, hop_scale=scale, hop_rings=False), SPEC)
     plan = planner.plan(belief, positions)
     check_plan(plan, positions, belief)
     start = plan.start_robot
@@ -315,3 +316,23 @@ def test_the_start_robot_strategy(start_robot: str) -> None:
     planner = PackPlanner(PlannerConfig(start_robot=start_robot), SPEC)
     plan = planner.plan(belief, positions)
     assert plan.start_robot == (2 if start_robot == "max-gain" else 1)
+
+
+@pytest.mark.parametrize("open_ahead", [True, False])
+def test_the_hop_rings_take_the_long_hop_only_into_open_unseen_ground(open_ahead: bool) -> None:
+    # ``hop_rings``: the start robot is offered R_c and 2 R_c; the far ring wins only where it sees
+    # more of the unknown, so beyond a band of unknown round the pack (explored ground) it hops R_c
+    belief = BeliefMap.empty(400, 400)
+    positions = np.array([[200.0, 200.0], [225.0, 200.0], [200.0, 225.0]])
+    ys, xs = np.mgrid[0:400, 0:400]
+    for x, y in positions:  # what the pack has scanned where it stands
+        belief.cells[np.hypot(xs + 0.5 - x, ys + 0.5 - y) <= SPEC.sensing_range] = FREE
+    if not open_ahead:
+        belief.cells[np.hypot(xs + 0.5 - 205.0, ys + 0.5 - 205.0) > 60.0] = FREE
+    plan = PackPlanner(CONFIG, SPEC).plan(belief, positions)
+    check_plan(plan, positions, belief)
+    start = plan.start_robot
+    assert plan.mode == "dfs" and start is not None
+    hop = float(np.linalg.norm(plan.targets[start] - positions[start]))
+    expected = CONFIG.hop_scale * SPEC.comm_range if open_ahead else SPEC.comm_range
+    assert CONFIG.hop_rings and hop == pytest.approx(expected)
