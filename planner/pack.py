@@ -189,7 +189,7 @@ class PackPlanner:
             roadmap.distances_from(current if moving else vertices),
             node_count=len(nodes),
             node_targets=nodes if moving else None,
-            union_gain=self.config.union_gain,
+            union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``Placement.spreads``
         )
         reconnect = reconnect_plan(self.placement, round_, current)
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead

@@ -66,7 +66,7 @@ from planner.interface import PackPlan
 from planner.motion import admissible_motions, clear_of_standing, exact_spacing, spaced_exactly, synchronous_samples_of
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
-from planner.scoring import candidate_metric, pack_gain
+from planner.scoring import candidate_metric, pack_gain, spreads
 from planner.tether import path_short
 
 Debug = npt.NDArray[np.float64]
@@ -143,8 +143,10 @@ class Placement:
         best_visibility = 0.0
         for fraction in fractions:
             round_.reset()
-            candidates = circle(round_.positions[start], self.hop_radius * fraction, self.config.angles)
-            if self.config.hop_rings and self.hop_radius != self.step_radius:
+            spread = spreads(round_)
+            radius = self.hop_radius if spread else self.step_radius
+            candidates = circle(round_.positions[start], radius * fraction, self.config.angles)
+            if spread and self.config.hop_rings and radius != self.step_radius:
                 near = circle(round_.positions[start], self.step_radius * fraction, self.config.angles)
                 candidates = np.concatenate([near, candidates])
             visibility = round_.gain(candidates)
@@ -156,7 +158,8 @@ class Placement:
             )
             round_.record(start, candidates, visibility, visibility, admissible)
             if admissible.any() and not round_.is_node(start):  # a node's circle counts its gain; it stays
-                score = pack_gain(round_, start, candidates) if self.config.hop_gain == "pack" else visibility
+                by_pack = spread and self.config.hop_gain == "pack"
+                score = pack_gain(round_, start, candidates) if by_pack else visibility
                 chosen = best(score, distance, admissible)
                 round_.assign(start, candidates[chosen], round_.distances.path(start, candidates[chosen], via[chosen]))
             else:
@@ -304,7 +307,12 @@ class Placement:
             return
         candidates = circle(centre, self.link_range, self.config.angles)
         offset = round_.positions[robot] - round_.positions[parent]
-        if self.config.keep_formation and not round_.following and np.linalg.norm(offset) <= self.link_range:
+        if (
+            self.config.keep_formation
+            and spreads(round_)
+            and not round_.following
+            and np.linalg.norm(offset) <= self.link_range
+        ):
             # the spot that keeps its place beside its parent: the pack moves as one, no detour
             candidates = np.concatenate([candidates, (centre + offset)[None]])
         if round_.following:
@@ -340,7 +348,8 @@ class Placement:
         """Assign ``robot`` the admissible candidate with the largest metric gain, if any."""
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
-        metric = candidate_metric(self.config.travel_price, round_, candidates, distance)
+        price = self.config.travel_price if spreads(round_) else "path"
+        metric = candidate_metric(price, round_, candidates, distance)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)

@@ -50,3 +50,16 @@ def candidate_metric(
     if travel_price == "move":
         return metric_gain(fresh, distance, longest)
     return metric_gain(round_.placed_gain() + fresh, distance, longest)
+
+
+def spreads(round_: Round) -> bool:
+    """Whether these keys and the long hop apply (``union_gain``, ``travel_price``, ``hop_gain``,
+    ``keep_formation``, ``hop_scale``, ``hop_rings``): not with external nodes.
+
+    Why: they price the pack as one body that translates over open ground (its swath, its slowest
+    robot, a hop of 2 R_c); a pack tied to a base station cannot translate as one (the base stays,
+    or drives its own route), and its DFS is rooted at the node and walked from it again
+    (``planner/placement.py``). With nodes the paper's scoring and hop stay, so the fixed-base
+    baseline and the base scenarios plan as before (as with the scrap rule, ``PackPlanner._scraps``).
+    """
+    return not round_.node_count

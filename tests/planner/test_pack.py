@@ -31,6 +31,7 @@ HOP = replace(PAPER, hop_scale=2.0, hop_rings=True)
 """The paper's scoring with both hop rings (R_c and 2 R_c): every promise must hold with it too."""
 GUARD = replace(CONFIG, tether_guard=True)
 """Issue #11's DFS tether guard: it only refuses a fallback, so every promise must hold with it too."""
+CONFIGS, CONFIG_IDS = [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD], ["default", "paper", "spread", "rate", "hop", "guard"]
 INFLATION = SPEC.robot_radius + CONFIG.clearance
 SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 
@@ -82,7 +83,7 @@ def pack_positions(rng: np.random.Generator, occupied: np.ndarray, count: int, l
     return positions
 
 
-@pytest.mark.parametrize("config", [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD], ids=["default", "paper", "spread", "rate", "hop", "guard"])
+@pytest.mark.parametrize("config", CONFIGS, ids=CONFIG_IDS)
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(1, 9), st.floats(0.0, 1.0), st.booleans())
 def test_random_configurations_keep_every_promise(config, seed, count, known_share, tight) -> None:
@@ -97,7 +98,7 @@ def test_random_configurations_keep_every_promise(config, seed, count, known_sha
     check_plan(plan, positions, belief)
 
 
-@pytest.mark.parametrize("config", [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD], ids=["default", "paper", "spread", "rate", "hop", "guard"])
+@pytest.mark.parametrize("config", CONFIGS, ids=CONFIG_IDS)
 def test_explores_a_small_world_with_teleports(config) -> None:
     rng = np.random.default_rng(3)
     occupied = random_boxes(rng, 160, 160, 6, size=30)
