@@ -15,6 +15,9 @@ from planner.tether import TETHER
 from tests.planner.test_pack import check_plan
 
 SPEC = PackSpec(comm_range=35.0, sensing_range=20.0, robot_radius=2.0)
+PAPER_HOP = replace(PlannerConfig(), union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False,
+                    hop_scale=1.0)  # fmt: skip
+"""The world below is built for the paper's hop of R_c and its scoring (the default before the tenth session)."""
 
 
 def _wall_world() -> tuple[BeliefMap, np.ndarray]:
@@ -30,7 +33,7 @@ def _wall_world() -> tuple[BeliefMap, np.ndarray]:
 @pytest.mark.parametrize("guard", [False, True])
 def test_no_stay_linked_through_a_known_wall(guard: bool) -> None:
     belief, positions = _wall_world()
-    planner = PackPlanner(replace(PlannerConfig(), tether_guard=guard), SPEC)
+    planner = PackPlanner(replace(PAPER_HOP, tether_guard=guard), SPEC)
     plan = planner.plan(belief, positions)
     check_plan(plan, positions, belief)
     transit = Ranges.of(PlannerConfig(), SPEC).transit_range
