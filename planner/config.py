@@ -154,8 +154,8 @@ class PlannerConfig:
     besides R_c (``hop_rings``). Why: an iteration lasts as
     long as its longest path, so the paper's M = V / d, which prices each child by its own path,
     sends children round to the other side of the pack (traced on paper-sparse N = 3, map seed 1:
-    70 of 112 iterations had a path over 1.3 hops, 150 s of the 570 s waiting for them); the rate
-    pricing leaves 8 such iterations. The longer hop halves the iterations in the open, where the
+    70 of 112 iterations had a path over 1.3 hops, 150 s of the 570 s waiting for them); with
+    these keys 12 of 91 do. The longer hop halves the iterations in the open, where the
     scans along the way (the sensor works in transit) see the swath the hop crosses, and the
     children still follow round their parent's new position under every check of ``placement.py``.
     Measured over map seeds 0-2 on paper-sparse and paper-dense, N = 3 and 5 (the sums fell in each
