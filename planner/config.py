@@ -144,6 +144,13 @@ class PlannerConfig:
         scrap_gain: a DFS plan whose moved robots together see less than this where they stop hands
             over to Algorithm 3 (``PackPlanner._scraps``); 0 turns it off (``pack-paper``)
             [fraction of the sensor disc, summed over the moved robots].
+        dash_to: how far the dash goes: ``"goal"`` (the head's whole remaining route: the scans
+            on the way see what it passes, so one trip costs one iteration) or ``"gain"`` (the
+            ninth session's: to where a robot's path first reaches ``gain_threshold`` of V, a
+            chain hop after it); ``planner/dash.py``.
+        scrap_goals: Algorithm 3 passes over frontier goals that see less than ``scrap_gain`` of
+            a sensor disc while an allowed reachable goal sees that much (``planner/goal.py``);
+            off with ``scrap_gain = 0`` (``pack-paper``) and with external nodes.
     """
 
     angles: int = 12
@@ -174,6 +181,8 @@ class PlannerConfig:
     spare_journeys: bool = True
     dash: bool = True
     scrap_gain: float = 0.2
+    dash_to: str = "goal"
+    scrap_goals: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -184,6 +193,8 @@ class PlannerConfig:
         _require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
         _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
+        _require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
+        _require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

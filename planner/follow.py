@@ -149,14 +149,18 @@ class FrontierFollower:
         return plan
 
     def _dash_plan(self, round_: Round, leader: int, debug: dict[str, Debug]) -> PackPlan | None:
-        """The dash (``planner/dash.py``): a convoy move longer than one hop, to where a robot's
-        path first reaches ``gain_threshold`` of V; None when that is within one hop or no chain holds."""
+        """The dash (``planner/dash.py``): a convoy move longer than one hop, to the goal (``dash_to =
+        "goal"``) or to where a robot's path first reaches ``gain_threshold`` of V (``"gain"``); None when
+        that is within one hop or no chain holds."""
         goal, placement = self.goal, self.placement
         assert goal.point is not None
         chain = best_chain(round_.positions, round_.distances, leader, goal.point, placement.transit_range)
         if chain.left_out:
             return None
-        reach = explored_reach(chain, round_.gain, self.config.gain_threshold)
+        if self.config.dash_to == "goal":  # the whole trip in one move (``planner/dash.py``, "How far")
+            reach = path_length(chain.trails[0])
+        else:
+            reach = explored_reach(chain, round_.gain, self.config.gain_threshold)
         if reach <= placement.step_radius:
             return None
         move = convoy_move(chain, reach, placement.min_separation, round_.positions, placement.comm_model)

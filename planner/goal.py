@@ -11,6 +11,21 @@ unreachable, or when the leader's remaining distance has not shrunk for
 ``stall_iterations`` iterations. ``blacklist_after`` failures blacklist it. When every
 reachable goal is blacklisted the blacklist is cleared once per change of the map;
 failing again on an unchanged map exhausts the goals (``"every reachable frontier failed"``).
+
+**Scrap goals** (``scrap_goals``, issue #11; on by default, off in ``pack-paper``). A goal whose V is
+below ``scrap_gain`` of a sensor disc (a corner of a searched room, a sliver behind a door) is chosen
+only when no allowed reachable goal sees that much. Why: V / d prices travel per map unit, so a
+sliver 10 units off (V 0.04, about 12 cells at R_s 10) beats a frontier with V 0.6 that is 270 units
+away, and a pack of two with a short sensor spent one iteration per sliver (traced on soak 11's office
+7564: iterations 278-291 visit six slivers, 12-70 cells each, before the big frontier). Since the dash
+goes to the goal in one convoy move (``planner/dash.py``) a far trip costs about one iteration, which
+is what the soak's iteration budget counts; the scrap rule (``PackPlanner._scraps``) already stops the
+DFS from hopping for so little, and this is the same bound on Algorithm 3. Among the goals kept the
+order is V / d as before, and the slivers are still visited once nothing richer is left. It changes
+only which goal is chosen, never a move's checks (safety unchanged); every chosen goal still ends
+as explored, failed or blacklisted, and the set chosen from is never empty when the old one was not,
+so "done" comes exactly when it did. Not with external nodes: there the pack only chains (no dash),
+and a far trip costs a hop per iteration again (as for the scrap rule).
 """
 
 from __future__ import annotations
@@ -91,6 +106,10 @@ class FrontierGoal:
         else:
             self.exhausted = True  # failed again on an unchanged map: say so, not "no reachable"
             return False
+        if self.config.scrap_goals and self.config.scrap_gain > 0 and not round_.node_count:
+            rich = reachable & (visibility >= self.config.scrap_gain)[None, :]
+            if rich.any():  # a goal that sees a scrap is one only when no other is left (module docstring)
+                reachable = rich
         flat = best(metric.ravel(), distance.ravel(), reachable.ravel())
         leader, goal = np.unravel_index(flat, distance.shape)
         self.leader, self.point = int(leader), points[goal].copy()

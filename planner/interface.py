@@ -188,7 +188,8 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
     paper = replace(config, follow="dfs", resume_gain=config.gain_threshold, start_robot="max-gain",
                     union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False,
                     rate_switch=False, rewind_after=0, tether_guard=False, exact_spacing=False,
-                    skip_creeps=False, spare_journeys=False, dash=False, scrap_gain=0.0)  # fmt: skip
+                    skip_creeps=False, spare_journeys=False, dash=False, scrap_gain=0.0,
+                    scrap_goals=False)  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

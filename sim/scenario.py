@@ -126,7 +126,8 @@ HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {
     ("planner", "refuse_repeats"): False, ("planner", "rewind_after"): 15,
     ("planner", "outline"): "traced", ("planner", "tether_guard"): False, ("planner", "exact_spacing"): False,
     ("planner", "skip_creeps"): False, ("planner", "spare_journeys"): True,
-    ("planner", "dash"): True, ("planner", "scrap_gain"): 0.2,
+    ("planner", "dash"): True, ("planner", "scrap_gain"): 0.2, ("planner", "dash_to"): "goal",
+    ("planner", "scrap_goals"): True,
 }  # fmt: skip
 """``(table, key)`` -> default of keys added after results were published: the resolved
 scenario leaves them out while they hold that default, so an unchanged scenario keeps its
