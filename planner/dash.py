@@ -17,6 +17,19 @@ the chain's first productive scan would be) was measured too: on the soak's firs
 it took 2314 iterations to 90 % in all against 2191 for this rule and 2305 without a dash
 (and simulated time grew), though it was better on paper-sparse N 3 (116 against 131).
 
+**How far** (``dash_to``, tenth session). The lidar scans every ``sensing.every`` physics steps on
+the way (``sim/tracking.py``), not only where an iteration ends, so a convoy that goes on past the
+first point with V >= ``gain_threshold`` still sees what it passes. Stopping there cost the pack a
+second iteration on every trip: on soak draws of two robots with short sensors (maze 510², N 2,
+R_s 14; office 465², N 2, R_s 10) 10-20 dashes saw 19-45 cells each and each was followed by a chain
+hop onto the frontier. With ``dash_to = "goal"`` (the default) the dash is used as before whenever
+the head's remaining route is longer than one hop, and it advances the whole route: the trip costs
+one iteration, and it is the same route the chain would take hop by hop to the same goal. The
+ninth session's stop (``"gain"``) is kept as an option. The ninth session had measured later stops
+on the code before the scrap rule (helper E: "on to the goal when within a hop", "the chain's next
+whole hop"), which lost mazes 7489 and 3326 there; with the scrap rule and scrap goals the trips
+are more frequent and shorter, which is why this was measured again (README, "Liveness").
+
 **Why only the first leg of each follower is sampled.** Robot ``k``'s trail is its path to
 robot ``k - 1`` followed by ``trail_{k-1}``; advancing ``s`` it passes its own leg (up to
 ``gap_k``) and then the first ``s - gap_k`` of ``trail_{k-1}``, which robot ``k - 1`` passes
@@ -30,9 +43,10 @@ trajectory stage checks the move as it checks every move. The dash changes only 
 convoy step goes, never what is admissible.
 
 **Progress.** A dash is used only when it advances more than one hop, so the leader's
-remaining route shrinks at least as fast as under the chain; it stops where V first reaches
-the threshold (up to the samples' spacing, R_s / 4), so no robot passes a point on the way
-where its scan would have seen that much.
+remaining route shrinks at least as fast as under the chain. With ``"gain"`` it stops where V
+first reaches the threshold (up to the samples' spacing, R_s / 4); with ``"goal"`` the head ends on
+the goal unless the convoy had to shorten the step (``convoy_move``), and the goal is then
+reviewed as after any move (explored, reached, failed).
 """
 
 from __future__ import annotations

@@ -157,13 +157,18 @@ class FrontierFollower:
         chain = best_chain(round_.positions, round_.distances, leader, goal.point, placement.transit_range)
         if chain.left_out:
             return None
+        move = None
         if self.config.dash_to == "goal":  # the whole trip in one move (``planner/dash.py``, "How far")
-            reach = path_length(chain.trails[0])
-        else:
+            route = path_length(chain.trails[0])
+            if route > placement.step_radius:
+                move = convoy_move(chain, route, placement.min_separation, round_.positions, placement.comm_model)
+            if move is not None and move.step < route - 1e-9:
+                move = None  # a shortened trip saves no iteration: stop where a path first sees V, as "gain"
+        if move is None:
             reach = explored_reach(chain, round_.gain, self.config.gain_threshold)
-        if reach <= placement.step_radius:
-            return None
-        move = convoy_move(chain, reach, placement.min_separation, round_.positions, placement.comm_model)
+            if reach <= placement.step_radius:
+                return None
+            move = convoy_move(chain, reach, placement.min_separation, round_.positions, placement.comm_model)
         if move is None or move.step <= placement.step_radius:
             return None
         if chain.order[0] != leader:  # another head strings them all, as for the convoy

@@ -4,6 +4,7 @@
   advances more than one hop; no robot's path passes a point (at the route's samples) whose
   visibility gain reaches ``gain_threshold`` before its end, the head's target sees that much,
   and every chain link stays within the transit range at every synchronous sample;
+* with ``dash_to = "goal"`` (the default) the same dash goes on to the frontier goal itself;
 * on random box worlds known up to a column, a dash keeps the same promises (hypothesis);
 * ``pack-paper`` and ``dash = false`` keep the paper's one hop.
 """
@@ -44,9 +45,10 @@ def _check_dash(planner: PackPlanner, belief, positions: np.ndarray, plan) -> No
     spacing = SPEC.sensing_range / SAMPLES_PER_RANGE
     step = max(path_length(path) for path in plan.paths)
     assert step > planner.step_radius
-    for path in plan.paths:  # no scan on the way would have seen anything
-        arcs, points = sample_arcs(path, spacing, np.inf)
-        assert np.all(gain(points[arcs < path_length(path) - spacing]) < threshold)
+    if planner.config.dash_to == "gain":
+        for path in plan.paths:  # no scan on the way would have seen anything
+            arcs, points = sample_arcs(path, spacing, np.inf)
+            assert np.all(gain(points[arcs < path_length(path) - spacing]) < threshold)
     head = int(np.argmax([np.linalg.norm(p[-1] - p[0]) for p in plan.paths]))
     samples = np.stack([synchronous_samples(path) for path in plan.paths])
     for a, b in plan.tree_edges:
@@ -60,13 +62,28 @@ def test_a_pack_in_a_known_corridor_dashes_to_where_it_sees_something():
     occupied, known = _corridor(260)
     belief = known_belief(occupied, known)
     positions = np.array([[20.0, 20.0], [35.0, 16.0], [50.0, 22.0]])
-    planner = PackPlanner(CONFIG, SPEC)
+    planner = PackPlanner(replace(CONFIG, dash_to="gain"), SPEC)
     plan = planner.plan(belief, positions)
     assert planner.motion == "dash"
     _check_dash(planner, belief, positions, plan)
     # it ends near the frontier, far beyond one hop: one iteration instead of about seven
     assert plan.targets[:, 0].max() > 260 - 2 * SPEC.sensing_range
     assert VisibilityGain(belief, SPEC.sensing_range)(plan.targets).max() >= CONFIG.gain_threshold
+
+
+def test_a_pack_in_a_known_corridor_dashes_to_its_goal():
+    occupied, known = _corridor(260)
+    belief = known_belief(occupied, known)
+    positions = np.array([[20.0, 20.0], [35.0, 16.0], [50.0, 22.0]])
+    planner = PackPlanner(CONFIG, SPEC)
+    assert CONFIG.dash_to == "goal"
+    plan = planner.plan(belief, positions)
+    assert planner.motion == "dash"
+    _check_dash(planner, belief, positions, plan)
+    # the whole trip in one move: the head stands on the goal (where "gain" stops short of it)
+    goal = planner.goal.point
+    assert goal is not None
+    assert np.linalg.norm(plan.targets - goal, axis=1).min() <= 1e-6
 
 
 def test_the_paper_and_dash_off_keep_one_hop():
@@ -81,8 +98,8 @@ def test_the_paper_and_dash_off_keep_one_hop():
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10**6), st.integers(0, 6), st.integers(140, 200))
-def test_a_dash_sees_nothing_on_the_way_and_keeps_every_link(seed, boxes, known_up_to):
+@given(st.integers(0, 10**6), st.integers(0, 6), st.integers(140, 200), st.sampled_from(["gain", "goal"]))
+def test_a_dash_sees_nothing_on_the_way_and_keeps_every_link(seed, boxes, known_up_to, dash_to):
     rng = np.random.default_rng(seed)
     occupied = random_boxes(rng, 240, 60, boxes, size=20)
     occupied[:, :40] = False  # the pack's start is open
@@ -90,7 +107,7 @@ def test_a_dash_sees_nothing_on_the_way_and_keeps_every_link(seed, boxes, known_
     known[:, :known_up_to] = True
     belief = known_belief(occupied, known)
     positions = np.array([[10.0, 30.0], [24.0, 26.0], [36.0, 34.0]])
-    planner = PackPlanner(CONFIG, SPEC)
+    planner = PackPlanner(replace(CONFIG, dash_to=dash_to), SPEC)
     plan = planner.plan(belief, positions)
     if planner.motion == "dash":
         _check_dash(planner, belief, positions, plan)

@@ -255,7 +255,8 @@ def test_registry() -> None:
     [("angles", 2), ("margin", 1.0), ("clearance", -1.0), ("step_radius", 0.0), ("stall_iterations", 0),
      ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes"),
      ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("skip_creeps", 1), ("spare_journeys", 1),
-     ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan"))],
+     ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan")), ("dash_to", "far"),
+     ("scrap_goals", 1)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
