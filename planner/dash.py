@@ -22,10 +22,14 @@ the way (``sim/tracking.py``), not only where an iteration ends, so a convoy tha
 first point with V >= ``gain_threshold`` still sees what it passes. Stopping there cost the pack a
 second iteration on every trip: on soak draws of two robots with short sensors (maze 510², N 2,
 R_s 14; office 465², N 2, R_s 10) 10-20 dashes saw 19-45 cells each and each was followed by a chain
-hop onto the frontier. With ``dash_to = "goal"`` (the default) the dash is used as before whenever
-the head's remaining route is longer than one hop, and it advances the whole route: the trip costs
-one iteration, and it is the same route the chain would take hop by hop to the same goal. The
-ninth session's stop (``"gain"``) is kept as an option. The ninth session had measured later stops
+hop onto the frontier. With ``dash_to = "goal"`` (the default), when the head's remaining route is
+longer than one hop and the convoy can advance all of it in one move, it does: the trip costs one
+iteration, along the route the chain would take hop by hop to the same goal. When the convoy would
+have to shorten that step (``convoy_move``: the spacing on the samples), a part of the trip saves no
+iteration, so the dash stops where a path first sees V as before (``"gain"``, the ninth session's
+rule, also kept as an option). Measured on the soak's office 414², map 3759, N 12: a shortened goal
+dash (37.5 of a 95 route, against 35.2 for the gain stop) sent the pack into 45 iterations of
+chain/gather churn at a doorway, 90 % at 258 against 191; with the fallback it is 191 again. The ninth session had measured later stops
 on the code before the scrap rule (helper E: "on to the goal when within a hop", "the chain's next
 whole hop"), which lost mazes 7489 and 3326 there; with the scrap rule and scrap goals the trips
 are more frequent and shorter, which is why this was measured again (README, "Liveness").
@@ -43,10 +47,9 @@ trajectory stage checks the move as it checks every move. The dash changes only 
 convoy step goes, never what is admissible.
 
 **Progress.** A dash is used only when it advances more than one hop, so the leader's
-remaining route shrinks at least as fast as under the chain. With ``"gain"`` it stops where V
-first reaches the threshold (up to the samples' spacing, R_s / 4); with ``"goal"`` the head ends on
-the goal unless the convoy had to shorten the step (``convoy_move``), and the goal is then
-reviewed as after any move (explored, reached, failed).
+remaining route shrinks at least as fast as under the chain. With ``"goal"`` the head ends on the
+goal, which is then reviewed as after any move (explored, reached, failed); otherwise it stops where
+V first reaches the threshold (up to the samples' spacing, R_s / 4).
 """
 
 from __future__ import annotations

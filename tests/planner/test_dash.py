@@ -4,7 +4,8 @@
   advances more than one hop; no robot's path passes a point (at the route's samples) whose
   visibility gain reaches ``gain_threshold`` before its end, the head's target sees that much,
   and every chain link stays within the transit range at every synchronous sample;
-* with ``dash_to = "goal"`` (the default) the same dash goes on to the frontier goal itself;
+* with ``dash_to = "goal"`` (the default) the same dash goes on to the frontier goal itself (or,
+  when the convoy cannot go all the way in one move, keeps the promises of ``"gain"``);
 * on random box worlds known up to a column, a dash keeps the same promises (hypothesis);
 * ``pack-paper`` and ``dash = false`` keep the paper's one hop.
 """
@@ -45,7 +46,9 @@ def _check_dash(planner: PackPlanner, belief, positions: np.ndarray, plan) -> No
     spacing = SPEC.sensing_range / SAMPLES_PER_RANGE
     step = max(path_length(path) for path in plan.paths)
     assert step > planner.step_radius
-    if planner.config.dash_to == "gain":
+    goal = planner.goal.point
+    whole = goal is not None and np.linalg.norm(plan.targets - goal, axis=1).min() <= 1e-6
+    if planner.config.dash_to == "gain" or not whole:  # a goal dash that cannot go all the way stops as "gain"
         for path in plan.paths:  # no scan on the way would have seen anything
             arcs, points = sample_arcs(path, spacing, np.inf)
             assert np.all(gain(points[arcs < path_length(path) - spacing]) < threshold)

@@ -1,7 +1,7 @@
 """Scrap goals (``planner/goal.py``, ``scrap_goals``): Algorithm 3 passes over frontier goals that see
 less than ``scrap_gain`` of a sensor disc while an allowed reachable goal sees that much.
 
-* a pair in an explored room dotted with small unknown patches, the large frontier 120 units off:
+* a pair in an explored room dotted with small unknown patches, the large frontier 220 units off:
   the goal is on the large frontier, where the old choice (largest V / d) took a patch next to it;
 * ``pack-paper`` and ``scrap_goals = false`` keep the largest V / d;
 * on random rooms (hypothesis) the goal sees ``scrap_gain`` whenever a reachable goal does, and
@@ -28,15 +28,16 @@ from tests.planner.worlds import boxes_world, known_belief
 SPEC = PackSpec(comm_range=40.0, sensing_range=10.0, robot_radius=2.0)
 CONFIG = PlannerConfig()
 POSITIONS = np.array([[60.0, 50.0], [80.0, 50.0]])
+PATCHES = [(x, y) for x in range(12, 290, 24) for y in range(12, 95, 24)]
 
 
 def _room(known_up_to: int, patches: list[tuple[int, int]]) -> BeliefMap:
-    """A 300 x 100 open map, known for x < ``known_up_to`` except 3 x 3 patches at ``patches``."""
-    occupied = boxes_world(300, 100, [])
+    """A 400 x 100 open map, known for x < ``known_up_to`` except 5 x 5 patches at ``patches``."""
+    occupied = boxes_world(400, 100, [])
     known = np.zeros_like(occupied)
     known[:, :known_up_to] = True
     for x, y in patches:
-        known[y : y + 3, x : x + 3] = False
+        known[y : y + 5, x : x + 5] = False
     return known_belief(occupied, known)
 
 
@@ -54,31 +55,31 @@ def _goal_gain(planner: PackPlanner, belief: BeliefMap) -> float:
 
 
 def test_a_pair_goes_to_the_large_frontier_not_the_patch_beside_it() -> None:
-    belief = _room(200, [(x, y) for x in range(12, 190, 24) for y in range(12, 95, 24)])
+    belief = _room(300, PATCHES)
     planner = PackPlanner(CONFIG, SPEC)
     planner.plan(belief, POSITIONS)
     assert planner.goal.point is not None
-    assert planner.goal.point[0] >= 195  # the large frontier at x = 200
+    assert planner.goal.point[0] >= 295  # the large frontier at x = 300
     assert _goal_gain(planner, belief) >= CONFIG.scrap_gain
 
 
 def test_the_paper_and_scrap_goals_off_take_the_patch() -> None:
-    belief = _room(200, [(x, y) for x in range(12, 190, 24) for y in range(12, 95, 24)])
+    belief = _room(300, PATCHES)
     paper = make_planner("pack-paper", CONFIG, SPEC, np.random.default_rng(0))
     assert isinstance(paper, PackPlanner)
     old = PackPlanner(replace(CONFIG, scrap_goals=False), SPEC)
     old.plan(belief, POSITIONS)
-    assert old.goal.point is not None and old.goal.point[0] < 190  # a patch: V / d is largest there
+    assert old.goal.point is not None and old.goal.point[0] < 290  # a patch: V / d is largest there
     assert _goal_gain(old, belief) < CONFIG.scrap_gain
     assert _choose(paper, belief)
-    assert paper.goal.point is not None and paper.goal.point[0] < 190
+    assert paper.goal.point is not None and paper.goal.point[0] < 290
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10**6), st.integers(1, 12), st.sampled_from([200, 300]))
+@given(st.integers(0, 10**6), st.integers(1, 12), st.sampled_from([300, 400]))
 def test_the_goal_sees_scrap_gain_when_any_goal_does(seed, count, known_up_to) -> None:
     rng = np.random.default_rng(seed)
-    patches = [(int(rng.integers(5, 190)), int(rng.integers(5, 92))) for _ in range(count)]
+    patches = [(int(rng.integers(5, 290)), int(rng.integers(5, 90))) for _ in range(count)]
     belief = _room(known_up_to, patches)
     new, old = PackPlanner(CONFIG, SPEC), PackPlanner(replace(CONFIG, scrap_goals=False), SPEC)
     assert _choose(new, belief) == _choose(old, belief)
