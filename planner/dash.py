@@ -29,10 +29,11 @@ have to shorten that step (``convoy_move``: the spacing on the samples), a part 
 iteration, so the dash stops where a path first sees V as before (``"gain"``, the ninth session's
 rule, also kept as an option). Measured on the soak's office 414², map 3759, N 12: a shortened goal
 dash (37.5 of a 95 route, against 35.2 for the gain stop) sent the pack into 45 iterations of
-chain/gather churn at a doorway, 90 % at 258 against 191; with the fallback it is 191 again. The ninth session had measured later stops
-on the code before the scrap rule (helper E: "on to the goal when within a hop", "the chain's next
-whole hop"), which lost mazes 7489 and 3326 there; with the scrap rule and scrap goals the trips
-are more frequent and shorter, which is why this was measured again (README, "Liveness").
+chain/gather churn at a doorway, 90 % at 258 against 191; with the fallback it is 191 again.
+The ninth session had measured later stops on the code before the scrap rule (helper E: "on to
+the goal when within a hop", "the chain's next whole hop"), which lost mazes 7489 and 3326 there;
+with the scrap rule and scrap goals the trips are more frequent and shorter, which is why this was
+measured again (README, "Liveness").
 
 **Why only the first leg of each follower is sampled.** Robot ``k``'s trail is its path to
 robot ``k - 1`` followed by ``trail_{k-1}``; advancing ``s`` it passes its own leg (up to
