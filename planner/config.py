@@ -147,6 +147,20 @@ class PlannerConfig:
         hop_scale: Algorithm 1's start robot hops on a circle of ``hop_scale * step_radius``
             (``Placement.hop_radius``); Algorithm 3's leader still hops ``step_radius``.
             ``pack-paper`` pins it to 1 (the paper's hop of R_c).
+        hop_rings: with ``hop_scale`` != 1, the start robot's circle of ``step_radius`` is offered
+            too (both rings; the score chooses, ties to the shorter hop). ``pack-paper``: off.
+            Why: the hop then scales with how open the ground ahead is. With ``hop_gain = "pack"``
+            the far ring wins only where the pack's translated discs see more unknown there than
+            on the near ring, i.e. the ground beyond the near ring is open and unseen; next to
+            obstacles or explored ground the far candidates fail the sight and clearance tests or
+            see less, and the pack hops R_c as before (measured: README "Coverage speed").
+        dash_to: how far the dash goes: ``"goal"`` (the head's whole remaining route: the scans
+            on the way see what it passes, so one trip costs one iteration) or ``"gain"`` (the
+            ninth session's: to where a robot's path first reaches ``gain_threshold`` of V, a
+            chain hop after it); ``planner/dash.py``.
+        scrap_goals: Algorithm 3 passes over frontier goals that see less than ``scrap_gain`` of
+            a sensor disc while an allowed reachable goal sees that much (``planner/goal.py``);
+            off with ``scrap_gain = 0`` (``pack-paper``) and with external nodes.
 
     Issue #11 item 4 (coverage speed, tenth session): the default scores Algorithms 1-2 by what the
     pack as a whole gains per unit of time (``union_gain``, ``travel_price = "rate"``, ``hop_gain =
@@ -161,13 +175,6 @@ class PlannerConfig:
     Measured over map seeds 0-2 on paper-sparse and paper-dense, N = 3 and 5 (the sums fell in each
     of the four groups, iterations and sim time; README "Coverage speed"). The keys only choose
     among admissible candidates (and the hop's radius): every safety argument stands as it was.
-        hop_rings: with ``hop_scale`` != 1, the start robot's circle of ``step_radius`` is offered
-            too (both rings; the score chooses, ties to the shorter hop). ``pack-paper``: off.
-            Why: the hop then scales with how open the ground ahead is. With ``hop_gain = "pack"``
-            the far ring wins only where the pack's translated discs see more unknown there than
-            on the near ring, i.e. the ground beyond the near ring is open and unseen; next to
-            obstacles or explored ground the far candidates fail the sight and clearance tests or
-            see less, and the pack hops R_c as before (measured: README "Coverage speed").
     """
 
     angles: int = 12
@@ -200,6 +207,8 @@ class PlannerConfig:
     scrap_gain: float = 0.2
     hop_scale: float = 2.0
     hop_rings: bool = True
+    dash_to: str = "goal"
+    scrap_goals: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -212,6 +221,8 @@ class PlannerConfig:
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
         _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
         _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
+        _require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
+        _require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

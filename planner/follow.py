@@ -149,17 +149,26 @@ class FrontierFollower:
         return plan
 
     def _dash_plan(self, round_: Round, leader: int, debug: dict[str, Debug]) -> PackPlan | None:
-        """The dash (``planner/dash.py``): a convoy move longer than one hop, to where a robot's
-        path first reaches ``gain_threshold`` of V; None when that is within one hop or no chain holds."""
+        """The dash (``planner/dash.py``): a convoy move longer than one hop, to the goal (``dash_to =
+        "goal"``) or to where a robot's path first reaches ``gain_threshold`` of V (``"gain"``); None when
+        that is within one hop or no chain holds."""
         goal, placement = self.goal, self.placement
         assert goal.point is not None
         chain = best_chain(round_.positions, round_.distances, leader, goal.point, placement.transit_range)
         if chain.left_out:
             return None
-        reach = explored_reach(chain, round_.gain, self.config.gain_threshold)
-        if reach <= placement.step_radius:
-            return None
-        move = convoy_move(chain, reach, placement.min_separation, round_.positions, placement.comm_model)
+        move = None
+        if self.config.dash_to == "goal":  # the whole trip in one move (``planner/dash.py``, "How far")
+            route = path_length(chain.trails[0])
+            if route > placement.step_radius:
+                move = convoy_move(chain, route, placement.min_separation, round_.positions, placement.comm_model)
+            if move is not None and move.step < route - 1e-9:
+                move = None  # a shortened trip saves no iteration: stop where a path first sees V, as "gain"
+        if move is None:
+            reach = explored_reach(chain, round_.gain, self.config.gain_threshold)
+            if reach <= placement.step_radius:
+                return None
+            move = convoy_move(chain, reach, placement.min_separation, round_.positions, placement.comm_model)
         if move is None or move.step <= placement.step_radius:
             return None
         if chain.order[0] != leader:  # another head strings them all, as for the convoy
