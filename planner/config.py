@@ -168,6 +168,10 @@ class PlannerConfig:
             on the near ring, i.e. the ground beyond the near ring is open and unseen; next to
             obstacles or explored ground the far candidates fail the sight and clearance tests or
             see less, and the pack hops R_c as before (measured: README "Coverage speed").
+        verify_unreachable: before "no reachable frontier" is claimed, the roadmap is rebuilt with
+            bevelled corners (``planner.outline.BEVEL``); if a frontier is reachable on it, the run
+            plans on the bevel from then on instead of ending (``planner/honest.py``: mitred corners
+            close diagonal gaps a round footprint passes). ``pack-paper``: off.
     """
 
     angles: int = 12
@@ -200,6 +204,7 @@ class PlannerConfig:
     scrap_gain: float = 0.2
     hop_scale: float = 2.0
     hop_rings: bool = True
+    verify_unreachable: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -212,6 +217,9 @@ class PlannerConfig:
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
         _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
         _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
+        _require(
+            isinstance(self.verify_unreachable, bool), "verify_unreachable", self.verify_unreachable, "true or false"
+        )
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

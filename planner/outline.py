@@ -15,15 +15,29 @@ from planner.tracing import cell_union
 VERTEX_PUSH = 0.02
 """How far graph vertices sit outside the inflated outline [map units]."""
 
+MITRE_LIMIT = 2.0
+"""The roadmap's mitre limit: a square corner keeps its full mitre (a few vertices per wall)."""
+
+BEVEL = 1.0
+"""A mitre limit of 1: each corner is cut by the line tangent to the round buffer, so the outline
+still contains every point within the inflation of a cell but reaches no farther than the round
+buffer along a corner's bisector: it closes no diagonal gap between two wall ends that a round
+footprint passes by more than the slack of its cut's ends (``planner/honest.py``)."""
+
 
 def inflated_obstacles(
-    occupied: npt.NDArray[np.bool_], inflation: float, tolerance: float, traced: bool = True
+    occupied: npt.NDArray[np.bool_],
+    inflation: float,
+    tolerance: float,
+    traced: bool = True,
+    mitre_limit: float = MITRE_LIMIT,
 ) -> shapely.Geometry:
     """The occupied cells grown by ``inflation`` (mitre joins), as one geometry.
 
     ``traced``: the cells' union traced from the mask (``planner.tracing``) instead of
     GEOS's union of run boxes: the same point set, but its rings start elsewhere, so the
-    simplified outline differs (``[planner] outline``).
+    simplified outline differs (``[planner] outline``). ``mitre_limit``: ``MITRE_LIMIT``, or
+    ``BEVEL`` for the outline that closes no gap the round footprint passes.
     """
     if not occupied.any():
         return shapely.Polygon()
@@ -37,7 +51,7 @@ def inflated_obstacles(
     distance = inflation - grow + tolerance
     if distance <= 0:
         return cells
-    return shapely.buffer(cells, distance, join_style="mitre", mitre_limit=2.0)
+    return shapely.buffer(cells, distance, join_style="mitre", mitre_limit=mitre_limit)
 
 
 def _grown_by_one(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:

@@ -90,6 +90,7 @@ from planner.follow import FrontierFollower
 from planner.frontier import Blacklist
 from planner.gain import GainMemory, VisibilityGain
 from planner.goal import FrontierGoal
+from planner.honest import bevel_reaches
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, planned_node_positions, robots_only
 from planner.paths import Roadmap, RoadmapCache
 from planner.placement import Placement
@@ -179,18 +180,8 @@ class PackPlanner:
         self._count_stall(belief)
         if not self.placement.comm_model.convex:  # a wall-aware model: judged on what the pack knows now
             self.placement.comm_model = self.spec.belief_model(belief.cells)
-        roadmap = self.roadmap(belief)
         moving = any(not node.fixed for node in external_nodes)
-        round_ = Round(
-            belief,
-            current if moving else vertices,
-            roadmap,
-            VisibilityGain(belief, self.spec.sensing_range, self._gain_memory),
-            roadmap.distances_from(current if moving else vertices),
-            node_count=len(nodes),
-            node_targets=nodes if moving else None,
-            union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``Placement.spreads``
-        )
+        round_ = self._round(belief, current if moving else vertices, nodes, moving)
         reconnect = reconnect_plan(self.placement, round_, current)
         if reconnect is not None and not still(reconnect, vertices):  # a held reconnect explores instead
             self.motion = "reconnect"
@@ -202,6 +193,10 @@ class PackPlanner:
             self.memory.retreated = self.rewind.motion == "rewind"
         else:
             plan = self._loop_plan(round_, vertices)
+            if plan.termination == NO_REACHABLE_FRONTIER and self._bevel_reaches(belief, positions):
+                self._roadmaps.bevel()  # the claim was false: plan again on the bevel (planner/honest.py)
+                round_ = self._round(belief, current if moving else vertices, nodes, moving)
+                plan = self._loop_plan(round_, vertices)
         # the loop's holds in a row (a fallback plan breaks the run): ``planner/cycles.HoldRule``; with
         # refuse_futile a hold already fails the goal at once (``_futile``), the loop's own way out
         held = rewound is None and not self.config.refuse_futile and plan.termination is None and still(plan, vertices)
@@ -209,6 +204,28 @@ class PackPlanner:
         self.rewind.remember(positions, plan, len(nodes))
         self.memory.remember(vertices, positions, plan, len(nodes))
         return robots_only(plan, vertices, len(positions)) if len(nodes) else plan
+
+    def _round(self, belief: BeliefMap, sources: Points2D, nodes: Points2D, moving: bool) -> Round:
+        """This call's round on the roadmap of ``belief``, distances from ``sources``."""
+        roadmap = self.roadmap(belief)
+        return Round(
+            belief,
+            sources,
+            roadmap,
+            VisibilityGain(belief, self.spec.sensing_range, self._gain_memory),
+            roadmap.distances_from(sources),
+            node_count=len(nodes),
+            node_targets=nodes if moving else None,
+            union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``Placement.spreads``
+        )
+
+    def _bevel_reaches(self, belief: BeliefMap, robots: Points2D) -> bool:
+        """``verify_unreachable``: a frontier the mitred roadmap calls unreachable is reachable
+        on the bevelled one (``planner/honest.py``)."""
+        spec, config = self.spec, self.config
+        if not config.verify_unreachable:
+            return False
+        return bevel_reaches(self._roadmaps, belief, robots, spec.sensing_range, config.min_frontier_cells)
 
     def _loop_plan(self, round_: Round, vertices: Points2D) -> PackPlan:
         """The planner's loop: one attempt, then the opt-in rules of ``planner/repeats.py``."""

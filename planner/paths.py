@@ -40,7 +40,7 @@ from scipy.sparse import csr_matrix
 from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.distances import SourceDistances
-from planner.outline import VERTEX_PUSH, convex_corners, inflated_obstacles
+from planner.outline import BEVEL, MITRE_LIMIT, VERTEX_PUSH, convex_corners, inflated_obstacles
 
 __all__ = [
     "ESCAPE_PUSH",
@@ -315,7 +315,12 @@ def _tangent_planes(dx: np.ndarray, dy: np.ndarray, to_neighbour: np.ndarray) ->
 
 
 def build_roadmap(
-    belief: BeliefMap, inflation: float, border: float, simplify_tolerance: float = 1.0, traced: bool = True
+    belief: BeliefMap,
+    inflation: float,
+    border: float,
+    simplify_tolerance: float = 1.0,
+    traced: bool = True,
+    mitre_limit: float = MITRE_LIMIT,
 ) -> Roadmap:
     """Inflate the belief's known obstacles and build their visibility graph.
 
@@ -326,10 +331,11 @@ def build_roadmap(
         border: how far robot centres keep from the map's edge [map units].
         simplify_tolerance: outline simplification before inflation [map units].
         traced: trace the cells' outline (the default) instead of unioning them (``[planner] outline``).
+        mitre_limit: the inflation's corners (``planner.outline.MITRE_LIMIT`` or ``BEVEL``).
     """
     height, width = belief.cells.shape
     occupied = belief.cells == OCCUPIED
-    obstacles = inflated_obstacles(occupied, inflation, simplify_tolerance, traced)
+    obstacles = inflated_obstacles(occupied, inflation, simplify_tolerance, traced, mitre_limit)
     parts = np.asarray(shapely.get_parts(obstacles))
     parts = shapely.orient_polygons(parts, exterior_cw=False) if len(parts) else parts
     shapely.prepare(obstacles)
@@ -407,6 +413,9 @@ class RoadmapCache:
         border: how far from the map's edge robots keep [map units].
         simplify_tolerance: see :func:`build_roadmap` [map units].
         traced: see :func:`build_roadmap`.
+
+    Attributes:
+        mitre_limit: the outline's corners; ``bevel`` switches to ``BEVEL`` for good (``planner/honest.py``).
     """
 
     def __init__(self, inflation: float, border: float, simplify_tolerance: float, traced: bool = True) -> None:
@@ -414,6 +423,7 @@ class RoadmapCache:
         self.border = border
         self.simplify_tolerance = simplify_tolerance
         self.traced = traced
+        self.mitre_limit = MITRE_LIMIT
         self._key: bytes | None = None
         self._roadmap: Roadmap | None = None
 
@@ -421,6 +431,14 @@ class RoadmapCache:
         """The roadmap for ``belief``."""
         key = bytes(str(belief.cells.shape), "ascii") + np.packbits(belief.cells == OCCUPIED).tobytes()
         if self._roadmap is None or key != self._key:
-            self._roadmap = build_roadmap(belief, self.inflation, self.border, self.simplify_tolerance, self.traced)
+            self._roadmap = self.build(belief, self.mitre_limit)
             self._key = key
         return self._roadmap
+
+    def build(self, belief: BeliefMap, mitre_limit: float) -> Roadmap:
+        """A fresh roadmap of ``belief`` with this cache's settings and ``mitre_limit``."""
+        return build_roadmap(belief, self.inflation, self.border, self.simplify_tolerance, self.traced, mitre_limit)
+
+    def bevel(self) -> None:
+        """Build every later roadmap with ``BEVEL`` corners."""
+        self.mitre_limit, self._roadmap = BEVEL, None

@@ -8,8 +8,9 @@ against the *true* boxes (the planner never saw them whole), and every run ends 
 the iteration limit, at its target, with "no reachable frontier" or with "every reachable
 frontier failed". That such an end leaves no cell unknown that a robot's footprint could
 reach is tested on the draws hypothesis found stalling (``test_the_known_stalls_end``)
-but not on every draw: it is not guaranteed (``test_a_known_early_end`` keeps a draw
-where it fails). (Planned with the disc instead, 7 of 12 such runs split the pack under
+and on a draw whose roadmap closed a gap the footprint passes (``test_a_known_early_end``;
+since the tenth session "no reachable frontier" is verified on a bevelled roadmap,
+``planner/honest.py``), but not on every draw: it is not guaranteed. (Planned with the disc instead, 7 of 12 such runs split the pack under
 line of sight: the safety test can fail.)
 """
 
@@ -139,9 +140,6 @@ def test_the_known_stalls_end(seed, count, boxes):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="tenth session: with the coverage-speed default (travel_price = rate) "
-                   "draw 258 ends 'no reachable frontier' with 391 footprint cells unseen (the same draw passes "
-                   "with travel_price = path); see the docstring")
 def test_a_known_early_end():
     """Draw 258 ended 'no reachable frontier' with 333 footprint-reachable cells unknown under the
     union outline (a strict xfail until the sixth session): the roadmap's mitred corners
@@ -150,8 +148,12 @@ def test_a_known_early_end():
     simplified outline leaves that gap open and the pack reaches its target. Mitred corners can
     still close such a gap elsewhere; a bevel (mitre_limit 1) would not, but costs the planning
     iteration about 10 % (README, "Liveness"). Tenth session: under the rate pricing of Algorithm 2
-    (the coverage-speed default) the pack takes another route and ends 'no reachable frontier'
-    with 391 footprint cells unseen again (not traced further; ``travel_price = "path"`` passes)."""
+    (the coverage-speed default) the pack took another route and ended 'no reachable frontier' at
+    its 26th call with 391 footprint cells unseen: the mitres of the wall end at (64, 62) and of the
+    wall end at (72, 71), 12 cells apart diagonally, overlapped. Since then the claim is verified on a
+    bevelled roadmap before it is made (``planner/honest.py``, ``verify_unreachable``): the frontier
+    is reachable there, the planner plans on the bevel from then on, and the pack reaches its target
+    (77 calls, 0 violations)."""
     result = _episode(258, 2, 4)
     assert result is not None
     _check(result)
