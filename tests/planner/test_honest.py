@@ -86,5 +86,6 @@ def test_the_bevel_keeps_the_inflation(mask, inflation, tolerance):
     outline = inflated_obstacles(mask, inflation, tolerance, mitre_limit=BEVEL)
     rows, cols = np.nonzero(mask)
     cells = shapely.union_all(shapely.box(cols, rows, cols + 1.0, rows + 1.0))
-    must = shapely.buffer(cells, inflation * 0.999, quad_segs=16) & shapely.box(0, 0, 12, 12)  # the grid's growth stops at the edge
+    # the grid's one-cell growth stops at the map's edge
+    must = shapely.buffer(cells, inflation * 0.999, quad_segs=16) & shapely.box(0, 0, 12, 12)
     assert shapely.buffer(outline, 1e-6).covers(must)

@@ -10,8 +10,8 @@ frontier failed". That such an end leaves no cell unknown that a robot's footpri
 reach is tested on the draws hypothesis found stalling (``test_the_known_stalls_end``)
 and on a draw whose roadmap closed a gap the footprint passes (``test_a_known_early_end``;
 since the tenth session "no reachable frontier" is verified on a bevelled roadmap,
-``planner/honest.py``), but not on every draw: it is not guaranteed. (Planned with the disc instead, 7 of 12 such runs split the pack under
-line of sight: the safety test can fail.)
+``planner/honest.py``), but not on every draw: it is not guaranteed. (Planned with the
+disc instead, 7 of 12 such runs split the pack under line of sight: the safety test can fail.)
 """
 
 from __future__ import annotations
