@@ -192,9 +192,12 @@ class PackPlanner:
             self.motion, self.goal.point = self.rewind.motion, None
             self.memory.retreated = self.rewind.motion == "rewind"
         else:
+            modes = self._stall, self._travelling
             plan = self._loop_plan(round_, vertices)
             if plan.termination == NO_REACHABLE_FRONTIER and self._bevel_reaches(belief, positions):
-                self._roadmaps.bevel()  # the claim was false: plan again on the bevel (planner/honest.py)
+                # the claim was false: this call plans again, from the same mode, on the bevel (planner/honest.py)
+                self._roadmaps.bevel()
+                self._stall, self._travelling = modes
                 round_ = self._round(belief, current if moving else vertices, nodes, moving)
                 plan = self._loop_plan(round_, vertices)
         # the loop's holds in a row (a fallback plan breaks the run): ``planner/cycles.HoldRule``; with
