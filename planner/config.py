@@ -161,6 +161,10 @@ class PlannerConfig:
         scrap_goals: Algorithm 3 passes over frontier goals that see less than ``scrap_gain`` of
             a sensor disc while an allowed reachable goal sees that much (``planner/goal.py``);
             off with ``scrap_gain = 0`` (``pack-paper``) and with external nodes.
+        verify_unreachable: before "no reachable frontier" is claimed, the roadmap is rebuilt with
+            bevelled corners (``planner.outline.BEVEL``); if a frontier is reachable on it, the run
+            plans on the bevel from then on instead of ending (``planner/honest.py``: mitred corners
+            close diagonal gaps a round footprint passes). ``pack-paper``: off.
 
     Issue #11 item 4 (coverage speed, tenth session): the default scores Algorithms 1-2 by what the
     pack as a whole gains per unit of time (``union_gain``, ``travel_price = "rate"``, ``hop_gain =
@@ -209,6 +213,7 @@ class PlannerConfig:
     hop_rings: bool = True
     dash_to: str = "goal"
     scrap_goals: bool = True
+    verify_unreachable: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -223,6 +228,9 @@ class PlannerConfig:
         _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
         _require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
         _require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
+        _require(
+            isinstance(self.verify_unreachable, bool), "verify_unreachable", self.verify_unreachable, "true or false"
+        )
         _require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",

@@ -261,7 +261,8 @@ def test_registry() -> None:
      ("union_gain", 1), ("travel_price", "time"), ("hop_gain", "leader"), ("keep_formation", "yes"),
      ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("skip_creeps", 1), ("spare_journeys", 1),
      ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan")), ("hop_scale", 0.0),
-     ("hop_scale", float("inf")), ("dash_to", "far"), ("scrap_goals", 1)],
+     ("hop_scale", float("inf")), ("dash_to", "far"), ("scrap_goals", 1),
+     ("verify_unreachable", 1)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
