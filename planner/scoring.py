@@ -1,10 +1,24 @@
-"""How Algorithms 1-2 score the admissible candidates for coverage speed (issue #11 item 4, opt-in).
+"""How Algorithms 1-2 score the admissible candidates for coverage speed (issue #11 item 4).
 
 The paper scores the start robot's hop by its own V and a child's candidate by M = V / d.
 These scores answer what the pack as a whole gains per unit of time instead (``PlannerConfig``:
 ``union_gain``, ``travel_price``, ``hop_gain``): the pack waits for its slowest robot, and two
 robots that see the same cells see them once. They only choose among candidates that
 ``planner/placement.py`` has already admitted, so no safety argument depends on them.
+
+Since the tenth session the default scores Algorithms 1-2 by what the
+pack as a whole gains per unit of time (``union_gain``, ``travel_price = "rate"``, ``hop_gain =
+"pack"``, ``keep_formation``) and offers the start robot a hop of ``hop_scale = 2`` link ranges
+besides R_c (``hop_rings``). Why: an iteration lasts as
+long as its longest path, so the paper's M = V / d, which prices each child by its own path,
+sends children round to the other side of the pack (traced on paper-sparse N = 3, map seed 1:
+70 of 112 iterations had a path over 1.3 hops, 150 s of the 570 s waiting for them); with
+these keys 12 of 91 do. The longer hop halves the iterations in the open, where the
+scans along the way (the sensor works in transit) see the swath the hop crosses, and the
+children still follow round their parent's new position under every check of ``placement.py``.
+Measured over map seeds 0-2 on paper-sparse and paper-dense, N = 3 and 5 (the sums fell in each
+of the four groups, iterations and sim time; README "Coverage speed"). The keys only choose
+among admissible candidates (and the hop's radius): every safety argument stands as it was.
 """
 
 from __future__ import annotations
