@@ -37,6 +37,7 @@ from planner.config import PackSpec, PlannerConfig
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import metric_gain
 from planner.round import Round, best
+from planner.scoring import spreads
 
 GOAL_REACHED = 1.0
 """The leader has reached its frontier goal within this distance [map units]."""
@@ -106,7 +107,7 @@ class FrontierGoal:
         else:
             self.exhausted = True  # failed again on an unchanged map: say so, not "no reachable"
             return False
-        if self.config.scrap_goals and self.config.scrap_gain > 0 and not round_.node_count:
+        if self.config.scrap_goals and self.config.scrap_gain > 0 and spreads(round_):
             rich = reachable & (visibility >= self.config.scrap_gain)[None, :]
             if rich.any():  # a goal that sees a scrap is one only when no other is left (module docstring)
                 reachable = rich

@@ -219,7 +219,7 @@ class PackPlanner:
             roadmap.distances_from(sources),
             node_count=len(nodes),
             node_targets=nodes if moving else None,
-            union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``Placement.spreads``
+            union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``scoring.spreads``
         )
 
     def _bevel_reaches(self, belief: BeliefMap, robots: Points2D) -> bool:

@@ -68,7 +68,8 @@ def candidate_metric(
 
 def spreads(round_: Round) -> bool:
     """Whether these keys and the long hop apply (``union_gain``, ``travel_price``, ``hop_gain``,
-    ``keep_formation``, ``hop_scale``, ``hop_rings``): not with external nodes.
+    ``keep_formation``, ``hop_scale``, ``hop_rings``, and ``scrap_goals`` in ``planner/goal.py``): not with
+    external nodes.
 
     Why: they price the pack as one body that translates over open ground (its swath, its slowest
     robot, a hop of 2 R_c); a pack tied to a base station cannot translate as one (the base stays,
