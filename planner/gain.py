@@ -174,6 +174,29 @@ class VisibilityGain:
         for o in origin.tolist():
             claimed[self._seen[o]] = True
 
+    def added(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``(M, K)`` for ``(M, K, 2)`` rows of ``points``: the unknown cells a scan from each
+        point sees that no earlier point of its row sees [sensor discs, V's unit].
+
+        It is :meth:`fresh` then :meth:`claim` for each point of a row in turn, from an empty
+        claim, in one batch: a cell counts for the first point of the row that sees it.
+        """
+        rows, per_row = points.shape[:2]
+        index, origin = self._origins(points.reshape(-1, 2))
+        self._remember_seen(origin)
+        seen = [self._seen[o] for o in origin.tolist()]
+        lengths = np.array([len(s) for s in seen], dtype=np.intp)
+        counts = np.zeros(rows * per_row, dtype=np.int64)
+        if lengths.sum() == 0:
+            return counts.reshape(rows, per_row) / self._disc_cells
+        # one key per (row, cell); np.unique gives each key's first occurrence, which is the
+        # earliest point of the row that sees the cell, since the points are in row order
+        owner = np.repeat(index, lengths)
+        keys = (owner // per_row) * len(self._codes) + np.concatenate(seen)
+        _, first = np.unique(keys, return_index=True)
+        counts += np.bincount(owner[first], minlength=rows * per_row)
+        return counts.reshape(rows, per_row) / self._disc_cells
+
     def _origins(self, points: Points2D) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
         """``(K,)`` indices of the ``points`` inside the map and ``(K,)`` their padded flat cells."""
         height, width = self._shape

@@ -37,13 +37,11 @@ def pack_gain(round_: Round, start: int, candidates: Points2D) -> npt.NDArray[np
     (``hop_gain = "pack"``) [sensor discs]. It prices a direction by the swath the pack
     sweeps, not by one robot's disc."""
     robots = [start] + [r for r in range(round_.robot_count) if r != start]
+    spots = round_.positions[robots][None, :, :] + (candidates - round_.positions[start])[:, None, :]
+    added = round_.gain.added(spots)  # (M, N), in the robot order the union is built in
     scores = np.zeros(len(candidates))
-    for index, shift in enumerate(candidates - round_.positions[start]):
-        claimed = round_.gain.claimed()
-        for robot in robots:
-            spot = round_.positions[robot] + shift
-            scores[index] += round_.gain.fresh(spot[None], claimed)[0]
-            round_.gain.claim(spot, claimed)
+    for column in added.T:  # summed robot by robot, so a score is the same float in any batch
+        scores += column
     return scores
 
 

@@ -173,6 +173,25 @@ def test_fresh_gain_counts_only_cells_nobody_placed_sees(seed: int, free: float,
     assert gain.fresh(points, claimed) == pytest.approx(expected, abs=1e-12)
 
 
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6), st.integers(1, 5))
+def test_added_is_fresh_then_claim_along_each_row(seed: int, rows: int, per_row: int) -> None:
+    rng = np.random.default_rng(seed)
+    belief = BeliefMap.empty(80, 60)
+    belief.cells[rng.random(belief.cells.shape) < 0.3] = FREE
+    belief.cells[rng.random(belief.cells.shape) < 0.05] = OCCUPIED
+    gain = VisibilityGain(belief, 12.0)
+    points = rng.uniform(-10, 90, size=(rows, per_row, 2))  # some off the map: they add nothing
+    points[0, -1] = points[0, 0]  # a repeated point adds nothing either
+    expected = np.zeros((rows, per_row))
+    for row in range(rows):
+        claimed = gain.claimed()
+        for column, point in enumerate(points[row]):
+            expected[row, column] = gain.fresh(point[None], claimed)[0]
+            gain.claim(point, claimed)
+    assert np.array_equal(gain.added(points), expected)
+
+
 def test_metric_gain_prices_a_travel_the_move_takes_anyway() -> None:
     visibility = np.array([0.6, 0.3, 0.6])
     distance = np.array([10.0, 30.0, 60.0])
