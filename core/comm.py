@@ -20,7 +20,7 @@ costs, the distances, passed through untouched: the disc keeps its fast path.
 **Environment.** A model is built for the world it judges links in:
 ``make_comm_model(name, comm_range, obstacles)``. The ground truth builds it with the
 true obstacles (the monitor); the planner builds :class:`KnownSightModel` on what it
-knows (``planner.config.PackSpec.belief_model``). The disc ignores obstacles.
+knows (``planner.spec.PackSpec.belief_model``). The disc ignores obstacles.
 
 **The wall-aware models** (issue 15), judged on the true obstacles by ``core.radio``:
 
@@ -45,7 +45,7 @@ A ``threshold_db`` below 0 lengthens the free-space range to ``R_c 10^(-threshol
 **What trajopt enforces.** The trajectory NLP can only take a smooth constraint. Every
 model links no pair further apart than its ``comm_range``, so the one constraint all
 models share is the distance bound ``|p - q| <= transit_range`` with ``transit_range <
-comm_range`` (``planner.config.Ranges``): necessary for every model, sufficient for the
+comm_range`` (``planner.spec.Ranges``): necessary for every model, sufficient for the
 disc. The planner's admission (``planner.motion``), the checker (``trajopt.check``) and
 the prefix fallback (``trajopt.fallback``) then ask the model itself whether each tree
 link holds at every sample.

@@ -9,7 +9,7 @@ Two sides, as everywhere in the pack (truth and belief stay apart):
   path-loss models); it runs at every physics step, so it is vectorised: one STRtree
   query for all segments, then ``shapely.intersection`` only for the pairs that meet.
 - :class:`KnownClearance` answers on a belief grid whether a segment runs through
-  space the pack *knows* to be clear: the planner's side (``planner.config.PackSpec``).
+  space the pack *knows* to be clear: the planner's side (``planner.spec.PackSpec``).
 
 **Why a link the planner calls clear cannot be cut by an unseen wall.** A cell is FREE
 in the belief only when a lidar sample landed in it before the ray's hit, so a FREE cell

@@ -1,22 +1,14 @@
-"""What the pack planner can be tuned with, and what it knows about the pack.
+"""What the pack planner can be tuned with.
 
 ``PlannerConfig`` is read field by field from a scenario's ``[planner]`` table, so
-every field is a plain ``int``/``float``/``bool``/``str`` (or ``None``-able).
-``PackSpec`` is what every planner, the paper's and the baselines, knows about the
-robots: their radio (R_c and the comm model), their sensor range and their size.
-``Ranges`` derives every length the pack keeps from those and the margins, in one place.
+every field is a plain ``int``/``float``/``bool``/``str`` (or ``None``-able). What the
+planner knows about the pack, and the lengths derived from both, are in ``planner.spec``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-
-import shapely
-
-from core.comm import COMM_MODELS, CommModel, DiscModel, KnownSightModel, make_comm_model
-from core.types import Grid
-from planner.belief import FREE
+from dataclasses import dataclass
 
 FOLLOW_MODES = ("convoy", "dfs")
 OUTLINES = ("union", "traced")
@@ -25,13 +17,14 @@ HOP_GAINS = ("robot", "pack")
 START_ROBOTS = ("max-gain", "max-degree")
 
 
-def _require(condition: bool, name: str, value: object, accepted: str) -> None:
-    """Raise the project's one-line ``ValueError`` unless ``condition`` holds."""
+def require(condition: bool, name: str, value: object, accepted: str) -> None:
+    """Raise the project's one-line ``ValueError`` unless ``condition`` holds (``planner.spec`` too)."""
     if not condition:
         raise ValueError(f"{name}={value!r}: {accepted}")
 
 
-def _finite(value: object) -> bool:
+def finite(value: object) -> bool:
+    """Whether ``value`` is a finite int or float (not a bool)."""
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -204,42 +197,42 @@ class PlannerConfig:
     verify_unreachable: bool = True
 
     def __post_init__(self) -> None:
-        _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
-        _require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
-        _require(isinstance(self.tether_guard, bool), "tether_guard", self.tether_guard, "true or false")
-        _require(isinstance(self.exact_spacing, bool), "exact_spacing", self.exact_spacing, "true or false")
-        _require(isinstance(self.skip_creeps, bool), "skip_creeps", self.skip_creeps, "true or false")
-        _require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
-        _require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
-        _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
-        _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
-        _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
-        _require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
-        _require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
-        _require(
+        require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
+        require(isinstance(self.refuse_repeats, bool), "refuse_repeats", self.refuse_repeats, "true or false")
+        require(isinstance(self.tether_guard, bool), "tether_guard", self.tether_guard, "true or false")
+        require(isinstance(self.exact_spacing, bool), "exact_spacing", self.exact_spacing, "true or false")
+        require(isinstance(self.skip_creeps, bool), "skip_creeps", self.skip_creeps, "true or false")
+        require(isinstance(self.spare_journeys, bool), "spare_journeys", self.spare_journeys, "true or false")
+        require(isinstance(self.dash, bool), "dash", self.dash, "true or false")
+        require(finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
+        require(finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
+        require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
+        require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
+        require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
+        require(
             isinstance(self.verify_unreachable, bool), "verify_unreachable", self.verify_unreachable, "true or false"
         )
-        _require(
+        require(
             isinstance(self.angles, int) and not isinstance(self.angles, bool) and 3 <= self.angles <= 360,
             "angles",
             self.angles,
             "an integer from 3 to 360",
         )
-        _require(
-            self.step_radius is None or (_finite(self.step_radius) and self.step_radius > 0),
+        require(
+            self.step_radius is None or (finite(self.step_radius) and self.step_radius > 0),
             "step_radius",
             self.step_radius,
             "a number > 0, or omit it for R_c",
         )
-        _require(_finite(self.margin) and 0 <= self.margin < 1, "margin", self.margin, "a number in [0, 1)")
-        _require(_finite(self.clearance) and self.clearance >= 0, "clearance", self.clearance, "a number >= 0")
-        _require(
-            _finite(self.gain_threshold) and 0 <= self.gain_threshold <= 1,
+        require(finite(self.margin) and 0 <= self.margin < 1, "margin", self.margin, "a number in [0, 1)")
+        require(finite(self.clearance) and self.clearance >= 0, "clearance", self.clearance, "a number >= 0")
+        require(
+            finite(self.gain_threshold) and 0 <= self.gain_threshold <= 1,
             "gain_threshold",
             self.gain_threshold,
             "a number in [0, 1]",
         )
-        _require(
+        require(
             isinstance(self.rewind_after, int) and not isinstance(self.rewind_after, bool) and self.rewind_after >= 0,
             "rewind_after",
             self.rewind_after,
@@ -247,174 +240,39 @@ class PlannerConfig:
         )
         for name in ("stall_iterations", "blacklist_after", "min_frontier_cells"):
             value = getattr(self, name)
-            _require(
+            require(
                 isinstance(value, int) and not isinstance(value, bool) and value >= 1, name, value, "an integer >= 1"
             )
-        _require(
-            _finite(self.transit_margin) and 0 <= self.transit_margin <= self.margin,
+        require(
+            finite(self.transit_margin) and 0 <= self.transit_margin <= self.margin,
             "transit_margin",
             self.transit_margin,
             f"a number in [0, margin = {self.margin}]",
         )
-        _require(isinstance(self.union_gain, bool), "union_gain", self.union_gain, "true or false")
-        _require(
+        require(isinstance(self.union_gain, bool), "union_gain", self.union_gain, "true or false")
+        require(
             self.travel_price in TRAVEL_PRICES,
             "travel_price",
             self.travel_price,
             f"one of {', '.join(TRAVEL_PRICES)}",
         )
-        _require(self.hop_gain in HOP_GAINS, "hop_gain", self.hop_gain, f"one of {', '.join(HOP_GAINS)}")
-        _require(isinstance(self.keep_formation, bool), "keep_formation", self.keep_formation, "true or false")
-        _require(isinstance(self.rate_switch, bool), "rate_switch", self.rate_switch, "true or false")
-        _require(self.outline in OUTLINES, "outline", self.outline, f"one of {', '.join(OUTLINES)}")
-        _require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
-        _require(
+        require(self.hop_gain in HOP_GAINS, "hop_gain", self.hop_gain, f"one of {', '.join(HOP_GAINS)}")
+        require(isinstance(self.keep_formation, bool), "keep_formation", self.keep_formation, "true or false")
+        require(isinstance(self.rate_switch, bool), "rate_switch", self.rate_switch, "true or false")
+        require(self.outline in OUTLINES, "outline", self.outline, f"one of {', '.join(OUTLINES)}")
+        require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
+        require(
             self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"
         )
-        _require(
-            _finite(self.resume_gain) and 0 <= self.resume_gain <= 1,
+        require(
+            finite(self.resume_gain) and 0 <= self.resume_gain <= 1,
             "resume_gain",
             self.resume_gain,
             "a number in [0, 1]",
         )
-        _require(
-            _finite(self.simplify_tolerance) and 0 <= self.simplify_tolerance <= 2,
+        require(
+            finite(self.simplify_tolerance) and 0 <= self.simplify_tolerance <= 2,
             "simplify_tolerance",
             self.simplify_tolerance,
             "a number in [0, 2]",
-        )
-
-
-def physical_margins(config: PlannerConfig, spec: PackSpec, halt_slack: float) -> PlannerConfig:
-    """``config`` with its margins raised to what the physics needs at ``spec.comm_range``.
-
-    A halted robot may stand ``halt_slack`` = 2 (delta + max_speed * dt) further from its
-    parent than the trajectory said (both ends of a link off by delta plus one step of
-    travel), so the transit range must leave that much below R_c:
-    ``transit_margin >= halt_slack / R_c``. The planned link range keeps the configured
-    slack below the transit range in map units (``(margin - transit_margin) * R_c`` of the
-    default R_c 35 is 1.4 units), so detours stay timeable at any R_c. Wherever the
-    configured fractions already cover the halt (R_c >= 28.3 with the default physics)
-    nothing changes; at a smaller R_c (``--rc 25``) the fractions grow instead of the run
-    being refused.
-
-    Raises:
-        ValueError: R_c is below the physical minimum ``halt_slack + detour slack +
-            min_separation`` (two robots could not stand apart within the link range).
-    """
-    comm_range = spec.comm_range
-    detour = (config.margin - config.transit_margin) * DETOUR_SLACK_RC
-    if config.transit_margin * comm_range >= halt_slack:
-        # the configured fractions suffice: keep them, so results at such R_c stay as before
-        margin, transit_margin = config.margin, config.transit_margin
-    else:
-        transit_margin = halt_slack / comm_range
-        margin = max(config.margin, transit_margin + detour / comm_range)
-    minimum = halt_slack + detour + min_separation(spec, config)
-    if comm_range < minimum:
-        raise ValueError(
-            f"range={comm_range:g}: R_c must be >= 2*(deviation_limit + max_speed*physics_dt) + "
-            f"{detour:g} (detour slack) + 2*radius + clearance = {minimum:g}"
-        )
-    return replace(config, margin=margin, transit_margin=transit_margin)
-
-
-DETOUR_SLACK_RC = 35.0
-"""R_c at which the configured ``margin - transit_margin`` fixes the detour slack in map units
-(the paper's default R_c) [map units]."""
-
-
-@dataclass(frozen=True)
-class PackSpec:
-    """What every planner knows about the pack.
-
-    Attributes:
-        comm_range: R_c in the paper: no two robots further apart are ever linked [map units].
-        sensing_range: R_s in the paper: the lidar's range [map units].
-        robot_radius: radius of each (circular) robot [map units].
-        comm_model: the ``[comm] model`` (``core.comm.COMM_MODELS``) that decides which
-            robots within R_c are linked; the planner builds it on what it knows.
-    """
-
-    comm_range: float
-    sensing_range: float
-    robot_radius: float
-    comm_model: str = "disc"
-
-    def __post_init__(self) -> None:
-        _require(_finite(self.comm_range) and self.comm_range > 0, "comm_range", self.comm_range, "a number > 0")
-        _require(
-            _finite(self.sensing_range) and self.sensing_range > 0, "sensing_range", self.sensing_range, "a number > 0"
-        )
-        _require(
-            _finite(self.robot_radius) and self.robot_radius >= 0, "robot_radius", self.robot_radius, "a number >= 0"
-        )
-        _require(
-            self.comm_model in COMM_MODELS, "comm_model", self.comm_model, f"one of {', '.join(sorted(COMM_MODELS))}"
-        )
-
-    def model(self, obstacles: shapely.Geometry | None = None) -> CommModel:
-        """The comm model at R_c, judging links among ``obstacles`` (None: none known)."""
-        return make_comm_model(self.comm_model, self.comm_range, obstacles)
-
-    def belief_model(self, cells: Grid) -> CommModel:
-        """The model the pack plans with on the belief ``(H, W)`` ``cells``: the disc itself, or
-        for a wall-aware model ``core.comm.KnownSightModel`` (unknown counts as wall; its
-        argument in ``core.radio``), within R_c whatever the model's threshold."""
-        if self.comm_model == DiscModel.name:
-            return DiscModel(self.comm_range)
-        return KnownSightModel.of(self.comm_range, cells == FREE)
-
-
-def min_separation(spec: PackSpec, config: PlannerConfig) -> float:
-    """2 * radius + clearance: the least distance between two robots' centres, at the
-    targets and while moving [map units]."""
-    return 2 * spec.robot_radius + config.clearance
-
-
-@dataclass(frozen=True)
-class Ranges:
-    """Every length the pack keeps, derived once from R_c, the margins and the robots' size.
-
-    One name per quantity in every layer: the planner reads these, and the run loop hands
-    ``transit_range`` and ``min_separation`` to the trajectory stage as plain floats.
-    They live here, not in ``core.comm``, because they are derived from the planner's
-    margins, which :func:`physical_margins` raises to what the physics needs; build them
-    from the raised config (:meth:`of`). ``[pack] spacing``, the start-grid gap, is not
-    one of them: only the scenario's default formation uses it.
-
-    Attributes:
-        comm_range: R_c: no link is longer [map units].
-        sensing_range: R_s [map units].
-        link_range: R_c * (1 - margin): the longest tree link a plan places at its
-            targets, and the radius of Algorithm 2's candidate circles [map units].
-        transit_range: R_c * (1 - transit_margin): the longest a tree link may get while
-            the pack moves; trajopt's smooth constraint (``core.comm``) [map units].
-        step_radius: the start robot's candidate circle and the leader's hop:
-            ``[planner] step_radius``, or R_c [map units].
-        min_separation: 2 * radius + clearance: the least distance between two robots,
-            at the targets and in transit [map units].
-        inflation: radius + clearance: how far robot centres keep from known obstacles
-            (the roadmap's obstacle growth) [map units].
-    """
-
-    comm_range: float
-    sensing_range: float
-    link_range: float
-    transit_range: float
-    step_radius: float
-    min_separation: float
-    inflation: float
-
-    @classmethod
-    def of(cls, config: PlannerConfig, spec: PackSpec) -> Ranges:
-        """The ranges of ``spec`` under ``config`` (already through :func:`physical_margins`)."""
-        return cls(
-            comm_range=spec.comm_range,
-            sensing_range=spec.sensing_range,
-            link_range=spec.comm_range * (1.0 - config.margin),
-            transit_range=spec.comm_range * (1.0 - config.transit_margin),
-            step_radius=config.step_radius if config.step_radius is not None else spec.comm_range,
-            min_separation=min_separation(spec, config),
-            inflation=spec.robot_radius + config.clearance,
         )

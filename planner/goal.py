@@ -33,11 +33,12 @@ from __future__ import annotations
 import numpy as np
 
 from core.types import Point2D
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.frontier import Blacklist, frontier_goals
 from planner.gain import metric_gain
 from planner.round import Round, best
 from planner.scoring import spreads
+from planner.spec import PackSpec
 
 GOAL_REACHED = 1.0
 """The leader has reached its frontier goal within this distance [map units]."""

@@ -21,7 +21,8 @@ import numpy.typing as npt
 from core.nodes import ExternalNode, node_positions
 from core.types import Edges, Point2D, Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
+from planner.spec import PackSpec
 
 MODES = ("dfs", "frontier", "done")
 NO_REACHABLE_FRONTIER = "no reachable frontier"

@@ -85,7 +85,7 @@ from core.comm import CommModel
 from core.nodes import ExternalNode, node_positions
 from core.types import Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.follow import FrontierFollower
 from planner.frontier import Blacklist
 from planner.gain import GainMemory, VisibilityGain
@@ -99,6 +99,7 @@ from planner.repeats import MoveMemory
 from planner.rewind import Rewind
 from planner.round import Round, separated, still
 from planner.sight import wall_aware_config
+from planner.spec import PackSpec
 from planner.unstick import creeping, unstick
 
 REPLANS = 4

@@ -59,7 +59,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.types import Point2D, Points2D
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
@@ -67,6 +67,7 @@ from planner.motion import admissible_motions, clear_of_standing, exact_spacing,
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain, spreads
+from planner.spec import PackSpec, Ranges
 from planner.tether import path_short
 
 Debug = npt.NDArray[np.float64]

@@ -95,7 +95,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.types import Point2D, Points2D
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.convoy import (
     LINK_SLACK,
     MIN_STEP,
@@ -116,6 +116,7 @@ from planner.journey import Journeys
 from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
 from planner.round import Round, separated, still
+from planner.spec import PackSpec
 from planner.walkback import (
     chain_forms,
     guard_clear,

@@ -43,11 +43,12 @@ import numpy.typing as npt
 
 from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
 from planner.motion import motion_admissible, synchronous_samples
 from planner.paths import Roadmap, RoadmapCache, SourceDistances
+from planner.spec import PackSpec, Ranges
 
 SEGMENT_FRACTIONS = (1.0, 0.75, 0.5, 0.25)
 """Points tried on the segment toward a request, as fractions of its length."""
@@ -84,7 +85,7 @@ class Shield:
 
     Args:
         config: the planner tuning whose margins and clearance the pack keeps (already
-            through ``planner.config.physical_margins``, as the run loop's).
+            through ``planner.spec.physical_margins``, as the run loop's).
         spec: the pack's ranges and robot radius.
     """
 

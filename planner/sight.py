@@ -63,10 +63,11 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from core.comm import DiscModel
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.convoy import ConvoyMove
 from planner.interface import PackPlan
 from planner.round import Round, still
+from planner.spec import PackSpec
 
 if TYPE_CHECKING:
     from planner.repeats import MoveMemory

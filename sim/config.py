@@ -121,7 +121,7 @@ class PackConfig:
         starts: explicit start positions, N pairs ``[x, y]`` [map units]; None for the
             default formation, a compact grid around the map's start point.
         spacing: the start grid's gap: distance between neighbours in the default
-            formation [map units]; not the minimum separation (``planner.config.Ranges``).
+            formation [map units]; not the minimum separation (``planner.spec.Ranges``).
     """
 
     count: int = 5

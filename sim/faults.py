@@ -3,7 +3,7 @@
 The :class:`Faults` part of :class:`sim.loop.Episode` applies each scripted event
 (``sim/events.py``) when it falls due: a robot fails (its wreck becomes an obstacle in the
 belief), joins, R_c changes, the base stops or resumes. A change to the pack or to R_c
-rebuilds the ranges and margins (``planner.config.physical_margins``) and the planner; every
+rebuilds the ranges and margins (``planner.spec.physical_margins``) and the planner; every
 event opens a reconnect window (``sim/network.py``) and says so in the event log.
 """
 
@@ -15,8 +15,8 @@ import numpy as np
 
 from core.comm import make_comm_model
 from core.types import Points2D
-from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import make_planner
+from planner.spec import PackSpec, Ranges, physical_margins
 from sim.connectivity import bottleneck_edge
 from sim.events import EventConfig
 from sim.joins import join_spot

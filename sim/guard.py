@@ -14,8 +14,8 @@ from scipy.spatial.distance import pdist
 from core.grid import cells_of
 from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import Ranges
 from planner.interface import PackPlan
+from planner.spec import Ranges
 
 TRACKING_SPEED_FRACTION = 0.95
 """Trajectories are timed for this fraction of ``max_speed``: the tracker keeps speed in hand."""

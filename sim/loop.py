@@ -23,7 +23,7 @@ link within the *transit range* ``R_c (1 - transit_margin)``; the trajectory
 optimiser holds links within the transit range throughout. A robot is at most
 ``delta + max_speed * dt`` off its trajectory when the guard stops it, so the
 margins are raised where needed to ``2 (delta + max_speed * dt) <= transit_margin * R_c``
-(``planner.config.physical_margins``) and no link ever exceeds R_c; an R_c below the
+(``planner.spec.physical_margins``) and no link ever exceeds R_c; an R_c below the
 physical minimum is refused when the episode is built.
 
 Trajectories are timed for ``TRACKING_SPEED_FRACTION * max_speed`` so the tracker
@@ -67,8 +67,8 @@ from core.log import get_logger
 from core.nodes import ExternalNode
 from core.types import Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, Ranges, physical_margins
 from planner.interface import PackPlan, make_planner
+from planner.spec import PackSpec, Ranges, physical_margins
 from sim.base import add_base_body
 from sim.coverage import Coverage
 from sim.faults import Faults

@@ -26,7 +26,7 @@ import numpy as np
 import shapely
 
 from core.types import Points2D
-from planner.config import PackSpec, physical_margins
+from planner.spec import PackSpec, physical_margins
 from sim.base import check_route
 from sim.config import MAX_LENGTH
 from sim.joins import check_join_reach
@@ -52,7 +52,7 @@ def check_scenario(scenario: Scenario, source: str) -> None:
             f"{source}: [run] physics_dt = {run.physics_dt:g}: a robot would move max_speed*physics_dt = {step:g} "
             f"per step, expected below [pack] radius = {pack.radius:g} (so it cannot tunnel through a wall)"
         )
-    # The margins grow with the physics (planner.config.physical_margins); only an R_c below
+    # The margins grow with the physics (planner.spec.physical_margins); only an R_c below
     # the physical minimum is refused, here, so that `check` refuses what `run` would.
     ranges = [("[comm] range", scenario.comm.range)] + [
         (f"[[events]][{index}] range", event.range) for index, event in enumerate(scenario.events)

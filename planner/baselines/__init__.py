@@ -19,8 +19,9 @@ import numpy as np
 from planner.baselines.fixed_base import FixedBasePlanner
 from planner.baselines.frontier import FrontierPlanner
 from planner.baselines.population import PopulationPlanner
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.interface import Planner, known_planners, register_planner
+from planner.spec import PackSpec
 
 __all__ = ["FixedBasePlanner", "FrontierPlanner", "PopulationPlanner"]
 

@@ -27,9 +27,10 @@ import numpy as np
 from core.nodes import ExternalNode, Fixed
 from core.types import Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.interface import PackPlan
 from planner.pack import PackPlanner
+from planner.spec import PackSpec
 
 
 class FixedBasePlanner:

@@ -29,10 +29,11 @@ import numpy as np
 from core.nodes import ExternalNode
 from core.types import Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.frontier import Blacklist, frontier_goals
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
 from planner.paths import Roadmap, RoadmapCache, point_along
+from planner.spec import PackSpec, Ranges
 
 DISTANCE_WEIGHT = 0.01
 """beta: utility lost per map unit of travel (one goal's full utility per 100 units) [1 / map unit]."""

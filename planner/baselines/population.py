@@ -53,9 +53,10 @@ from scipy.spatial.distance import pdist, squareform
 from core.nodes import ExternalNode
 from core.types import Edges, Points2D
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.interface import PackPlan, fixed_node_positions
 from planner.motion import MODEL_GAP
+from planner.spec import PackSpec, Ranges
 
 STEP = 4.0
 """s: length of one compass step [map units]."""

@@ -16,9 +16,10 @@ from scipy.sparse.csgraph import connected_components
 import planner.baselines  # noqa: F401  (registers the baselines)
 from core.nodes import ExternalNode, Fixed, Waypoints
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.graph import edge_lengths
 from planner.interface import MODES, PackPlan, known_planners, make_planner
+from planner.spec import PackSpec, Ranges
 from tests.planner.test_pack import pack_positions
 from tests.planner.test_paths import distance_to_cells
 from tests.planner.worlds import grid_scan, known_belief, random_boxes

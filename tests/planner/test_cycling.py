@@ -7,9 +7,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.placement import Placement
 from planner.rewind import Rewind, _Move
+from planner.spec import PackSpec
 from tests.planner.test_liveness import COMM, RADIUS, SENSING
 
 HERE = np.array([[10.0, 10.0], [20.0, 10.0]])

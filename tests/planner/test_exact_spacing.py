@@ -9,11 +9,12 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.gain import VisibilityGain
 from planner.motion import admissible_motions, clear_of_standing, synchronous_samples_of
 from planner.pack import PackPlanner
 from planner.round import Round
+from planner.spec import PackSpec, Ranges
 from tests.planner.test_pack import INFLATION, SPACING, pack_positions
 from tests.planner.test_paths import distance_to_cells
 from tests.planner.worlds import known_belief, random_boxes

@@ -14,9 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.cycles import HoldRule
 from planner.pack import PackPlanner
+from planner.spec import PackSpec
 from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE
 from tests.planner.worlds import boxes_world, grid_scan
 

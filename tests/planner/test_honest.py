@@ -16,12 +16,13 @@ from hypothesis.extra.numpy import arrays
 from scipy import ndimage
 
 from planner.belief import FREE, OCCUPIED, UNKNOWN, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.honest import bevel_reaches
 from planner.interface import NO_REACHABLE_FRONTIER
 from planner.outline import BEVEL, inflated_obstacles
 from planner.pack import PackPlanner
 from planner.paths import RoadmapCache
+from planner.spec import PackSpec
 from tests.planner.test_liveness import COMM, RADIUS, SENSING
 
 SIZE = 64

@@ -12,9 +12,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.convoy import retreat_move
 from planner.motion import longest_gap, synchronous_samples_of
+from planner.spec import PackSpec
 from planner.walkback import bottleneck_tree, joined_back
 from tests.planner.test_liveness import COMM, RADIUS, SENSING
 

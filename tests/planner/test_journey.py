@@ -13,10 +13,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.journey import PROGRESS, Journeys
 from planner.placement import Placement
 from planner.rewind import Rewind
+from planner.spec import PackSpec
 
 GOAL = np.array([300.0, 40.0])
 STEP = 25.0

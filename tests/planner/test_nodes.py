@@ -13,12 +13,13 @@ from hypothesis import strategies as st
 
 from core.nodes import ExternalNode, Fixed
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.gain import VisibilityGain
 from planner.graph import edge_lengths
 from planner.pack import PackPlanner
 from planner.placement import Placement
 from planner.round import Round
+from planner.spec import PackSpec, Ranges
 from tests.planner.test_contract import check_contract
 from tests.planner.test_pack import pack_positions
 from tests.planner.worlds import grid_scan, known_belief, random_boxes

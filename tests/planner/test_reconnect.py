@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.gain import VisibilityGain
 from planner.graph import edge_lengths
 from planner.joining import closest_approach, shortest_joining
@@ -19,6 +19,7 @@ from planner.pack import PackPlanner
 from planner.placement import Placement
 from planner.reconnect import motion_cost, network_groups, reconnect_plan, rejoins
 from planner.round import Round
+from planner.spec import PackSpec, Ranges
 from tests.planner.test_paths import distance_to_cells
 from tests.planner.worlds import known_belief, random_boxes
 

@@ -14,10 +14,11 @@ from dataclasses import replace
 import numpy as np
 
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.gain import VisibilityGain
 from planner.interface import make_planner
 from planner.pack import PackPlanner
+from planner.spec import PackSpec
 from tests.planner.worlds import boxes_world, known_belief
 
 SPEC = PackSpec(comm_range=40.0, sensing_range=10.0, robot_radius=2.0)

@@ -8,9 +8,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.motion import motion_admissible, synchronous_samples
 from planner.shield import Shield
+from planner.spec import PackSpec, Ranges
 from tests.planner.test_pack import CONFIG, SPEC, check_plan, pack_positions
 from tests.planner.worlds import known_belief, random_boxes
 

@@ -16,9 +16,9 @@ import pytest
 
 from core.types import Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec
 from planner.interface import make_planner
 from planner.paths import path_length, point_along
+from planner.spec import PackSpec
 from sim.coverage import Coverage
 from sim.physics import Physics
 from sim.scenario import load_scenario

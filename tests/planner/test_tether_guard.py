@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from planner.belief import FREE, OCCUPIED, UNKNOWN, BeliefMap
-from planner.config import PackSpec, PlannerConfig, Ranges
+from planner.config import PlannerConfig
 from planner.pack import PackPlanner
+from planner.spec import PackSpec, Ranges
 from planner.tether import TETHER
 from tests.planner.test_pack import check_plan
 

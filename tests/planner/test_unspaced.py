@@ -17,8 +17,9 @@ import pytest
 
 import planner.rewind as rewind_module
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.pack import PackPlanner
+from planner.spec import PackSpec
 from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE, _clearance, _jump
 from tests.planner.worlds import grid_scan
 

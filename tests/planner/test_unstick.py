@@ -79,8 +79,8 @@ def test_unstick_moves_the_pack_whenever_a_root_does(scripted: list[list[float]]
 
 
 def test_the_rule_is_opt_in_and_pinned_off_in_pack_paper() -> None:
-    from planner.config import PackSpec
     from planner.interface import make_planner
+    from planner.spec import PackSpec
 
     spec, rng = PackSpec(40.0, 20.0, 1.0), np.random.default_rng(0)
     assert not make_planner("pack", PlannerConfig(), spec, rng)._skips_creeps  # type: ignore[attr-defined]

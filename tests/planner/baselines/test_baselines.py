@@ -10,10 +10,11 @@ from core.comm import DiscModel, KnownSightModel
 from planner.baselines.fixed_base import FixedBasePlanner
 from planner.baselines.population import PopulationPlanner
 from planner.belief import FREE, OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.graph import edge_lengths, is_connected
 from planner.interface import known_planners
 from planner.motion import links_hold
+from planner.spec import PackSpec
 from sim.loop import Episode
 from sim.scenario import load_scenario
 from sim.setup import prepare
