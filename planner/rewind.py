@@ -32,7 +32,8 @@ on such a map (``cycles.HoldRule``, once per growth of the map too). It has two 
    the ``SKIP`` moves before it started (the moves above are dropped).
 2. **Convoy.** The head walks its shortest known route to the nearest reachable frontier
    goal and every other robot the same arc length along its trail (``convoy.convoy_move``),
-   the chain's order kept from one iteration to the next, until the goal stops being
+   the chain's order kept from one iteration to the next (``planner/rewind_goals.py``: the
+   goals and the chain), until the goal stops being
    frontier (explored: the fallback ends, the planner's own loop takes over again). A goal the
    convoy reaches, or cannot step toward, while it is still frontier is *tried* and the next
    nearest is taken; the tried goals are forgotten when the known cells grow. A sound pack
@@ -96,25 +97,13 @@ import numpy.typing as npt
 
 from core.types import Point2D, Points2D
 from planner.config import PlannerConfig
-from planner.convoy import (
-    LINK_SLACK,
-    MIN_STEP,
-    Chain,
-    ConvoyMove,
-    best_chain,
-    convoy_move,
-    gather_move,
-    retreat_move,
-    robot_distances,
-    robot_path,
-)
+from planner.convoy import MIN_STEP, ConvoyMove, convoy_move, gather_move, retreat_move
 from planner.cycles import CycleRule, HoldRule
-from planner.frontier import frontier_goals
-from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
 from planner.journey import Journeys
-from planner.paths import SourceDistances, path_length
+from planner.paths import path_length
 from planner.placement import Placement
+from planner.rewind_goals import convoy_chain, explored, nearest_goal, reachable
 from planner.round import Round, separated, still
 from planner.spec import PackSpec
 from planner.walkback import (
@@ -143,9 +132,6 @@ held it), the fallback hands back to the planner's loop [calls]."""
 
 SKIP = 4
 """How many recorded moves below the latest one a walk back robot by robot may head for [moves]."""
-
-TRIED_RADIUS = 2.0
-"""A frontier goal this close to a tried one counts as tried [map units]."""
 
 
 @dataclass(frozen=True)
@@ -272,15 +258,16 @@ class Rewind:
 
     def _fallback(self, round_: Round) -> PackPlan | None:
         for _ in range(GOALS_PER_CALL):
-            if self._goal is not None and self._explored(round_, self._goal):
+            if self._goal is not None and explored(round_, self._goal):
                 self.reason = "goal explored"
                 return None  # done: the planner's loop takes over again
-            if self._goal is None or not self._reachable(round_, self._goal):
-                self._goal, self._order = self._nearest_goal(round_), None
+            if self._goal is None or not reachable(round_, self._goal):
+                sensing, cells = self.spec.sensing_range, self.config.min_frontier_cells
+                self._goal, self._order = nearest_goal(round_, sensing, cells, self._tried), None
                 if self._goal is None:
                     self.reason = "no untried reachable goal"
                     return None  # every reachable goal tried: the loop's own rules end the run
-            chain = self._chain(round_, self._goal)
+            chain = convoy_chain(round_, self._goal, self._order, self.placement.transit_range)
             if chain is None:
                 self.phase = "rewind"
                 return self._rewind(round_)
@@ -399,69 +386,3 @@ class Rewind:
         if route is not None:
             debug["leader_path"] = route
         return self.placement.package_move(round_, leader, move, debug)
-
-    # ---- goals and chains ----
-
-    def _nearest_goal(self, round_: Round) -> Point2D | None:
-        """The reachable frontier goal nearest to any robot, not tried on this map."""
-        goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
-        if len(goals.points) == 0:
-            return None
-        distance, _ = round_.distances.to_all(goals.points)
-        nearest = distance.min(axis=0)
-        for index in np.argsort(nearest, kind="stable"):
-            point = goals.points[index]
-            if not np.isfinite(nearest[index]):
-                break
-            if all(np.linalg.norm(point - tried) > TRIED_RADIUS for tried in self._tried):
-                return np.array(point, copy=True)
-        return None
-
-    @staticmethod
-    def _reachable(round_: Round, goal: Point2D) -> bool:
-        return bool(np.isfinite(round_.distances.to_all(np.asarray(goal).reshape(1, 2))[0]).any())
-
-    @staticmethod
-    def _explored(round_: Round, goal: Point2D) -> bool:
-        """The goal's neighbourhood is no longer frontier (``goal.py``'s test)."""
-        rows, cols = np.floor(np.asarray(goal)[::-1]).astype(int)
-        near = round_.belief.frontier_mask()[
-            max(rows - GOAL_FRONTIER_RADIUS, 0) : rows + GOAL_FRONTIER_RADIUS + 1,
-            max(cols - GOAL_FRONTIER_RADIUS, 0) : cols + GOAL_FRONTIER_RADIUS + 1,
-        ]
-        return not near.any()
-
-    def _chain(self, round_: Round, goal: Point2D) -> Chain | None:
-        """The convoy's chain in its kept order if it still holds, else the best one; None if
-        none strings every robot (the pack is not sound)."""
-        transit = self.placement.transit_range
-        positions = round_.positions
-        if self._order is not None:
-            kept = ordered_chain(positions, round_.distances, self._order, goal, transit)
-            if kept is not None:
-                return kept
-        to_goal, _ = round_.distances.to_all(np.asarray(goal).reshape(1, 2))
-        leader = int(np.argmin(to_goal[:, 0]))
-        chain = best_chain(positions, round_.distances, leader, goal, transit)
-        return None if chain.left_out else chain
-
-
-def ordered_chain(
-    positions: Points2D, distances: SourceDistances, order: list[int], goal: Point2D, transit_range: float
-) -> Chain | None:
-    """The chain of ``order`` (head first) toward ``goal``, or None if a gap exceeds ``transit_range``
-    or the head has no route."""
-    goal = np.asarray(goal, dtype=np.float64)
-    distance, via = distances.to(order[0], goal.reshape(1, 2))
-    if not np.isfinite(distance[0]):
-        return None
-    between, between_via, launch = robot_distances(positions, distances)
-    if any(between[order[k], order[k - 1]] > transit_range + LINK_SLACK for k in range(1, len(order))):
-        return None
-    trails = [distances.path(order[0], goal, int(via[0]))]
-    gaps = [0.0]
-    for k in range(1, len(order)):
-        connector = robot_path(distances, order[k], positions, launch, between_via, order[k - 1])
-        trails.append(np.concatenate([connector, trails[-1][1:]]))
-        gaps.append(float(path_length(connector)))
-    return Chain(list(order), trails, gaps, [])

@@ -77,7 +77,7 @@ def test_the_fallback_does_not_record_its_own_gather():
     record as it was; the patches make gathers happen (the property test's packs are sound)."""
     gathers: list[int] = []
     with (
-        patch("planner.rewind.Rewind._chain", return_value=None),
+        patch("planner.rewind.convoy_chain", return_value=None),
         patch("planner.rewind.retreat_move", return_value=None),
         patch("planner.rewind.Rewind._timed_back", return_value=None),
         patch("planner.rewind.Rewind._split_back", return_value=None),
