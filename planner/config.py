@@ -261,9 +261,7 @@ class PlannerConfig:
         require(isinstance(self.rate_switch, bool), "rate_switch", self.rate_switch, "true or false")
         require(self.outline in OUTLINES, "outline", self.outline, f"one of {', '.join(OUTLINES)}")
         require(self.follow in FOLLOW_MODES, "follow", self.follow, f"one of {', '.join(FOLLOW_MODES)}")
-        require(
-            self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}"
-        )
+        require(self.start_robot in START_ROBOTS, "start_robot", self.start_robot, f"one of {', '.join(START_ROBOTS)}")
         require(
             finite(self.resume_gain) and 0 <= self.resume_gain <= 1,
             "resume_gain",

@@ -3,35 +3,15 @@
 ``Placement`` places a pack on one :class:`planner.round.Round`; it keeps no state
 between calls (the pack planner, ``planner/pack.py``, keeps the modes and goals).
 
-Admissible candidates are inside the map, clear of the inflated known obstacles,
-``2 * radius + clearance`` from the targets already assigned, and reachable. Decision:
-they must also be in plain sight of their circle's centre (the parent's new position,
-or the start robot's current one) on the known map. Unknown space is optimistic, and
-the unknown inside an obstacle whose near face the pack has seen looks like a perfect
-all-unknown disc; without this rule the pack keeps aiming into obstacle interiors
-round the back. It also keeps each planned radio link out of known obstacles.
-
-A candidate must also be *trackable* (``planner/motion.py``): under the synchronous
-schedule along its path (the trajectory stage's fallback) the robot stays within the
-transit range R_c * (1 - transit_margin) of its parent's motion and keeps the spacing
-from every robot already placed. With straight paths that is the paper's convexity argument plus no crossing;
-with detours it is what keeps a detour from pulling a link apart. The spacing is tested exactly
-(``motion.spaced_exactly``) wherever the 64 samples leave room for a dip between two of them: a pair
-standing at the spacing may not close in at all, and a plan the trajectory stage cuts at t = 0 looks
-like motion to the planner, so none of its ways out of a hold (unstick, retreat, fallback) is taken.
-A draw-in robot's path keeps the spacing from the robots still to be placed where they stand
-(they may have to stay), for the same reason.
+Admissible candidates are inside the map, clear of the inflated known obstacles, spaced from the
+targets already assigned, reachable, in plain sight of their circle's centre and trackable
+(``planner/admission.py`` argues each test).
 
 A robot with no admissible candidate
 first stays put if its parent's new position is within range (with ``tether_guard``: and
 a known path of at most two transit ranges joins them, ``planner/tether.py``), then tries circles of
 2/3 and 1/3 of the link range, then points on its parent's path; if even that fails
 the whole pack holds still this iteration, which keeps every link as it is.
-
-With ``exact_spacing`` (opt-in, issue #11) the spacing from robots that stand within it is
-tested exactly as well (``motion.exact_spacing``): two robots that close may not close in at
-all, which the trajectory stage checks in closed form, so a dip between the samples, or a
-draw-in robot that stays in another's way, would leave the stage nothing to carry out.
 
 **External nodes** (a base station, ``core/nodes.py``) are vertices of the same tree
 whose target is where they stand:
@@ -59,11 +39,12 @@ import numpy as np
 import numpy.typing as npt
 
 from core.types import Point2D, Points2D
+from planner.admission import in_sight, spaced, trackable
 from planner.config import PlannerConfig
 from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
-from planner.motion import admissible_motions, clear_of_standing, exact_spacing, spaced_exactly, synchronous_samples_of
+from planner.motion import clear_of_standing
 from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain, spreads
@@ -155,7 +136,7 @@ class Placement:
             admissible = (
                 round_.roadmap.is_clear(candidates)
                 & np.isfinite(distance)
-                & self._in_sight(round_, round_.positions[start], candidates)
+                & in_sight(round_, round_.positions[start], candidates)
             )
             round_.record(start, candidates, visibility, visibility, admissible)
             if admissible.any() and not round_.is_node(start):  # a node's circle counts its gain; it stays
@@ -263,7 +244,7 @@ class Placement:
                                                                           self.min_separation)[0]  # fmt: skip
                 if (
                     np.linalg.norm(spot - goal) <= limit
-                    and self._spaced(round_, spot[None])[0]
+                    and spaced(round_, spot[None], self.min_separation)[0]
                     and (clear_of_waiting or spot_path is stay[1])
                     and self._trackable(round_, child, spot_path, strict, waiting)
                 ):
@@ -329,7 +310,7 @@ class Placement:
         here = round_.positions[robot]
         if (
             np.linalg.norm(here - centre) <= self.link_range
-            and self._spaced(round_, here[None])[0]
+            and spaced(round_, here[None], self.min_separation)[0]
             and self._trackable(round_, robot, here[None])
             and (not self.config.tether_guard or path_short(round_, robot, centre, self.transit_range))
         ):
@@ -351,9 +332,13 @@ class Placement:
         distance, via = round_.distances.to(robot, candidates)
         price = self.config.travel_price if spreads(round_) else "path"
         metric = candidate_metric(price, round_, candidates, distance)
-        admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
+        admissible = (
+            round_.roadmap.is_clear(candidates)
+            & np.isfinite(distance)
+            & spaced(round_, candidates, self.min_separation)
+        )
         if anchor is not None:
-            admissible &= self._in_sight(round_, anchor, candidates)
+            admissible &= in_sight(round_, anchor, candidates)
         reachable = np.flatnonzero(admissible)
         paths = {int(i): round_.distances.path(robot, candidates[i], via[i]) for i in reachable}
         admissible[reachable] = self._trackable_all(round_, robot, list(paths.values()))
@@ -376,39 +361,9 @@ class Placement:
     def _trackable_all(
         self, round_: Round, robot: int, paths: list[Points2D], strict: bool = True, waiting: Sequence[int] = ()
     ) -> npt.NDArray[np.bool_]:
-        """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``planner.motion``)."""
-        parent = round_.parent.get(robot)
-        placed_robots = [j for j in np.flatnonzero(round_.assigned).tolist() if j != robot] if strict else []
-        placed = [round_.motions[j] for j in placed_robots]
-        motions = synchronous_samples_of(paths)
-        ok = admissible_motions(
-            motions,
-            round_.motions[parent] if parent is not None else None,
-            placed,
-            self.transit_range,
-            self.min_separation,
-            self.comm_model,
-        )
-        if placed and ok.any():  # the spacing exactly where the samples could miss a dip (motion.spacing_kept)
-            ok &= spaced_exactly(paths, motions, [round_.paths[j] for j in placed_robots], placed, ok,
-                                 self.min_separation)  # fmt: skip
-        if strict and self.config.exact_spacing:  # issue #11's zero-prefix wedge (``motion.exact_spacing``)
-            placed_paths = {j: round_.paths[j] for j in np.flatnonzero(round_.assigned).tolist()}
-            ok &= exact_spacing(round_.positions, placed_paths, robot, paths, waiting, self.min_separation)
-        return ok
-
-    def _in_sight(self, round_: Round, anchor: Point2D, points: Points2D) -> npt.NDArray[np.bool_]:
-        """``(M,)`` True where the straight segment anchor -> point misses the inflated known obstacles."""
-        start = round_.roadmap.escape(np.asarray(anchor, dtype=np.float64)[None])
-        return round_.roadmap.segments_clear(np.repeat(start, len(points), axis=0), points)
-
-    def _spaced(self, round_: Round, points: Points2D) -> npt.NDArray[np.bool_]:
-        """``(M,)`` True where a point keeps ``min_separation`` from every target assigned so far."""
-        taken = round_.targets[round_.assigned]
-        if len(taken) == 0:
-            return np.ones(len(points), dtype=bool)
-        gaps = np.linalg.norm(points[:, None, :] - taken[None], axis=2)
-        return np.all(gaps >= self.min_separation, axis=1)
+        """``(M,)`` :meth:`_trackable` for each of ``paths``, in one batch (``admission.trackable``)."""
+        return trackable(round_, robot, paths, self.transit_range, self.min_separation, self.comm_model,
+                         self.config.exact_spacing, strict, waiting)  # fmt: skip
 
     # ---- packaging ----
 

@@ -22,9 +22,7 @@ TRIED_RADIUS = 2.0
 """A frontier goal this close to a tried one counts as tried [map units]."""
 
 
-def nearest_goal(
-    round_: Round, sensing_range: float, min_frontier_cells: int, tried: list[Point2D]
-) -> Point2D | None:
+def nearest_goal(round_: Round, sensing_range: float, min_frontier_cells: int, tried: list[Point2D]) -> Point2D | None:
     """The reachable frontier goal nearest to any robot, not within ``TRIED_RADIUS`` of a ``tried`` one."""
     goals = frontier_goals(round_.belief, round_.roadmap, sensing_range, min_frontier_cells)
     if len(goals.points) == 0:
