@@ -28,6 +28,7 @@ from typing import Protocol
 
 import numpy as np
 
+from core.polyline import arc_lengths
 from core.types import Point2D, Points2D
 
 
@@ -102,7 +103,7 @@ class Waypoints:
         points = self._points
         if self.fixed:
             return points[0].copy()
-        cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        cumulative = arc_lengths(points)
         arc = self.speed * max(time - self.start_time, 0.0)
         arc = arc % cumulative[-1] if self.loop else min(arc, cumulative[-1])
         return np.array([np.interp(arc, cumulative, points[:, 0]), np.interp(arc, cumulative, points[:, 1])])

@@ -53,9 +53,10 @@ import numpy.typing as npt
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from core.comm import CommModel
+from core.polyline import arc_lengths, path_length
 from core.types import Points2D
 from planner.convoy import LINK_SLACK, build_chain, robot_distances, robot_path
-from planner.paths import Roadmap, path_length
+from planner.paths import Roadmap
 
 STEP_FRACTIONS = (1.0, 0.5, 0.25)
 """Fractions of the asked duration tried when the full one would bring two robots too close."""
@@ -145,7 +146,7 @@ def column_reach(vertices: Points2D, transit_range: float, comm_range: float) ->
 def points_at(polyline: Points2D, arcs: npt.NDArray[np.float64]) -> Points2D:
     """``(S, 2)`` the points ``arcs`` along ``(K, 2)`` ``polyline`` (clamped to its ends) [map units]."""
     polyline = np.asarray(polyline, dtype=np.float64).reshape(-1, 2)
-    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(polyline, axis=0), axis=1))])
+    cumulative = arc_lengths(polyline)
     return np.column_stack([np.interp(arcs, cumulative, polyline[:, 0]), np.interp(arcs, cumulative, polyline[:, 1])])
 
 

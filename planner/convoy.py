@@ -56,10 +56,11 @@ import numpy as np
 from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
 
 from core.comm import CommModel
+from core.polyline import path_length, point_along
 from core.types import Points2D
 from planner.graph import spanning_tree, tree_edges
 from planner.motion import links_hold, longest_gap, motion_admissible, synchronous_samples
-from planner.paths import SourceDistances, path_length, point_along
+from planner.paths import SourceDistances
 
 STEP_FRACTIONS = (1.0, 0.5, 0.25)
 """Fractions of ``step`` tried when the full step would bring two robots too close."""

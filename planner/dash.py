@@ -57,10 +57,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.polyline import arc_lengths, path_length
 from core.types import Points2D
 from planner.convoy import Chain
 from planner.gain import VisibilityGain
-from planner.paths import path_length
 
 SAMPLES_PER_RANGE = 4
 """Route samples per sensing range: V is tested every R_s / 4 of arc length."""
@@ -69,8 +69,7 @@ SAMPLES_PER_RANGE = 4
 def sample_arcs(path: Points2D, spacing: float, limit: float) -> tuple[np.ndarray, Points2D]:
     """Arc positions every ``spacing`` along ``path`` up to ``limit`` (and the end), and their points."""
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    cumulative = arc_lengths(path)
     end = min(float(cumulative[-1]), limit)
     arcs = np.append(np.arange(0.0, end, spacing), end)
     if len(path) == 1:

@@ -32,6 +32,7 @@ and goal review, which is how the pack gets out of frontier mode (``planner/pack
 
 from __future__ import annotations
 
+from core.polyline import path_length, point_along
 from core.types import Points2D
 from planner.config import PlannerConfig
 from planner.convoy import best_chain, convoy_move, gather_move, path_joined
@@ -39,7 +40,6 @@ from planner.dash import explored_reach
 from planner.goal import FrontierGoal
 from planner.interface import PackPlan
 from planner.merge import merge_move
-from planner.paths import path_length, point_along
 from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.repeats import MoveMemory
 from planner.round import Round, still

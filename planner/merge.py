@@ -13,6 +13,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from core.comm import CommModel
+from core.polyline import path_length, point_along
 from core.types import Points2D
 from planner.convoy import (
     LINK_SLACK,
@@ -27,7 +28,7 @@ from planner.convoy import (
 )
 from planner.graph import spanning_tree
 from planner.motion import TAUS, motion_admissible, synchronous_samples
-from planner.paths import SourceDistances, path_length, point_along
+from planner.paths import SourceDistances
 
 
 def merge_move(

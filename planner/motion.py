@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.comm import CommModel, DiscModel
+from core.polyline import arc_lengths
 from core.types import Points2D
 
 TAU_SAMPLES = 64
@@ -70,7 +71,7 @@ def synchronous_samples(path: Points2D) -> Points2D:
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     if len(path) == 1:
         return np.repeat(path, TAU_SAMPLES, axis=0)
-    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    cumulative = arc_lengths(path)
     if cumulative[-1] <= 0.0:
         return np.repeat(path[:1], TAU_SAMPLES, axis=0)
     arc = TAUS * cumulative[-1]
@@ -278,7 +279,7 @@ def _knots(path: Points2D) -> tuple[npt.NDArray[np.float64], Points2D]:
     """The synchronous schedule of ``path`` as ``(fractions, vertices)``: at normalised time
     ``fractions[k]`` the robot is at ``vertices[k]``, and it moves linearly in between."""
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    cumulative = arc_lengths(path)
     if len(path) == 1 or cumulative[-1] <= 0.0:
         return np.array([0.0, 1.0]), np.repeat(path[:1], 2, axis=0)
     return cumulative / cumulative[-1], path

@@ -1,6 +1,6 @@
 """Known obstacles as polygons: the occupied cells grown, joined, simplified and
-inflated, and the convex corners of the result (the roadmap's vertices; see
-``planner.paths`` for why each step is there).
+inflated, the convex corners of the result (the roadmap's vertices) and the test of a line
+tangent at a corner (the roadmap's edges); see ``planner.paths`` for why each step is there.
 """
 
 from __future__ import annotations
@@ -121,6 +121,28 @@ def convex_corners(parts: npt.NDArray[np.object_]) -> tuple[Points2D, npt.NDArra
     outward = np.stack([unit_in[:, 1] + unit_out[:, 1], -(unit_in[:, 0] + unit_out[:, 0])], axis=1)
     outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
     return here[convex] + VERTEX_PUSH * outward[convex], np.stack([previous[convex], following[convex]], axis=1)
+
+
+def tangent_at(
+    vertex: npt.NDArray[np.float64], other: npt.NDArray[np.float64], neighbours: npt.NDArray[np.float64]
+) -> npt.NDArray[np.bool_]:
+    """True where the line vertex -> other leaves both ring neighbours on one side: tangent at a
+    convex corner of :func:`convex_corners` (its ``neighbours``), so a shortest path may bend there.
+
+    Broadcasts; ``neighbours`` has shape ``(..., 2, 2)`` (previous, next).
+    """
+    direction = other - vertex
+    to_neighbour = neighbours - vertex[..., None, :]
+    side = direction[..., None, 0] * to_neighbour[..., 1] - direction[..., None, 1] * to_neighbour[..., 0]
+    return side[..., 0] * side[..., 1] >= -1e-9
+
+
+def tangent_planes(dx: np.ndarray, dy: np.ndarray, to_neighbour: np.ndarray) -> npt.NDArray[np.bool_]:
+    """:func:`tangent_at` for directions ``(dx, dy)`` = other - vertex, ``(Q, V)`` each, and
+    ``(V, 2, 2)`` neighbour - vertex (previous, next): the same float operations."""
+    previous = dx * to_neighbour[:, 0, 1] - dy * to_neighbour[:, 0, 0]
+    following = dx * to_neighbour[:, 1, 1] - dy * to_neighbour[:, 1, 0]
+    return previous * following >= -1e-9
 
 
 def _interiors(parts: npt.NDArray[np.object_]) -> list[npt.NDArray[np.object_]]:

@@ -3,7 +3,7 @@ over a visibility graph).
 
 Only known OCCUPIED cells are obstacles; unknown space is optimistic (free). The
 roadmap is rebuilt from the belief every planning iteration (steps 1 and 2 and the
-corners of step 3 are in ``planner.outline``):
+corners and the tangent test of step 3 are in ``planner.outline``):
 
 1. the occupied cells are dilated by one cell on the grid, which joins a lidar's
    thin, scattered hits into solid walls;
@@ -37,10 +37,18 @@ import numpy.typing as npt
 import shapely
 from scipy.sparse import csr_matrix
 
-from core.types import Point2D, Points2D
+from core.types import Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.distances import SourceDistances
-from planner.outline import BEVEL, MITRE_LIMIT, VERTEX_PUSH, convex_corners, inflated_obstacles
+from planner.outline import (
+    BEVEL,
+    MITRE_LIMIT,
+    VERTEX_PUSH,
+    convex_corners,
+    inflated_obstacles,
+    tangent_at,
+    tangent_planes,
+)
 
 __all__ = [
     "ESCAPE_PUSH",
@@ -49,8 +57,6 @@ __all__ = [
     "RoadmapCache",
     "SourceDistances",
     "build_roadmap",
-    "path_length",
-    "point_along",
 ]
 
 ESCAPE_PUSH = 0.05
@@ -237,7 +243,7 @@ class Roadmap:
         todo = [i for i, key in enumerate(keys) if key not in self._visible]
         if todo:
             fresh = points[todo]
-            tangent = _tangent_at(self.vertices[None, :, :], fresh[:, None, :], self._neighbours[None])
+            tangent = tangent_at(self.vertices[None, :, :], fresh[:, None, :], self._neighbours[None])
             rows, cols = np.nonzero(tangent)
             clear = self._segments_miss(fresh[rows], self.vertices[cols]) if len(rows) else np.ones(0, dtype=bool)
             visible = np.zeros((len(todo), vertex_count), dtype=bool)
@@ -257,10 +263,10 @@ class Roadmap:
         segment tests per point instead of one for every tangent vertex.
         """
         sources, count = len(to_vertex), len(points)
-        # x and y apart, with _tangent_at's and the norm's float operations (fast on numpy's inner loops)
+        # x and y apart, with tangent_at's and the norm's float operations (fast on numpy's inner loops)
         dx = points[:, 0, None] - self.vertices[None, :, 0]  # (Q, V)
         dy = points[:, 1, None] - self.vertices[None, :, 1]
-        tangent = _tangent_planes(dx, dy, self._neighbours - self.vertices[:, None, :])  # (Q, V)
+        tangent = tangent_planes(dx, dy, self._neighbours - self.vertices[:, None, :])  # (Q, V)
         leg = np.sqrt(dx * dx + dy * dy)
         total = to_vertex[:, None, :] + np.where(tangent, leg, np.inf)[None]  # (S, Q, V)
         total = total.reshape(sources * count, -1)
@@ -291,27 +297,6 @@ def _row_keys(rows: npt.NDArray[np.float64]) -> list[bytes]:
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     # numpy types tolist() of a void array as a scalar; it is one bytes object per row.
     return cast(list[bytes], rows.view(np.dtype((np.void, rows.shape[1] * 8))).ravel().tolist())
-
-
-def _tangent_at(
-    vertex: npt.NDArray[np.float64], other: npt.NDArray[np.float64], neighbours: npt.NDArray[np.float64]
-) -> npt.NDArray[np.bool_]:
-    """True where the line vertex -> other leaves both ring neighbours on one side.
-
-    Broadcasts; ``neighbours`` has shape ``(..., 2, 2)`` (previous, next).
-    """
-    direction = other - vertex
-    to_neighbour = neighbours - vertex[..., None, :]
-    side = direction[..., None, 0] * to_neighbour[..., 1] - direction[..., None, 1] * to_neighbour[..., 0]
-    return side[..., 0] * side[..., 1] >= -1e-9
-
-
-def _tangent_planes(dx: np.ndarray, dy: np.ndarray, to_neighbour: np.ndarray) -> npt.NDArray[np.bool_]:
-    """:func:`_tangent_at` for directions ``(dx, dy)`` = other - vertex, ``(Q, V)`` each, and
-    ``(V, 2, 2)`` neighbour - vertex (previous, next): the same float operations."""
-    previous = dx * to_neighbour[:, 0, 1] - dy * to_neighbour[:, 0, 0]
-    following = dx * to_neighbour[:, 1, 1] - dy * to_neighbour[:, 1, 0]
-    return previous * following >= -1e-9
 
 
 def build_roadmap(
@@ -353,11 +338,11 @@ def build_roadmap(
     )
     keep = roadmap.in_map(vertices) & (roadmap.part_containing(vertices) == _NO_PART)
     vertices, neighbours = vertices[keep], neighbours[keep]
-    # (V, V): tangent at column i toward row j (``_tangent_planes``' layout); an edge needs
+    # (V, V): tangent at column i toward row j (``tangent_planes``' layout); an edge needs
     # both ends, i < j, row-major
     dx = vertices[:, 0, None] - vertices[None, :, 0]
     dy = vertices[:, 1, None] - vertices[None, :, 1]
-    tangent = _tangent_planes(dx, dy, neighbours - vertices[:, None, :])
+    tangent = tangent_planes(dx, dy, neighbours - vertices[:, None, :])
     first, second = np.nonzero(np.triu(tangent & tangent.T, k=1))
     clear = roadmap._segments_miss(vertices[first], vertices[second]) if len(first) else np.ones(0, dtype=bool)
     first, second = first[clear], second[clear]
@@ -378,31 +363,6 @@ def build_roadmap(
         _part_tree=roadmap._part_tree,
         _neighbours=neighbours,
     )
-
-
-def point_along(path: Points2D, arc_length: float) -> tuple[Point2D, Points2D]:
-    """The point ``arc_length`` along a polyline, and the polyline up to it.
-
-    Returns the end point and the whole path when the path is shorter.
-    """
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    if len(path) == 1:
-        return path[0].copy(), path.copy()
-    lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
-    if arc_length >= cumulative[-1]:
-        return path[-1].copy(), path.copy()
-    arc_length = max(arc_length, 0.0)
-    segment = int(np.searchsorted(cumulative, arc_length, side="right")) - 1
-    fraction = (arc_length - cumulative[segment]) / max(lengths[segment], 1e-12)
-    point = path[segment] + fraction * (path[segment + 1] - path[segment])
-    return point, np.vstack([path[: segment + 1], point])
-
-
-def path_length(path: Points2D) -> float:
-    """Length of a ``(K, 2)`` polyline [map units]."""
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
 
 class RoadmapCache:

@@ -38,6 +38,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from core.polyline import point_along
 from core.types import Point2D, Points2D
 from planner.admission import in_sight, spaced, trackable
 from planner.config import PlannerConfig
@@ -45,7 +46,6 @@ from planner.convoy import ConvoyMove
 from planner.graph import edge_lengths, spanning_tree, tree_edges
 from planner.interface import PackPlan
 from planner.motion import clear_of_standing
-from planner.paths import point_along
 from planner.round import Round, Stuck, best, circle, package, samples_near_end
 from planner.scoring import candidate_metric, pack_gain, spreads
 from planner.spec import PackSpec, Ranges

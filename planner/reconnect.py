@@ -49,11 +49,11 @@ import numpy.typing as npt
 from scipy.sparse.csgraph import connected_components
 
 from core.comm import CommModel
+from core.polyline import path_length
 from core.types import Points2D
 from planner.graph import connection_graph, edge_lengths, is_connected, spanning_tree, tree_edges
 from planner.interface import PackPlan
 from planner.joining import shortest_joining
-from planner.paths import path_length
 from planner.placement import Placement
 from planner.round import Round, package
 

@@ -36,12 +36,12 @@ from dataclasses import replace
 import numpy as np
 import numpy.typing as npt
 
+from core.polyline import path_length
 from core.types import Points2D
 from planner.config import PlannerConfig
 from planner.convoy import MIN_STEP, ConvoyMove, path_joined, retreat_move
 from planner.interface import PackPlan
 from planner.motion import links_hold
-from planner.paths import path_length
 from planner.placement import Placement
 from planner.round import Round, still
 from planner.spec import PackSpec

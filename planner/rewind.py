@@ -95,13 +95,13 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from core.polyline import path_length
 from core.types import Point2D, Points2D
 from planner.config import PlannerConfig
 from planner.convoy import MIN_STEP, ConvoyMove, convoy_move, gather_move, retreat_move
 from planner.cycles import CycleRule, HoldRule
 from planner.interface import PackPlan
 from planner.journey import Journeys
-from planner.paths import path_length
 from planner.placement import Placement
 from planner.rewind_goals import convoy_chain, explored, nearest_goal, reachable
 from planner.round import Round, separated, still

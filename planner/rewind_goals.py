@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.polyline import path_length
 from core.types import Point2D, Points2D
 from planner.convoy import LINK_SLACK, Chain, best_chain, robot_distances, robot_path
 from planner.frontier import frontier_goals
 from planner.goal import GOAL_FRONTIER_RADIUS
-from planner.paths import SourceDistances, path_length
+from planner.paths import SourceDistances
 from planner.round import Round
 
 TRIED_RADIUS = 2.0

@@ -19,13 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from core.polyline import path_length
 from core.types import Point2D, Points2D
 from planner.belief import BeliefMap
 from planner.gain import VisibilityGain
 from planner.graph import edge_lengths
 from planner.interface import PackPlan
 from planner.motion import synchronous_samples
-from planner.paths import Roadmap, SourceDistances, path_length
+from planner.paths import Roadmap, SourceDistances
 
 PATH_SAMPLE_STEP = 0.5
 """Spacing of the points on the parent's path tried as a last resort [map units]."""

@@ -41,11 +41,12 @@ from scipy.spatial.distance import pdist, squareform
 
 from core.comm import CommModel
 from core.grid import FOOTPRINT_SLACK, cells_of, disc_offsets
+from core.polyline import path_length, point_along
 from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.convoy import MIN_STEP, ConvoyMove, best_chain, retreat_move
 from planner.motion import longest_gap, near_misses, spacing_kept, synchronous_samples_of
-from planner.paths import Roadmap, SourceDistances, path_length, point_along
+from planner.paths import Roadmap, SourceDistances
 
 FRACTIONS = (1.0, 0.5, 0.25)
 """Fractions of a robot's reversed path tried, longest first."""

@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from core.grid import cells_of, disc_offsets
 from core.nodes import ExternalNode
+from core.polyline import arc_lengths
 from core.types import Point2D, Points2D
 from planner.belief import OCCUPIED, BeliefMap
 from planner.interface import PackPlan
@@ -144,14 +145,14 @@ class Network:
         if driven < config.start_time:
             return None
         points = np.asarray(config.route + ((config.route[0],) if config.loop else ()), dtype=np.float64)
-        cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        cumulative = arc_lengths(points)
         period = float(cumulative[-1])
         start = config.speed * (driven - config.start_time)
         end = start + config.speed * duration
         if config.loop:  # unroll the laps the drive covers
             laps = int(np.floor(end / period)) + 1
             points = np.vstack([points[:1]] + [points[1:]] * laps)
-            cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+            cumulative = arc_lengths(points)
         else:
             end = min(end, period)
         if end - start <= CORNER_SLACK * config.speed:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from core.polyline import arc_lengths
 from core.types import Points2D
 from trajopt.types import Trajectory
 
@@ -25,11 +26,6 @@ def clean_polyline(path: Points2D) -> Points2D:
     keep = np.ones(len(points), dtype=bool)
     keep[1:] = np.linalg.norm(np.diff(points, axis=0), axis=1) > _SAME_POINT
     return points[keep]
-
-
-def arc_lengths(path: Points2D) -> npt.NDArray[np.float64]:
-    """``(K,)`` cumulative arc length at each vertex of a clean polyline [map units]."""
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
 
 
 def segment_count(path: Points2D) -> int:

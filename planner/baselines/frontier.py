@@ -27,12 +27,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from core.nodes import ExternalNode
+from core.polyline import point_along
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.config import PlannerConfig
 from planner.frontier import Blacklist, frontier_goals
 from planner.interface import NO_REACHABLE_FRONTIER, PackPlan
-from planner.paths import Roadmap, RoadmapCache, point_along
+from planner.paths import Roadmap, RoadmapCache
 from planner.spec import PackSpec, Ranges
 
 DISTANCE_WEIGHT = 0.01

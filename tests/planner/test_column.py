@@ -16,8 +16,9 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from core.polyline import path_length
 from planner.column import Column, NoColumn, build_column, column_positions, points_at
-from planner.paths import build_roadmap, path_length
+from planner.paths import build_roadmap
 from tests.planner.worlds import boxes_world, known_belief, random_boxes
 
 RADIUS, CLEARANCE = 2.0, 1.0

@@ -18,10 +18,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from core.comm import make_comm_model
+from core.polyline import path_length
 from planner.convoy import MIN_STEP, best_chain, convoy_move, gather_move
 from planner.merge import merge_move
 from planner.motion import synchronous_samples
-from planner.paths import build_roadmap, path_length
+from planner.paths import build_roadmap
 from tests.planner.worlds import boxes_world, known_belief, random_boxes
 
 RADIUS, CLEARANCE = 2.0, 1.0

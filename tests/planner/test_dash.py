@@ -18,13 +18,13 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from core.polyline import path_length
 from planner.config import PlannerConfig
 from planner.dash import SAMPLES_PER_RANGE, sample_arcs
 from planner.gain import VisibilityGain
 from planner.interface import make_planner
 from planner.motion import synchronous_samples
 from planner.pack import PackPlanner
-from planner.paths import path_length
 from planner.spec import PackSpec
 from tests.planner.worlds import boxes_world, known_belief, random_boxes
 

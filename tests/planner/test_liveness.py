@@ -16,11 +16,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
+from core.polyline import path_length, point_along
 from planner.belief import BeliefMap
 from planner.config import PlannerConfig
 from planner.interface import NO_REACHABLE_FRONTIER
 from planner.pack import PackPlanner
-from planner.paths import path_length, point_along
 from planner.spec import PackSpec
 from tests.planner.worlds import grid_scan, random_boxes
 

@@ -11,11 +11,11 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from core.polyline import path_length
 from planner.belief import FREE, OCCUPIED, BeliefMap
 from planner.config import PlannerConfig
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER, PackPlan, Planner, known_planners, make_planner
 from planner.pack import PackPlanner
-from planner.paths import path_length
 from planner.spec import PackSpec, Ranges
 from tests.planner.test_paths import distance_to_cells
 from tests.planner.worlds import boxes_world, grid_scan, known_belief, random_boxes

@@ -10,8 +10,10 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from core.polyline import path_length, point_along
 from planner.belief import OCCUPIED, BeliefMap
-from planner.paths import ESCAPE_PUSH, Roadmap, _tangent_at, _tangent_planes, build_roadmap, path_length, point_along
+from planner.outline import tangent_at, tangent_planes
+from planner.paths import ESCAPE_PUSH, Roadmap, build_roadmap
 from tests.planner.worlds import boxes_world, known_belief
 
 INFLATION = 3.0
@@ -339,7 +341,7 @@ def test_tangent_planes_is_tangent_at_and_the_leg_is_the_norm(seed: int, count: 
     neighbours = vertex[:, None, :] + rng.normal(0, 5, size=(vertices, 2, 2))
     points[0] = vertex[0]  # on a vertex: direction zero, side zero
     dx, dy = points[:, 0, None] - vertex[None, :, 0], points[:, 1, None] - vertex[None, :, 1]
-    expected = _tangent_at(vertex[None, :, :], points[:, None, :], neighbours[None])
-    assert np.array_equal(_tangent_planes(dx, dy, neighbours - vertex[:, None, :]), expected)
+    expected = tangent_at(vertex[None, :, :], points[:, None, :], neighbours[None])
+    assert np.array_equal(tangent_planes(dx, dy, neighbours - vertex[:, None, :]), expected)
     leg = np.linalg.norm(points[:, None, :] - vertex[None], axis=2)
     assert np.sqrt(dx * dx + dy * dy).tobytes() == leg.tobytes()

@@ -24,12 +24,12 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from core.comm import COMM_MODELS, DiscModel, make_comm_model
+from core.polyline import path_length, point_along
 from planner.belief import BeliefMap
 from planner.config import PlannerConfig
 from planner.interface import FRONTIER_FAILED, NO_REACHABLE_FRONTIER
 from planner.motion import refined, synchronous_samples
 from planner.pack import PackPlanner
-from planner.paths import path_length, point_along
 from planner.spec import PackSpec
 from sim.monitor import ConnectivityMonitor
 from tests.planner.test_liveness import COMM, FOOTPRINT_SLACK, RADIUS, SENSING, SIZE, TARGET, _clearance, _starts

@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 
 from core.comm import make_comm_model
 from core.grid import FOOTPRINT_SLACK, disc_offsets
+from core.polyline import path_length, point_along
 from planner import walkback
 from planner.belief import OCCUPIED, BeliefMap
 from planner.convoy import retreat_move
-from planner.paths import path_length, point_along
 from planner.walkback import SAMPLE, guard_clear
 from sim import tracking
 from sim.guard import blocked_robot

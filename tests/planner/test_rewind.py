@@ -16,12 +16,12 @@ import numpy as np
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from core.polyline import path_length
 from planner.belief import OCCUPIED, BeliefMap
 from planner.config import PlannerConfig
 from planner.convoy import MIN_STEP, retreat_move
 from planner.motion import synchronous_samples
 from planner.pack import PackPlanner
-from planner.paths import path_length
 from planner.spec import PackSpec
 from planner.walkback import bottleneck_tree, stretched
 from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE, _clearance, _jump, _starts

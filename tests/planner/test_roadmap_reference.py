@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 
 from planner.belief import OCCUPIED, BeliefMap
-from planner.outline import VERTEX_PUSH, _grown_by_one, _interiors, _run_boxes, convex_corners
-from planner.paths import Roadmap, SourceDistances, _tangent_at, build_roadmap
+from planner.outline import VERTEX_PUSH, _grown_by_one, _interiors, _run_boxes, convex_corners, tangent_at
+from planner.paths import Roadmap, SourceDistances, build_roadmap
 from tests.planner.worlds import random_boxes
 
 
@@ -63,7 +63,7 @@ def reference_convex_corners(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 def reference_graph(roadmap: Roadmap) -> csr_matrix:
     """The bitangent graph of ``roadmap``'s vertices, every pair tested against the whole obstacle."""
     vertices, neighbours = roadmap.vertices, roadmap._neighbours
-    tangent = _tangent_at(vertices[:, None, :], vertices[None, :, :], neighbours[:, None])
+    tangent = tangent_at(vertices[:, None, :], vertices[None, :, :], neighbours[:, None])
     first, second = np.nonzero(np.triu(tangent & tangent.T, k=1))
     if len(first):
         lines = shapely.linestrings(np.stack([vertices[first], vertices[second]], axis=1))

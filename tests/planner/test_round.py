@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from core.polyline import point_along
 from planner.belief import BeliefMap
 from planner.gain import VisibilityGain
-from planner.paths import RoadmapCache, point_along
+from planner.paths import RoadmapCache
 from planner.round import PATH_SAMPLE_STEP, Round, samples_near_end
 
 

@@ -7,8 +7,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from core.polyline import path_length
 from planner.motion import closest_approach, longest_gap, near_misses, offsets, spacing_kept, synchronous_samples_of
-from planner.paths import path_length
 from trajopt import connected_prefix
 
 coordinate = st.floats(-30.0, 30.0, allow_nan=False)

@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.polyline import path_length, point_along
 from core.types import Points2D
 from planner.belief import BeliefMap
 from planner.interface import make_planner
-from planner.paths import path_length, point_along
 from planner.spec import PackSpec
 from sim.coverage import Coverage
 from sim.physics import Physics

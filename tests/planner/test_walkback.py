@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from core.polyline import path_length
 from planner.convoy import MIN_STEP
 from planner.motion import closest_approach, longest_gap
-from planner.paths import path_length
 from planner.walkback import split_back
 
 TRANSIT = 30.0
