@@ -16,12 +16,13 @@ import numpy as np
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from core.polyline import path_length
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.convoy import MIN_STEP, retreat_move
 from planner.motion import synchronous_samples
 from planner.pack import PackPlanner
-from planner.paths import path_length
+from planner.spec import PackSpec
 from planner.walkback import bottleneck_tree, stretched
 from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE, _clearance, _jump, _starts
 from tests.planner.worlds import grid_scan, random_boxes
@@ -76,7 +77,7 @@ def test_the_fallback_does_not_record_its_own_gather():
     record as it was; the patches make gathers happen (the property test's packs are sound)."""
     gathers: list[int] = []
     with (
-        patch("planner.rewind.Rewind._chain", return_value=None),
+        patch("planner.rewind.convoy_chain", return_value=None),
         patch("planner.rewind.retreat_move", return_value=None),
         patch("planner.rewind.Rewind._timed_back", return_value=None),
         patch("planner.rewind.Rewind._split_back", return_value=None),
