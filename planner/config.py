@@ -202,6 +202,7 @@ class PlannerConfig:
     dash_to: str = "goal"
     scrap_goals: bool = True
     verify_unreachable: bool = True
+    swept_gain: bool = True
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -214,6 +215,7 @@ class PlannerConfig:
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
         _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
         _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
+        _require(isinstance(self.swept_gain, bool), "swept_gain", self.swept_gain, "true or false")
         _require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
         _require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
         _require(

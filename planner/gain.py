@@ -36,6 +36,10 @@ MIN_TRAVEL = 1.0
 """Shortest distance the metric gain divides by [map units]. A candidate closer than one
 cell is priced as one cell away: V / 0 would make staying put infinitely attractive."""
 
+SWEEP_STEP = 0.25
+"""Spacing of the scans :meth:`VisibilityGain.claim_path` counts along a path [sensor radii]: the
+discs overlap so densely that their union is within a few cells of the swept capsule."""
+
 _TRANSPARENT, _UNKNOWN, _BLOCKED = np.uint8(0), np.uint8(1), np.uint8(2)
 _CODE_OF = np.zeros(3, dtype=np.uint8)  # belief cell state -> ray code
 _CODE_OF[[UNKNOWN, FREE, OCCUPIED]] = _UNKNOWN, _TRANSPARENT, _BLOCKED
@@ -174,6 +178,27 @@ class VisibilityGain:
         for o in origin.tolist():
             claimed[self._seen[o]] = True
 
+    def fresh_path(self, path: Points2D, claimed: npt.NDArray[np.bool_]) -> float:
+        """What scans along ``path`` (as :meth:`claim_path`) would add to ``claimed`` [sensor discs]."""
+        points = _along(np.asarray(path, dtype=np.float64).reshape(-1, 2), SWEEP_STEP * self.sensing_range)
+        _, origin = self._origins(points)
+        self._remember_seen(origin)
+        origin = np.unique(origin)
+        if len(origin) == 0:
+            return 0.0
+        cells = np.unique(np.concatenate([self._seen[o] for o in origin.tolist()]))
+        return np.count_nonzero(~claimed[cells]) / self._disc_cells
+
+    def claim_path(self, path: Points2D, claimed: npt.NDArray[np.bool_]) -> None:
+        """Add to ``claimed`` what scans along ``(K, 2)`` ``path`` would see: the sensor works in
+        transit, so a robot sees the swath its path sweeps, not only the disc where it stops.
+        Scans are taken every ``SWEEP_STEP`` sensor radii along the path (and at its end)."""
+        points = _along(np.asarray(path, dtype=np.float64).reshape(-1, 2), SWEEP_STEP * self.sensing_range)
+        _, origin = self._origins(points)
+        self._remember_seen(origin)
+        for o in np.unique(origin).tolist():
+            claimed[self._seen[o]] = True
+
     def _origins(self, points: Points2D) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
         """``(K,)`` indices of the ``points`` inside the map and ``(K,)`` their padded flat cells."""
         height, width = self._shape
@@ -258,6 +283,16 @@ def _ray_cells(sensing_range: float) -> npt.NDArray[np.intp]:
     cells = np.unique(padded, axis=0)
     cells.flags.writeable = False  # shared by every VisibilityGain through the cache
     return cells
+
+
+def _along(path: Points2D, step: float) -> Points2D:
+    """``(K, 2)`` points every ``step`` along the polyline ``path``, its corners and its end included."""
+    points = [path[:1]]
+    for start, end in zip(path[:-1], path[1:], strict=True):
+        length = float(np.linalg.norm(end - start))
+        count = max(1, int(math.ceil(length / step)))
+        points.append(start + (end - start) * (np.arange(1, count + 1) / count)[:, None])
+    return np.concatenate(points)
 
 
 def metric_gain(

@@ -220,6 +220,7 @@ class PackPlanner:
             node_count=len(nodes),
             node_targets=nodes if moving else None,
             union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``scoring.spreads``
+            swept_gain=self.config.swept_gain and not len(nodes),
         )
 
     def _bevel_reaches(self, belief: BeliefMap, robots: Points2D) -> bool:

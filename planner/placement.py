@@ -349,12 +349,13 @@ class Placement:
         visibility = round_.gain(candidates)
         distance, via = round_.distances.to(robot, candidates)
         price = self.config.travel_price if spreads(round_) else "path"
-        metric = candidate_metric(price, round_, candidates, distance)
         admissible = round_.roadmap.is_clear(candidates) & np.isfinite(distance) & self._spaced(round_, candidates)
         if anchor is not None:
             admissible &= self._in_sight(round_, anchor, candidates)
         reachable = np.flatnonzero(admissible)
         paths = {int(i): round_.distances.path(robot, candidates[i], via[i]) for i in reachable}
+        swept = paths if round_.swept_gain and round_.claimed is not None else None
+        metric = candidate_metric(price, round_, candidates, distance, swept)
         admissible[reachable] = self._trackable_all(round_, robot, list(paths.values()))
         if record:
             round_.record(robot, candidates, visibility, metric, admissible)

@@ -66,6 +66,8 @@ class Round:
     node_targets: Points2D | None = None
     union_gain: bool = False
     """Count a candidate's gain only on cells the robots placed so far will not see (``fresh_gain``)."""
+    swept_gain: bool = False
+    """With ``union_gain``: a placed robot claims what it sees along its whole path, not only where it stops."""
     claimed: npt.NDArray[np.bool_] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
@@ -155,7 +157,10 @@ class Round:
         self.assigned[robot] = True
         self.motions[robot] = synchronous_samples(path)
         if self.claimed is not None and not self.is_node(robot):
-            self.gain.claim(target, self.claimed)
+            if self.swept_gain:
+                self.gain.claim_path(path, self.claimed)
+            else:
+                self.gain.claim(target, self.claimed)
 
 
 def package(

@@ -42,13 +42,19 @@ def pack_gain(round_: Round, start: int, candidates: Points2D) -> npt.NDArray[np
         claimed = round_.gain.claimed()
         for robot in robots:
             spot = round_.positions[robot] + shift
-            scores[index] += round_.gain.fresh(spot[None], claimed)[0]
-            round_.gain.claim(spot, claimed)
+            if round_.swept_gain:  # the swath: every cell its scans see on the way
+                round_.gain.claim_path(np.stack([round_.positions[robot], spot]), claimed)
+            else:
+                scores[index] += round_.gain.fresh(spot[None], claimed)[0]
+                round_.gain.claim(spot, claimed)
+        if round_.swept_gain:
+            scores[index] = round_.gain.disc_share(int(np.count_nonzero(claimed)))
     return scores
 
 
 def candidate_metric(
-    travel_price: str, round_: Round, candidates: Points2D, distance: npt.NDArray[np.float64]
+    travel_price: str, round_: Round, candidates: Points2D, distance: npt.NDArray[np.float64],
+    swept: dict[int, Points2D] | None = None,
 ) -> npt.NDArray[np.float64]:
     """``(M,)`` Algorithm 2's score of each candidate (V as ``Round.fresh_gain``: ``union_gain``).
 
@@ -58,6 +64,9 @@ def candidate_metric(
     a detour that makes the whole pack wait is worth it only for what it adds to all of it.
     """
     fresh = round_.fresh_gain(candidates)
+    if swept is not None and round_.claimed is not None:
+        for index, path in swept.items():
+            fresh[index] = round_.gain.fresh_path(path, round_.claimed)
     if travel_price == "path":
         return metric_gain(fresh, distance)
     longest = round_.longest_travel()
