@@ -23,6 +23,7 @@ OUTLINES = ("union", "traced")
 TRAVEL_PRICES = ("path", "move", "rate")
 HOP_GAINS = ("robot", "pack")
 START_ROBOTS = ("max-gain", "max-degree")
+SWATH_GAINS = ("paths", "hop", "off")
 
 
 def _require(condition: bool, name: str, value: object, accepted: str) -> None:
@@ -150,8 +151,9 @@ class PlannerConfig:
         hop_rings: with ``hop_scale`` != 1, the start robot's circle of ``step_radius`` is offered
             too (both rings; the score chooses, ties to the shorter hop). ``pack-paper``: off.
             Why: the hop then scales with how open the ground ahead is. With ``hop_gain = "pack"``
-            the far ring wins only where the pack's translated discs see more unknown there than
-            on the near ring, i.e. the ground beyond the near ring is open and unseen; next to
+            the far ring wins only where the pack's translated discs (with ``swath_gain``: swaths)
+            see more unknown there than on the near ring, i.e. the ground beyond the near ring is open
+            and unseen; next to
             obstacles or explored ground the far candidates fail the sight and clearance tests or
             see less, and the pack hops R_c as before (measured: README "Coverage speed").
         dash_to: how far the dash goes: ``"goal"`` (the head's whole remaining route: the scans
@@ -165,6 +167,13 @@ class PlannerConfig:
             bevelled corners (``planner.outline.BEVEL``); if a frontier is reachable on it, the run
             plans on the bevel from then on instead of ending (``planner/honest.py``: mitred corners
             close diagonal gaps a round footprint passes). ``pack-paper``: off.
+        swath_gain: with ``union_gain``, what Algorithms 1-2 count of what the scans see along each
+            path (the swath the sensor sweeps in transit), not only the disc where a robot stops:
+            ``"paths"``: a placed robot claims its path's swath, a child's candidate scores its
+            path's and the start robot's hop the pack's translated swaths; ``"hop"``: the same but a
+            child's candidate is still scored by its stop; ``"off"`` (the default, opt-in: it missed
+            the eleventh session's gate, README "Coverage speed"): the stops only.
+            ``planner/scoring.py``. ``pack-paper``: off; not with external nodes.
 
     Why the default scores by the pack's rate and offers the long hop: ``planner/scoring.py``.
     """
@@ -202,7 +211,7 @@ class PlannerConfig:
     dash_to: str = "goal"
     scrap_goals: bool = True
     verify_unreachable: bool = True
-    swept_gain: bool = True
+    swath_gain: str = "off"
 
     def __post_init__(self) -> None:
         _require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -215,7 +224,7 @@ class PlannerConfig:
         _require(_finite(self.scrap_gain) and self.scrap_gain >= 0, "scrap_gain", self.scrap_gain, "a number >= 0")
         _require(_finite(self.hop_scale) and self.hop_scale > 0, "hop_scale", self.hop_scale, "a number > 0")
         _require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
-        _require(isinstance(self.swept_gain, bool), "swept_gain", self.swept_gain, "true or false")
+        _require(self.swath_gain in SWATH_GAINS, "swath_gain", self.swath_gain, '"paths", "hop" or "off"')
         _require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
         _require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
         _require(

@@ -220,7 +220,7 @@ class PackPlanner:
             node_count=len(nodes),
             node_targets=nodes if moving else None,
             union_gain=self.config.union_gain and not len(nodes),  # not with nodes: ``scoring.spreads``
-            swept_gain=self.config.swept_gain and not len(nodes),
+            swath_gain=self.config.swath_gain if self.config.union_gain and not len(nodes) else "off",
         )
 
     def _bevel_reaches(self, belief: BeliefMap, robots: Points2D) -> bool:

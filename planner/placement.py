@@ -354,7 +354,7 @@ class Placement:
             admissible &= self._in_sight(round_, anchor, candidates)
         reachable = np.flatnonzero(admissible)
         paths = {int(i): round_.distances.path(robot, candidates[i], via[i]) for i in reachable}
-        swept = paths if round_.swept_gain and round_.claimed is not None else None
+        swept = paths if round_.swath_gain == "paths" and round_.claimed is not None else None
         metric = candidate_metric(price, round_, candidates, distance, swept)
         admissible[reachable] = self._trackable_all(round_, robot, list(paths.values()))
         if record:

@@ -66,8 +66,9 @@ class Round:
     node_targets: Points2D | None = None
     union_gain: bool = False
     """Count a candidate's gain only on cells the robots placed so far will not see (``fresh_gain``)."""
-    swept_gain: bool = False
-    """With ``union_gain``: a placed robot claims what it sees along its whole path, not only where it stops."""
+    swath_gain: str = "off"
+    """With ``union_gain``, not ``"off"``: a placed robot claims what its scans see along its whole path,
+    not only where it stops, and Algorithms 1-2 score candidates by that swath (``planner/scoring.py``)."""
     claimed: npt.NDArray[np.bool_] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
@@ -157,7 +158,7 @@ class Round:
         self.assigned[robot] = True
         self.motions[robot] = synchronous_samples(path)
         if self.claimed is not None and not self.is_node(robot):
-            if self.swept_gain:
+            if self.swath_gain != "off":
                 self.gain.claim_path(path, self.claimed)
             else:
                 self.gain.claim(target, self.claimed)

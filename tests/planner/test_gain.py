@@ -178,3 +178,45 @@ def test_metric_gain_prices_a_travel_the_move_takes_anyway() -> None:
     distance = np.array([10.0, 30.0, 60.0])
     assert np.array_equal(metric_gain(visibility, distance, 0.0), metric_gain(visibility, distance))
     assert metric_gain(visibility, distance, 40.0) == pytest.approx([0.6 / 40, 0.3 / 40, 0.6 / 60])
+
+
+def _capsule_distance(start: np.ndarray, end: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Each cell centre's distance to the segment start-end."""
+    ys, xs = np.mgrid[0 : shape[0], 0 : shape[1]]
+    centres = np.stack([xs + 0.5, ys + 0.5], axis=-1)
+    along = end - start
+    t = np.clip(((centres - start) @ along) / max(float(along @ along), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(centres - (start + t[..., None] * along), axis=-1)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(20.0, 80.0), st.floats(20.0, 80.0), st.floats(20.0, 80.0), st.floats(20.0, 80.0))
+def test_a_path_claims_the_swath_its_scans_sweep(x0: float, y0: float, x1: float, y1: float) -> None:
+    # ``claim_path`` (``swath_gain``): the scans along a path through the unknown see a capsule of
+    # radius R_s round it, whatever the path; ``fresh_path`` counts the same cells, once
+    belief = BeliefMap.empty(100, 100)
+    gain = VisibilityGain(belief, SENSING_RANGE)
+    start, end = np.array([x0, y0]), np.array([x1, y1])
+    claimed = gain.claimed()
+    fresh = gain.fresh_path(np.stack([start, end]), claimed)
+    gain.claim_path(np.stack([start, end]), claimed)
+    pad = int(math.ceil(SENSING_RANGE)) + 2
+    mask = claimed.reshape(100 + 2 * pad, 100 + 2 * pad)[pad:-pad, pad:-pad]
+    distance = _capsule_distance(start, end, (100, 100))
+    assert mask[distance <= SENSING_RANGE - 3.0].all()  # the scans every R_s / 4 leave no hole inside
+    assert not mask[distance > SENSING_RANGE + 1.5].any()
+    assert fresh == pytest.approx(gain.disc_share(int(np.count_nonzero(claimed))))
+    assert gain.fresh_path(np.stack([start, end]), claimed) == 0.0
+    assert gain.fresh_path(np.stack([start, start]), gain.claimed()) == pytest.approx(gain(start[None])[0])
+
+
+def test_a_path_past_a_wall_claims_nothing_behind_it() -> None:
+    # the swath is V's rays, blocked by known obstacles: a wall beside the path hides what is behind it
+    belief = BeliefMap.empty(100, 100)
+    belief.cells[55:57, :] = OCCUPIED
+    gain = VisibilityGain(belief, SENSING_RANGE)
+    claimed = gain.claimed()
+    gain.claim_path(np.array([[20.5, 45.5], [80.5, 45.5]]), claimed)
+    pad = int(math.ceil(SENSING_RANGE)) + 2
+    mask = claimed.reshape(100 + 2 * pad, 100 + 2 * pad)[pad:-pad, pad:-pad]
+    assert mask[30:55, 20:80].all() and not mask[57:, :].any()

@@ -31,7 +31,10 @@ HOP = replace(PAPER, hop_scale=2.0, hop_rings=True)
 """The paper's scoring with both hop rings (R_c and 2 R_c): every promise must hold with it too."""
 GUARD = replace(CONFIG, tether_guard=True)
 """Issue #11's DFS tether guard: it only refuses a fallback, so every promise must hold with it too."""
-CONFIGS, CONFIG_IDS = [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD], ["default", "paper", "spread", "rate", "hop", "guard"]
+SWATH = replace(CONFIG, swath_gain="paths")
+"""Issue #11's swath scoring (``scoring.py``): it only chooses among admissible candidates."""
+CONFIGS = [CONFIG, PAPER, SPREAD, RATE, HOP, GUARD, SWATH]
+CONFIG_IDS = ["default", "paper", "spread", "rate", "hop", "guard", "swath"]
 INFLATION = SPEC.robot_radius + CONFIG.clearance
 SPACING = 2 * SPEC.robot_radius + CONFIG.clearance
 
@@ -262,7 +265,7 @@ def test_registry() -> None:
      ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("skip_creeps", 1), ("spare_journeys", 1),
      ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan")), ("hop_scale", 0.0),
      ("hop_scale", float("inf")), ("dash_to", "far"), ("scrap_goals", 1),
-     ("verify_unreachable", 1)],
+     ("verify_unreachable", 1), ("swath_gain", "all")],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
@@ -290,6 +293,8 @@ def test_the_papers_method_is_available_by_name() -> None:
     assert paper.config.travel_price == "path" and paper.config.hop_gain == "robot" and not paper.config.rate_switch
     paper = make_planner("pack-paper", HOP, SPEC, np.random.default_rng(0))
     assert isinstance(paper, PackPlanner) and paper.config.hop_scale == 1.0
+    paper = make_planner("pack-paper", replace(CONFIG, swath_gain="paths"), SPEC, np.random.default_rng(0))
+    assert isinstance(paper, PackPlanner) and paper.config.swath_gain == "off"
 
 
 @pytest.mark.parametrize("scale", [1.0, 2.0])
@@ -321,17 +326,21 @@ def test_the_start_robot_strategy(start_robot: str) -> None:
 
 
 @pytest.mark.parametrize("open_ahead", [True, False])
-def test_the_hop_rings_take_the_long_hop_only_into_open_unseen_ground(open_ahead: bool) -> None:
+@pytest.mark.parametrize("swath_gain", ["paths", "hop", "off"])
+def test_the_hop_rings_take_the_long_hop_only_into_open_unseen_ground(open_ahead: bool, swath_gain: str) -> None:
     # ``hop_rings``: the start robot is offered R_c and 2 R_c; the far ring wins only where it sees
-    # more of the unknown, so beyond a band of unknown round the pack (explored ground) it hops R_c
+    # more of the unknown, so beyond a band of unknown round the pack (explored ground) it hops R_c.
+    # Scored by the stops the band may reach 60 (the near ring's discs see it all); by the swath
+    # (``swath_gain``) the far hop's scans see what lies beyond the near ring's swath (55 out), so
+    # the band ends at 40 for the tie that sends the pack the shorter hop
     belief = BeliefMap.empty(400, 400)
     positions = np.array([[200.0, 200.0], [225.0, 200.0], [200.0, 225.0]])
     ys, xs = np.mgrid[0:400, 0:400]
     for x, y in positions:  # what the pack has scanned where it stands
         belief.cells[np.hypot(xs + 0.5 - x, ys + 0.5 - y) <= SPEC.sensing_range] = FREE
     if not open_ahead:
-        belief.cells[np.hypot(xs + 0.5 - 205.0, ys + 0.5 - 205.0) > 60.0] = FREE
-    plan = PackPlanner(CONFIG, SPEC).plan(belief, positions)
+        belief.cells[np.hypot(xs + 0.5 - 205.0, ys + 0.5 - 205.0) > (40.0 if swath_gain != "off" else 60.0)] = FREE
+    plan = PackPlanner(replace(CONFIG, swath_gain=swath_gain), SPEC).plan(belief, positions)
     check_plan(plan, positions, belief)
     start = plan.start_robot
     assert plan.mode == "dfs" and start is not None
