@@ -188,7 +188,7 @@ def formation_in_region(scenario: Scenario, world: World, centre: tuple[float, f
             order = np.flatnonzero((nearest >= pack.spacing) & (nearest <= FORMATION_LINK * scenario.comm.range))
         else:
             order = np.arange(len(candidates))
-        chosen = next((i for i in order[:64] if world.clearance(candidates[i : i + 1])[0] >= needed), None)
+        chosen = _first_clear(world, candidates, order, needed)
         if chosen is None:
             raise ScenarioError(
                 f"[pack] default formation: no room for {pack.count} robots {pack.spacing:g} apart "
@@ -196,6 +196,27 @@ def formation_in_region(scenario: Scenario, world: World, centre: tuple[float, f
             )
         placed.append(candidates[chosen])
     return np.asarray(placed)
+
+
+CLEARANCE_BATCH = 256
+"""Candidates whose exact clearance :func:`_first_clear` computes at once."""
+
+
+def _first_clear(world: World, candidates: Points2D, order: np.ndarray, needed: float) -> int | None:
+    """The first candidate in ``order`` at least ``needed`` from every obstacle, or None.
+
+    The candidates come from the cell raster, which misses obstacles smaller than a cell
+    (a map file's single-pixel speckle at ``scale`` < 1), so the exact distance decides; it is
+    computed along ``order`` in batches that double, until one passes, not for the first few only.
+    """
+    begin, size = 0, CLEARANCE_BATCH
+    while begin < len(order):
+        batch = order[begin : begin + size]
+        clear = np.flatnonzero(world.clearance(candidates[batch]) >= needed)
+        if len(clear):
+            return int(batch[clear[0]])
+        begin, size = begin + size, 2 * size
+    return None
 
 
 def prepare(scenario: Scenario, source: str = "<scenario>") -> Setup:

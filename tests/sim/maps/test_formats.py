@@ -74,6 +74,20 @@ def test_the_default_pack_fits_a_corridor_too_narrow_for_its_grid(tmp_path):
     assert len(setup.starts) == 5  # prepare() checked clearance, spacing and connectivity
 
 
+def test_the_default_pack_passes_over_speckle_the_cell_raster_misses(tmp_path):
+    # At scale 0.5 a single-pixel obstacle covers no cell centre, so the raster's clearance
+    # ignores it; the 64 candidates nearest the room's centre all lie among the speckle, and
+    # the formation must look further (it raised "no room for 3 robots" before).
+    cells = np.full((100, 100), OCCUPIED, np.uint8)
+    cells[2:98, 2:98] = FREE
+    cells[24:96:6, 4:96:6] = OCCUPIED  # speckle everywhere but a clean band along the bottom wall
+    write_map_saver(cells, tmp_path / "speckle.yaml")
+    scenario = Scenario().replace(map={"path": str(tmp_path / "speckle.yaml"), "scale": 0.5}, pack={"count": 3})
+    setup = prepare(scenario)
+    assert np.all(setup.world.clearance(setup.starts) >= scenario.pack.radius)
+    assert np.all(setup.starts[:, 1] < 12)  # in the clean band
+
+
 def test_every_loader_reads_the_same_office(tmp_path):
     cells = office_cells(80, 64, margin=0)
     write_map_saver(cells, tmp_path / "office.yaml")
