@@ -170,6 +170,9 @@ def _check(args: argparse.Namespace) -> int:
         print(f"#   r{index}: ({x:.2f}, {y:.2f})")
     for region in setup.unreachable:
         print(f"# unreachable free pocket (excluded from coverage): {region}")
+    if setup.footprint_share is not None:
+        share = 100 * setup.footprint_share
+        print(f"# the footprint gets within R_s of at most {share:.0f} % of the reachable free space")
     return 0
 
 

@@ -71,6 +71,8 @@ class WorldConfig:
         threshold: a bare PGM/PNG pixel is an obstacle when its darkness
             ``(255 - value) / 255`` exceeds this, free otherwise.
         pixels_per_metre: raster resolution a HouseExpo JSON plan is drawn at [1/m].
+        despeckle: a map file's occupied specks of at most this many pixels (8-connected, away from
+            unknown pixels) become free before tracing; 0 keeps every pixel [pixels].
     """
 
     width: int = 512
@@ -84,6 +86,7 @@ class WorldConfig:
     scale: float = 1.0
     threshold: float = 0.5
     pixels_per_metre: float = 20.0
+    despeckle: int = 0
 
     def __post_init__(self) -> None:
         require(self.width >= 16, "width", self.width, "an integer >= 16")
@@ -100,6 +103,7 @@ class WorldConfig:
         require(0 < self.scale <= 64, "scale", self.scale, "map units per pixel, a number in (0, 64]")
         require(0 <= self.threshold <= 1, "threshold", self.threshold, "a fraction in [0, 1]")
         require(0 < self.pixels_per_metre <= 1000, "pixels_per_metre", self.pixels_per_metre, "a number in (0, 1000]")
+        require(0 <= self.despeckle <= 10_000, "despeckle", self.despeckle, "an integer from 0 to 10000 (pixels)")
         if self.start is not None and self.path is None:  # a map file's size is known only once it is loaded
             x, y = self.start
             require(0 < x < self.width and 0 < y < self.height, "start", list(self.start), "a point inside the map")

@@ -82,3 +82,31 @@ class Coverage:
         if self.total == 0:
             return 1.0
         return float(np.count_nonzero(belief.known & self.reachable)) / self.total
+
+
+def footprint_share(occupied: Mask, reachable: Mask, starts: Points2D, keep_off: float, sensing_range: float) -> float:
+    """The share of the ``reachable`` free cells within ``sensing_range`` of where a robot centre may stand.
+
+    ``occupied``: the cells an obstacle touches (a lidar hit anywhere in a cell marks it). A
+    robot centre may stand at a cell whose centre is further than ``keep_off`` from every
+    occupied cell's centre and that is 4-connected to a start through such cells. The planner
+    keeps its centres ``radius + clearance + simplify_tolerance`` from the edges of the cells it
+    knows occupied (``planner.outline.inflated_obstacles``), which is ``keep_off`` = that + 0.5
+    between centres. Occlusion is ignored, so the share is an upper bound on the coverage a
+    pack of that footprint can reach: passages narrower than ``2 keep_off - 1`` cells are closed
+    to it (a map file drawn at too small a ``[map] scale``).
+    """
+    if not occupied.any() or not reachable.any():
+        return 1.0
+    room = ndimage.distance_transform_edt(~occupied) > keep_off
+    labels, _count = ndimage.label(room, structure=FOUR_CONNECTED)
+    near = np.zeros(room.shape, dtype=bool)  # the starts' cells and a ring keep_off + 1 round them
+    rows, cols = cells_of(np.asarray(starts, float), room.shape)
+    near[rows, cols] = True
+    near = ndimage.distance_transform_edt(~near) <= keep_off + 1
+    start_labels = np.unique(labels[near & room])
+    stand = np.isin(labels, start_labels[start_labels > 0])
+    if not stand.any():
+        return 0.0
+    seen = ndimage.distance_transform_edt(~stand) <= sensing_range
+    return float(np.count_nonzero(seen & reachable)) / float(np.count_nonzero(reachable))

@@ -23,9 +23,10 @@ from core.log import get_logger
 from core.types import Mask, Points2D
 from sim.config import PackConfig, WorldConfig
 from sim.connectivity import bottleneck_edge
-from sim.coverage import FOUR_CONNECTED, Region, unreachable_regions
+from sim.coverage import FOUR_CONNECTED, Region, footprint_share, reachable_mask, unreachable_regions
 from sim.mapgen import generate
-from sim.maps import FileMap, MapError, MapFrame, load_map
+from sim.maps import FREE, FileMap, MapError, MapFrame, load_map
+from sim.maps.raster import touched_cells
 from sim.scenario import SCENARIO_DIR, Scenario, ScenarioError
 from sim.validate import check_base, check_world
 from sim.world import World, WorldError, validate_obstacle
@@ -54,6 +55,9 @@ class Setup:
     unreachable: list[Region]
     frame: MapFrame | None = None
     """For a map file: its coordinates <-> world coordinates; None for a generated map."""
+    footprint_share: float | None = None
+    """For a map file: the share of the reachable free cells the pack's footprint can get within
+    R_s of (:func:`sim.coverage.footprint_share`); None for a generated map."""
 
 
 log = get_logger(__name__)
@@ -202,7 +206,7 @@ CLEARANCE_BATCH = 256
 """Candidates whose exact clearance :func:`_first_clear` computes at once."""
 
 
-def _first_clear(world: World, candidates: Points2D, order: np.ndarray, needed: float) -> int | None:
+def _first_clear(world: World, candidates: np.ndarray, order: np.ndarray, needed: float) -> int | None:
     """The first candidate in ``order`` at least ``needed`` from every obstacle, or None.
 
     The candidates come from the cell raster, which misses obstacles smaller than a cell
@@ -237,7 +241,26 @@ def prepare(scenario: Scenario, source: str = "<scenario>") -> Setup:
     log.info("world of %s: %dx%d, %d obstacles (%s), %d robots; %d unreachable free pockets", source, world.width,
              world.height, len(world.obstacles), scenario.world.path or f"generator {scenario.world.generator}",
              len(starts), len(unreachable))  # fmt: skip
-    return Setup(scenario, world, starts, unreachable, frame)
+    share = _footprint_share(scenario, world, file_map, starts, source) if file_map is not None else None
+    return Setup(scenario, world, starts, unreachable, frame, share)
+
+
+def _footprint_share(scenario: Scenario, world: World, file_map: FileMap, starts: Points2D, source: str) -> float:
+    """:func:`sim.coverage.footprint_share` at the planner's margins, with a warning when it is
+    below the coverage target: the run would end with "no reachable frontier" short of it."""
+    planner, scale = scenario.planner, scenario.world.scale
+    keep_off = scenario.pack.radius + planner.clearance + planner.simplify_tolerance + 0.5
+    occupied = touched_cells(file_map.raster.cells != FREE, scale, world.width, world.height) | world.occupied_mask
+    share = footprint_share(occupied, reachable_mask(world, starts), starts, keep_off, scenario.sensing.range)
+    if share < scenario.run.coverage_target:
+        log.warning(
+            "%s: [map] scale = %g: passages narrower than about %.0f map units (%.3g pixels) are closed to the "
+            "pack's footprint (radius + clearance + the planner's outline tolerance), so it can get within R_s of "
+            "at most %.0f %% of the reachable free space, below [run] coverage_target = %g; raise [map] scale",
+            source, scale, 2 * keep_off - 1, (2 * keep_off - 1) / scale, 100 * share,
+            scenario.run.coverage_target,
+        )  # fmt: skip
+    return share
 
 
 def _file_map_formation(scenario: Scenario, world: World, source: str) -> Points2D:

@@ -17,7 +17,17 @@ from core.log import get_logger
 from sim.config import WorldConfig
 from sim.maps.houseexpo import load_houseexpo
 from sim.maps.image import load_image
-from sim.maps.raster import FREE, OCCUPIED, UNKNOWN, FileMap, MapError, MapFrame, OccupancyRaster, world_from_raster
+from sim.maps.raster import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    FileMap,
+    MapError,
+    MapFrame,
+    OccupancyRaster,
+    despeckled,
+    world_from_raster,
+)  # fmt: skip
 from sim.maps.ros import load_ros, write_map_saver
 
 __all__ = [
@@ -56,6 +66,8 @@ def load_map(path: Path, config: WorldConfig, source: str | None = None) -> File
     """Load the map file at ``path`` and build its world at ``config.scale`` map units per pixel."""
     began = time.perf_counter()
     raster = load_raster(path, config, source)
+    if config.despeckle:
+        raster = despeckled(raster, config.despeckle)
     read = time.perf_counter()
     loaded = world_from_raster(raster, config.scale)
     log.info("map %s: %dx%d pixels read in %.0f ms; %dx%d world, %d obstacles traced in %.0f ms", path,

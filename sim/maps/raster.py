@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy import ndimage
 from shapely.affinity import scale as scale_geometry
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
@@ -317,3 +318,51 @@ def world_from_raster(raster: OccupancyRaster, scale: float = 1.0) -> FileMap:
     frame = MapFrame(raster.frame.resolution, raster.frame.origin, scale, offset)
     cropped = OccupancyRaster(cells, frame, raster.source)
     return FileMap(World(width, height, tuple(polygons)), frame, cropped)
+
+
+def touched_cells(obstacle: Mask, scale: float, width: int, height: int) -> Mask:
+    """``(height, width)`` world cells that overlap an obstacle pixel of ``obstacle`` (row = y) at ``scale``.
+
+    World cell ``(i, j)`` covers pixels ``[j / scale, (j + 1) / scale)`` by ``[i / scale, (i + 1) / scale)``;
+    a cell beyond the raster (the strip :func:`world_from_raster`'s rounding walls off) counts as
+    touched. Summed-area table, so any scale costs one pass.
+    """
+    rows, cols = obstacle.shape
+    table = np.zeros((rows + 1, cols + 1), dtype=np.int64)
+    table[1:, 1:] = obstacle.cumsum(axis=0).cumsum(axis=1)
+
+    def spans(count: int, pixels: int) -> tuple[np.ndarray, np.ndarray]:
+        index = np.arange(count)
+        first = np.floor(index / scale + 1e-9).astype(np.int64).clip(0, pixels)
+        end = np.ceil((index + 1) / scale - 1e-9).astype(np.int64).clip(0, pixels)
+        return first, np.maximum(end, first)
+
+    r0, r1 = spans(height, rows)
+    c0, c1 = spans(width, cols)
+    hits = table[np.ix_(r1, c1)] - table[np.ix_(r0, c1)] - table[np.ix_(r1, c0)] + table[np.ix_(r0, c0)]
+    outside = (r1 <= r0)[:, np.newaxis] | (c1 <= c0)[np.newaxis, :]
+    return np.asarray((hits > 0) | outside, dtype=bool)
+
+
+EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
+
+
+def despeckled(raster: OccupancyRaster, pixels: int) -> OccupancyRaster:
+    """``raster`` with its occupied specks of at most ``pixels`` cells made free (``[map] despeckle``).
+
+    A speck is an 8-connected group of occupied cells none of which touches an unknown one, so
+    the ragged edge of a mapped area stays an obstacle. Why: SLAM maps keep single hits of people
+    and sensor noise in free space, and the planner keeps its footprint clear of each by several
+    cells, which closes doorways and whole rooms (``sim.maps`` README, "Doorways").
+    """
+    occupied = raster.cells == OCCUPIED
+    labels, count = ndimage.label(occupied, structure=EIGHT_CONNECTED)
+    small = np.bincount(labels.ravel(), minlength=count + 1) <= pixels
+    small[0] = False
+    beside_unknown = ndimage.binary_dilation(raster.cells == UNKNOWN, structure=EIGHT_CONNECTED)
+    small[np.unique(labels[beside_unknown])] = False
+    specks = small[labels]
+    cells = np.where(specks, FREE, raster.cells).astype(np.uint8)
+    log.info("%s: despeckle = %d made %d specks (%d pixels) free", raster.source, pixels,
+             np.count_nonzero(small), np.count_nonzero(specks))  # fmt: skip
+    return OccupancyRaster(cells, raster.frame, raster.source)

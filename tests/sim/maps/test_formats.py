@@ -10,7 +10,7 @@ from PIL import Image
 
 from sim.config import WorldConfig
 from sim.maps import FREE, LOADERS, OCCUPIED, load_map, load_raster, write_map_saver
-from sim.scenario import Scenario
+from sim.scenario import Scenario, ScenarioError
 from sim.setup import prepare
 from tests.sim.maps.mapfiles import office_cells
 
@@ -96,3 +96,39 @@ def test_every_loader_reads_the_same_office(tmp_path):
     assert set(LOADERS) >= {".yaml", ".pgm", ".png", ".json"}
     for name in ("office.yaml", "office.png"):
         np.testing.assert_array_equal(load_raster(tmp_path / name, WorldConfig()).cells, cells)
+
+
+def _two_rooms(door: int) -> np.ndarray:
+    """``(60, 200)`` states: two 96-pixel rooms, 2-pixel walls, joined by a ``door``-pixel doorway."""
+    cells = np.full((60, 200), OCCUPIED, np.uint8)
+    cells[2:58, 2:198] = FREE
+    cells[2:58, 99:101] = OCCUPIED
+    cells[30 - door // 2 : 30 - door // 2 + door, 99:101] = FREE
+    return cells
+
+
+def test_a_scale_that_closes_the_doorways_to_the_footprint_is_warned_of(tmp_path, caplog):
+    # 16 pixels (0.8 m at 0.05 m) are 8 map units at scale 0.5: radius 2 + clearance 1 + the
+    # planner's outline tolerance 1 leave the robot centres no room in the doorway (the run ends
+    # with "no reachable frontier" in the first room); at scale 1 the doorway is 16 units wide.
+    write_map_saver(_two_rooms(16), tmp_path / "rooms.yaml")
+    narrow = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "scale": 0.5}, pack={"count": 3}))
+    assert narrow.footprint_share is not None and narrow.footprint_share < 0.9
+    assert "[map] scale = 0.5: passages narrower than about 8 map units (16 pixels)" in caplog.text
+    caplog.clear()
+    wide = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "scale": 1.0}, pack={"count": 3}))
+    assert wide.footprint_share == 1.0 and "passages narrower" not in caplog.text
+    generated = prepare(Scenario())
+    assert generated.footprint_share is None
+
+
+def test_despeckle_opens_a_doorway_single_pixel_noise_closed(tmp_path, caplog):
+    cells = _two_rooms(16)
+    cells[30, 99] = OCCUPIED  # one speck in the doorway: the footprint's keep-off closes both halves
+    write_map_saver(cells, tmp_path / "rooms.yaml")
+    noisy = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml")}, pack={"count": 3}))
+    clean = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "despeckle": 1}, pack={"count": 3}))
+    assert noisy.footprint_share is not None and noisy.footprint_share < 0.9 and clean.footprint_share == 1.0
+    assert len(clean.world.obstacles) == len(noisy.world.obstacles) - 1
+    with pytest.raises(ScenarioError, match=r"despeckle=-1: an integer from 0 to 10000"):
+        Scenario().replace(map={"despeckle": -1})

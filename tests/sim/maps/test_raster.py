@@ -121,3 +121,48 @@ coordinates = st.floats(-1e3, 1e3, allow_nan=False)
 def test_file_and_world_coordinates_round_trip(point, origin, resolution, scale, offset):
     frame = MapFrame(resolution, origin, scale, offset)
     np.testing.assert_allclose(frame.to_file(frame.to_world([point])), [point], atol=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    arrays(np.bool_, st.tuples(st.integers(1, 9), st.integers(1, 9))),
+    st.sampled_from([0.3, 0.5, 0.7, 1.0, 1.5, 2.5]),
+)
+def test_touched_cells_are_the_world_cells_an_obstacle_pixel_overlaps(obstacle, scale):
+    from sim.maps.raster import touched_cells
+
+    rows, cols = obstacle.shape
+    width, height = max(1, round(cols * scale)), max(1, round(rows * scale))
+    touched = touched_cells(obstacle, scale, width, height)
+    for i in range(height):
+        for j in range(width):
+            if i / scale >= rows - 1e-9 or j / scale >= cols - 1e-9:  # beyond the raster: walled off
+                assert touched[i, j]
+                continue
+            overlaps = [
+                obstacle[p, q]
+                for p in range(rows)
+                for q in range(cols)
+                if p < (i + 1) / scale - 1e-9 and p + 1 > i / scale + 1e-9
+                and q < (j + 1) / scale - 1e-9 and q + 1 > j / scale + 1e-9
+            ]  # fmt: skip
+            assert touched[i, j] == any(overlaps), (i, j)
+
+
+def test_despeckle_frees_small_specks_in_free_space_only():
+    from sim.maps.raster import despeckled
+
+    cells = np.full((12, 12), FREE, np.uint8)
+    cells[:, 0] = UNKNOWN  # the edge of the mapped area
+    cells[5, 1] = OCCUPIED  # a speck beside unknown: kept
+    cells[2, 5] = OCCUPIED  # a single pixel
+    cells[8, 6:8] = OCCUPIED  # two pixels, 8-connected to a third
+    cells[9, 8] = OCCUPIED
+    cells[:, 11] = OCCUPIED  # a wall
+    raster = OccupancyRaster(cells, MapFrame(), "specks")
+    once = despeckled(raster, 1).cells
+    assert once[2, 5] == FREE and once[8, 6] == OCCUPIED and once[5, 1] == OCCUPIED
+    thrice = despeckled(raster, 3).cells
+    assert thrice[8, 6] == thrice[8, 7] == thrice[9, 8] == FREE
+    assert thrice[5, 1] == OCCUPIED and np.all(thrice[:, 11] == OCCUPIED) and np.all(thrice[:, 0] == UNKNOWN)
+    assert np.array_equal(raster.cells, cells)  # the input is left alone
