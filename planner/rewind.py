@@ -40,8 +40,12 @@ on such a map (``cycles.HoldRule``, once per growth of the map too). It has two 
    step would close them in) toward a goal it has not yet stepped toward walks the latest recorded
    move back first (phase 1), while there is one: soak 5 draw 278 (dense 8531, N 4) stood so with
    a pair 5.1 apart round a bend, tried every goal, and the loop's gather and unstick moved a third
-   robot in and out from iteration 24 to 300. Once a convoy step toward the goal is made the record
-   is cleared as before, so the fallback never walks its own convoy back and then repeats it.
+   robot in and out from iteration 24 to 300. Not when that move is the fallback's own convoy step
+   (``_Move.own``): walking it back returned the pack to where the next goal's convoy again made one
+   step and no more, a step out and a step back per frontier goal (an office map_saver map at
+   scale 0.75, N 8: coverage flat for 90 iterations); the goals are tried from where it stands.
+   Once a convoy step toward the goal is made the record is cleared as before, so the fallback
+   never walks its own convoy back and then repeats it.
 
 **Safety.** Every move keeps every link: a convoy link is at most its arc gap along one
 trail at every instant (``convoy.py``), and a rewind step is checked sample by sample on the
@@ -156,6 +160,8 @@ class _Move:
     edges: npt.NDArray[np.int64]
     known: int = -1
     """The known cells when the move was planned (-1: not recorded)."""
+    own: bool = False
+    """A convoy step of the fallback itself (not walked back for an unspaced convoy)."""
 
 
 class Rewind:
@@ -188,6 +194,7 @@ class Rewind:
         self._goal: Point2D | None = None
         self._order: list[int] | None = None  # the convoy's chain, head first
         self._popped = False
+        self._convoyed = False  # the last fallback plan is a convoy step (``remember`` marks its move own)
         self._last: Points2D | None = None  # where the pack stood at the last fallback plan
         self._idle = 0  # fallback plans in a row after which the pack stood where it stood
         self.timed = False
@@ -249,12 +256,13 @@ class Rewind:
         """Record the move ``plan`` makes from ``start`` (a rewind step is not: it walks one back)."""
         if not self.enabled or node_count:
             return
+        own, self._convoyed = self._convoyed, False
         if self._popped:
             self._popped = False
             return
         if plan.termination is None and not still(plan, start):
             known = self._known[-1] if self._known else -1
-            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges, known)
+            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges, known, own)
             self._moves = [*self._moves[-HISTORY + 1 :], move]
 
     def _erase_loops(self, positions: Points2D, known: int) -> None:
@@ -284,7 +292,8 @@ class Rewind:
                 self.phase = "rewind"
                 return self._rewind(round_)
             move = convoy_move(chain, self.placement.step_radius, self.placement.min_separation, round_.positions)
-            if move is None and self._order is None and self._moves and path_length(chain.trails[0]) >= MIN_STEP:
+            unspaced = move is None and self._order is None and self._moves and not self._moves[-1].own
+            if unspaced and path_length(chain.trails[0]) >= MIN_STEP:
                 # sound, but no convoy step is spaced: walk a recorded move back, before the first
                 # convoy step toward this goal only (module docstring, 2.; soak 5 draw 278)
                 self.phase = "rewind"
@@ -294,7 +303,7 @@ class Rewind:
                 self._moves.clear()  # sound here: no rewind need walk back further
             self._order = chain.order
             if move is not None:
-                self.motion = "convoy"
+                self.motion, self._convoyed = "convoy", True
                 return self._package(round_, chain.order[0], move, chain.trails[0])
             self._tried.append(self._goal)  # reached, or no step is spaced: try the next goal
             self._goal, self._order = None, None

@@ -157,3 +157,39 @@ def _fallback_run(
             last = None
         positions = _jump(clearance, plan.paths)
         carried = bool(np.abs(positions - plan.targets).max() <= 1e-6)
+
+
+def test_an_unspaced_convoy_does_not_walk_the_fallbacks_own_convoy_step_back():
+    """A sound pack whose convoy has no spaced step toward a new goal walks a recorded move back
+    first, but not the fallback's own convoy step: walking that back put the pack where the convoy to
+    the next goal again made one step and no more, so every frontier goal cost a step out and a step
+    back (an office map_saver map at scale 0.75, N 8: coverage flat at 0.31 for 90 iterations)."""
+    from planner.interface import PackPlan
+    from planner.rewind import Rewind
+
+    placement = type("FakePlacement", (), {"step_radius": COMM, "min_separation": 2 * RADIUS + 1})()
+    rewind = Rewind(PlannerConfig(), PackSpec(COMM, SENSING, RADIUS), placement)
+    start = np.array([[10.0, 10.0], [20.0, 10.0]])
+    targets = start + [5.0, 0.0]
+    step = PackPlan(targets, [np.array([a, b]) for a, b in zip(start, targets, strict=True)],
+                    np.array([[0, 1]]), "frontier", None, COMM)  # fmt: skip
+    goals = iter([np.array([60.0, 10.0]), *(np.array([60.0, 10.0 + 10 * k]) for k in range(1, 9))])
+    chain = type("FakeChain", (), {"order": [0, 1], "trails": [np.array([[15.0, 10.0], [60.0, 10.0]])] * 2})()
+    walked_back: list[bool] = []
+    with (
+        patch.object(Rewind, "_explored", return_value=False),
+        patch.object(Rewind, "_reachable", return_value=True),
+        patch.object(Rewind, "_nearest_goal", side_effect=lambda _round: next(goals)),
+        patch.object(Rewind, "_chain", return_value=chain),
+        patch.object(Rewind, "_package", return_value=step),
+        patch.object(Rewind, "_rewind", side_effect=lambda _round: walked_back.append(True)),
+        patch("planner.rewind.convoy_move", side_effect=[object(), *[None] * 8]),
+    ):
+        round_ = type("FakeRound", (), {"positions": start})()
+        rewind.phase = "convoy"
+        assert rewind._fallback(round_) is step  # the convoy's one spaced step toward the first goal
+        rewind.remember(start, step)
+        assert len(rewind._moves) == 1  # the convoy step is on the record
+        round_.positions = targets
+        rewind._fallback(round_)  # the first goal has no spaced step left: the next goals are tried
+    assert not walked_back, "the fallback walked its own convoy step back"
