@@ -10,7 +10,7 @@ from PIL import Image
 
 from sim.config import WorldConfig
 from sim.maps import FREE, LOADERS, OCCUPIED, load_map, load_raster, write_map_saver
-from sim.scenario import Scenario
+from sim.scenario import Scenario, ScenarioError
 from sim.setup import prepare
 from tests.sim.maps.mapfiles import office_cells
 
@@ -74,6 +74,20 @@ def test_the_default_pack_fits_a_corridor_too_narrow_for_its_grid(tmp_path):
     assert len(setup.starts) == 5  # prepare() checked clearance, spacing and connectivity
 
 
+def test_the_default_pack_passes_over_speckle_the_cell_raster_misses(tmp_path):
+    # At scale 0.5 a single-pixel obstacle covers no cell centre, so the raster's clearance
+    # ignores it; the 64 candidates nearest the room's centre all lie among the speckle, and
+    # the formation must look further (it raised "no room for 3 robots" before).
+    cells = np.full((100, 100), OCCUPIED, np.uint8)
+    cells[2:98, 2:98] = FREE
+    cells[24:96:6, 4:96:6] = OCCUPIED  # speckle everywhere but a clean band along the bottom wall
+    write_map_saver(cells, tmp_path / "speckle.yaml")
+    scenario = Scenario().replace(map={"path": str(tmp_path / "speckle.yaml"), "scale": 0.5}, pack={"count": 3})
+    setup = prepare(scenario)
+    assert np.all(setup.world.clearance(setup.starts) >= scenario.pack.radius)
+    assert np.all(setup.starts[:, 1] < 12)  # in the clean band
+
+
 def test_every_loader_reads_the_same_office(tmp_path):
     cells = office_cells(80, 64, margin=0)
     write_map_saver(cells, tmp_path / "office.yaml")
@@ -82,3 +96,39 @@ def test_every_loader_reads_the_same_office(tmp_path):
     assert set(LOADERS) >= {".yaml", ".pgm", ".png", ".json"}
     for name in ("office.yaml", "office.png"):
         np.testing.assert_array_equal(load_raster(tmp_path / name, WorldConfig()).cells, cells)
+
+
+def _two_rooms(door: int) -> np.ndarray:
+    """``(60, 200)`` states: two 96-pixel rooms, 2-pixel walls, joined by a ``door``-pixel doorway."""
+    cells = np.full((60, 200), OCCUPIED, np.uint8)
+    cells[2:58, 2:198] = FREE
+    cells[2:58, 99:101] = OCCUPIED
+    cells[30 - door // 2 : 30 - door // 2 + door, 99:101] = FREE
+    return cells
+
+
+def test_a_scale_that_closes_the_doorways_to_the_footprint_is_warned_of(tmp_path, caplog):
+    # 16 pixels (0.8 m at 0.05 m) are 8 map units at scale 0.5: radius 2 + clearance 1 + the
+    # planner's outline tolerance 1 leave the robot centres no room in the doorway (the run ends
+    # with "no reachable frontier" in the first room); at scale 1 the doorway is 16 units wide.
+    write_map_saver(_two_rooms(16), tmp_path / "rooms.yaml")
+    narrow = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "scale": 0.5}, pack={"count": 3}))
+    assert narrow.footprint_share is not None and narrow.footprint_share < 0.9
+    assert "[map] scale = 0.5: passages narrower than about 8 map units (16 pixels)" in caplog.text
+    caplog.clear()
+    wide = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "scale": 1.0}, pack={"count": 3}))
+    assert wide.footprint_share == 1.0 and "passages narrower" not in caplog.text
+    generated = prepare(Scenario())
+    assert generated.footprint_share is None
+
+
+def test_despeckle_opens_a_doorway_single_pixel_noise_closed(tmp_path, caplog):
+    cells = _two_rooms(16)
+    cells[30, 99] = OCCUPIED  # one speck in the doorway: the footprint's keep-off closes both halves
+    write_map_saver(cells, tmp_path / "rooms.yaml")
+    noisy = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml")}, pack={"count": 3}))
+    clean = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "despeckle": 1}, pack={"count": 3}))
+    assert noisy.footprint_share is not None and noisy.footprint_share < 0.9 and clean.footprint_share == 1.0
+    assert len(clean.world.obstacles) == len(noisy.world.obstacles) - 1
+    with pytest.raises(ScenarioError, match=r"despeckle=-1: an integer from 0 to 10000"):
+        Scenario().replace(map={"despeckle": -1})
