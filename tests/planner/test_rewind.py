@@ -168,7 +168,8 @@ def test_an_unspaced_convoy_does_not_walk_the_fallbacks_own_convoy_step_back():
     from planner.interface import PackPlan
     from planner.rewind import Rewind
 
-    placement = type("FakePlacement", (), {"step_radius": COMM, "min_separation": 2 * RADIUS + 1})()
+    fields = {"step_radius": COMM, "min_separation": 2 * RADIUS + 1, "transit_range": COMM}
+    placement = type("FakePlacement", (), fields)()
     rewind = Rewind(PlannerConfig(), PackSpec(COMM, SENSING, RADIUS), placement)
     start = np.array([[10.0, 10.0], [20.0, 10.0]])
     targets = start + [5.0, 0.0]
@@ -178,10 +179,10 @@ def test_an_unspaced_convoy_does_not_walk_the_fallbacks_own_convoy_step_back():
     chain = type("FakeChain", (), {"order": [0, 1], "trails": [np.array([[15.0, 10.0], [60.0, 10.0]])] * 2})()
     walked_back: list[bool] = []
     with (
-        patch.object(Rewind, "_explored", return_value=False),
-        patch.object(Rewind, "_reachable", return_value=True),
-        patch.object(Rewind, "_nearest_goal", side_effect=lambda _round: next(goals)),
-        patch.object(Rewind, "_chain", return_value=chain),
+        patch("planner.rewind.explored", return_value=False),
+        patch("planner.rewind.reachable", return_value=True),
+        patch("planner.rewind.nearest_goal", side_effect=lambda *_args: next(goals)),
+        patch("planner.rewind.convoy_chain", return_value=chain),
         patch.object(Rewind, "_package", return_value=step),
         patch.object(Rewind, "_rewind", side_effect=lambda _round: walked_back.append(True)),
         patch("planner.rewind.convoy_move", side_effect=[object(), *[None] * 8]),
