@@ -158,6 +158,11 @@ class PlannerConfig:
             bevelled corners (``planner.outline.BEVEL``); if a frontier is reachable on it, the run
             plans on the bevel from then on instead of ending (``planner/honest.py``: mitred corners
             close diagonal gaps a round footprint passes). ``pack-paper``: off.
+        squeeze: with ``follow = "convoy"``, when neither the convoy, the gather nor the merge moves a
+            pack split by paths, a robot of the smallest path group walks a straight segment, known
+            free and clear of known obstacles by the guard's footprint and ``SQUEEZE_SLACK``, to a radio
+            neighbour outside it (``planner/squeeze.py``: the roadmap's grown outlines close gaps the
+            footprint passes). ``pack-paper``: off.
 
     Why the default scores by the pack's rate and offers the long hop: ``planner/scoring.py``.
     """
@@ -195,6 +200,7 @@ class PlannerConfig:
     dash_to: str = "goal"
     scrap_goals: bool = True
     verify_unreachable: bool = True
+    squeeze: bool = True
 
     def __post_init__(self) -> None:
         require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -209,6 +215,7 @@ class PlannerConfig:
         require(isinstance(self.hop_rings, bool), "hop_rings", self.hop_rings, "true or false")
         require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
         require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
+        require(isinstance(self.squeeze, bool), "squeeze", self.squeeze, "true or false")
         require(
             isinstance(self.verify_unreachable, bool), "verify_unreachable", self.verify_unreachable, "true or false"
         )

@@ -44,6 +44,7 @@ from planner.placement import HOP_FRACTIONS, Debug, Placement
 from planner.repeats import MoveMemory
 from planner.round import Round, still
 from planner.sight import walk_back_when_held
+from planner.squeeze import squeeze_move
 from planner.tether import TETHER
 
 
@@ -109,6 +110,11 @@ class FrontierFollower:
                 move = merge_move(round_.positions, round_.distances, transit_range, step_radius,
                                   min_separation, comm_model)  # fmt: skip
                 self.motion = "merge"
+            if move is None and self.config.squeeze:
+                # a robot the roadmap's grown outlines cut off walks a footprint-clear segment back (squeeze.py)
+                move = squeeze_move(round_.positions, round_.distances, round_.belief, placement.spec.robot_radius,
+                                    transit_range, min_separation, comm_model)  # fmt: skip
+                self.motion = "squeeze" if move is not None else self.motion
             if move is not None:
                 return placement.package_move(round_, leader, move, debug)
             if not self.config.refuse_futile:

@@ -190,7 +190,7 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
                     union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False,
                     rate_switch=False, rewind_after=0, tether_guard=False, exact_spacing=False,
                     skip_creeps=False, spare_journeys=False, dash=False, scrap_gain=0.0, hop_scale=1.0,
-                    hop_rings=False, scrap_goals=False, verify_unreachable=False)  # fmt: skip
+                    hop_rings=False, scrap_goals=False, verify_unreachable=False, squeeze=False)  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

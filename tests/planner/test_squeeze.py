@@ -1,0 +1,92 @@
+"""The squeeze (planner/squeeze.py): a robot the roadmap cuts off at a door its footprint passes.
+
+A wall with a 7-cell door: the roadmap grows the outline by the simplification tolerance and
+inflates it by radius + clearance (4 units a side), so the door is closed on it; the footprint
+with the guard's slack and the squeeze's (3 units a side) passes. Robot 0 stands above the door,
+linked by radio to robot 1 below it; every known path between them goes round the wall's end.
+Traced on soak 23 draw 82 (dense 2805, N 8): the pack wedged so for 240 iterations at 0.33.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import connected_components
+
+from core.polyline import path_length
+from planner.config import PlannerConfig
+from planner.convoy import LINK_SLACK, best_chain, gather_move, robot_distances
+from planner.motion import closest_approach, longest_gap
+from planner.pack import PackPlanner
+from planner.spec import PackSpec
+from planner.walkback import guard_clear
+from tests.planner.worlds import boxes_world, known_belief
+
+SPEC = PackSpec(comm_range=29.0, sensing_range=14.0, robot_radius=2.0)
+DOOR = (50, 57)  # cells 50..56 free
+
+
+def _world(door_x: float):
+    occupied = boxes_world(140, 80, [(0, 38, DOOR[0], 42), (DOOR[1], 38, 110, 42)])
+    positions = np.array([[door_x, 50.0], [door_x, 28.0], [door_x + 23.5, 28.0], [door_x - 23.5, 28.0]])
+    return known_belief(occupied), positions
+
+
+def _groups(planner: PackPlanner, belief, positions) -> int:
+    distances = planner.roadmap(belief).distances_from(positions)
+    distance, _, _ = robot_distances(positions, distances)
+    symmetric = np.minimum(distance, distance.T)
+    within = np.isfinite(symmetric) & (symmetric <= planner.transit_range + LINK_SLACK)
+    return int(connected_components(within, directed=False)[0])
+
+
+def _follow(planner: PackPlanner, belief, positions):
+    """Algorithm 3's move toward a goal past the wall's east end, the chain having stalled once."""
+    round_ = planner._round(belief, positions, np.empty((0, 2)), False)
+    planner.goal.point, planner.goal.leader, planner.goal.stall = np.array([125.0, 20.0]), 2, 1
+    return round_, planner.follow.plan(round_)
+
+
+@pytest.mark.parametrize("door_x", [53.1, 53.5, 53.9])
+def test_a_robot_cut_off_at_a_door_its_footprint_passes_squeezes_back(door_x):
+    belief, positions = _world(door_x)
+    planner = PackPlanner(PlannerConfig(), SPEC)
+    transit, spacing = planner.transit_range, planner.min_separation
+    assert _groups(planner, belief, positions) == 2  # the door is closed on the roadmap
+    distances = planner.roadmap(belief).distances_from(positions)
+    assert gather_move(positions, distances, 2, transit, spacing) is None
+    assert best_chain(positions, distances, 2, np.array([125.0, 20.0]), transit).left_out == [0]
+    round_, plan = _follow(planner, belief, positions)
+    assert planner.follow.motion == "squeeze"
+    moved = np.linalg.norm(plan.targets - positions, axis=1)
+    assert moved[0] > 10 and np.all(moved[1:] == 0)
+    assert _groups(planner, belief, plan.targets) == 1  # the split is over: the pack's moves string it again
+    # safety: every tree link within the transit range and the spacing kept at every instant, the
+    # path clear of the known obstacles by the guard's footprint
+    assert len(plan.tree_edges) == len(positions) - 1
+    for up, down in plan.tree_edges:
+        assert longest_gap(plan.paths[up], plan.paths[down]) <= transit + 1e-9
+    for i in range(len(positions)):
+        for j in range(i + 1, len(positions)):
+            start = float(np.linalg.norm(positions[i] - positions[j]))
+            assert closest_approach(plan.paths[i], plan.paths[j]) >= min(spacing, start) - 1e-9
+    assert guard_clear(belief, plan.paths, SPEC.robot_radius)
+    assert path_length(plan.paths[0]) == pytest.approx(22.0 - spacing)
+
+
+def test_without_the_squeeze_the_cut_off_robot_stays():
+    """``squeeze = false`` (and ``pack-paper``) plan as before: nobody walks robot 0 through the door."""
+    belief, positions = _world(53.5)
+    planner = PackPlanner(PlannerConfig(squeeze=False), SPEC)
+    _, plan = _follow(planner, belief, positions)
+    assert planner.follow.motion != "squeeze"
+    assert np.linalg.norm(plan.targets[0] - positions[0]) < 1e-9
+
+
+def test_no_squeeze_into_unknown_ground():
+    """The segment must cross known free cells only: with the door unknown it is not taken."""
+    belief, positions = _world(53.5)
+    belief.cells[36:44, 49:58] = 0  # UNKNOWN
+    planner = PackPlanner(PlannerConfig(), SPEC)
+    _follow(planner, belief, positions)
+    assert planner.follow.motion != "squeeze"
