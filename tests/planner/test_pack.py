@@ -263,7 +263,7 @@ def test_registry() -> None:
      ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("skip_creeps", 1), ("spare_journeys", 1),
      ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan")), ("hop_scale", 0.0),
      ("hop_scale", float("inf")), ("dash_to", "far"), ("scrap_goals", 1),
-     ("verify_unreachable", 1)],
+     ("verify_unreachable", 1), ("squeeze", 1)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
