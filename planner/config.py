@@ -167,6 +167,11 @@ class PlannerConfig:
             child's candidate is still scored by its stop; ``"off"`` (the default, opt-in: it missed
             the eleventh session's gate, README "Coverage speed"): the stops only.
             ``planner/scoring.py``. ``pack-paper``: off; not with external nodes.
+        squeeze: with ``follow = "convoy"``, when neither the convoy, the gather nor the merge moves a
+            pack split by paths, a robot of the smallest path group walks a straight segment, known
+            free and clear of known obstacles by the guard's footprint and ``SQUEEZE_SLACK``, to a radio
+            neighbour outside it (``planner/squeeze.py``: the roadmap's grown outlines close gaps the
+            footprint passes). ``pack-paper``: off.
 
     Why the default scores by the pack's rate and offers the long hop: ``planner/scoring.py``.
     """
@@ -205,6 +210,7 @@ class PlannerConfig:
     scrap_goals: bool = True
     verify_unreachable: bool = True
     swath_gain: str = "off"
+    squeeze: bool = True
 
     def __post_init__(self) -> None:
         require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -220,6 +226,7 @@ class PlannerConfig:
         require(self.swath_gain in SWATH_GAINS, "swath_gain", self.swath_gain, '"paths", "hop" or "off"')
         require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
         require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
+        require(isinstance(self.squeeze, bool), "squeeze", self.squeeze, "true or false")
         require(
             isinstance(self.verify_unreachable, bool), "verify_unreachable", self.verify_unreachable, "true or false"
         )
