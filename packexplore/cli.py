@@ -177,12 +177,10 @@ def _map(args: argparse.Namespace) -> int:
     from packexplore.render import PICTURE_SUFFIXES, render_map
     from sim.outputs import check_output, replacing
     from sim.scenario import load_scenario, resolve_path
-    from sim.setup import map_file, prepare
+    from sim.setup import input_files, prepare
 
     setup = prepare(load_scenario(args.scenario), args.scenario)
-    inputs = [resolve_path(args.scenario)]
-    if setup.scenario.world.path is not None:
-        inputs.append(map_file(setup.scenario.world, args.scenario))
+    inputs = [resolve_path(args.scenario), *input_files(setup.scenario.world, args.scenario)]
     check_output(args.out, "--out", PICTURE_SUFFIXES, inputs)
     with replacing(args.out) as temporary:
         render_map(setup, temporary, args.out.suffix.lower().lstrip("."))
@@ -199,6 +197,7 @@ def _picture(args: argparse.Namespace) -> int:
     from packexplore.render import PICTURE_SUFFIXES, render_run
     from sim.outputs import check_output, replacing
     from sim.recording_io import read_recording
+    from sim.scenario import parse_failure
 
     shown = f"recording {str(args.recording)!r}"
     if not args.recording.exists():
@@ -209,9 +208,11 @@ def _picture(args: argparse.Namespace) -> int:
     try:
         run = read_recording(args.recording)
         config = tomllib.loads(run.config_toml)
-    except (OSError, ValueError, IndexError, KeyError, TypeError, AttributeError) as error:
-        # TOMLDecodeError is a ValueError; the others: chunks of an unexpected layout
-        raise UsageError(f"packexplore: {shown}: not a readable packexplore recording ({error})") from None
+    except (OSError, ValueError, IndexError, KeyError, TypeError, AttributeError, RecursionError) as error:
+        # TOMLDecodeError is a ValueError, and a config nested too deep a RecursionError; the others:
+        # chunks of an unexpected layout
+        raise UsageError(f"packexplore: {shown}: not a readable packexplore recording ({parse_failure(error)})"
+                         ) from None  # fmt: skip
     comm = config.get("comm")
     comm_range = comm.get("range") if isinstance(comm, dict) else None
     model = (comm.get("monitor_model") or comm.get("model", DiscModel.name)) if isinstance(comm, dict) else None

@@ -23,13 +23,14 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
+import stat
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from sim.config import MAX_ITERATIONS, MAX_ROBOTS
-from sim.scenario import MAX_INT, ScenarioError, _unknown_key
+from sim.scenario import MAX_INT, MAX_SCENARIO_BYTES, PARSE_FAILURES, ScenarioError, _unknown_key, parse_failure
 
 MAX_VALUES = 10_000
 """Most values one grid key may list (a sweep of that many runs per axis is already years)."""
@@ -101,11 +102,19 @@ class Grid:
 def load_grid(path: Path) -> Grid:
     """Read a grid TOML; one-line :class:`ScenarioError` for a bad file or key."""
     try:
+        status = Path(path).stat()
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot be read ({error.strerror})") from None
+    if not stat.S_ISREG(status.st_mode):  # reading a FIFO would wait for a writer forever, a device never ends
+        raise ScenarioError(f"{path}: not a regular file; expected a grid TOML file")
+    if status.st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: {status.st_size} bytes; a grid file is at most {MAX_SCENARIO_BYTES}")
+    try:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot be read ({error})") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{path}: not valid TOML ({error})") from None
+    except PARSE_FAILURES as error:  # TOMLDecodeError is a ValueError
+        raise ScenarioError(f"{path}: not valid TOML ({parse_failure(error)})") from None
     return grid_from_dict(data, str(path))
 
 
@@ -137,7 +146,9 @@ def _check_max_iterations(grid: Grid, source: str) -> None:
 
 def _checked(key: str, value: Any, source: str) -> Any:
     def bad(accepted: str) -> ScenarioError:
-        return ScenarioError(f"{source}: {key} = {value!r}: expected {accepted}")
+        shown = repr(value)  # a list of a million seeds, or a 4000-digit integer, is cut short
+        return ScenarioError(f"{source}: {key} = {shown if len(shown) <= 80 else shown[:77] + '...'}: "
+                             f"expected {accepted}")
 
     if key in ("planners", "maps"):
         if not isinstance(value, list | tuple) or not value or not all(isinstance(v, str) and v for v in value):
@@ -156,7 +167,7 @@ def _checked(key: str, value: Any, source: str) -> Any:
         if key == "robots" and not all(1 <= v <= MAX_ROBOTS for v in value):
             raise bad(f"robot counts from 1 to {MAX_ROBOTS}")
         if key == "seeds" and not all(0 <= v <= MAX_INT for v in value):
-            raise bad("seeds >= 0")
+            raise bad(f"seeds from 0 to {MAX_INT}")
         if len(value) > MAX_VALUES:
             raise bad(f"at most {MAX_VALUES} values")
         return tuple(value)
@@ -188,7 +199,13 @@ def _checked(key: str, value: Any, source: str) -> Any:
 
 
 def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite int or float (not a bool, nor an integer beyond float's range)."""
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def parse_list(text: str, kind: type, flag: str) -> tuple[Any, ...]:

@@ -63,7 +63,7 @@ def add_commands(subparsers: argparse._SubParsersAction[ParserT]) -> None:
                      help="processes (local) or CPUs of a local Ray instance; default all cores")
     run.add_argument("--retry-errors", action="store_true", help="run again the rows that failed")
     run.add_argument("--figures", type=Path, help="with --preset: where to draw (default: beside the results)")
-    run.add_argument("--format", choices=FORMATS, default="png", help="with --preset: figure format (default png)")
+    run.add_argument("--format", choices=FORMATS, help="with --preset: figure format (default png)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=sweep_command)
 
@@ -92,9 +92,18 @@ FLAGS = {"planners": "--planners", "maps": "--maps", "robots": "--robots", "rc":
          "wall_limit": "--wall-limit"}  # fmt: skip
 
 
+ONLY_WITH = (("figures", "--figures", "preset", "--preset"), ("format", "--format", "preset", "--preset"))
+"""Sweep options that take effect only with another: given without it, they are refused, not ignored."""
+
+
 def _grids(args: argparse.Namespace) -> list[Grid]:
     if args.preset and args.grid:
         raise ScenarioError("sweep: give a grid file or --preset, not both")
+    for option, flag, needed, needed_flag in ONLY_WITH:
+        if getattr(args, option) is not None and not getattr(args, needed):
+            raise ScenarioError(f"sweep: {flag} {getattr(args, option)}: only takes effect with {needed_flag}")
+    if args.address is not None and args.executor != "ray":
+        raise ScenarioError(f"sweep: --address {args.address!r}: only takes effect with --executor ray")
     grids = preset_grids(args.preset) if args.preset else [load_grid(args.grid) if args.grid else Grid()]
     changes = {  # an empty value ("--robots ''") is refused, not taken for the flag's absence
         "planners": parse_list(args.planners, str, "--planners") if args.planners is not None else None,
@@ -157,7 +166,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     if args.preset:
         from packexplore.figures import draw_figures
 
-        for path in draw_figures(read_rows(out), args.figures or out.parent, args.format):
+        for path in draw_figures(read_rows(out), args.figures or out.parent, args.format or "png"):
             print(f"wrote {path}")
     return 0
 

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.outputs import OutputError, describe, replacing
-from sim.scenario import ScenarioError
+from sim.scenario import MAX_INT, PARSE_FAILURES, ScenarioError
 from sim.summary import COVERAGE_LEVELS
 
 KEY_COLUMNS = ("key", "planner", "scenario", "robots", "rc", "seed")
@@ -93,7 +93,10 @@ def _from_text(column: str, text: str) -> Any:
     if text == "":
         return None
     if column in _INT:
-        return int(text)
+        value = int(text)
+        if abs(value) > MAX_INT:  # the Parquet layout and the figures hold int64
+            raise ValueError(text)
+        return value
     if column in _FLOAT:
         return float(text)
     if column in LIST_COLUMNS:
@@ -105,11 +108,12 @@ def _number_list(text: str) -> list[float]:
     """A JSON list of numbers as floats; :class:`_BadList` otherwise."""
     try:
         value = json.loads(text)
-    except (TypeError, ValueError):
+        if not isinstance(value, list) or not all(type(v) in (int, float) for v in value):  # no bools
+            raise _BadList(text)
+        numbers = [float(v) for v in value]  # OverflowError: an integer beyond float's range
+    except (TypeError, OverflowError, *PARSE_FAILURES):
         raise _BadList(text) from None
-    if not isinstance(value, list) or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-        raise _BadList(text)
-    return [float(v) for v in value]
+    return numbers
 
 
 REQUIRED = {
@@ -229,7 +233,8 @@ class ResultsTable:
                                         "expected a JSON list of numbers") from None  # fmt: skip
                 except ValueError:
                     kind = "an integer" if column in _INT else "a number"
-                    raise ScenarioError(f"{self.path}: line {line}: {column} = {value!r}: expected {kind}") from None
+                    raise ScenarioError(f"{self.path}: line {line}: {column} = {value[:40]!r}: expected {kind}"
+                                        f"{' from -2^63 to 2^63-1' if column in _INT else ''}") from None  # fmt: skip
             rows.append(row)
         return self._checked(rows, [line for line, _ in records])
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import re
 import sys
 from pathlib import Path
@@ -15,7 +16,7 @@ from sim.loop import Episode, Progress
 from sim.outputs import OutputError, OutputLock, check_output
 from sim.record import Recorder, partial_path
 from sim.scenario import Scenario, ScenarioError, load_scenario, resolve_path
-from sim.setup import Setup, map_file, prepare
+from sim.setup import Setup, input_files, prepare
 from sim.summary import Summary
 
 LOG_DIR = Path("logs")
@@ -26,7 +27,7 @@ def apply_overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
     changes: dict[str, dict[str, object]] = {}
     if getattr(args, "map_path", None) is not None:
         # --map is relative to the working directory, not to the scenario file
-        changes.setdefault("map", {})["path"] = str(Path(args.map_path).resolve())
+        changes.setdefault("map", {})["path"] = os.path.abspath(args.map_path)  # not resolve(): keep a link's name
     if args.robots is not None:
         changes.setdefault("pack", {})["count"] = args.robots
     if args.rc is not None:
@@ -94,9 +95,7 @@ def _metrics_line(summary: Summary) -> str:
 def _inputs(args: argparse.Namespace, scenario: Scenario, source: str) -> list[Path]:
     """The files a run reads (its scenario and map file): no output may be one of them."""
     inputs = [resolve_path(args.scenario)] if args.scenario else []
-    if scenario.world.path is not None:
-        inputs.append(map_file(scenario.world, source))
-    return inputs
+    return [*inputs, *input_files(scenario.world, source)]
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -114,6 +113,8 @@ def run_command(args: argparse.Namespace) -> int:
     inputs = _inputs(args, scenario, source)
     if recording is not None:
         check_output(recording, "--out", (".rrd",), inputs)
+        # the recording streams to NAME.partial.rrd first: it must be writable as well
+        check_output(partial_path(recording), f"--out {str(recording)!r}: its partial file", (".rrd",), inputs)
         inputs.append(partial_path(recording))
     if args.summary is not None:
         check_output(args.summary, "--summary", (".json",), [*inputs, recording])

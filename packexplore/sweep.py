@@ -115,6 +115,7 @@ def scenario_hash(scenario: Scenario) -> str:
 
 def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
     """Every run of ``grids`` by key, each scenario built and validated: a bad grid fails here, not row by row."""
+    from sim.maps.raster import missing_or_special
     from sim.scenario import load_scenario
     from sim.setup import map_file
 
@@ -133,8 +134,9 @@ def plan_tasks(grids: Iterable[Grid]) -> dict[str, dict[str, Any]]:
             if key.scenario not in bases:
                 bases[key.scenario] = load_scenario(key.scenario)
                 world = bases[key.scenario].world
-                if world.path is not None and not map_file(world, key.scenario).is_file():
-                    raise ScenarioError(f"{key.scenario}: [map] path = {world.path!r}: no such file")
+                path = map_file(world, key.scenario) if world.path is not None else None
+                if path is not None and not path.is_file():
+                    raise ScenarioError(f"{key.scenario}: [map] path = {world.path!r}: {missing_or_special(path)}")
             task["scenario_hash"] = scenario_hash(task_scenario(task, bases[key.scenario]))
             tasks[str(key)] = task
     return tasks

@@ -52,6 +52,14 @@ def check_output(path: Path, what: str, suffixes: tuple[str, ...], inputs: Itera
         ScenarioError: one line naming ``what``, the path and what is accepted.
     """
     shown = f"{what} {str(path)!r}"
+    try:
+        _check_output(path, shown, suffixes, inputs)
+    except OSError as error:  # a name too long for the file system, say
+        raise ScenarioError(f"{shown}: cannot be written ({describe(error)})") from None
+    return path
+
+
+def _check_output(path: Path, shown: str, suffixes: tuple[str, ...], inputs: Iterable[Path | None]) -> None:
     if path.is_dir():
         raise ScenarioError(f"{shown}: is a directory; expected a file path ending in {suffixes[0]}")
     if path.suffix.lower() not in suffixes:
@@ -69,7 +77,6 @@ def check_output(path: Path, what: str, suffixes: tuple[str, ...], inputs: Itera
         os.unlink(probe)
     except OSError as error:
         raise ScenarioError(f"{shown}: cannot write in {str(folder)!r} ({describe(error)})") from None
-    return path
 
 
 def _file_mode() -> int:
@@ -143,7 +150,11 @@ class OutputLock:
     def __enter__(self) -> OutputLock:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         while True:
-            descriptor = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                descriptor = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as error:  # a directory of that name, say
+                raise ScenarioError(f"{self.what} {str(self.path)!r}: cannot be locked ({self.lock_path.name}: "
+                                    f"{describe(error)})") from None  # fmt: skip
             try:
                 fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError as error:

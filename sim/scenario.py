@@ -56,6 +56,19 @@ class ScenarioError(ValueError):
     """A scenario that cannot be used; ``str()`` is the one-line message."""
 
 
+PARSE_FAILURES = (ValueError, RecursionError)
+"""What the standard parsers (tomllib, json, PyYAML) raise on a text they cannot read besides
+their own error class: ``ValueError`` for an integer of more than 4300 digits, ``RecursionError``
+for brackets nested a thousand deep. Every reader of a structured file catches these too."""
+
+
+def parse_failure(error: BaseException) -> str:
+    """The reason a text could not be parsed, in a few words, without the parser's advice to the programmer."""
+    if isinstance(error, RecursionError):
+        return "nested too deeply"
+    return str(error).splitlines()[0].split("; use sys.")[0] if str(error) else type(error).__name__
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A whole experiment: the world, the pack, its sensors and radio, the planner, the run."""
@@ -195,9 +208,15 @@ def _coerce(value: Any, kind: Any) -> Any:
             raise TypeError
         return value
     if kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise TypeError
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond float's range (TOML's integers have no bound)
+            raise TypeError from None
+        if not math.isfinite(number):
             raise TypeError  # TOML has inf and nan; no quantity here is infinite
-        return float(value)
+        return number
     if kind is str:
         if not isinstance(value, str):
             raise TypeError
@@ -217,7 +236,9 @@ def _build_table(cls: type, values: Any, where: str) -> Any:
         try:
             kwargs[key] = _coerce(value, hints[key])
         except TypeError:
-            raise ScenarioError(f"{where} {key} = {value!r}: expected {_type_name(hints[key])}") from None
+            shown = repr(value)  # a 400-digit integer or a long list, cut short
+            shown = shown if len(shown) <= 100 else f"{shown[:97]}..."
+            raise ScenarioError(f"{where} {key} = {shown}: expected {_type_name(hints[key])}") from None
     for required in dataclasses.fields(cls):  # e.g. an [[events]] table without its kind
         missing = required.default is dataclasses.MISSING and required.default_factory is dataclasses.MISSING
         if missing and required.name not in kwargs:
@@ -263,6 +284,13 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
 
 def resolve_path(spec: str | Path) -> Path:
     """A scenario file path: ``spec`` itself, or ``scenarios/<spec>.toml`` for a bare name."""
+    try:
+        return _resolve_path(spec)
+    except OSError as error:  # a name too long for the file system, say
+        raise ScenarioError(f"scenario {str(spec)[:100]!r}: cannot be read ({error.strerror})") from None
+
+
+def _resolve_path(spec: str | Path) -> Path:
     path = Path(spec)
     if path.suffix != ".toml" and not path.exists():
         named = SCENARIO_DIR / f"{spec}.toml"
@@ -286,10 +314,10 @@ def load_scenario(spec: str | Path | None = None) -> Scenario:
         raise ScenarioError(f"{path}: {path.stat().st_size} bytes; a scenario file is at most {MAX_SCENARIO_BYTES}")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{path}: not valid TOML ({error})") from None
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot be read ({error})") from None
+    except PARSE_FAILURES as error:  # TOMLDecodeError is a ValueError
+        raise ScenarioError(f"{path}: not valid TOML ({parse_failure(error)})") from None
     scenario = parse_scenario(data, str(path))
     get_logger(__name__).debug("scenario %s read from %s", scenario.name, path)
     return scenario

@@ -25,7 +25,8 @@ from sim.config import PackConfig, WorldConfig
 from sim.connectivity import bottleneck_edge
 from sim.coverage import FOUR_CONNECTED, Region, unreachable_regions
 from sim.mapgen import generate
-from sim.maps import FileMap, MapError, MapFrame, load_map
+from sim.maps import FileMap, MapError, MapFrame, load_map, map_files
+from sim.maps.raster import missing_or_special
 from sim.scenario import SCENARIO_DIR, Scenario, ScenarioError
 from sim.validate import check_base, check_world
 from sim.world import World, WorldError, validate_obstacle
@@ -71,11 +72,16 @@ def map_file(config: WorldConfig, source: str = "<scenario>") -> Path:
     return path
 
 
+def input_files(config: WorldConfig, source: str = "<scenario>") -> list[Path]:
+    """The files building the world of ``config`` reads (none for a generator): no output may be one of them."""
+    return [] if config.path is None else map_files(map_file(config, source))
+
+
 def load_file_map(config: WorldConfig, source: str = "<scenario>") -> FileMap:
     """The map file ``[map] path`` as a world; errors name the file (or the key, for a missing file)."""
     path = map_file(config, source)
     if not path.is_file():
-        raise MapError(f"{source}: [map] path = {config.path!r}: no such file ({path})")
+        raise MapError(f"{source}: [map] path = {config.path!r}: {missing_or_special(path)} ({path})")
     return load_map(path, config, str(path))
 
 

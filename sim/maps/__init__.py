@@ -18,11 +18,11 @@ from sim.config import WorldConfig
 from sim.maps.houseexpo import load_houseexpo
 from sim.maps.image import load_image
 from sim.maps.raster import FREE, OCCUPIED, UNKNOWN, FileMap, MapError, MapFrame, OccupancyRaster, world_from_raster
-from sim.maps.ros import load_ros, write_map_saver
+from sim.maps.ros import image_path, load_ros, write_map_saver
 
 __all__ = [
     "FREE", "LOADERS", "OCCUPIED", "UNKNOWN", "FileMap", "MapError", "MapFrame", "MapLoader", "OccupancyRaster",
-    "load_map", "load_raster", "write_map_saver",
+    "load_map", "load_raster", "map_files", "write_map_saver",
 ]  # fmt: skip
 
 
@@ -42,6 +42,12 @@ LOADERS: dict[str, MapLoader] = {
 """File suffix -> loader."""
 
 log = get_logger(__name__)
+
+
+def map_files(path: Path) -> list[Path]:
+    """Every file loading the map at ``path`` reads: the file, and a map_server YAML's image."""
+    image = image_path(path) if path.suffix.lower() in (".yaml", ".yml") else None
+    return [path] if image is None else [path, image]
 
 
 def load_raster(path: Path, config: WorldConfig, source: str | None = None) -> OccupancyRaster:

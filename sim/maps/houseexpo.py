@@ -25,7 +25,19 @@ from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sim.config import WorldConfig
-from sim.maps.raster import FREE, OCCUPIED, MapError, MapFrame, OccupancyRaster, check_size
+from sim.maps.raster import (
+    FREE,
+    MAX_PIXELS,
+    OCCUPIED,
+    MapError,
+    MapFrame,
+    OccupancyRaster,
+    check_size,
+    finite_number,
+    missing_or_special,
+    shown,
+)  # fmt: skip
+from sim.scenario import PARSE_FAILURES, parse_failure
 
 BORDER = 1
 """Occupied pixels added around the plan's bounding box."""
@@ -35,11 +47,10 @@ MAX_JSON_BYTES = 16 << 20
 
 
 def _pair(value: Any, what: str, source: str) -> tuple[float, float]:
-    ok = isinstance(value, list) and len(value) == 2
-    ok = ok and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-    if not ok:
-        raise MapError(f"{source}: {what} = {value!r}: expected [x, y] in metres")
-    return float(value[0]), float(value[1])
+    numbers = [finite_number(v) for v in value] if isinstance(value, list) and len(value) == 2 else []
+    if len(numbers) != 2 or numbers[0] is None or numbers[1] is None:
+        raise MapError(f"{source}: {what} = {shown(value)}: expected [x, y] in metres")
+    return numbers[0], numbers[1]
 
 
 def read_plan(path: Path, source: str) -> tuple[BaseGeometry, tuple[float, float], tuple[float, float]]:
@@ -49,7 +60,7 @@ def read_plan(path: Path, source: str) -> tuple[BaseGeometry, tuple[float, float
     (a multipolygon, say); the raster only asks which pixel centres lie inside.
     """
     if not path.is_file():
-        raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
+        raise MapError(f"{source}: {missing_or_special(path)}")
     if path.stat().st_size > MAX_JSON_BYTES:
         raise MapError(f"{source}: {path.stat().st_size} bytes; at most {MAX_JSON_BYTES} are read")
     try:
@@ -58,6 +69,8 @@ def read_plan(path: Path, source: str) -> tuple[BaseGeometry, tuple[float, float
         raise MapError(f"{source}: not valid JSON (line {error.lineno}: {error.msg})") from None
     except (OSError, UnicodeDecodeError) as error:
         raise MapError(f"{source}: cannot be read ({error})") from None
+    except PARSE_FAILURES as error:
+        raise MapError(f"{source}: not valid JSON ({parse_failure(error)})") from None
     if not isinstance(data, dict) or "verts" not in data:
         raise MapError(f"{source}: expected a HouseExpo object with 'verts' and 'bbox'")
     verts = data["verts"]
@@ -85,9 +98,13 @@ def load_houseexpo(path: Path, config: WorldConfig, source: str | None = None) -
     source = source or str(path)
     outline, low, high = read_plan(path, source)
     resolution = 1.0 / config.pixels_per_metre
-    cols = math.ceil((high[0] - low[0]) / resolution - 1e-9) + 2 * BORDER
-    rows = math.ceil((high[1] - low[1]) / resolution - 1e-9) + 2 * BORDER
-    check_size(cols, rows, f"{source} at pixels_per_metre = {config.pixels_per_metre:g}")
+    where = f"{source} at pixels_per_metre = {config.pixels_per_metre:g}"
+    spans = [(high[axis] - low[axis]) / resolution for axis in (0, 1)]
+    if not all(math.isfinite(span) and span < MAX_PIXELS for span in spans):  # math.ceil(inf) raises
+        raise MapError(f"{where}: size {spans[0]:.3g}x{spans[1]:.3g} pixels: at most 8192x8192 = {MAX_PIXELS} "
+                       "pixels are accepted")  # fmt: skip
+    cols, rows = (math.ceil(span - 1e-9) + 2 * BORDER for span in spans)
+    check_size(cols, rows, where)
     origin = (low[0] - BORDER * resolution, low[1] - BORDER * resolution, 0.0)
     xs = origin[0] + (np.arange(cols) + 0.5) * resolution
     ys = origin[1] + (np.arange(rows) + 0.5) * resolution

@@ -21,7 +21,16 @@ from PIL import Image, UnidentifiedImageError
 
 from core.types import Grid
 from sim.config import WorldConfig
-from sim.maps.raster import FREE, MAX_PIXELS, OCCUPIED, MapError, MapFrame, OccupancyRaster, check_size
+from sim.maps.raster import (
+    FREE,
+    MAX_PIXELS,
+    OCCUPIED,
+    MapError,
+    MapFrame,
+    OccupancyRaster,
+    check_size,
+    missing_or_special,
+)  # fmt: skip
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -38,7 +47,7 @@ def read_pixels(path: Path, source: str) -> tuple[np.ndarray, np.ndarray | None]
         MapError: a missing, unreadable, corrupt, unsupported or oversized image.
     """
     if not path.is_file():
-        raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
+        raise MapError(f"{source}: {missing_or_special(path)}")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", Image.DecompressionBombWarning)

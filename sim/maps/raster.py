@@ -14,7 +14,9 @@ and left to :func:`sim.world.convex_pieces` to split into convex parts for pymun
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import shapely
@@ -48,6 +50,32 @@ log = get_logger(__name__)
 
 class MapError(ScenarioError):
     """A map file that cannot be used; ``str()`` is one line naming the file."""
+
+
+def finite_number(value: object) -> float | None:
+    """``value`` as a float if it is a finite int or float (not a bool, not an integer beyond float's range)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:  # an integer of 309 digits or more
+        return None
+    return number if math.isfinite(number) else None
+
+
+def shown(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut short: a file's value can be a 4000-digit integer or a long list."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[: limit - 3]}..."
+
+
+def missing_or_special(path: Path) -> str:
+    """Why ``path`` (not a regular file) cannot be read: ``'no such file'``, or what it is instead."""
+    try:
+        exists = path.exists()
+    except OSError as error:  # a name too long, say
+        return f"cannot be read ({error.strerror})"
+    return "not a regular file (a directory or a device); expected a map file" if exists else "no such file"
 
 
 def check_size(width: int, height: int, source: str) -> None:

@@ -32,7 +32,18 @@ from PIL import Image
 from core.types import Grid
 from sim.config import WorldConfig
 from sim.maps.image import read_pixels
-from sim.maps.raster import FREE, OCCUPIED, UNKNOWN, MapError, MapFrame, OccupancyRaster
+from sim.maps.raster import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    MapError,
+    MapFrame,
+    OccupancyRaster,
+    finite_number,
+    missing_or_special,
+    shown,
+)  # fmt: skip
+from sim.scenario import PARSE_FAILURES, parse_failure
 
 MODES = ("trinary", "scale", "raw")
 KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
@@ -56,15 +67,16 @@ def _number(data: dict[str, Any], key: str, default: float | None, source: str) 
             value = float(value.strip())
         except ValueError:
             raise MapError(f"{source}: {key} = {value!r}: expected a number") from None
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise MapError(f"{source}: {key} = {value!r}: expected a number")
-    return float(value)
+    number = finite_number(value)
+    if number is None:
+        raise MapError(f"{source}: {key} = {shown(value)}: expected a finite number")
+    return number
 
 
 def read_yaml(path: Path, source: str) -> dict[str, Any]:
     """The YAML mapping at ``path``, with unknown keys refused."""
     if not path.is_file():
-        raise MapError(f"{source}: {'not a regular file' if path.exists() else 'no such file'}")
+        raise MapError(f"{source}: {missing_or_special(path)}")
     if path.stat().st_size > MAX_YAML_BYTES:
         raise MapError(f"{source}: {path.stat().st_size} bytes; a map_server YAML is at most {MAX_YAML_BYTES}")
     try:
@@ -75,6 +87,8 @@ def read_yaml(path: Path, source: str) -> dict[str, Any]:
         raise MapError(f"{source}: not valid YAML{line}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise MapError(f"{source}: cannot be read ({error})") from None
+    except PARSE_FAILURES as error:
+        raise MapError(f"{source}: not valid YAML ({parse_failure(error)})") from None
     if not isinstance(data, dict):
         raise MapError(f"{source}: expected a mapping of {', '.join(KEYS)}, got {type(data).__name__}")
     for key in data:
@@ -98,7 +112,7 @@ def load_ros(path: Path, config: WorldConfig, source: str | None = None) -> Occu
     origin = data.get("origin", [0.0, 0.0, 0.0])
     if not (isinstance(origin, list) and len(origin) == 3):  # map_server requires all three
         raise MapError(f"{source}: origin = {origin!r}: expected [x, y, yaw], three numbers")
-    pose = tuple(_number({"origin": v}, "origin", None, source) for v in origin)
+    pose = tuple(_number({f"origin[{i}]": v}, f"origin[{i}]", None, source) for i, v in enumerate(origin))
     negate = data.get("negate", 0)
     if negate not in (0, 1) or isinstance(negate, float):
         raise MapError(f"{source}: negate = {negate!r}: expected 0 or 1")
@@ -112,14 +126,26 @@ def load_ros(path: Path, config: WorldConfig, source: str | None = None) -> Occu
     mode = data.get("mode", "trinary")
     if mode not in MODES:
         raise MapError(f"{source}: mode = {mode!r}: expected one of {', '.join(MODES)}")
-    image_path = Path(image) if Path(image).is_absolute() else path.parent / image
+    image_file = Path(image) if Path(image).is_absolute() else path.parent / image
     image_source = f"{source}: image = {image!r}"
-    if not image_path.is_file():
-        raise MapError(f"{image_source}: no such file ({image_path})")
-    grey, alpha = read_pixels(image_path, image_source)
+    if not image_file.is_file():
+        raise MapError(f"{image_source}: {missing_or_special(image_file)} ({image_file})")
+    grey, alpha = read_pixels(image_file, image_source)
     values = occupancy_values(grey, alpha, mode, bool(negate), occupied, free)
     frame = MapFrame(resolution, (pose[0], pose[1], pose[2]))
     return OccupancyRaster(states_from_occupancy(values)[::-1].copy(), frame, source)
+
+
+def image_path(path: Path) -> Path | None:
+    """The image file a map_server YAML names, or None if the YAML does not name one it can be read for."""
+    try:
+        data = read_yaml(path, str(path))
+    except MapError:
+        return None
+    image = data.get("image")
+    if not isinstance(image, str) or not image:
+        return None
+    return Path(image) if Path(image).is_absolute() else path.parent / image
 
 
 def occupancy_values(

@@ -9,14 +9,18 @@ the files below, and ``files`` adds or replaces some.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import os
 import tomllib
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
 import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from packexplore.cli import main
 
@@ -364,7 +368,7 @@ for _name, _extra, _needle in [
 for _name, _grid, _needle in [
     ("grid-unknown-planner-limit", "max_iterations = {pakc = 3}",
      "max_iterations: unknown planner 'pakc'; did you mean 'pack'"),
-    ("grid-seeds-negative", "seeds = [-1]", "g.toml: seeds = [-1]: expected seeds >= 0"),
+    ("grid-seeds-negative", "seeds = [-1]", "g.toml: seeds = [-1]: expected seeds from 0 to"),
     ("grid-rc-nan", "rc = [nan]", "g.toml: rc = [nan]"),
     ("grid-rc-string", 'rc = ["35"]', "g.toml: rc = ['35']"),
     ("grid-robots-zero", "robots = [0]", "g.toml: robots = [0]"),
@@ -386,6 +390,81 @@ case("sweep-grid-and-preset", "sweep g.toml --preset paper-quick --out r.csv", "
      g__toml="")  # fmt: skip
 case("sweep-no-out", "sweep --maps s.toml", "--out RESULTS.csv is required", s__toml=TINY)
 case("sweep-unknown-preset", "sweep --preset paper-slow", "invalid choice: 'paper-slow'")
+
+# ---- what the eleventh session's fuzzing found: nesting, integers beyond float, odd files and names ----
+_DEEP = "[" * 5000 + "]" * 5000  # every parser here recurses: RecursionError, not its own error class
+_BIG = "1" + "0" * 400  # TOML, YAML and JSON integers have no bound; float() of this overflows
+_DIGITS = "9" * 5000  # beyond Python's 4300-digit limit for int(): a ValueError inside the parser
+_R_TOML = 'name = "r"\n[map]\npath = "r.yaml"\n'
+_J_TOML = 'name = "j"\n[map]\npath = "j.json"\n'
+_PLAN = '{"verts": [[0, 0], [6, 0], [6, 6], [0, 6]]'
+for _name, _argv, _needle, _files in [
+    ("scenario-nested", "check s.toml", "s.toml: not valid TOML (nested too deeply)", {"s.toml": f"a = {_DEEP}\n"}),
+    ("run-scenario-nested", "run s.toml --no-record", "not valid TOML (nested too deeply)",
+     {"s.toml": f"a = {{b = {_DEEP}}}\n"}),
+    ("scenario-digits", "check s.toml", "s.toml: not valid TOML (Exceeds the limit (4300 digits)",
+     {"s.toml": f"a = {_DIGITS}\n"}),
+    ("scenario-int-beyond-float", "check s.toml", "[comm] range = 1000000000",
+     {"s.toml": _scenario(f"[comm]\nrange = {_BIG}")}),
+    ("scenario-name-too-long-for-the-disk", ("check", "x" * 300 + ".toml"), "cannot be read (File name too long)", {}),
+    ("grid-nested", "sweep g.toml --out r.csv", "g.toml: not valid TOML (nested too deeply)",
+     {"g.toml": f"maps = {_DEEP}\n"}),
+    ("grid-int-beyond-float", "sweep g.toml --out r.csv", "g.toml: rc = [1000000",
+     {"g.toml": f"maps = ['s.toml']\nrc = [{_BIG}]\n"}),
+    ("grid-wall-beyond-float", "sweep g.toml --out r.csv", "g.toml: wall_limit = 1000000",
+     {"g.toml": f"maps = ['s.toml']\nwall_limit = {_BIG}\n"}),
+    ("grid-directory", "sweep out_dir --out r.csv", "out_dir: not a regular file", {}),
+    ("rosmap-nested", "check r.toml", "r.yaml: not valid YAML (nested too deeply)", {"r.yaml": _DEEP}),
+    ("rosmap-digits", "check r.toml", "r.yaml: not valid YAML (Exceeds the limit",
+     {"r.yaml": f"resolution: {_DIGITS}\n"}),
+    ("rosmap-resolution-beyond-float", "check r.toml", "resolution = 1000000000",
+     {"r.yaml": f"image: m.pgm\nresolution: {_BIG}\n"}),
+    ("rosmap-origin-element", "check r.toml", "origin[1] = nan: expected a finite number",
+     {"r.yaml": "image: m.pgm\nresolution: 1.0\norigin: [0, .nan, 0]\n"}),
+    ("rosmap-image-directory", "check r.toml", "image = 'out_dir': not a regular file",
+     {"r.yaml": "image: out_dir\nresolution: 1.0\n"}),
+    ("map-path-directory", "check d.toml", "[map] path = 'd.yaml': not a regular file",
+     {"d.toml": 'name = "d"\n[map]\npath = "d.yaml"\n', "d.yaml.keep": ""}),
+    ("houseexpo-nested", "check j.toml", "j.json: not valid JSON (nested too deeply)", {"j.json": _DEEP}),
+    ("houseexpo-digits", "check j.toml", "j.json: not valid JSON (Exceeds the limit", {"j.json": f"[{_DIGITS}]"}),
+    ("houseexpo-vertex-beyond-float", "check j.toml", "verts[1] = [1000000",
+     {"j.json": f'{{"verts": [[0, 0], [{_BIG}, 0], [1, 1]]}}'}),
+    ("houseexpo-span-overflows", "check j.toml", "j.json at pixels_per_metre = 20: size inf",
+     {"j.json": '{"verts": [[-1.7e308, 0], [1.7e308, 0], [1.7e308, 1], [-1.7e308, 1]]}'}),
+    ("houseexpo-bbox-beyond-float", "check j.toml", "bbox.max = [1000000",
+     {"j.json": f'{_PLAN}, "bbox": {{"min": [0, 0], "max": [{_BIG}, 6]}}}}'}),
+    ("map-out-is-ros-image", "map r.toml --out m.png", "--out 'm.png': is an input",
+     {"r.yaml": "image: m.png\nresolution: 1.0\n"}),
+    ("run-summary-is-ros-image", "run r.toml --no-record --summary m.json", "--summary 'm.json': is an input",
+     {"r.yaml": "image: m.json\nresolution: 1.0\n"}),
+    ("run-summary-name-too-long", ("run", "s.toml", "--no-record", "--summary", "x" * 300 + ".json"),
+     "cannot be written (File name too long)",
+     {}),
+    ("run-out-name-too-long", ("run", "s.toml", "--out", "x" * 300 + ".rrd"), "cannot be written (File name too long)",
+     {}),
+    ("run-out-partial-is-directory", "run s.toml --out x.rrd", "its partial file 'x.partial.rrd': is a directory",
+     {"x.partial.rrd.keep": ""}),
+    ("run-out-lock-is-directory", "run s.toml --out x.rrd", "--out 'x.rrd': cannot be locked (.x.rrd.lock",
+     {".x.rrd.lock.keep": ""}),
+    ("figures-trace-nested", "figures r.csv --out figs", "r.csv: line 2: coverage_trace",
+     {"r.csv": _table("{ROW_DEEP_TRACE}")}),
+    ("figures-trace-beyond-float", "figures r.csv --out figs", "r.csv: line 2: coverage_trace",
+     {"r.csv": _table("{ROW_BIG_TRACE}")}),
+    ("figures-int-beyond-int64", "figures r.csv --out figs", "r.csv: line 2: robots = '1000",
+     {"r.csv": _table("{ROW_BIG_INT}")}),
+    ("sweep-figures-without-preset", "sweep --maps s.toml --out r.csv --figures figs",
+     "--figures figs: only takes effect with --preset",
+     {}),
+    ("sweep-format-without-preset", "sweep --maps s.toml --out r.csv --format pdf",
+     "--format pdf: only takes effect with --preset",
+     {}),
+    ("sweep-address-without-ray", "sweep --maps s.toml --out r.csv --address x:1",
+     "--address 'x:1': only takes effect with --executor ray",
+     {}),
+]:  # fmt: skip
+    _files = {"s.toml": TINY, "r.toml": _R_TOML, "j.toml": _J_TOML, "m.pgm": PGM, "m.png": PGM, "m.json": PGM,
+              "out_dir.keep": "", **_files}  # fmt: skip
+    case(f"found-{_name}", _argv, _needle, **{key.replace(".", "__"): value for key, value in _files.items()})
 
 
 @pytest.fixture(scope="module")
@@ -443,6 +522,9 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
         "{ROW_BAD_TRACE}": changed("coverage_trace", "up").encode(),
         "{ROW_NO_ITERATIONS}": changed("iterations", "").encode(),
         "{ROW_NO_RC}": changed("rc", "").encode(),
+        "{ROW_DEEP_TRACE}": changed("coverage_trace", _DEEP).encode(),
+        "{ROW_BIG_TRACE}": changed("coverage_trace", f"[{_BIG}]").encode(),
+        "{ROW_BIG_INT}": changed("robots", _BIG).encode(),
     }
 
 
@@ -498,3 +580,49 @@ def test_a_bad_input_is_one_clean_line(name, tmp_path, monkeypatch, capsys, mate
 
 def test_there_are_enough_cases():
     assert len(CASES) >= 120
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_a_grid_that_is_no_regular_file_is_refused_unread(kind, tmp_path, monkeypatch, capsys):
+    """Reading a FIFO waits for a writer forever, and /dev/zero read whole takes every byte of memory."""
+    monkeypatch.chdir(tmp_path)
+    grid = tmp_path / "g.toml"
+    if kind == "fifo":
+        os.mkfifo(grid)
+    else:
+        grid.symlink_to("/dev/zero")
+    assert main(["sweep", "g.toml", "--out", "r.csv"]) == 2
+    assert "g.toml: not a regular file; expected a grid TOML file" in capsys.readouterr().err
+
+
+
+def _scenario_keys() -> list[tuple[str, str]]:
+    """Every ``(table, key)`` a scenario takes, from the config dataclasses themselves."""
+    from sim.scenario import TABLES, Scenario
+
+    hints = typing.get_type_hints(Scenario)
+    return [(table, field.name) for table, attribute in TABLES.items()
+            for field in dataclasses.fields(hints[attribute])]  # fmt: skip
+
+
+def _toml_values() -> st.SearchStrategy[object]:
+    """Every kind of value a TOML file holds, nested: integers of any size, floats of any kind, dates."""
+    scalars = st.one_of(st.integers(min_value=-(10**500), max_value=10**500), st.floats(), st.booleans(),
+                        st.text(max_size=8), st.datetimes(), st.dates(), st.times())  # fmt: skip
+    return st.recursive(scalars, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4),
+                        inner, max_size=2), max_leaves=6)  # fmt: skip
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(_scenario_keys()), value=_toml_values())
+def test_any_value_at_any_key_is_taken_or_refused_in_one_line(key, value, tmp_path, capsys):
+    """``check`` accepts a value (0) or refuses it in one line (2); it never raises, whatever TOML holds."""
+    table, name = key
+    data = tomllib.loads(TINY)
+    data.setdefault(table, {})[name] = value
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    code = main(["check", str(path)])
+    err = capsys.readouterr().err
+    assert code in (0, 2), err
+    assert len(err.strip().splitlines()) == (1 if code == 2 else 0), err
