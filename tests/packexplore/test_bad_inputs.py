@@ -607,8 +607,9 @@ def _scenario_keys() -> list[tuple[str, str]]:
 
 def _toml_values() -> st.SearchStrategy[object]:
     """Every kind of value a TOML file holds, nested: integers of any size, floats of any kind, dates."""
-    scalars = st.one_of(st.integers(min_value=-(10**500), max_value=10**500), st.floats(), st.booleans(),
-                        st.text(max_size=8), st.datetimes(), st.dates(), st.times())  # fmt: skip
+    beyond_float = st.integers(min_value=10**309, max_value=10**500) | st.integers(max_value=-(10**309))
+    scalars = st.one_of(beyond_float, st.integers(), st.floats(), st.booleans(), st.text(max_size=8),
+                        st.datetimes(), st.dates(), st.times())  # fmt: skip
     return st.recursive(scalars, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4),
                         inner, max_size=2), max_leaves=6)  # fmt: skip
 
