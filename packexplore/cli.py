@@ -223,7 +223,11 @@ def _picture(args: argparse.Namespace) -> int:
                  if isinstance(comm.get(key), int | float)}  # fmt: skip
         # the monitored model among the recorded obstacles: the links the monitor saw
         walls = shapely.union_all([shapely.Polygon(outline) for outline in run.obstacles if len(outline) >= 3])
-        drawn = make_comm_model(model, float(comm_range), walls, RadioParams(**radio))
+        try:
+            drawn = make_comm_model(model, float(comm_range), walls, RadioParams(**radio))
+        except (ValueError, ArithmeticError) as error:  # a recording not written by packexplore run
+            raise UsageError(f"packexplore: {shown}: its [comm] table cannot be used ({error}); expected the "
+                             "resolved scenario packexplore run records") from None  # fmt: skip
     with replacing(args.out) as temporary:
         render_run(run, temporary, drawn, args.out.suffix.lower().lstrip("."))
     print(f"wrote {args.out}")

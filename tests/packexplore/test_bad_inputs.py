@@ -627,3 +627,27 @@ def test_any_value_at_any_key_is_taken_or_refused_in_one_line(key, value, tmp_pa
     err = capsys.readouterr().err
     assert code in (0, 2), err
     assert len(err.strip().splitlines()) == (1 if code == 2 else 0), err
+
+
+@pytest.mark.parametrize(("config", "needle"), [
+    ("a = " + _DEEP, "not a readable packexplore recording (nested too deeply)"),
+    ('[comm]\nrange = 35.0\nmodel = "path-loss"\nexponent = 0.0001\nthreshold_db = -60.0',
+     "its [comm] table cannot be used"),
+])  # fmt: skip
+def test_a_recording_of_another_writer_is_one_line(config, needle, tmp_path, monkeypatch, capsys):
+    """A rerun file that is no packexplore recording: a config nested too deep, a radio that overflows."""
+    import rerun as rr
+
+    monkeypatch.chdir(tmp_path)
+    stream = rr.RecordingStream("another-writer")
+    stream.save("r.rrd")
+    stream.log("config", rr.TextDocument(config), static=True)
+    stream.set_time("physics_step", sequence=0)
+    stream.log("world/robots", rr.Points2D([[1.0, 1.0], [2.0, 2.0]]))
+    stream.flush()
+    stream.disconnect()
+    before = (tmp_path / "r.rrd").read_bytes()
+    assert main(["picture", "r.rrd", "--out", "p.png"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert (tmp_path / "r.rrd").read_bytes() == before and not (tmp_path / "p.png").exists()
