@@ -46,6 +46,10 @@ def check_scenario(scenario: Scenario, source: str) -> None:
     if step_radius is not None and step_radius > MAX_LENGTH:  # the planner bounds it below; lengths above here
         raise ScenarioError(f"{source}: [planner] step_radius = {step_radius:g}: expected a number in "
                             f"(0, {MAX_LENGTH:g}], or omit it for R_c")  # fmt: skip
+    hop = scenario.planner.hop_scale * (step_radius if step_radius is not None else scenario.comm.range)
+    if hop > MAX_LENGTH:  # a length like any other: beyond it the candidates' arithmetic overflows
+        raise ScenarioError(f"{source}: [planner] hop_scale = {scenario.planner.hop_scale:g}: the hop "
+                            f"hop_scale * step_radius = {hop:g}; expected at most {MAX_LENGTH:g}")  # fmt: skip
     step = pack.max_speed * run.physics_dt
     if step >= pack.radius:
         raise ScenarioError(

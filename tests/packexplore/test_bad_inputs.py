@@ -135,6 +135,7 @@ SCENARIO_KEYS = {
     "planner-exact": ("[planner]\nexact_spacing = 1", "[planner] exact_spacing = 1: expected true or false"),
     "planner-step-nan": ("[planner]\nstep_radius = nan", "[planner] step_radius = nan"),
     "planner-step-huge": ("[planner]\nstep_radius = 1e300", "[planner] step_radius = 1e+300: expected a number in (0"),
+    "planner-hop-huge": ("[planner]\nhop_scale = 1e300", "[planner] hop_scale = 1e+300: the hop hop_scale * step"),
     "trajopt-method": ("[trajopt]\nmethod = 'magic'", "[trajopt] TrajOptConfig.method: 'magic'"),
     "trajopt-intervals": ("[trajopt]\nintervals_per_segment = 0", "[trajopt] TrajOptConfig.intervals_per_segment"),
     "trajopt-intervals-huge": ("[trajopt]\nintervals_per_segment = 100000", "[trajopt] TrajOptConfig.intervals"),
