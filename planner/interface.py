@@ -21,7 +21,8 @@ import numpy.typing as npt
 from core.nodes import ExternalNode, node_positions
 from core.types import Edges, Point2D, Points2D
 from planner.belief import BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
+from planner.spec import PackSpec
 
 MODES = ("dfs", "frontier", "done")
 NO_REACHABLE_FRONTIER = "no reachable frontier"
@@ -189,7 +190,8 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
                     union_gain=False, travel_price="path", hop_gain="robot", keep_formation=False,
                     rate_switch=False, rewind_after=0, tether_guard=False, exact_spacing=False,
                     skip_creeps=False, spare_journeys=False, dash=False, scrap_gain=0.0, hop_scale=1.0,
-                    hop_rings=False, scrap_goals=False, verify_unreachable=False)  # fmt: skip
+                    hop_rings=False, scrap_goals=False, verify_unreachable=False,
+                    swath_gain="off")  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

@@ -32,7 +32,8 @@ on such a map (``cycles.HoldRule``, once per growth of the map too). It has two 
    the ``SKIP`` moves before it started (the moves above are dropped).
 2. **Convoy.** The head walks its shortest known route to the nearest reachable frontier
    goal and every other robot the same arc length along its trail (``convoy.convoy_move``),
-   the chain's order kept from one iteration to the next, until the goal stops being
+   the chain's order kept from one iteration to the next (``planner/rewind_goals.py``: the
+   goals and the chain), until the goal stops being
    frontier (explored: the fallback ends, the planner's own loop takes over again). A goal the
    convoy reaches, or cannot step toward, while it is still frontier is *tried* and the next
    nearest is taken; the tried goals are forgotten when the known cells grow. A sound pack
@@ -40,8 +41,12 @@ on such a map (``cycles.HoldRule``, once per growth of the map too). It has two 
    step would close them in) toward a goal it has not yet stepped toward walks the latest recorded
    move back first (phase 1), while there is one: soak 5 draw 278 (dense 8531, N 4) stood so with
    a pair 5.1 apart round a bend, tried every goal, and the loop's gather and unstick moved a third
-   robot in and out from iteration 24 to 300. Once a convoy step toward the goal is made the record
-   is cleared as before, so the fallback never walks its own convoy back and then repeats it.
+   robot in and out from iteration 24 to 300. Not when that move is the fallback's own convoy step
+   (``_Move.own``): walking it back returned the pack to where the next goal's convoy again made one
+   step and no more, a step out and a step back per frontier goal (an office map_saver map at
+   scale 0.75, N 8: coverage flat for 90 iterations); the goals are tried from where it stands.
+   Once a convoy step toward the goal is made the record is cleared as before, so the fallback
+   never walks its own convoy back and then repeats it.
 
 **Safety.** Every move keeps every link: a convoy link is at most its arc gap along one
 trail at every instant (``convoy.py``), and a rewind step is checked sample by sample on the
@@ -94,28 +99,17 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from core.polyline import path_length
 from core.types import Point2D, Points2D
-from planner.config import PackSpec, PlannerConfig
-from planner.convoy import (
-    LINK_SLACK,
-    MIN_STEP,
-    Chain,
-    ConvoyMove,
-    best_chain,
-    convoy_move,
-    gather_move,
-    retreat_move,
-    robot_distances,
-    robot_path,
-)
+from planner.config import PlannerConfig
+from planner.convoy import MIN_STEP, ConvoyMove, convoy_move, gather_move, retreat_move
 from planner.cycles import CycleRule, HoldRule
-from planner.frontier import frontier_goals
-from planner.goal import GOAL_FRONTIER_RADIUS
 from planner.interface import PackPlan
 from planner.journey import Journeys
-from planner.paths import SourceDistances, path_length
 from planner.placement import Placement
+from planner.rewind_goals import convoy_chain, explored, nearest_goal, reachable
 from planner.round import Round, separated, still
+from planner.spec import PackSpec
 from planner.walkback import (
     chain_forms,
     guard_clear,
@@ -143,9 +137,6 @@ held it), the fallback hands back to the planner's loop [calls]."""
 SKIP = 4
 """How many recorded moves below the latest one a walk back robot by robot may head for [moves]."""
 
-TRIED_RADIUS = 2.0
-"""A frontier goal this close to a tried one counts as tried [map units]."""
-
 
 @dataclass(frozen=True)
 class _Move:
@@ -156,6 +147,8 @@ class _Move:
     edges: npt.NDArray[np.int64]
     known: int = -1
     """The known cells when the move was planned (-1: not recorded)."""
+    own: bool = False
+    """A convoy step of the fallback itself (not walked back for an unspaced convoy)."""
 
 
 class Rewind:
@@ -188,6 +181,7 @@ class Rewind:
         self._goal: Point2D | None = None
         self._order: list[int] | None = None  # the convoy's chain, head first
         self._popped = False
+        self._convoyed = False  # the last fallback plan is a convoy step (``remember`` marks its move own)
         self._last: Points2D | None = None  # where the pack stood at the last fallback plan
         self._idle = 0  # fallback plans in a row after which the pack stood where it stood
         self.timed = False
@@ -249,12 +243,13 @@ class Rewind:
         """Record the move ``plan`` makes from ``start`` (a rewind step is not: it walks one back)."""
         if not self.enabled or node_count:
             return
+        own, self._convoyed = self._convoyed, False
         if self._popped:
             self._popped = False
             return
         if plan.termination is None and not still(plan, start):
             known = self._known[-1] if self._known else -1
-            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges, known)
+            move = _Move(np.array(start, copy=True), list(plan.paths), plan.tree_edges, known, own)
             self._moves = [*self._moves[-HISTORY + 1 :], move]
 
     def _erase_loops(self, positions: Points2D, known: int) -> None:
@@ -271,20 +266,22 @@ class Rewind:
 
     def _fallback(self, round_: Round) -> PackPlan | None:
         for _ in range(GOALS_PER_CALL):
-            if self._goal is not None and self._explored(round_, self._goal):
+            if self._goal is not None and explored(round_, self._goal):
                 self.reason = "goal explored"
                 return None  # done: the planner's loop takes over again
-            if self._goal is None or not self._reachable(round_, self._goal):
-                self._goal, self._order = self._nearest_goal(round_), None
+            if self._goal is None or not reachable(round_, self._goal):
+                sensing, cells = self.spec.sensing_range, self.config.min_frontier_cells
+                self._goal, self._order = nearest_goal(round_, sensing, cells, self._tried), None
                 if self._goal is None:
                     self.reason = "no untried reachable goal"
                     return None  # every reachable goal tried: the loop's own rules end the run
-            chain = self._chain(round_, self._goal)
+            chain = convoy_chain(round_, self._goal, self._order, self.placement.transit_range)
             if chain is None:
                 self.phase = "rewind"
                 return self._rewind(round_)
             move = convoy_move(chain, self.placement.step_radius, self.placement.min_separation, round_.positions)
-            if move is None and self._order is None and self._moves and path_length(chain.trails[0]) >= MIN_STEP:
+            unspaced = move is None and self._order is None and self._moves and not self._moves[-1].own
+            if unspaced and path_length(chain.trails[0]) >= MIN_STEP:
                 # sound, but no convoy step is spaced: walk a recorded move back, before the first
                 # convoy step toward this goal only (module docstring, 2.; soak 5 draw 278)
                 self.phase = "rewind"
@@ -294,7 +291,7 @@ class Rewind:
                 self._moves.clear()  # sound here: no rewind need walk back further
             self._order = chain.order
             if move is not None:
-                self.motion = "convoy"
+                self.motion, self._convoyed = "convoy", True
                 return self._package(round_, chain.order[0], move, chain.trails[0])
             self._tried.append(self._goal)  # reached, or no step is spaced: try the next goal
             self._goal, self._order = None, None
@@ -398,69 +395,3 @@ class Rewind:
         if route is not None:
             debug["leader_path"] = route
         return self.placement.package_move(round_, leader, move, debug)
-
-    # ---- goals and chains ----
-
-    def _nearest_goal(self, round_: Round) -> Point2D | None:
-        """The reachable frontier goal nearest to any robot, not tried on this map."""
-        goals = frontier_goals(round_.belief, round_.roadmap, self.spec.sensing_range, self.config.min_frontier_cells)
-        if len(goals.points) == 0:
-            return None
-        distance, _ = round_.distances.to_all(goals.points)
-        nearest = distance.min(axis=0)
-        for index in np.argsort(nearest, kind="stable"):
-            point = goals.points[index]
-            if not np.isfinite(nearest[index]):
-                break
-            if all(np.linalg.norm(point - tried) > TRIED_RADIUS for tried in self._tried):
-                return np.array(point, copy=True)
-        return None
-
-    @staticmethod
-    def _reachable(round_: Round, goal: Point2D) -> bool:
-        return bool(np.isfinite(round_.distances.to_all(np.asarray(goal).reshape(1, 2))[0]).any())
-
-    @staticmethod
-    def _explored(round_: Round, goal: Point2D) -> bool:
-        """The goal's neighbourhood is no longer frontier (``goal.py``'s test)."""
-        rows, cols = np.floor(np.asarray(goal)[::-1]).astype(int)
-        near = round_.belief.frontier_mask()[
-            max(rows - GOAL_FRONTIER_RADIUS, 0) : rows + GOAL_FRONTIER_RADIUS + 1,
-            max(cols - GOAL_FRONTIER_RADIUS, 0) : cols + GOAL_FRONTIER_RADIUS + 1,
-        ]
-        return not near.any()
-
-    def _chain(self, round_: Round, goal: Point2D) -> Chain | None:
-        """The convoy's chain in its kept order if it still holds, else the best one; None if
-        none strings every robot (the pack is not sound)."""
-        transit = self.placement.transit_range
-        positions = round_.positions
-        if self._order is not None:
-            kept = ordered_chain(positions, round_.distances, self._order, goal, transit)
-            if kept is not None:
-                return kept
-        to_goal, _ = round_.distances.to_all(np.asarray(goal).reshape(1, 2))
-        leader = int(np.argmin(to_goal[:, 0]))
-        chain = best_chain(positions, round_.distances, leader, goal, transit)
-        return None if chain.left_out else chain
-
-
-def ordered_chain(
-    positions: Points2D, distances: SourceDistances, order: list[int], goal: Point2D, transit_range: float
-) -> Chain | None:
-    """The chain of ``order`` (head first) toward ``goal``, or None if a gap exceeds ``transit_range``
-    or the head has no route."""
-    goal = np.asarray(goal, dtype=np.float64)
-    distance, via = distances.to(order[0], goal.reshape(1, 2))
-    if not np.isfinite(distance[0]):
-        return None
-    between, between_via, launch = robot_distances(positions, distances)
-    if any(between[order[k], order[k - 1]] > transit_range + LINK_SLACK for k in range(1, len(order))):
-        return None
-    trails = [distances.path(order[0], goal, int(via[0]))]
-    gaps = [0.0]
-    for k in range(1, len(order)):
-        connector = robot_path(distances, order[k], positions, launch, between_via, order[k - 1])
-        trails.append(np.concatenate([connector, trails[-1][1:]]))
-        gaps.append(float(path_length(connector)))
-    return Chain(list(order), trails, gaps, [])

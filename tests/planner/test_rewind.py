@@ -16,12 +16,13 @@ import numpy as np
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from core.polyline import path_length
 from planner.belief import OCCUPIED, BeliefMap
-from planner.config import PackSpec, PlannerConfig
+from planner.config import PlannerConfig
 from planner.convoy import MIN_STEP, retreat_move
 from planner.motion import synchronous_samples
 from planner.pack import PackPlanner
-from planner.paths import path_length
+from planner.spec import PackSpec
 from planner.walkback import bottleneck_tree, stretched
 from tests.planner.test_liveness import COMM, RADIUS, SENSING, SIZE, _clearance, _jump, _starts
 from tests.planner.worlds import grid_scan, random_boxes
@@ -76,7 +77,7 @@ def test_the_fallback_does_not_record_its_own_gather():
     record as it was; the patches make gathers happen (the property test's packs are sound)."""
     gathers: list[int] = []
     with (
-        patch("planner.rewind.Rewind._chain", return_value=None),
+        patch("planner.rewind.convoy_chain", return_value=None),
         patch("planner.rewind.retreat_move", return_value=None),
         patch("planner.rewind.Rewind._timed_back", return_value=None),
         patch("planner.rewind.Rewind._split_back", return_value=None),
@@ -157,3 +158,40 @@ def _fallback_run(
             last = None
         positions = _jump(clearance, plan.paths)
         carried = bool(np.abs(positions - plan.targets).max() <= 1e-6)
+
+
+def test_an_unspaced_convoy_does_not_walk_the_fallbacks_own_convoy_step_back():
+    """A sound pack whose convoy has no spaced step toward a new goal walks a recorded move back
+    first, but not the fallback's own convoy step: walking that back put the pack where the convoy to
+    the next goal again made one step and no more, so every frontier goal cost a step out and a step
+    back (an office map_saver map at scale 0.75, N 8: coverage flat at 0.31 for 90 iterations)."""
+    from planner.interface import PackPlan
+    from planner.rewind import Rewind
+
+    fields = {"step_radius": COMM, "min_separation": 2 * RADIUS + 1, "transit_range": COMM}
+    placement = type("FakePlacement", (), fields)()
+    rewind = Rewind(PlannerConfig(), PackSpec(COMM, SENSING, RADIUS), placement)
+    start = np.array([[10.0, 10.0], [20.0, 10.0]])
+    targets = start + [5.0, 0.0]
+    step = PackPlan(targets, [np.array([a, b]) for a, b in zip(start, targets, strict=True)],
+                    np.array([[0, 1]]), "frontier", None, COMM)  # fmt: skip
+    goals = iter([np.array([60.0, 10.0]), *(np.array([60.0, 10.0 + 10 * k]) for k in range(1, 9))])
+    chain = type("FakeChain", (), {"order": [0, 1], "trails": [np.array([[15.0, 10.0], [60.0, 10.0]])] * 2})()
+    walked_back: list[bool] = []
+    with (
+        patch("planner.rewind.explored", return_value=False),
+        patch("planner.rewind.reachable", return_value=True),
+        patch("planner.rewind.nearest_goal", side_effect=lambda *_args: next(goals)),
+        patch("planner.rewind.convoy_chain", return_value=chain),
+        patch.object(Rewind, "_package", return_value=step),
+        patch.object(Rewind, "_rewind", side_effect=lambda _round: walked_back.append(True)),
+        patch("planner.rewind.convoy_move", side_effect=[object(), *[None] * 8]),
+    ):
+        round_ = type("FakeRound", (), {"positions": start})()
+        rewind.phase = "convoy"
+        assert rewind._fallback(round_) is step  # the convoy's one spaced step toward the first goal
+        rewind.remember(start, step)
+        assert len(rewind._moves) == 1  # the convoy step is on the record
+        round_.positions = targets
+        rewind._fallback(round_)  # the first goal has no spaced step left: the next goals are tried
+    assert not walked_back, "the fallback walked its own convoy step back"
