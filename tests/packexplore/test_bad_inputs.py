@@ -9,14 +9,20 @@ the files below, and the case's ``files`` adds or replaces some.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import os
+import tomllib
+import typing
 from pathlib import Path
 
 import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from packexplore.cli import main
-from tests.packexplore.bad_input_cases import CASES, TINY
+from tests.packexplore.bad_input_cases import BIG, CASES, DEEP, TINY
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +80,9 @@ def materials(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
         "{ROW_BAD_TRACE}": changed("coverage_trace", "up").encode(),
         "{ROW_NO_ITERATIONS}": changed("iterations", "").encode(),
         "{ROW_NO_RC}": changed("rc", "").encode(),
+        "{ROW_DEEP_TRACE}": changed("coverage_trace", DEEP).encode(),
+        "{ROW_BIG_TRACE}": changed("coverage_trace", f"[{BIG}]").encode(),
+        "{ROW_BIG_INT}": changed("robots", BIG).encode(),
     }
 
 
@@ -129,3 +138,74 @@ def test_a_bad_input_is_one_clean_line(name, tmp_path, monkeypatch, capsys, mate
 
 def test_there_are_enough_cases():
     assert len(CASES) >= 120
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_a_grid_that_is_no_regular_file_is_refused_unread(kind, tmp_path, monkeypatch, capsys):
+    """Reading a FIFO waits for a writer forever, and /dev/zero read whole takes every byte of memory."""
+    monkeypatch.chdir(tmp_path)
+    grid = tmp_path / "g.toml"
+    if kind == "fifo":
+        os.mkfifo(grid)
+    else:
+        grid.symlink_to("/dev/zero")
+    assert main(["sweep", "g.toml", "--out", "r.csv"]) == 2
+    assert "g.toml: not a regular file; expected a grid TOML file" in capsys.readouterr().err
+
+
+
+def _scenario_keys() -> list[tuple[str, str]]:
+    """Every ``(table, key)`` a scenario takes, from the config dataclasses themselves."""
+    from sim.scenario import TABLES, Scenario
+
+    hints = typing.get_type_hints(Scenario)
+    return [(table, field.name) for table, attribute in TABLES.items()
+            for field in dataclasses.fields(hints[attribute])]  # fmt: skip
+
+
+def _toml_values() -> st.SearchStrategy[object]:
+    """Every kind of value a TOML file holds, nested: integers of any size, floats of any kind, dates."""
+    beyond_float = st.integers(min_value=10**309, max_value=10**500) | st.integers(max_value=-(10**309))
+    scalars = st.one_of(beyond_float, st.integers(), st.floats(), st.booleans(), st.text(max_size=8),
+                        st.datetimes(), st.dates(), st.times())  # fmt: skip
+    return st.recursive(scalars, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4),
+                        inner, max_size=2), max_leaves=6)  # fmt: skip
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(_scenario_keys()), value=_toml_values())
+def test_any_value_at_any_key_is_taken_or_refused_in_one_line(key, value, tmp_path, capsys):
+    """``check`` accepts a value (0) or refuses it in one line (2); it never raises, whatever TOML holds."""
+    table, name = key
+    data = tomllib.loads(TINY)
+    data.setdefault(table, {})[name] = value
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    code = main(["check", str(path)])
+    err = capsys.readouterr().err
+    assert code in (0, 2), err
+    assert len(err.strip().splitlines()) == (1 if code == 2 else 0), err
+
+
+@pytest.mark.parametrize(("config", "needle"), [
+    ("a = " + DEEP, "not a readable packexplore recording (nested too deeply)"),
+    ('[comm]\nrange = 35.0\nmodel = "path-loss"\nexponent = 0.0001\nthreshold_db = -60.0',
+     "its [comm] table cannot be used"),
+])  # fmt: skip
+def test_a_recording_of_another_writer_is_one_line(config, needle, tmp_path, monkeypatch, capsys):
+    """A rerun file that is no packexplore recording: a config nested too deep, a radio that overflows."""
+    import rerun as rr
+
+    monkeypatch.chdir(tmp_path)
+    stream = rr.RecordingStream("another-writer")
+    stream.save("r.rrd")
+    stream.log("config", rr.TextDocument(config), static=True)
+    stream.set_time("physics_step", sequence=0)
+    stream.log("world/robots", rr.Points2D([[1.0, 1.0], [2.0, 2.0]]))
+    stream.flush()
+    stream.disconnect()
+    before = (tmp_path / "r.rrd").read_bytes()
+    assert main(["picture", "r.rrd", "--out", "p.png"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert (tmp_path / "r.rrd").read_bytes() == before and not (tmp_path / "p.png").exists()
