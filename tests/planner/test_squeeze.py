@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.sparse.csgraph import connected_components
 
 from core.polyline import path_length
@@ -19,6 +21,7 @@ from planner.convoy import LINK_SLACK, best_chain, gather_move, robot_distances
 from planner.motion import closest_approach, longest_gap
 from planner.pack import PackPlanner
 from planner.spec import PackSpec
+from planner.squeeze import squeeze_move
 from planner.walkback import guard_clear
 from tests.planner.worlds import boxes_world, known_belief
 
@@ -90,3 +93,75 @@ def test_no_squeeze_into_unknown_ground():
     planner = PackPlanner(PlannerConfig(), SPEC)
     _follow(planner, belief, positions)
     assert planner.follow.motion != "squeeze"
+
+
+def _random_door(seed: int):
+    """A wall across a 140 x 80 map with a door 6-9 cells wide at a random place, a few boxes below
+    it, robot 0 above the door and the others below: the door may be open or closed on the roadmap,
+    robot 0 linked by radio or not."""
+    rng = np.random.default_rng(seed)
+    door, x0 = int(rng.integers(6, 10)), int(rng.integers(30, 80))
+    boxes = [(0, 38, x0, 42), (x0 + door, 38, 140 - int(rng.integers(10, 25)), 42)]
+    for _ in range(int(rng.integers(0, 3))):
+        bx, by = int(rng.integers(0, 130)), int(rng.integers(2, 20))
+        boxes.append((bx, by, bx + int(rng.integers(3, 10)), by + int(rng.integers(3, 8))))
+    occupied = boxes_world(140, 80, boxes)
+    middle = x0 + door / 2
+    positions = [[middle + rng.uniform(-1, 1), 42 + rng.uniform(5, 11)],
+                 [middle + rng.uniform(-1.5, 1.5), 38 - rng.uniform(5, 11)]]  # fmt: skip
+    for k in range(int(rng.integers(0, 3))):
+        side = 1 if k % 2 == 0 else -1
+        shift = side * rng.uniform(12, 24) * (1 + k // 2)
+        positions.append([positions[1][0] + shift, positions[1][1] + rng.uniform(-3, 3)])
+    positions_array = np.array(positions)
+    free = ~occupied[np.floor(positions_array[:, 1]).astype(int), np.floor(positions_array[:, 0]).astype(int)]
+    return known_belief(occupied), positions_array[free] if free[:2].all() else positions_array[:0]
+
+
+def _squeezed(seed: int):
+    belief, positions = _random_door(seed)
+    if len(positions) < 2:
+        return None, belief, positions, None
+    planner = PackPlanner(PlannerConfig(), SPEC)
+    distances = planner.roadmap(belief).distances_from(positions)
+    move = squeeze_move(positions, distances, belief, SPEC.robot_radius, planner.transit_range,
+                        planner.min_separation, planner.comm_model)  # fmt: skip
+    return move, belief, positions, planner
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_a_squeeze_on_random_walls_keeps_every_link_and_the_spacing_and_ends_a_split(seed):
+    """Whenever the squeeze moves: one robot walks, every tree link is within the transit range at
+    every instant, no two robots come closer than the spacing (or than they stand), the path is clear
+    of the known obstacles by the guard's footprint, and the pack has one path group fewer."""
+    move, belief, positions, planner = _squeezed(seed)
+    if move is None:
+        return
+    transit, spacing = planner.transit_range, planner.min_separation
+    moved = np.linalg.norm(move.targets - positions, axis=1)
+    assert np.count_nonzero(moved) == 1
+    walker = int(np.flatnonzero(moved)[0])
+    assert len(move.edges) == len(positions) - 1
+    assert connected_components(_adjacency(move.edges, len(positions)), directed=False)[0] == 1
+    for up, down in move.edges:
+        assert longest_gap(move.paths[up], move.paths[down]) <= transit + 1e-9
+    for i in range(len(positions)):
+        for j in range(i + 1, len(positions)):
+            start = float(np.linalg.norm(positions[i] - positions[j]))
+            assert closest_approach(move.paths[i], move.paths[j]) >= min(spacing, start) - 1e-9
+    assert guard_clear(belief, [move.paths[walker]], SPEC.robot_radius)  # the others stand where they stood
+    before = _groups(planner, belief, positions)
+    assert _groups(planner, belief, move.targets) == before - 1
+
+
+def test_the_random_walls_do_squeeze():
+    """The property above is not vacuous: a good share of the random doors are squeezed through."""
+    squeezed = sum(_squeezed(seed)[0] is not None for seed in range(40))
+    assert squeezed >= 8, squeezed
+
+
+def _adjacency(edges, count):
+    matrix = np.zeros((count, count), dtype=bool)
+    matrix[edges[:, 0], edges[:, 1]] = matrix[edges[:, 1], edges[:, 0]] = True
+    return matrix
