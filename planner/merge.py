@@ -31,6 +31,15 @@ from planner.motion import TAUS, motion_admissible, synchronous_samples
 from planner.paths import SourceDistances
 
 
+def path_groups(distance: np.ndarray, transit_range: float) -> tuple[int, np.ndarray]:
+    """The pack's path groups from ``robot_distances``' ``(N, N)`` matrix: robots joined by known
+    paths of at most ``transit_range``; their count and each robot's label."""
+    symmetric = np.minimum(distance, distance.T)
+    within = np.isfinite(symmetric) & (symmetric <= transit_range + LINK_SLACK)
+    count, labels = connected_components(within, directed=False)
+    return int(count), labels
+
+
 def merge_move(
     positions: Points2D,
     distances: SourceDistances,
@@ -62,8 +71,7 @@ def merge_move(
     count = len(positions)
     distance, via, launch = robot_distances(positions, distances)
     symmetric = np.minimum(distance, distance.T)
-    within = np.isfinite(symmetric) & (symmetric <= transit_range + LINK_SLACK)
-    groups_count, labels = connected_components(within, directed=False)
+    groups_count, labels = path_groups(distance, transit_range)
     if groups_count < 2:
         return None
     sizes = np.bincount(labels, minlength=groups_count)

@@ -44,14 +44,13 @@ so every pack those moves handle is planned as before.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 
 from core.comm import CommModel
 from core.grid import FOOTPRINT_SLACK, cells_of, disc_offsets
 from core.types import Points2D
 from planner.belief import FREE, BeliefMap
 from planner.convoy import LINK_SLACK, MIN_STEP, ConvoyMove, robot_distances
-from planner.merge import _still_tree
+from planner.merge import _still_tree, path_groups
 from planner.motion import clear_of_standing
 from planner.paths import Roadmap, SourceDistances
 from planner.walkback import SAMPLE, guard_clear
@@ -59,15 +58,6 @@ from planner.walkback import SAMPLE, guard_clear
 SQUEEZE_SLACK = 0.5
 """How much wider than the execution guard's footprint (radius + ``FOOTPRINT_SLACK``) the squeeze's
 segment must be clear of known obstacles: room for the tracking error [map units]."""
-
-
-def path_groups(positions: Points2D, distances: SourceDistances, transit_range: float) -> tuple[int, np.ndarray]:
-    """The pack's path groups: robots joined by known paths of at most ``transit_range``, and their count."""
-    distance, _, _ = robot_distances(positions, distances)
-    symmetric = np.minimum(distance, distance.T)
-    within = np.isfinite(symmetric) & (symmetric <= transit_range + LINK_SLACK)
-    count, labels = connected_components(within, directed=False)
-    return int(count), labels
 
 
 def squeeze_move(
@@ -84,7 +74,7 @@ def squeeze_move(
     positions = np.asarray(positions, dtype=np.float64)
     if not model.convex or len(positions) < 2:
         return None
-    count, labels = path_groups(positions, distances, transit_range)
+    count, labels = path_groups(robot_distances(positions, distances)[0], transit_range)
     if count < 2:
         return None
     roadmap = distances.roadmap

@@ -17,7 +17,8 @@ from scipy.sparse.csgraph import connected_components
 
 from core.polyline import path_length
 from planner.config import PlannerConfig
-from planner.convoy import LINK_SLACK, best_chain, gather_move, robot_distances
+from planner.convoy import best_chain, gather_move, robot_distances
+from planner.merge import path_groups
 from planner.motion import closest_approach, longest_gap
 from planner.pack import PackPlanner
 from planner.spec import PackSpec
@@ -37,10 +38,7 @@ def _world(door_x: float):
 
 def _groups(planner: PackPlanner, belief, positions) -> int:
     distances = planner.roadmap(belief).distances_from(positions)
-    distance, _, _ = robot_distances(positions, distances)
-    symmetric = np.minimum(distance, distance.T)
-    within = np.isfinite(symmetric) & (symmetric <= planner.transit_range + LINK_SLACK)
-    return int(connected_components(within, directed=False)[0])
+    return path_groups(robot_distances(positions, distances)[0], planner.transit_range)[0]
 
 
 def _follow(planner: PackPlanner, belief, positions):
@@ -67,12 +65,7 @@ def test_a_robot_cut_off_at_a_door_its_footprint_passes_squeezes_back(door_x):
     # safety: every tree link within the transit range and the spacing kept at every instant, the
     # path clear of the known obstacles by the guard's footprint
     assert len(plan.tree_edges) == len(positions) - 1
-    for up, down in plan.tree_edges:
-        assert longest_gap(plan.paths[up], plan.paths[down]) <= transit + 1e-9
-    for i in range(len(positions)):
-        for j in range(i + 1, len(positions)):
-            start = float(np.linalg.norm(positions[i] - positions[j]))
-            assert closest_approach(plan.paths[i], plan.paths[j]) >= min(spacing, start) - 1e-9
+    _assert_links_and_spacing(plan.paths, plan.tree_edges, positions, transit, spacing)
     assert guard_clear(belief, plan.paths, SPEC.robot_radius)
     assert path_length(plan.paths[0]) == pytest.approx(22.0 - spacing)
 
@@ -144,12 +137,7 @@ def test_a_squeeze_on_random_walls_keeps_every_link_and_the_spacing_and_ends_a_s
     walker = int(np.flatnonzero(moved)[0])
     assert len(move.edges) == len(positions) - 1
     assert connected_components(_adjacency(move.edges, len(positions)), directed=False)[0] == 1
-    for up, down in move.edges:
-        assert longest_gap(move.paths[up], move.paths[down]) <= transit + 1e-9
-    for i in range(len(positions)):
-        for j in range(i + 1, len(positions)):
-            start = float(np.linalg.norm(positions[i] - positions[j]))
-            assert closest_approach(move.paths[i], move.paths[j]) >= min(spacing, start) - 1e-9
+    _assert_links_and_spacing(move.paths, move.edges, positions, transit, spacing)
     assert guard_clear(belief, [move.paths[walker]], SPEC.robot_radius)  # the others stand where they stood
     before = _groups(planner, belief, positions)
     assert _groups(planner, belief, move.targets) == before - 1
@@ -165,3 +153,14 @@ def _adjacency(edges, count):
     matrix = np.zeros((count, count), dtype=bool)
     matrix[edges[:, 0], edges[:, 1]] = matrix[edges[:, 1], edges[:, 0]] = True
     return matrix
+
+
+def _assert_links_and_spacing(paths, edges, positions, transit, spacing):
+    """Every tree link within the transit range at every instant; no two robots closer than the
+    spacing, or than they stood."""
+    for up, down in edges:
+        assert longest_gap(paths[up], paths[down]) <= transit + 1e-9
+    for i in range(len(positions)):
+        for j in range(i + 1, len(positions)):
+            start = float(np.linalg.norm(positions[i] - positions[j]))
+            assert closest_approach(paths[i], paths[j]) >= min(spacing, start) - 1e-9
