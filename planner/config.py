@@ -172,6 +172,10 @@ class PlannerConfig:
             free and clear of known obstacles by the guard's footprint and ``SQUEEZE_SLACK``, to a radio
             neighbour outside it (``planner/squeeze.py``: the roadmap's grown outlines close gaps the
             footprint passes). ``pack-paper``: off.
+        sweep: opt-in: each DFS iteration (Algorithms 1-2, no external nodes) also evaluates line-abreast
+            moves: the pack straight and synchronously to a line perpendicular to a heading, every robot on
+            a known-obstacle-clear segment, links and spacing kept throughout (``planner/sweep.py``); one
+            replaces the DFS plan when its swath per second of motion is larger. ``pack-paper``: off.
 
     Why the default scores by the pack's rate and offers the long hop: ``planner/scoring.py``.
     """
@@ -211,6 +215,7 @@ class PlannerConfig:
     verify_unreachable: bool = True
     swath_gain: str = "off"
     squeeze: bool = True
+    sweep: bool = False
 
     def __post_init__(self) -> None:
         require(isinstance(self.refuse_futile, bool), "refuse_futile", self.refuse_futile, "true or false")
@@ -227,6 +232,7 @@ class PlannerConfig:
         require(self.dash_to in ("goal", "gain"), "dash_to", self.dash_to, '"goal" or "gain"')
         require(isinstance(self.scrap_goals, bool), "scrap_goals", self.scrap_goals, "true or false")
         require(isinstance(self.squeeze, bool), "squeeze", self.squeeze, "true or false")
+        require(isinstance(self.sweep, bool), "sweep", self.sweep, "true or false")
         require(
             isinstance(self.verify_unreachable, bool), "verify_unreachable", self.verify_unreachable, "true or false"
         )

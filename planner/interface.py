@@ -191,7 +191,7 @@ def _make_paper_pack(config: PlannerConfig, spec: PackSpec, rng: np.random.Gener
                     rate_switch=False, rewind_after=0, tether_guard=False, exact_spacing=False,
                     skip_creeps=False, spare_journeys=False, dash=False, scrap_gain=0.0, hop_scale=1.0,
                     hop_rings=False, scrap_goals=False, verify_unreachable=False,
-                    swath_gain="off", squeeze=False)  # fmt: skip
+                    swath_gain="off", squeeze=False, sweep=False)  # fmt: skip
     planner = PackPlanner(paper, spec)
     planner.name = "pack-paper"
     return planner

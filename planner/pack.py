@@ -100,6 +100,7 @@ from planner.rewind import Rewind
 from planner.round import Round, separated, still
 from planner.sight import wall_aware_config
 from planner.spec import PackSpec
+from planner.sweep import sweep_plan
 from planner.unstick import creeping, unstick
 
 REPLANS = 4
@@ -324,7 +325,9 @@ class PackPlanner:
                 slow = self.config.rate_switch and self.goal.best_rate(round_) > best_visibility / self.step_radius
                 if best_visibility >= enough and self._stall < self.config.stall_iterations and not slow:
                     self._travelling = False
-                    return plan
+                    swept = sweep_plan(self.placement, round_, plan) if self.config.sweep else None
+                    self.motion = "sweep" if swept is not None else self.motion
+                    return swept if swept is not None else plan
             self._travelling = True
             self._stall = 0
             round_.reset()

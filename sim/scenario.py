@@ -142,7 +142,7 @@ HIDDEN_DEFAULTS: dict[tuple[str, str], Any] = {
     ("planner", "dash"): True, ("planner", "scrap_gain"): 0.2, ("planner", "dash_to"): "goal",
     ("planner", "scrap_goals"): True, ("planner", "hop_scale"): 2.0, ("planner", "hop_rings"): True,
     ("planner", "verify_unreachable"): True, ("planner", "swath_gain"): "off", ("planner", "squeeze"): True,
-    ("map", "despeckle"): 0,
+    ("planner", "sweep"): False, ("map", "despeckle"): 0,
 }  # fmt: skip
 """``(table, key)`` -> default of keys added after results were published: the resolved
 scenario leaves them out while they hold that default, so an unchanged scenario keeps its
