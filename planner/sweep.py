@@ -165,6 +165,26 @@ def swath_rate(round_: Round, paths: list[Points2D]) -> tuple[float, float]:
     return gain, gain / longest if longest >= MIN_STEP else 0.0
 
 
+def admitted(placement: Placement, round_: Round) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_],
+                                                             npt.NDArray[np.intp]]:
+    """Every candidate line's ``(M, N, 2)`` targets, ``(M, P)`` its pairs linked at both ends, and the
+    indices of the candidates that pass every vectorised test of the module docstring (the guard's
+    footprint test is left to the chosen one)."""
+    positions, ranges = round_.positions, placement.ranges
+    count = len(positions)
+    targets = formations(positions, placement.spec.comm_range, ranges.link_range)
+    clear = round_.roadmap.is_clear(targets.reshape(-1, 2)).reshape(len(targets), count).all(axis=1)
+    moves = np.linalg.norm(targets - positions[None], axis=2).max(axis=1) >= MIN_STEP
+    spaced, linked = motion_kept(positions, targets, ranges.transit_range, ranges.link_range, ranges.min_separation)
+    chosen = np.flatnonzero(clear & moves & spaced)
+    chosen = chosen[connected(count, linked[chosen])]
+    if len(chosen):
+        starts = np.repeat(positions[None], len(chosen), axis=0).reshape(-1, 2)
+        segments = round_.roadmap.segments_clear(starts, targets[chosen].reshape(-1, 2))
+        chosen = chosen[segments.reshape(len(chosen), count).all(axis=1)]
+    return targets, linked, chosen
+
+
 def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan | None:
     """The best admitted sweep when it sees more per second of motion than ``dfs`` (module
     docstring), packaged on ``round_``; None otherwise (``round_`` is then left as it was)."""
@@ -172,26 +192,13 @@ def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan |
     count = len(positions)
     if round_.node_count or count < 2 or not placement.comm_model.convex or dfs.mode != "dfs":
         return None
-    ranges, spec = placement.ranges, placement.spec
-    targets = formations(positions, spec.comm_range, ranges.link_range)
-    clear = round_.roadmap.is_clear(targets.reshape(-1, 2)).reshape(len(targets), count).all(axis=1)
-    moves = np.linalg.norm(targets - positions[None], axis=2).max(axis=1) >= MIN_STEP
-    spaced, linked = motion_kept(positions, targets, ranges.transit_range, ranges.link_range, ranges.min_separation)
-    root = dfs.start_robot if dfs.start_robot is not None else 0
-    admitted = np.flatnonzero(clear & moves & spaced)
-    admitted = admitted[connected(count, linked[admitted])]
-    if not len(admitted):
-        return None
-    segments_clear = round_.roadmap.segments_clear(
-        np.repeat(positions[None], len(admitted), axis=0).reshape(-1, 2), targets[admitted].reshape(-1, 2)
-    ).reshape(len(admitted), count).all(axis=1)
-    admitted = admitted[segments_clear]
-    if not len(admitted):
+    targets, linked, chosen = admitted(placement, round_)
+    if not len(chosen):
         return None
     # the swath is traced for the best few by the V at their targets per unit of their longest segment
-    longest = np.linalg.norm(targets[admitted] - positions[None], axis=2).max(axis=1)
-    stops = round_.gain(targets[admitted].reshape(-1, 2)).reshape(len(admitted), count).sum(axis=1)
-    ranked = admitted[np.lexsort((admitted, -stops / longest))][:EVALUATED]
+    longest = np.linalg.norm(targets[chosen] - positions[None], axis=2).max(axis=1)
+    stops = round_.gain(targets[chosen].reshape(-1, 2)).reshape(len(chosen), count).sum(axis=1)
+    ranked = chosen[np.lexsort((chosen, -stops / longest))][:EVALUATED]
     _, dfs_rate = swath_rate(round_, [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in dfs.paths[:count]])
     scored = []
     for index in ranked.tolist():
@@ -199,13 +206,14 @@ def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan |
         gain, rate = swath_rate(round_, paths)
         if rate > dfs_rate and gain >= placement.config.gain_threshold:
             scored.append((-rate, index, paths))
+    root = dfs.start_robot if dfs.start_robot is not None else 0
     for _, index, paths in sorted(scored, key=lambda item: (item[0], item[1])):
-        if not guard_clear(round_.belief, paths, spec.robot_radius):
+        if not guard_clear(round_.belief, paths, placement.spec.robot_radius):
             continue
+        tree = both_ends_tree(count, linked[index], root)
+        assert tree is not None  # ``connected`` said so
         round_.reset()
         for robot in range(count):
             round_.assign(robot, targets[index, robot], paths[robot])
-        tree = both_ends_tree(count, linked[index], root)
-        assert tree is not None  # ``connected`` said so
-        return package(round_, root, "dfs", None, tree, ranges.link_range)
+        return package(round_, root, "dfs", None, tree, placement.ranges.link_range)
     return None
