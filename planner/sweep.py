@@ -11,8 +11,10 @@ comm model) also evaluates target formations that are a straight line of the N r
 perpendicular to a heading theta (``HEADINGS`` of them), spaced s (``SPACINGS`` of the link range),
 centred on the pack's centroid advanced by L along theta (``ADVANCES`` of R_c) and shifted by
 ``SHIFTS`` of s along the line's own axis. Robots take the slots in their order along that axis,
-so the line forms without robots crossing over (the separation is checked exactly anyway). Each
-robot's path is the one straight segment from where it stands to its slot.
+so the line forms without robots crossing over, or in their order along the pack's principal axis
+(both ways: a line that turns keeps its neighbours, where the order along the new axis is a tie);
+the separation is checked exactly anyway. Each robot's path is the one straight segment from where
+it stands to its slot.
 
 **Safety.** A plan whose paths are all one segment is timed by the paper's straight solve
 (``trajopt/straight.py``, tried first by ``trajopt.plan_motion``): p_i(t) = p_i(0) + v_i t, every
@@ -22,9 +24,13 @@ that check fails. Under that motion the offset of two robots is linear in s, so 
 convex: a pair within the link range at both ends is within it at every instant. A candidate is
 admitted only when
 
-* the graph of the pairs within the link range both where they stand and at the targets is
-  connected; its spanning tree (from the DFS's start robot) is the plan's ``tree_edges``, so every
-  tree link holds at every instant (``package`` asserts them at the targets);
+* the graph of the pairs within the transit range where they stand and within the link range at
+  the targets is connected; its spanning tree (from the DFS's start robot) is the plan's
+  ``tree_edges``, so every tree link is within the transit range at every instant, the bound the
+  stage holds (``sim/guard.move_transit_range``), and within the link range at the targets
+  (``package`` asserts it). Why the transit range now: a line spaced the full link range ends a
+  hair wider after tracking, and at the link range its next sweep would find no pair linked;
+  the slack between the two margins is there for exactly that (``PlannerConfig.transit_margin``);
 * every pair keeps min(min_separation, its gap now) at every instant: the closed-form minimum of
   |d0 + s (d1 - d0)| over s in [0, 1] (the rule of ``motion.spacing_kept`` and of the stage, which
   asks min(min_separation, the closest pair now));
@@ -92,12 +98,15 @@ def orders(positions: Points2D, axis: npt.NDArray[np.float64]) -> list[npt.NDArr
     return [order for i, order in enumerate(tried) if not any(np.array_equal(order, t) for t in tried[:i])]
 
 
-def formations(positions: Points2D, comm_range: float, link_range: float) -> npt.NDArray[np.float64]:
-    """``(M, N, 2)`` every candidate line's targets, robot by robot (module docstring)."""
+def formations(
+    positions: Points2D, comm_range: float, link_range: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``(M, N, 2)`` every candidate line's targets, robot by robot (module docstring), and ``(M, 2)``
+    each one's spacing and advance [map units]."""
     count = len(positions)
     centroid = positions.mean(axis=0)
     slot = np.arange(count) - (count - 1) / 2.0
-    lines = []
+    lines, sizes = [], []
     for theta in np.arange(HEADINGS) * (2 * np.pi / HEADINGS):
         ahead, axis = np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)])
         for order in orders(positions, axis):
@@ -108,7 +117,8 @@ def formations(positions: Points2D, comm_range: float, link_range: float) -> npt
                         targets = np.empty((count, 2))
                         targets[order] = centroid + advance * comm_range * ahead + along[:, None] * axis
                         lines.append(targets)
-    return np.array(lines).reshape(-1, count, 2)
+                        sizes.append((spacing * link_range, advance * comm_range))
+    return np.array(lines).reshape(-1, count, 2), np.array(sizes).reshape(-1, 2)
 
 
 def motion_kept(
@@ -165,14 +175,14 @@ def swath_rate(round_: Round, paths: list[Points2D]) -> tuple[float, float]:
     return gain, gain / longest if longest >= MIN_STEP else 0.0
 
 
-def admitted(placement: Placement, round_: Round) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_],
-                                                             npt.NDArray[np.intp]]:
-    """Every candidate line's ``(M, N, 2)`` targets, ``(M, P)`` its pairs linked at both ends, and the
-    indices of the candidates that pass every vectorised test of the module docstring (the guard's
-    footprint test is left to the chosen one)."""
+def admitted(placement: Placement, round_: Round) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                                                             npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
+    """Every candidate line's ``(M, N, 2)`` targets, ``(M, 2)`` spacing and advance, ``(M, P)`` its pairs
+    linked at both ends, and the indices of the candidates that pass every vectorised test of the
+    module docstring (the guard's footprint test is left to the chosen one)."""
     positions, ranges = round_.positions, placement.ranges
     count = len(positions)
-    targets = formations(positions, placement.spec.comm_range, ranges.link_range)
+    targets, sizes = formations(positions, placement.spec.comm_range, ranges.link_range)
     clear = round_.roadmap.is_clear(targets.reshape(-1, 2)).reshape(len(targets), count).all(axis=1)
     moves = np.linalg.norm(targets - positions[None], axis=2).max(axis=1) >= MIN_STEP
     spaced, linked = motion_kept(positions, targets, ranges.transit_range, ranges.link_range, ranges.min_separation)
@@ -182,7 +192,7 @@ def admitted(placement: Placement, round_: Round) -> tuple[npt.NDArray[np.float6
         starts = np.repeat(positions[None], len(chosen), axis=0).reshape(-1, 2)
         segments = round_.roadmap.segments_clear(starts, targets[chosen].reshape(-1, 2))
         chosen = chosen[segments.reshape(len(chosen), count).all(axis=1)]
-    return targets, linked, chosen
+    return targets, sizes, linked, chosen
 
 
 def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan | None:
@@ -192,7 +202,7 @@ def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan |
     count = len(positions)
     if round_.node_count or count < 2 or not placement.comm_model.convex or dfs.mode != "dfs":
         return None
-    targets, linked, chosen = admitted(placement, round_)
+    targets, sizes, linked, chosen = admitted(placement, round_)
     if not len(chosen):
         return None
     # the swath is traced for the best few by the V at their targets per unit of their longest segment

@@ -59,7 +59,7 @@ def _admitted(seed: int):
     if len(positions) < 2:
         return planner, belief, positions, None, None, np.empty(0, dtype=np.intp)
     round_ = planner._round(belief, positions, np.empty((0, 2)), False)
-    targets, linked, chosen = admitted(planner.placement, round_)
+    targets, _, linked, chosen = admitted(planner.placement, round_)
     return planner, belief, positions, targets, linked, chosen
 
 
