@@ -72,7 +72,7 @@ from planner.walkback import guard_clear
 HEADINGS = 16
 """How many headings theta are tried, evenly from 0 deg."""
 
-ADVANCES = (1.0, 2.0, 3.0)
+ADVANCES = (0.5, 1.0, 2.0, 3.0)
 """How far the line's centre moves along theta [R_c]."""
 
 SPACINGS = (1.0, 0.75, 0.5)
