@@ -53,6 +53,17 @@ spacing tests run first, vectorised; the swath is traced only for the ``EVALUATE
 candidates by the V at their targets (the gain memory's cached discs). Everything else (the mode
 switch, Algorithm 3, the fallback, rewind, dash, squeeze) is untouched: the sweep only chooses
 another admissible motion for an iteration the DFS would have moved.
+
+**Measured** (twelfth session; ``python -m bench swath``, R_c 35, to 90 %). The six default rows,
+iterations / sim s, off -> on: paper-sparse N 3 91/529 -> 86/419 (ratio 2.83 -> 2.24), N 5
+83/505 -> 71/452, N 7 70/430 -> 57/345; paper-dense 113/655 -> 102/573, 92/593 -> 97/529,
+94/588 -> 88/526. Map seeds 0-2, N 3 and 5 (12 runs): 1086/6671 -> 1090/5984, sim time lower in
+each of the four groups, two runs slower by 12 %. The 24-draw soak (seed 5): 24 of 24 reach 90 %,
+no violations, sum of iterations to 90 % 2007 -> 1996, sim time lower in 16 rows and higher in 7
+(one by 26 %). In the open a sweep iteration sees about 800 new cells per second, a DFS one 430-500;
+the lines also leave pockets that the pack fetches later. Without the advance of R_c / 2 (v2)
+fewer lines are admitted round obstacles: 12 runs 1031/6241. Why it is not the default: the
+gain is uneven over rows, and the planning wall time grows by a quarter to a half.
 """
 
 from __future__ import annotations
