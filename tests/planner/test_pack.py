@@ -266,7 +266,7 @@ def test_registry() -> None:
      ("rate_switch", 0), ("tether_guard", 1), ("exact_spacing", 1), ("skip_creeps", 1), ("spare_journeys", 1),
      ("dash", 1), ("scrap_gain", -0.1), ("scrap_gain", float("nan")), ("hop_scale", 0.0),
      ("hop_scale", float("inf")), ("dash_to", "far"), ("scrap_goals", 1),
-     ("verify_unreachable", 1), ("swath_gain", "all"), ("squeeze", 1)],
+     ("verify_unreachable", 1), ("swath_gain", "all"), ("squeeze", 1), ("sweep", 1)],
 )
 def test_config_rejects_bad_values(field, value) -> None:
     with pytest.raises(ValueError, match=f"^{field}="):
@@ -296,6 +296,8 @@ def test_the_papers_method_is_available_by_name() -> None:
     assert isinstance(paper, PackPlanner) and paper.config.hop_scale == 1.0
     paper = make_planner("pack-paper", replace(CONFIG, swath_gain="paths"), SPEC, np.random.default_rng(0))
     assert isinstance(paper, PackPlanner) and paper.config.swath_gain == "off"
+    paper = make_planner("pack-paper", replace(CONFIG, sweep=True), SPEC, np.random.default_rng(0))
+    assert isinstance(paper, PackPlanner) and not paper.config.sweep
 
 
 @pytest.mark.parametrize("scale", [1.0, 2.0])

@@ -9,9 +9,11 @@ segments clear of the inflated known obstacles.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from core.nodes import ExternalNode, Fixed
 from planner.belief import FREE, OCCUPIED, BeliefMap
 from planner.config import PlannerConfig
 from planner.pack import PackPlanner
@@ -119,7 +121,16 @@ def test_in_the_open_the_sweep_is_chosen_and_its_move_is_a_safe_line():
 
 
 def test_the_sweep_key_is_validated():
-    import pytest
-
     with pytest.raises(ValueError, match="sweep=1: true or false"):
         PlannerConfig(sweep=1)  # type: ignore[arg-type]
+
+
+def test_with_an_external_node_the_sweep_stays_off():
+    """A pack tied to a base station plans as without the key: the sweep moves no node, so it is not tried."""
+    belief, positions = _open_world()
+    base = [ExternalNode("base", Fixed((150.0, 125.0)))]
+    planner = PackPlanner(PlannerConfig(sweep=True), SPEC)
+    plan = planner.plan(belief, positions, base)
+    assert planner.motion != "sweep"
+    default = PackPlanner(PlannerConfig(), SPEC).plan(belief, positions, base)
+    assert np.array_equal(plan.targets, default.targets)
