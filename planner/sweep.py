@@ -117,19 +117,22 @@ def formations(
     count = len(positions)
     centroid = positions.mean(axis=0)
     slot = np.arange(count) - (count - 1) / 2.0
+    advances, spacings, shifts = np.array(ADVANCES), np.array(SPACINGS), np.array(SHIFTS)
+    # (advance, spacing, shift) in the order of the nested loops, broadcast with the same float operations
+    along = ((slot[None, None, :] + shifts[None, :, None]) * spacings[:, None, None] * link_range).reshape(-1, count)
     lines, sizes = [], []
     for theta in np.arange(HEADINGS) * (2 * np.pi / HEADINGS):
         ahead, axis = np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)])
+        centres = centroid + (advances * comm_range)[:, None] * ahead  # (A, 2)
+        block = centres[:, None, None, :] + (along[:, :, None] * axis)[None]  # (A, S * H, N, 2) by slot
         for order in orders(positions, axis):
-            for advance in ADVANCES:
-                for spacing in SPACINGS:
-                    for shift in SHIFTS:
-                        along = (slot + shift) * spacing * link_range
-                        targets = np.empty((count, 2))
-                        targets[order] = centroid + advance * comm_range * ahead + along[:, None] * axis
-                        lines.append(targets)
-                        sizes.append((spacing * link_range, advance * comm_range))
-    return np.array(lines).reshape(-1, count, 2), np.array(sizes).reshape(-1, 2)
+            targets = np.empty_like(block)
+            targets[:, :, order] = block
+            lines.append(targets.reshape(-1, count, 2))
+            sizes.append(np.column_stack([np.repeat(advances * comm_range, len(along)),
+                                          np.tile(np.repeat(spacings * link_range, len(shifts)), len(advances))]))
+    sizes_array = np.concatenate(sizes)[:, ::-1]  # (spacing, advance)
+    return np.concatenate(lines), sizes_array
 
 
 def motion_kept(
