@@ -4,7 +4,8 @@ Definition (every report in this project uses it):
 
     coverage = |explored cells  AND  reachable free cells| / |reachable free cells|
 
-* A cell is *free* when its centre lies outside every ground-truth obstacle.
+* A cell is *free* when its centre lies outside every ground-truth obstacle (and, for a
+  map file, no obstacle pixel touches it: ``World.cells``).
 * It is *reachable* when it is 4-connected through free cells to the start area
   (the cells under the robots' start positions). Cells inside obstacles and
   pockets sealed off from the start do not count.

@@ -25,8 +25,8 @@ from sim.config import PackConfig, WorldConfig
 from sim.connectivity import bottleneck_edge
 from sim.coverage import FOUR_CONNECTED, Region, footprint_share, reachable_mask, unreachable_regions
 from sim.mapgen import generate
-from sim.maps import FREE, FileMap, MapError, MapFrame, load_map, map_files
-from sim.maps.raster import missing_or_special, touched_cells
+from sim.maps import FileMap, MapError, MapFrame, load_map, map_files
+from sim.maps.raster import missing_or_special
 from sim.scenario import SCENARIO_DIR, Scenario, ScenarioError
 from sim.validate import check_base, check_world
 from sim.world import World, WorldError, validate_obstacle
@@ -97,7 +97,7 @@ def build_world(config: WorldConfig, source: str = "<scenario>", base: World | N
             polygons.append(validate_obstacle(outline, index, width, height))
         except WorldError as error:
             raise ScenarioError(f"{source}: [map] polygons: {error}") from None
-    return World(width, height, tuple(polygons))
+    return World(width, height, tuple(polygons), base.cells if base is not None else None)
 
 
 def default_formation(pack: PackConfig, centre: tuple[float, float]) -> Points2D:
@@ -246,16 +246,16 @@ def prepare(scenario: Scenario, source: str = "<scenario>") -> Setup:
     log.info("world of %s: %dx%d, %d obstacles (%s), %d robots; %d unreachable free pockets", source, world.width,
              world.height, len(world.obstacles), scenario.world.path or f"generator {scenario.world.generator}",
              len(starts), len(unreachable))  # fmt: skip
-    share = _footprint_share(scenario, world, file_map, starts, source) if file_map is not None else None
+    share = _footprint_share(scenario, world, starts, source) if file_map is not None else None
     return Setup(scenario, world, starts, unreachable, frame, share)
 
 
-def _footprint_share(scenario: Scenario, world: World, file_map: FileMap, starts: Points2D, source: str) -> float:
+def _footprint_share(scenario: Scenario, world: World, starts: Points2D, source: str) -> float:
     """:func:`sim.coverage.footprint_share` at the planner's margins, with a warning when it is
     below the coverage target: the run would end with "no reachable frontier" short of it."""
     planner, scale = scenario.planner, scenario.world.scale
     keep_off = scenario.pack.radius + planner.clearance + planner.simplify_tolerance + 0.5
-    occupied = touched_cells(file_map.raster.cells != FREE, scale, world.width, world.height) | world.occupied_mask
+    occupied = world.occupied_mask  # with the cells the map file's obstacle pixels touch (World.cells)
     share = footprint_share(occupied, reachable_mask(world, starts), starts, keep_off, scenario.sensing.range)
     if share < scenario.run.coverage_target:
         log.warning(

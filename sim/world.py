@@ -66,11 +66,16 @@ class World:
         width: m [map units = cells].
         height: n [map units = cells].
         obstacles: validated polygons [map units]; they may touch each other.
+        cells: ``(H, W)`` cells a map file's obstacle pixels touch, or None (a generated map).
+            Why: the outlines are simplified within one pixel of the raster, which can leave the
+            centre of a thin wall's cell outside them (a one-pixel diagonal wall becomes a chain of
+            half-pixel triangles), so the centre test alone would join rooms the wall seals.
     """
 
     width: int
     height: int
     obstacles: tuple[Polygon, ...] = field(default=())
+    cells: Mask | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def from_vertices(cls, width: int, height: int, outlines: Iterable[object]) -> World:
@@ -87,11 +92,13 @@ class World:
 
     @cached_property
     def occupied_mask(self) -> Mask:
-        """``(H, W)`` True where the cell's centre lies inside an obstacle."""
+        """``(H, W)`` True where the cell's centre lies inside an obstacle, or (a map file) the cell
+        touches an obstacle pixel."""
+        touched = self.cells if self.cells is not None else np.zeros((self.height, self.width), dtype=bool)
         if not self.obstacles:
-            return np.zeros((self.height, self.width), dtype=bool)
+            return touched.copy()
         cols, rows = np.meshgrid(np.arange(self.width) + 0.5, np.arange(self.height) + 0.5)
-        return np.asarray(shapely.contains_xy(self.obstacle_union, cols, rows), dtype=bool)
+        return np.asarray(shapely.contains_xy(self.obstacle_union, cols, rows), dtype=bool) | touched
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """``(N,)`` distance from each ``(N, 2)`` point to the nearest obstacle (0 inside) [map units]."""

@@ -345,7 +345,8 @@ def world_from_raster(raster: OccupancyRaster, scale: float = 1.0) -> FileMap:
             polygons.append(strip)
     frame = MapFrame(raster.frame.resolution, raster.frame.origin, scale, offset)
     cropped = OccupancyRaster(cells, frame, raster.source)
-    return FileMap(World(width, height, tuple(polygons)), frame, cropped)
+    touched = touched_cells(cells != FREE, scale, width, height)
+    return FileMap(World(width, height, tuple(polygons), touched), frame, cropped)
 
 
 def touched_cells(obstacle: Mask, scale: float, width: int, height: int) -> Mask:

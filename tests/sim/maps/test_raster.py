@@ -9,8 +9,16 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy import ndimage
 
+from sim.coverage import reachable_mask
 from sim.maps import FREE, OCCUPIED, UNKNOWN, MapError, MapFrame, OccupancyRaster
-from sim.maps.raster import _keeps_tolerance, _simplified_rings, obstacle_polygons, trace_cells, world_from_raster
+from sim.maps.raster import (
+    _keeps_tolerance,
+    _simplified_rings,
+    obstacle_polygons,
+    touched_cells,
+    trace_cells,
+    world_from_raster,
+)
 from sim.world import convex_pieces
 
 masks = arrays(np.bool_, st.tuples(st.integers(1, 24), st.integers(1, 24)))
@@ -166,3 +174,25 @@ def test_despeckle_frees_small_specks_in_free_space_only():
     assert thrice[8, 6] == thrice[8, 7] == thrice[9, 8] == FREE
     assert thrice[5, 1] == OCCUPIED and np.all(thrice[:, 11] == OCCUPIED) and np.all(thrice[:, 0] == UNKNOWN)
     assert np.array_equal(raster.cells, cells)  # the input is left alone
+
+
+@settings(max_examples=60, deadline=None)
+@given(masks, st.sampled_from([1.0, 2.0, 0.75]))
+@example(np.eye(12, dtype=bool), 1.0)  # a one-pixel diagonal wall: simplified to half-pixel triangles
+def test_every_obstacle_pixel_makes_the_cells_it_touches_occupied(mask, scale):
+    cells = np.where(mask, OCCUPIED, FREE).astype(np.uint8)
+    if not (cells == FREE).any():
+        return
+    file_map = world_from_raster(OccupancyRaster(cells, MapFrame(), "walls.pgm"), scale)
+    world = file_map.world
+    touched = touched_cells(file_map.raster.cells != FREE, scale, world.width, world.height)
+    assert np.all(world.occupied_mask[touched])
+
+
+def test_a_one_pixel_diagonal_wall_seals_the_room_behind_it_from_coverage():
+    cells = np.full((40, 40), FREE, np.uint8)
+    cells[[0, -1], :] = cells[:, [0, -1]] = OCCUPIED
+    cells[np.arange(40), np.arange(40)] = OCCUPIED  # 8-connected: the rooms meet at pixel corners only
+    world = world_from_raster(OccupancyRaster(cells, MapFrame(), "diagonal.pgm")).world
+    below = np.triu(np.ones((40, 40), bool), 1) & (cells == FREE)  # y < x: the start's side
+    np.testing.assert_array_equal(reachable_mask(world, np.array([[30.5, 10.5]])), below)
