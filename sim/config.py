@@ -72,7 +72,8 @@ class WorldConfig:
             ``(255 - value) / 255`` exceeds this, free otherwise.
         pixels_per_metre: raster resolution a HouseExpo JSON plan is drawn at [1/m].
         despeckle: a map file's occupied specks of at most this many pixels (8-connected, away from
-            unknown pixels) become free before tracing; 0 keeps every pixel [pixels].
+            unknown pixels) and unknown specks of at most as many (8-connected, only free pixels
+            around) become free before tracing; 0 keeps every pixel [pixels].
     """
 
     width: int = 512

@@ -377,21 +377,33 @@ EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 
 
 def despeckled(raster: OccupancyRaster, pixels: int) -> OccupancyRaster:
-    """``raster`` with its occupied specks of at most ``pixels`` cells made free (``[map] despeckle``).
+    """``raster`` with its specks of at most ``pixels`` cells made free (``[map] despeckle``).
 
-    A speck is an 8-connected group of occupied cells none of which touches an unknown one, so
-    the ragged edge of a mapped area stays an obstacle. Why: SLAM maps keep single hits of people
-    and sensor noise in free space, and the planner keeps its footprint clear of each by several
-    cells, which closes doorways and whole rooms (``sim.maps`` README, "Doorways").
+    An occupied speck is an 8-connected group of occupied cells none of which touches an unknown
+    one, so the ragged edge of a mapped area stays an obstacle. An unknown speck is an 8-connected
+    group of unknown cells whose every neighbour is free (and which is off the raster's edge), so
+    an unknown pixel in a wall or at the mapped area's edge stays. Why: SLAM maps keep single hits
+    of people and sensor noise in free space, and single cells no beam crossed (grey dots between
+    far beams); the planner keeps its footprint clear of each by several cells, which closes
+    doorways and whole rooms (``sim.maps`` README, "Doorways").
     """
-    occupied = raster.cells == OCCUPIED
-    labels, count = ndimage.label(occupied, structure=EIGHT_CONNECTED)
+    cells = raster.cells
+    unknown_specks = _specks(cells == UNKNOWN, cells == OCCUPIED, pixels, keep_edge=True)  # beyond lies unknown
+    occupied_specks = _specks(cells == OCCUPIED, cells == UNKNOWN, pixels, keep_edge=False)
+    cleaned = np.where(unknown_specks | occupied_specks, FREE, cells).astype(np.uint8)
+    log.info("%s: despeckle = %d made %d occupied and %d unknown pixels free", raster.source, pixels,
+             np.count_nonzero(occupied_specks), np.count_nonzero(unknown_specks))  # fmt: skip
+    return OccupancyRaster(cleaned, raster.frame, raster.source)
+
+
+def _specks(group: Mask, keepers: Mask, pixels: int, keep_edge: bool) -> Mask:
+    """The 8-connected groups of ``group`` cells of at most ``pixels`` that touch no ``keepers``
+    cell (and, with ``keep_edge``, no edge of the raster)."""
+    labels, count = ndimage.label(group, structure=EIGHT_CONNECTED)
     small = np.bincount(labels.ravel(), minlength=count + 1) <= pixels
     small[0] = False
-    beside_unknown = ndimage.binary_dilation(raster.cells == UNKNOWN, structure=EIGHT_CONNECTED)
-    small[np.unique(labels[beside_unknown])] = False
-    specks = small[labels]
-    cells = np.where(specks, FREE, raster.cells).astype(np.uint8)
-    log.info("%s: despeckle = %d made %d specks (%d pixels) free", raster.source, pixels,
-             np.count_nonzero(small), np.count_nonzero(specks))  # fmt: skip
-    return OccupancyRaster(cells, raster.frame, raster.source)
+    kept = ndimage.binary_dilation(keepers, structure=EIGHT_CONNECTED)
+    if keep_edge:
+        kept[[0, -1], :] = kept[:, [0, -1]] = True
+    small[np.unique(labels[kept])] = False
+    return np.asarray(small[labels], dtype=bool)

@@ -176,6 +176,22 @@ def test_despeckle_frees_small_specks_in_free_space_only():
     assert np.array_equal(raster.cells, cells)  # the input is left alone
 
 
+def test_despeckle_frees_small_unknown_specks_that_only_free_cells_surround():
+    from sim.maps.raster import despeckled
+
+    cells = np.full((12, 12), FREE, np.uint8)
+    cells[3, 3] = UNKNOWN  # a cell no beam crossed: freed
+    cells[6, 6:8] = UNKNOWN  # two of them: freed at 2, kept at 1
+    cells[:, 11] = OCCUPIED
+    cells[4, 10] = UNKNOWN  # beside the wall: kept
+    cells[0, 5] = UNKNOWN  # at the raster's edge: kept
+    raster = OccupancyRaster(cells, MapFrame(), "grey dots")
+    once, twice = despeckled(raster, 1).cells, despeckled(raster, 2).cells
+    assert once[3, 3] == FREE and once[6, 6] == once[6, 7] == UNKNOWN
+    assert twice[6, 6] == twice[6, 7] == FREE
+    assert twice[4, 10] == twice[0, 5] == UNKNOWN and np.all(twice[:, 11] == OCCUPIED)
+
+
 @settings(max_examples=60, deadline=None)
 @given(masks, st.sampled_from([1.0, 2.0, 0.75]))
 @example(np.eye(12, dtype=bool), 1.0)  # a one-pixel diagonal wall: simplified to half-pixel triangles
