@@ -205,10 +205,16 @@ def joined_back(
 
 def chain_forms(roadmap: Roadmap, positions: Points2D, goal: Point2D, transit_range: float) -> bool:
     """Whether a chain (``convoy.best_chain``) strings every robot toward ``goal`` from ``positions``
-    on the known map: the rewind's test of a sound configuration, at a start the pack stood in."""
+    on the known map: the rewind's test of a sound configuration, at a start the pack stood in.
+
+    False when no robot has a route to ``goal`` from there (walls seen since the pack stood there
+    can cut it off): ``best_chain`` needs a head with a route.
+    """
     distances = roadmap.distances_from(positions)
-    leader = int(np.argmin(distances.to_all(np.asarray(goal).reshape(1, 2))[0][:, 0]))
-    return not best_chain(positions, distances, leader, goal, transit_range).left_out
+    to_goal = distances.to_all(np.asarray(goal).reshape(1, 2))[0][:, 0]
+    if not np.isfinite(to_goal).any():
+        return False
+    return not best_chain(positions, distances, int(np.argmin(to_goal)), goal, transit_range).left_out
 
 
 def _move(paths: list[Points2D], edges: np.ndarray) -> ConvoyMove:

@@ -15,9 +15,11 @@ from hypothesis import strategies as st
 from planner.config import PlannerConfig
 from planner.convoy import retreat_move
 from planner.motion import longest_gap, synchronous_samples_of
+from planner.paths import build_roadmap
 from planner.spec import PackSpec
-from planner.walkback import bottleneck_tree, joined_back
+from planner.walkback import bottleneck_tree, chain_forms, joined_back
 from tests.planner.test_liveness import COMM, RADIUS, SENSING
+from tests.planner.worlds import known_belief
 
 TRANSIT = COMM * (1 - PlannerConfig().transit_margin)
 SPACING = 2 * RADIUS + 1.0
@@ -90,3 +92,15 @@ def test_a_joined_step_ends_on_a_recorded_start_and_keeps_every_link(seed: int, 
     np.einsum("iis->is", gaps)[:] = np.inf
     assert np.all(gaps.min(axis=2) >= np.minimum(SPACING, gaps[..., 0]) - 1e-6)
     assert len(move.edges) == robots - 1
+
+
+def test_a_start_walled_off_from_the_goal_is_not_sound() -> None:
+    # A start the pack stood in before a wall between it and the goal was seen: no robot has a
+    # route there, and the rewind's soundness test said so with an AssertionError (a map_saver
+    # office at scale 1 without despeckle, N 6, iteration 201), not False.
+    occupied = np.zeros((60, 60), dtype=bool)
+    occupied[:, 28:32] = True  # a wall from bottom to top
+    roadmap = build_roadmap(known_belief(occupied), RADIUS + 1.0, RADIUS)
+    pack = np.array([[10.0, 20.0], [10.0, 30.0]])
+    assert not chain_forms(roadmap, pack, (50.0, 25.0), TRANSIT)
+    assert chain_forms(roadmap, pack, (15.0, 45.0), TRANSIT)
