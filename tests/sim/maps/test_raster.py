@@ -9,8 +9,16 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy import ndimage
 
+from sim.coverage import reachable_mask
 from sim.maps import FREE, OCCUPIED, UNKNOWN, MapError, MapFrame, OccupancyRaster
-from sim.maps.raster import _keeps_tolerance, _simplified_rings, obstacle_polygons, trace_cells, world_from_raster
+from sim.maps.raster import (
+    _keeps_tolerance,
+    _simplified_rings,
+    obstacle_polygons,
+    touched_cells,
+    trace_cells,
+    world_from_raster,
+)
 from sim.world import convex_pieces
 
 masks = arrays(np.bool_, st.tuples(st.integers(1, 24), st.integers(1, 24)))
@@ -166,3 +174,41 @@ def test_despeckle_frees_small_specks_in_free_space_only():
     assert thrice[8, 6] == thrice[8, 7] == thrice[9, 8] == FREE
     assert thrice[5, 1] == OCCUPIED and np.all(thrice[:, 11] == OCCUPIED) and np.all(thrice[:, 0] == UNKNOWN)
     assert np.array_equal(raster.cells, cells)  # the input is left alone
+
+
+def test_despeckle_frees_small_unknown_specks_that_only_free_cells_surround():
+    from sim.maps.raster import despeckled
+
+    cells = np.full((12, 12), FREE, np.uint8)
+    cells[3, 3] = UNKNOWN  # a cell no beam crossed: freed
+    cells[6, 6:8] = UNKNOWN  # two of them: freed at 2, kept at 1
+    cells[:, 11] = OCCUPIED
+    cells[4, 10] = UNKNOWN  # beside the wall: kept
+    cells[0, 5] = UNKNOWN  # at the raster's edge: kept
+    raster = OccupancyRaster(cells, MapFrame(), "grey dots")
+    once, twice = despeckled(raster, 1).cells, despeckled(raster, 2).cells
+    assert once[3, 3] == FREE and once[6, 6] == once[6, 7] == UNKNOWN
+    assert twice[6, 6] == twice[6, 7] == FREE
+    assert twice[4, 10] == twice[0, 5] == UNKNOWN and np.all(twice[:, 11] == OCCUPIED)
+
+
+@settings(max_examples=60, deadline=None)
+@given(masks, st.sampled_from([1.0, 2.0, 0.75]))
+@example(np.eye(12, dtype=bool), 1.0)  # a one-pixel diagonal wall: simplified to half-pixel triangles
+def test_every_obstacle_pixel_makes_the_cells_it_touches_occupied(mask, scale):
+    cells = np.where(mask, OCCUPIED, FREE).astype(np.uint8)
+    if not (cells == FREE).any():
+        return
+    file_map = world_from_raster(OccupancyRaster(cells, MapFrame(), "walls.pgm"), scale)
+    world = file_map.world
+    touched = touched_cells(file_map.raster.cells != FREE, scale, world.width, world.height)
+    assert np.all(world.occupied_mask[touched])
+
+
+def test_a_one_pixel_diagonal_wall_seals_the_room_behind_it_from_coverage():
+    cells = np.full((40, 40), FREE, np.uint8)
+    cells[[0, -1], :] = cells[:, [0, -1]] = OCCUPIED
+    cells[np.arange(40), np.arange(40)] = OCCUPIED  # 8-connected: the rooms meet at pixel corners only
+    world = world_from_raster(OccupancyRaster(cells, MapFrame(), "diagonal.pgm")).world
+    below = np.triu(np.ones((40, 40), bool), 1) & (cells == FREE)  # y < x: the start's side
+    np.testing.assert_array_equal(reachable_mask(world, np.array([[30.5, 10.5]])), below)
