@@ -261,9 +261,10 @@ def _footprint_share(scenario: Scenario, world: World, starts: Points2D, source:
         log.warning(
             "%s: [map] scale = %g: passages narrower than about %.0f map units (%.3g pixels) are closed to the "
             "pack's footprint (radius + clearance + the planner's outline tolerance), so it can get within R_s of "
-            "at most %.0f %% of the reachable free space, below [run] coverage_target = %g; raise [map] scale",
+            "at most %.0f %% of the reachable free space, below [run] coverage_target = %g; raise [map] scale%s",
             source, scale, 2 * keep_off - 1, (2 * keep_off - 1) / scale, 100 * share,
             scenario.run.coverage_target,
+            "" if scenario.world.despeckle else ", or set [map] despeckle if specks block them",
         )  # fmt: skip
     return share
 

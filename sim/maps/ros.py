@@ -1,6 +1,7 @@
 """ROS ``map_server`` maps: a small YAML file naming an image, as ``map_saver`` writes them.
 
-Keys (unknown keys are refused with a "did you mean" hint)::
+Keys (a key that looks like a misspelt one is refused with a "did you mean" hint; any other
+unknown key, such as ``frame_id``, is ignored with a warning, as map_server ignores it)::
 
     image: office.pgm        # required; relative to the YAML file's folder
     resolution: 0.05         # required; metres per pixel
@@ -29,6 +30,7 @@ import numpy as np
 import yaml
 from PIL import Image
 
+from core.log import get_logger
 from core.types import Grid
 from sim.config import WorldConfig
 from sim.maps.image import read_pixels
@@ -44,6 +46,8 @@ from sim.maps.raster import (
     shown,
 )  # fmt: skip
 from sim.scenario import PARSE_FAILURES, parse_failure
+
+log = get_logger(__name__)
 
 MODES = ("trinary", "scale", "raw")
 KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
@@ -74,7 +78,12 @@ def _number(data: dict[str, Any], key: str, default: float | None, source: str) 
 
 
 def read_yaml(path: Path, source: str) -> dict[str, Any]:
-    """The YAML mapping at ``path``, with unknown keys refused."""
+    """The YAML mapping at ``path``: a misspelt key refused, other unknown keys ignored with a warning.
+
+    Why both: map_server reads the keys it knows and ignores the rest, so a file other tools wrote
+    (``frame_id``, a comment key) must load; but ``resolutoin`` would silently fall back to a
+    default, so a key close to a known one is a typo.
+    """
     if not path.is_file():
         raise MapError(f"{source}: {missing_or_special(path)}")
     if path.stat().st_size > MAX_YAML_BYTES:
@@ -94,8 +103,9 @@ def read_yaml(path: Path, source: str) -> dict[str, Any]:
     for key in data:
         if key not in KEYS:
             close = difflib.get_close_matches(str(key), KEYS, n=1)
-            hint = f"did you mean {close[0]!r}?" if close else f"known keys: {', '.join(KEYS)}"
-            raise MapError(f"{source}: unknown key {key!r}; {hint}")
+            if close:
+                raise MapError(f"{source}: unknown key {key!r}; did you mean {close[0]!r}?")
+            log.warning("%s: key %r ignored (map_server reads only %s)", source, key, ", ".join(KEYS))
     return data
 
 

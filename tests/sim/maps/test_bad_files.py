@@ -149,3 +149,10 @@ def test_a_scenario_map_path_is_relative_to_the_scenario_file(tmp_path):
     setup = prepare(load_scenario(tmp_path / "scenario.toml"), str(tmp_path / "scenario.toml"))
     assert (setup.world.width, setup.world.height) == (40, 30)
     assert setup.world.occupied_mask[5:10, 20:30].all() and not setup.world.occupied_mask[12, 12]
+
+
+def test_a_key_map_server_ignores_is_ignored_with_a_warning(tmp_path, caplog):
+    """map_server reads the keys it knows; a file another tool wrote (``frame_id``) must load."""
+    setup = prepare(Scenario().replace(map={"path": str(_map_yaml(tmp_path, frame_id="map"))}))
+    assert setup.world.width > 0
+    assert "key 'frame_id' ignored" in caplog.text

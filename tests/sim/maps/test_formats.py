@@ -129,6 +129,7 @@ def test_despeckle_opens_a_doorway_single_pixel_noise_closed(tmp_path, caplog):
     noisy = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml")}, pack={"count": 3}))
     clean = prepare(Scenario().replace(map={"path": str(tmp_path / "rooms.yaml"), "despeckle": 1}, pack={"count": 3}))
     assert noisy.footprint_share is not None and noisy.footprint_share < 0.9 and clean.footprint_share == 1.0
+    assert "raise [map] scale, or set [map] despeckle if specks block them" in caplog.text  # the noisy one
     assert len(clean.world.obstacles) == len(noisy.world.obstacles) - 1
     with pytest.raises(ScenarioError, match=r"despeckle=-1: an integer from 0 to 10000"):
         Scenario().replace(map={"despeckle": -1})
