@@ -64,6 +64,16 @@ no violations, sum of iterations to 90 % 2007 -> 1996, sim time lower in 16 rows
 the lines also leave pockets that the pack fetches later. Without the advance of R_c / 2 (v2)
 fewer lines are admitted round obstacles: 12 runs 1031/6241. Why it is not the default: the
 gain is uneven over rows, and the planning wall time grows by a quarter to a half.
+
+**Tried and reverted** (twelfth session, helper T; the same 12 runs, then the six rows; the rows
+above are 5984 s and 2844 s). Each admits more lines or ranks them otherwise, and none beat them:
+a robot whose slot or segment is blocked takes the farthest clear 3/4, 1/2 or 1/4 of its own
+segment (bent lines: 6092 s, 2958 s; no run 10 % slower than the default, dense N 5 1617 -> 1513 s,
+but sparse N 3 1326 -> 1417 s); or the nearest clear slot within half a spacing along the line
+(6173 s, 2966 s); scoring every move, the DFS's too, by its gain less the unknown cells its swath
+newly shuts in within 2 R_s of it (pockets; 6123 s at weight 1, 6174 s at 1/2; sparse N 5 1283 ->
+1245 s but dense worse by up to 23 % a run), or only those touching no known wall (6002 s, 2812 s:
+it seldom changes a choice); tracing 12 candidates, not 24 (6374 s; a fifth less wall time).
 """
 
 from __future__ import annotations
