@@ -73,7 +73,8 @@ but sparse N 3 1326 -> 1417 s); or the nearest clear slot within half a spacing 
 (6173 s, 2966 s); scoring every move, the DFS's too, by its gain less the unknown cells its swath
 newly shuts in within 2 R_s of it (pockets; 6123 s at weight 1, 6174 s at 1/2; sparse N 5 1283 ->
 1245 s but dense worse by up to 23 % a run), or only those touching no known wall (6002 s, 2812 s:
-it seldom changes a choice), or the lines' only, not the DFS's (6130 s, 2998 s); tracing 12 candidates, not 24 (6374 s; a fifth less wall time).
+it seldom changes a choice), or the lines' only, not the DFS's (6130 s, 2998 s); tracing 12
+candidates, not 24 (6374 s, 2983 s; a fifth less wall time).
 """
 
 from __future__ import annotations
