@@ -123,7 +123,7 @@ class PlannerConfig:
             stage then refuses at once, so it carries nothing out and the same plan comes again
             (issue #11's zero-prefix wedge; ``planner/placement.py``). The fallback's walk back
             then also refuses a step that restores a gap below the one a pair stands at now
-            (``planner/rewind.py``), which the stage, measuring from now, refuses too.
+            (``planner/rewind.py``; without it the plan asks the stage to keep the recorded gap).
         skip_creeps: opt-in: a plan in which no robot moves ``MIN_STEP`` counts as still: the
             loop calls ``unstick``, which passes over roots whose DFS only creeps
             (``planner/unstick.py``). It lifts soak 11's maze 2171 a little but slows its

@@ -358,8 +358,9 @@ def retreat_move(
         edges = tree_edges(order, parent)
     samples = np.stack([synchronous_samples(p) for p in paths])  # (N, S, 2)
     # with restore_gaps, going back to where the pack stood may restore a gap below
-    # min_separation it had there, which the trajectory stage (measuring from where the robots
-    # stand now) may refuse, so refuse_futile planners pass False. It never stretches a link past
+    # min_separation it had there; the rewind then tells the trajectory stage (which measures
+    # from where the robots stand now) to keep that gap (``PackPlan.min_separation``);
+    # exact_spacing passes False. It never stretches a link past
     # the transit range, even to a length the link had there: ``edges`` is the forward move's
     # tree, planned for its targets, and at its start a link of it may have been a longer gap
     # (admitted then only because the move did not stretch it; the pack may have been joined by

@@ -68,6 +68,11 @@ class PackPlan:
             with ``tree_edges`` they span the robots and every node, each link within
             ``link_range`` at the targets (a node stands at its given position). Empty
             without external nodes.
+        min_separation: the least gap between two targets the move asks for when it is below
+            ``Ranges.min_separation``: a walk back of the liveness fallback to a configuration
+            the pack stood in with a pair that close (tracking error; ``planner/rewind.py``), which
+            the trajectory stage then keeps instead (``sim/guard.move_min_separation``); None
+            (every other plan): ``Ranges.min_separation`` [map units].
     """
 
     targets: Points2D
@@ -85,6 +90,7 @@ class PackPlan:
     frontier_goal: Point2D | None = None
     leader_path: Points2D | None = None
     external_edges: Edges = field(default_factory=lambda: np.empty((0, 2), dtype=np.int64))
+    min_separation: float | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -59,8 +59,14 @@ forward move did not stretch it); such a step goes robot by robot, checked on it
 samples too, on a tree that holds over the whole step (``walkback.step_tree``). Every path is
 a piece of a roadmap path or of a path already driven (reversed only while it misses the known obstacles
 inflated by the roadmap's margin, or by the guard's, ``walkback.guard_clear``: the guard halts nothing else).
-With ``exact_spacing`` a step in one piece may not restore a gap below the one a pair stands at
-now: the stage measures the spacing from now, refuses it at once and the pack idles (issue #11).
+A step in one piece may restore a gap below the spacing that a pair stood at where the move started
+(tracking error): the plan says so (``PackPlan.min_separation``, the least gap of that recorded
+start) and the stage keeps that gap, never less than two radii, instead of the spacing, which it
+measured from now and so refused the step at once: the pack idled ``IDLE`` times, the window
+restarted, and again (a map_saver office, N 6, R_c 25: 250 flat iterations). A configuration the
+pack stood in is one the physics let it stand in; ``retreat_move`` held each pair at every sample
+to min(spacing, its gap now, its gap there), no less than that bound, so the synchronous schedule
+passes the stage's check. With ``exact_spacing`` such a step is refused.
 
 **Liveness (argued on the known map, with the moves carried out as planned).** Take the
 potential (map, tried goals, -remaining) lexicographically: the map is its known cells, then its
@@ -94,10 +100,11 @@ fallback is off while the pack has external nodes (a base): its moves move every
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial.distance import pdist
 
 from core.polyline import path_length
 from core.types import Point2D, Points2D
@@ -326,6 +333,7 @@ class Rewind:
                 move = self._timed_back(round_, last)  # left to the trajectory stage to time
                 self.timed = move is not None
                 self._timed_targets, self._timed_move = (None, None) if move is None else (move.targets, last)
+            restored = move is not None  # in one piece: it ends at a recorded start
             if move is None:  # robot by robot, each step checked (``walkback.py``)
                 move = self._split_back(round_)
             if move is None:
@@ -333,7 +341,10 @@ class Rewind:
                 self.reason = "a rewind step refused"
                 break
             self.motion, self._popped = "rewind", True
-            return self._package(round_, 0, move, None)
+            plan = self._package(round_, 0, move, None)
+            closest = float(pdist(move.targets).min()) if restored and len(move.targets) > 1 else np.inf
+            # a start where a pair stood closer than the spacing: the stage keeps that gap (Safety)
+            return replace(plan, min_separation=closest) if closest < placement.min_separation else plan
         else:
             self.reason = "nothing left to walk back"
         move = gather_move(round_.positions, round_.distances, 0, placement.transit_range, placement.min_separation)

@@ -59,10 +59,27 @@ def move_transit_range(plan: PackPlan, positions: Points2D, ranges: Ranges) -> f
     return max(ranges.transit_range, float(plan.link_range), float(at_start) + 1e-6)
 
 
-def move_min_separation(positions: Points2D, ranges: Ranges) -> float:
+def move_min_separation(
+    positions: Points2D, ranges: Ranges, plan: PackPlan | None = None, radius: float = 0.0
+) -> float:
     """The separation trajopt must keep: ``Ranges.min_separation``, or less if the
-    robots already stand closer (tracking error); a motion cannot undo that instantly."""
+    robots already stand closer (tracking error); a motion cannot undo that instantly.
+
+    Or less if ``plan`` walks the pack back to a configuration it stood in with a pair closer
+    (``PackPlan.min_separation``, set only by the liveness fallback's walk back to a recorded
+    start, ``planner/rewind.py``), but never below ``2 * radius``. Without it the stage refused
+    such a step at once ("targets too close": a pair recorded 4.95 apart, spacing 5), cut it where
+    the pair reached the spacing, and the fallback idled on it again and again (a map_saver office,
+    N 6, R_c 25: coverage flat for 250 iterations). What it keeps: the stage holds every pair at
+    least this far apart at every instant by its own rule (the targets' test, the NLP's constraint,
+    the check, the prefix cut), so no two robots come closer than the pack already stood, and,
+    with the floor, no two footprints of ``radius`` overlap (a request below it is not granted:
+    the step is refused as before). The bound is one number for every pair, as the rule for
+    robots that stand closer already is."""
+    spacing = ranges.min_separation
+    if plan is not None and plan.min_separation is not None:
+        spacing = min(spacing, max(plan.min_separation - 1e-6, 2.0 * radius))
     if len(positions) < 2:
-        return ranges.min_separation
+        return spacing
     closest = float(pdist(positions).min())
-    return min(ranges.min_separation, closest - 1e-6)
+    return min(spacing, closest - 1e-6)

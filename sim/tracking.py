@@ -185,7 +185,7 @@ class Tracker:
                                            ep.ranges.transit_range)  # fmt: skip
         positions = ep.physics.positions
         transit_range = move_transit_range(plan, positions, ep.ranges)
-        min_separation = move_min_separation(positions, ep.ranges)
+        min_separation = move_min_separation(positions, ep.ranges, plan, ep.scenario.pack.radius)
         # trajopt and the checker judge links as the planner did, on what the pack knows
         model = ep.spec.belief_model(ep.belief.cells)
         motion = plan_motion(
