@@ -59,14 +59,12 @@ forward move did not stretch it); such a step goes robot by robot, checked on it
 samples too, on a tree that holds over the whole step (``walkback.step_tree``). Every path is
 a piece of a roadmap path or of a path already driven (reversed only while it misses the known obstacles
 inflated by the roadmap's margin, or by the guard's, ``walkback.guard_clear``: the guard halts nothing else).
-A step in one piece may restore a gap below the spacing that a pair stood at where the move started
-(tracking error): the plan says so (``PackPlan.min_separation``, the least gap of that recorded
-start) and the stage keeps that gap, never less than two radii, instead of the spacing, which it
-measured from now and so refused the step at once: the pack idled ``IDLE`` times, the window
-restarted, and again (a map_saver office, N 6, R_c 25: 250 flat iterations). A configuration the
-pack stood in is one the physics let it stand in; ``retreat_move`` held each pair at every sample
-to min(spacing, its gap now, its gap there), no less than that bound, so the synchronous schedule
-passes the stage's check. With ``exact_spacing`` such a step is refused.
+A step in one piece may end at a start where a pair stood under the spacing (tracking error;
+``retreat_move`` held that pair at every sample to min(spacing, its gap now, its gap there)). The
+stage, measuring the spacing from now, refused it at once and the pack idled (a map_saver office,
+N 6, R_c 25: 250 flat iterations); the plan carries that start's least gap (``PackPlan.min_separation``)
+and the stage keeps it, never below two radii (``sim/guard.move_min_separation``): the physics let
+the pack stand there. With ``exact_spacing`` such a step is refused.
 
 **Liveness (argued on the known map, with the moves carried out as planned).** Take the
 potential (map, tried goals, -remaining) lexicographically: the map is its known cells, then its
