@@ -120,18 +120,15 @@ def orders(positions: Points2D, axis: npt.NDArray[np.float64]) -> list[npt.NDArr
     return [order for i, order in enumerate(tried) if not any(np.array_equal(order, t) for t in tried[:i])]
 
 
-def formations(
-    positions: Points2D, comm_range: float, link_range: float
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """``(M, N, 2)`` every candidate line's targets, robot by robot (module docstring), and ``(M, 2)``
-    each one's spacing and advance [map units]."""
+def formations(positions: Points2D, comm_range: float, link_range: float) -> npt.NDArray[np.float64]:
+    """``(M, N, 2)`` every candidate line's targets, robot by robot (module docstring) [map units]."""
     count = len(positions)
     centroid = positions.mean(axis=0)
     slot = np.arange(count) - (count - 1) / 2.0
     advances, spacings, shifts = np.array(ADVANCES), np.array(SPACINGS), np.array(SHIFTS)
     # (advance, spacing, shift) in the order of the nested loops, broadcast with the same float operations
     along = ((slot[None, None, :] + shifts[None, :, None]) * spacings[:, None, None] * link_range).reshape(-1, count)
-    lines, sizes = [], []
+    lines = []
     for theta in np.arange(HEADINGS) * (2 * np.pi / HEADINGS):
         ahead, axis = np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)])
         centres = centroid + (advances * comm_range)[:, None] * ahead  # (A, 2)
@@ -140,10 +137,7 @@ def formations(
             targets = np.empty_like(block)
             targets[:, :, order] = block
             lines.append(targets.reshape(-1, count, 2))
-            sizes.append(np.column_stack([np.repeat(advances * comm_range, len(along)),
-                                          np.tile(np.repeat(spacings * link_range, len(shifts)), len(advances))]))
-    sizes_array = np.concatenate(sizes)[:, ::-1]  # (spacing, advance)
-    return np.concatenate(lines), sizes_array
+    return np.concatenate(lines)
 
 
 def motion_kept(
@@ -200,14 +194,15 @@ def swath_rate(round_: Round, paths: list[Points2D]) -> tuple[float, float]:
     return gain, gain / longest if longest >= MIN_STEP else 0.0
 
 
-def admitted(placement: Placement, round_: Round) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
-                                                             npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
-    """Every candidate line's ``(M, N, 2)`` targets, ``(M, 2)`` spacing and advance, ``(M, P)`` its pairs
+def admitted(
+    placement: Placement, round_: Round
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
+    """Every candidate line's ``(M, N, 2)`` targets, ``(M, P)`` its pairs
     linked at both ends, and the indices of the candidates that pass every vectorised test of the
     module docstring (the guard's footprint test is left to the chosen one)."""
     positions, ranges = round_.positions, placement.ranges
     count = len(positions)
-    targets, sizes = formations(positions, placement.spec.comm_range, ranges.link_range)
+    targets = formations(positions, placement.spec.comm_range, ranges.link_range)
     clear = round_.roadmap.is_clear(targets.reshape(-1, 2)).reshape(len(targets), count).all(axis=1)
     moves = np.linalg.norm(targets - positions[None], axis=2).max(axis=1) >= MIN_STEP
     spaced, linked = motion_kept(positions, targets, ranges.transit_range, ranges.link_range, ranges.min_separation)
@@ -217,7 +212,7 @@ def admitted(placement: Placement, round_: Round) -> tuple[npt.NDArray[np.float6
         starts = np.repeat(positions[None], len(chosen), axis=0).reshape(-1, 2)
         segments = round_.roadmap.segments_clear(starts, targets[chosen].reshape(-1, 2))
         chosen = chosen[segments.reshape(len(chosen), count).all(axis=1)]
-    return targets, sizes, linked, chosen
+    return targets, linked, chosen
 
 
 def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan | None:
@@ -227,7 +222,7 @@ def sweep_plan(placement: Placement, round_: Round, dfs: PackPlan) -> PackPlan |
     count = len(positions)
     if round_.node_count or count < 2 or not placement.comm_model.convex or dfs.mode != "dfs":
         return None
-    targets, sizes, linked, chosen = admitted(placement, round_)
+    targets, linked, chosen = admitted(placement, round_)
     if not len(chosen):
         return None
     # the swath is traced for the best few by the V at their targets per unit of their longest segment

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial import cKDTree
 
 from core.nodes import ExternalNode, Fixed
 from planner.belief import FREE, OCCUPIED, BeliefMap
@@ -61,7 +62,7 @@ def _admitted(seed: int):
     if len(positions) < 2:
         return planner, belief, positions, None, None, np.empty(0, dtype=np.intp)
     round_ = planner._round(belief, positions, np.empty((0, 2)), False)
-    targets, _, linked, chosen = admitted(planner.placement, round_)
+    targets, linked, chosen = admitted(planner.placement, round_)
     return planner, belief, positions, targets, linked, chosen
 
 
@@ -76,6 +77,8 @@ def test_every_admitted_sweep_keeps_the_links_and_the_spacing_and_is_clear(seed)
     count = len(positions)
     first, second = np.triu_indices(count, k=1)
     start_gap = np.linalg.norm(positions[first] - positions[second], axis=1)
+    rows, cols = np.nonzero(belief.cells == OCCUPIED)
+    occupied_centres = cKDTree(np.column_stack([cols + 0.5, rows + 0.5])) if len(rows) else None
     for index in chosen.tolist():
         end = targets[index]
         tree = both_ends_tree(count, linked[index], 0)
@@ -89,6 +92,10 @@ def test_every_admitted_sweep_keeps_the_links_and_the_spacing_and_is_clear(seed)
         assert np.all(gaps >= np.minimum(spacing, start_gap)[None] - 1e-9)
         assert roadmap.is_clear(end).all()
         assert roadmap.segments_clear(positions, end).all()
+        # and independently of the roadmap: no footprint along the move touches a known occupied cell
+        if occupied_centres is not None:
+            nearest, _ = occupied_centres.query(moving[::4].reshape(-1, 2))
+            assert nearest.min() - np.sqrt(0.5) >= SPEC.robot_radius
 
 
 def test_the_random_worlds_admit_sweeps():
