@@ -3,6 +3,7 @@
     python -m bench soak                         # 40 scenarios, 1 job
     python -m bench soak --count 300 --seed 7 --jobs 2 --wall-limit 600 --rows soak.jsonl
     python -m bench soak --table soak.jsonl      # the table of the runs so far
+    python -m bench soak --count 24 --seed 5 --set sweep=true   # any [planner] keys, TOML values
 
 Each scenario draws a generator (sparse, dense, office, maze), a square map of 256-512
 cells, N 2-14 robots, R_c 25-45, R_s 10-25, and map and run seeds, from one
@@ -58,11 +59,12 @@ def draw(rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
-def _scenario(settings: dict[str, Any], max_iterations: int):
+def _scenario(settings: dict[str, Any], max_iterations: int, planner: dict[str, Any] | None = None):
     from sim.scenario import load_scenario
 
     size = settings["size"]
     return load_scenario(None).replace(
+        planner=planner or {},
         map={"generator": settings["generator"], "width": size, "height": size, "seed": settings["map_seed"]},
         pack={"count": settings["robots"]},
         comm={"range": settings["rc"]},
@@ -91,10 +93,10 @@ def run_one(task: tuple[dict[str, Any], int, float]) -> dict[str, Any]:
     from sim.loop import Episode, Progress
     from sim.setup import prepare
 
-    settings, max_iterations, wall_limit = task
+    settings, max_iterations, wall_limit, planner = task
     row: dict[str, Any] = {**settings}
     try:
-        setup = prepare(_scenario(settings, max_iterations))
+        setup = prepare(_scenario(settings, max_iterations, planner))
         deepest = [np.inf]
         radius, scenario = setup.scenario.pack.radius, setup.scenario
         bound = scenario.pack.max_speed * scenario.run.physics_dt / scenario.run.physics_substeps
@@ -177,6 +179,26 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _planner_keys(items: list[str]) -> dict[str, Any] | str:
+    """The ``--set`` items as ``[planner]`` keys, checked once (a bad one would make every draw
+    invalid and the redraw loop endless), or the one line saying what is wrong."""
+    import tomllib
+
+    from sim.scenario import ScenarioError, load_scenario
+
+    planner: dict[str, Any] = {}
+    for item in items:
+        try:
+            planner.update(tomllib.loads(item))
+        except tomllib.TOMLDecodeError:
+            return f"--set {item!r}: expected KEY=VALUE with a TOML value, e.g. sweep=true"
+    try:
+        load_scenario(None).replace(planner=planner)
+    except (ScenarioError, ValueError) as error:
+        return f"--set: {error}"
+    return planner
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench soak", description=__doc__.split("\n\n")[0])
     parser.add_argument("--count", type=int, default=40, help="scenarios to run (default 40)")
@@ -186,7 +208,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--max-iterations", type=int, default=300, help="iteration limit per run (default 300)")
     parser.add_argument("--rows", type=Path, help="also write each run's row to this JSON-lines file (new file)")
     parser.add_argument("--table", type=Path, help="only print the table of a --rows file")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="[planner] keys, TOML values")
     args = parser.parse_args(argv)
+    planner = _planner_keys(args.set)
+    if isinstance(planner, str):
+        print(f"python -m bench soak: error: {planner}", file=sys.stderr)
+        return 2
     if args.table is not None:
         rows = []
         for number, line in enumerate(args.table.read_text(encoding="utf-8").splitlines(), start=1):
@@ -209,7 +236,7 @@ def main(argv: list[str]) -> int:
     while len(tasks) < args.count:
         settings = draw(rng)
         if _valid(settings, args.max_iterations):
-            tasks.append((settings, args.max_iterations, args.wall_limit))
+            tasks.append((settings, args.max_iterations, args.wall_limit, planner))
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for row in pool.map(run_one, tasks):

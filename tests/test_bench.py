@@ -32,6 +32,8 @@ def test_bench_replan_replays_the_recorded_calls() -> None:
 @pytest.mark.parametrize(("args", "needle"), [
     (("soak", "--count", "0"), "python -m bench soak: error: --count 0"),
     (("soak", "--count", "x"), "python -m bench soak: argument --count: invalid int value: 'x'"),
+    (("soak", "--set", "sweep=1"), "python -m bench soak: error: --set: command line: [planner] sweep = 1"),
+    (("soak", "--set", "sweep="), "python -m bench soak: error: --set 'sweep=': expected KEY=VALUE"),
     (("verify", "missing.rrd"), "python -m bench verify: error: recording 'missing.rrd': not readable"),
     (("split", "nowhere"), "python -m bench split: error: scenario 'nowhere': no such file"),
     (("swath", "--robots", "0"), "python -m bench swath: error: command line: [pack] count=0"),
